@@ -1,0 +1,41 @@
+//! Finds the native libraries that scripts/setup prepared and tells the linker and the
+//! crate where they are, so binaries run without LD_LIBRARY_PATH or PYTHONPATH.
+use std::path::PathBuf;
+use std::process::Command;
+
+fn main() {
+    println!("cargo::rerun-if-env-changed=MUJOCO_DYNAMIC_LINK_DIR");
+    println!("cargo::rerun-if-env-changed=PYO3_PYTHON");
+    println!("cargo::rerun-if-env-changed=MJIL_VENV");
+    let link_dir = std::env::var("MUJOCO_DYNAMIC_LINK_DIR").unwrap_or_else(|_| {
+        panic!("MUJOCO_DYNAMIC_LINK_DIR is not set: run ./scripts/setup (it makes .venv/mjil-link)")
+    });
+    let link_dir = PathBuf::from(link_dir);
+    if !link_dir.join("libmujoco.so").exists() {
+        panic!(
+            "{} has no libmujoco.so: run ./scripts/setup to create .venv and the link",
+            link_dir.display()
+        );
+    }
+    let python = std::env::var("PYO3_PYTHON").unwrap_or_else(|_| "python3".into());
+    let out = Command::new(&python)
+        .args([
+            "-c",
+            "import sysconfig, sys; print(sysconfig.get_config_var('LIBDIR')); print(sys.version.split()[0])",
+        ])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {python}: {e}; run ./scripts/setup"));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let mut lines = text.lines();
+    let py_libdir = lines.next().unwrap_or("").to_string();
+    let py_version = lines.next().unwrap_or("").to_string();
+    let venv = std::env::var("MJIL_VENV").unwrap_or_default();
+    // Handed to dependents (the mjil package) as DEP_MJIL_NATIVE_RPATH.
+    let rpath = format!("{}:{}", link_dir.display(), py_libdir);
+    println!("cargo::metadata=rpath={rpath}");
+    for dir in rpath.split(':') {
+        println!("cargo::rustc-link-arg=-Wl,-rpath,{dir}");
+    }
+    println!("cargo::rustc-env=MJIL_BUILD_VENV={venv}");
+    println!("cargo::rustc-env=MJIL_BUILD_PYTHON_VERSION={py_version}");
+}

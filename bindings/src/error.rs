@@ -1,0 +1,42 @@
+//! Errors of the native boundary, each naming the file and what was expected and found.
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum MujocoError {
+    #[error(
+        "libmujoco version mismatch: built for {expected}, loaded {found} ({found_string}); \
+         rerun ./scripts/setup and rebuild"
+    )]
+    VersionMismatch {
+        expected: i32,
+        found: i32,
+        found_string: String,
+    },
+    #[error("MJCF file {path} does not exist")]
+    MissingFile { path: PathBuf },
+    #[error("MuJoCo could not load {path}: {message}")]
+    Load { path: PathBuf, message: String },
+    #[error("mj_makeData failed for the model of {path}")]
+    MakeData { path: PathBuf },
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    #[error("embedded Python could not start: {message}")]
+    Init { message: String },
+    #[error("{path}: no such file")]
+    MissingFile { path: PathBuf },
+    #[error(
+        "{path}: refused global '{global}': a pickle may only reference numpy's array \
+         reconstruction helpers, numpy.ndarray, numpy.dtype and _codecs.encode"
+    )]
+    RefusedGlobal { path: PathBuf, global: String },
+    #[error("{path}: {message}")]
+    Unpickle { path: PathBuf, message: String },
+    #[error("{path}: {message}")]
+    Refused { path: PathBuf, message: String },
+    #[error("{path}: {message}")]
+    Io { path: PathBuf, message: String },
+    #[error("Python error: {message}")]
+    Python { message: String },
+}

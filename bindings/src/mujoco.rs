@@ -1,0 +1,292 @@
+//! The libmujoco boundary: model and data lifetime, stepping, and safe views of the state arrays.
+use std::ffi::{CStr, CString, c_char, c_int};
+use std::path::{Path, PathBuf};
+use std::ptr::NonNull;
+use std::sync::Arc;
+
+use mujoco_rs::mujoco_c as ffi;
+
+use crate::error::MujocoError;
+
+/// The MuJoCo version these bindings were generated for (`mjVERSION_HEADER`).
+pub const HEADER_VERSION: i32 = ffi::mjVERSION_HEADER as i32;
+
+/// The version number of the libmujoco loaded at run time (e.g. 3017000).
+pub fn library_version() -> i32 {
+    // SAFETY: mj_version takes no arguments and only returns a constant.
+    unsafe { ffi::mj_version() }
+}
+
+/// The version string of the loaded libmujoco (e.g. "3.17.0").
+pub fn library_version_string() -> String {
+    // SAFETY: mj_versionString returns a pointer to a static NUL-terminated string.
+    unsafe { CStr::from_ptr(ffi::mj_versionString()) }
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// Stops with an error when the loaded libmujoco is not the one the bindings were built for:
+/// the struct layouts the bindings assume would then be wrong.
+pub fn check_version() -> Result<(), MujocoError> {
+    let found = library_version();
+    if found != HEADER_VERSION {
+        return Err(MujocoError::VersionMismatch {
+            expected: HEADER_VERSION,
+            found,
+            found_string: library_version_string(),
+        });
+    }
+    Ok(())
+}
+
+/// A compiled MuJoCo model (`mjModel`). Read-only once loaded, so it is shared between threads.
+pub struct Model {
+    ptr: NonNull<ffi::mjModel>,
+    path: PathBuf,
+}
+
+// SAFETY: nothing mutates an mjModel after mj_loadXML in this crate (every use takes
+// `*const mjModel`), and MuJoCo documents concurrent reads of one model from many threads.
+unsafe impl Send for Model {}
+// SAFETY: as above, shared access is read-only.
+unsafe impl Sync for Model {}
+
+impl Model {
+    /// Loads and compiles an MJCF file.
+    pub fn from_xml(path: &Path) -> Result<Arc<Model>, MujocoError> {
+        check_version()?;
+        if !path.is_file() {
+            return Err(MujocoError::MissingFile {
+                path: path.to_path_buf(),
+            });
+        }
+        let c_path =
+            CString::new(path.to_string_lossy().as_bytes()).map_err(|_| MujocoError::Load {
+                path: path.to_path_buf(),
+                message: "path contains a NUL byte".into(),
+            })?;
+        let mut err = [0 as c_char; 1000];
+        // SAFETY: c_path is NUL-terminated, vfs may be null, and err is a writable buffer
+        // whose size we pass.
+        let raw = unsafe {
+            ffi::mj_loadXML(
+                c_path.as_ptr(),
+                std::ptr::null(),
+                err.as_mut_ptr(),
+                err.len() as c_int,
+            )
+        };
+        match NonNull::new(raw) {
+            Some(ptr) => Ok(Arc::new(Model {
+                ptr,
+                path: path.to_path_buf(),
+            })),
+            None => {
+                // SAFETY: mj_loadXML writes a NUL-terminated message into err on failure.
+                let message = unsafe { CStr::from_ptr(err.as_ptr()) }
+                    .to_string_lossy()
+                    .into_owned();
+                Err(MujocoError::Load {
+                    path: path.to_path_buf(),
+                    message,
+                })
+            }
+        }
+    }
+
+    fn raw(&self) -> &ffi::mjModel {
+        // SAFETY: ptr came from a successful mj_loadXML and lives until Drop.
+        unsafe { self.ptr.as_ref() }
+    }
+
+    /// The MJCF file this model was loaded from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+    pub fn nq(&self) -> usize {
+        self.raw().nq as usize
+    }
+    pub fn nv(&self) -> usize {
+        self.raw().nv as usize
+    }
+    pub fn nu(&self) -> usize {
+        self.raw().nu as usize
+    }
+    pub fn na(&self) -> usize {
+        self.raw().na as usize
+    }
+    pub fn nbody(&self) -> usize {
+        self.raw().nbody as usize
+    }
+    /// `opt.timestep`, seconds per `mj_step`.
+    pub fn timestep(&self) -> f64 {
+        self.raw().opt.timestep
+    }
+    /// `qpos0`, the reference configuration (`nq`).
+    pub fn qpos0(&self) -> &[f64] {
+        // SAFETY: qpos0 holds nq doubles owned by the model.
+        unsafe { std::slice::from_raw_parts(self.raw().qpos0, self.nq()) }
+    }
+    /// `actuator_ctrlrange`, `[nu × 2]` row-major (low, high).
+    pub fn actuator_ctrlrange(&self) -> &[f64] {
+        // SAFETY: actuator_ctrlrange holds nu*2 doubles owned by the model.
+        unsafe { std::slice::from_raw_parts(self.raw().actuator_ctrlrange, self.nu() * 2) }
+    }
+    /// The id of the body called `name`, if any.
+    pub fn body_id(&self, name: &str) -> Option<usize> {
+        let c_name = CString::new(name).ok()?;
+        // SAFETY: the model is valid and c_name is NUL-terminated.
+        let id = unsafe {
+            ffi::mj_name2id(
+                self.ptr.as_ptr(),
+                ffi::mjtObj::mjOBJ_BODY as c_int,
+                c_name.as_ptr(),
+            )
+        };
+        (id >= 0).then_some(id as usize)
+    }
+}
+
+impl Drop for Model {
+    fn drop(&mut self) {
+        // SAFETY: ptr is a live model from mj_loadXML; every Data holds an Arc<Model>, so
+        // none outlives it.
+        unsafe { ffi::mj_deleteModel(self.ptr.as_ptr()) }
+    }
+}
+
+/// Simulation state (`mjData`) of one model. Owned by one thread at a time.
+pub struct Data {
+    ptr: NonNull<ffi::mjData>,
+    model: Arc<Model>,
+}
+
+// SAFETY: an mjData is touched only through &mut self (or &self for reads), so moving it to
+// another thread is sound; the model it points to is Sync.
+unsafe impl Send for Data {}
+
+macro_rules! state_view {
+    ($get:ident, $get_mut:ident, $field:ident, $len:expr, $doc:literal) => {
+        #[doc = $doc]
+        pub fn $get(&self) -> &[f64] {
+            let len = $len(&*self.model);
+            // SAFETY: the field is an array of `len` doubles inside the live mjData.
+            unsafe { std::slice::from_raw_parts(self.raw().$field, len) }
+        }
+        #[doc = $doc]
+        pub fn $get_mut(&mut self) -> &mut [f64] {
+            let len = $len(&*self.model);
+            // SAFETY: as above; &mut self gives exclusive access.
+            unsafe { std::slice::from_raw_parts_mut(self.raw().$field, len) }
+        }
+    };
+}
+
+impl Data {
+    /// `mj_makeData`: a fresh state at `qpos0`.
+    pub fn new(model: Arc<Model>) -> Result<Data, MujocoError> {
+        // SAFETY: model is a live mjModel.
+        let raw = unsafe { ffi::mj_makeData(model.ptr.as_ptr()) };
+        let ptr = NonNull::new(raw).ok_or_else(|| MujocoError::MakeData {
+            path: model.path.clone(),
+        })?;
+        Ok(Data { ptr, model })
+    }
+
+    fn raw(&self) -> &ffi::mjData {
+        // SAFETY: ptr came from mj_makeData and lives until Drop.
+        unsafe { self.ptr.as_ref() }
+    }
+
+    pub fn model(&self) -> &Arc<Model> {
+        &self.model
+    }
+
+    state_view!(
+        qpos,
+        qpos_mut,
+        qpos,
+        Model::nq,
+        "`qpos`, generalized positions (`nq`)."
+    );
+    state_view!(
+        qvel,
+        qvel_mut,
+        qvel,
+        Model::nv,
+        "`qvel`, generalized velocities (`nv`)."
+    );
+    state_view!(
+        ctrl,
+        ctrl_mut,
+        ctrl,
+        Model::nu,
+        "`ctrl`, actuator controls (`nu`)."
+    );
+    state_view!(
+        act,
+        act_mut,
+        act,
+        Model::na,
+        "`act`, actuator activations (`na`)."
+    );
+    state_view!(
+        qacc_warmstart,
+        qacc_warmstart_mut,
+        qacc_warmstart,
+        Model::nv,
+        "`qacc_warmstart`, the solver's warm start (`nv`)."
+    );
+    state_view!(
+        xpos,
+        xpos_mut,
+        xpos,
+        |m: &Model| m.nbody() * 3,
+        "`xpos`, body positions in the world frame (`nbody × 3`)."
+    );
+    state_view!(
+        cfrc_ext,
+        cfrc_ext_mut,
+        cfrc_ext,
+        |m: &Model| m.nbody() * 6,
+        "`cfrc_ext`, external contact forces per body (`nbody × 6`), valid after `rne_post_constraint`."
+    );
+
+    /// `time`, simulated seconds.
+    pub fn time(&self) -> f64 {
+        self.raw().time
+    }
+
+    /// `mj_step`, `nstep` times (as the Python bindings' `mj_step(m, d, nstep)`).
+    pub fn step(&mut self, nstep: usize) {
+        for _ in 0..nstep {
+            // SAFETY: model and data are live and belong together; &mut self is exclusive.
+            unsafe { ffi::mj_step(self.model.ptr.as_ptr(), self.ptr.as_ptr()) }
+        }
+    }
+
+    /// `mj_forward`.
+    pub fn forward(&mut self) {
+        // SAFETY: as in step.
+        unsafe { ffi::mj_forward(self.model.ptr.as_ptr(), self.ptr.as_ptr()) }
+    }
+
+    /// `mj_rnePostConstraint`: fills `cfrc_ext` and the other post-constraint quantities.
+    pub fn rne_post_constraint(&mut self) {
+        // SAFETY: as in step.
+        unsafe { ffi::mj_rnePostConstraint(self.model.ptr.as_ptr(), self.ptr.as_ptr()) }
+    }
+
+    /// `mj_resetData`: back to `qpos0`, zero velocity, time 0, warm start cleared.
+    pub fn reset(&mut self) {
+        // SAFETY: as in step.
+        unsafe { ffi::mj_resetData(self.model.ptr.as_ptr(), self.ptr.as_ptr()) }
+    }
+}
+
+impl Drop for Data {
+    fn drop(&mut self) {
+        // SAFETY: ptr is a live mjData from mj_makeData, freed exactly once here.
+        unsafe { ffi::mj_deleteData(self.ptr.as_ptr()) }
+    }
+}

@@ -1,0 +1,42 @@
+//! The `mjil` command line: subcommands and the exit-code rule (2 for any error).
+use clap::{Parser, Subcommand};
+
+use super::{doctor, replay};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "mjil",
+    version,
+    about = "MuJoCo imitation learning: BC and DAgger in Rust"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Report MuJoCo, gymnasium, Python, assets and experts; say how to fix what is missing.
+    Doctor,
+    /// Replay an action sequence and write the trajectory (.npz).
+    Replay(replay::ReplayArgs),
+}
+
+/// Runs a parsed command line; returns the process exit code.
+pub fn run(cli: Cli) -> i32 {
+    let result = match cli.command {
+        Command::Doctor => doctor::run().map(|ok| if ok { 0 } else { 1 }),
+        Command::Replay(args) => replay::run(&args).map(|_| 0),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => report(&e),
+    }
+}
+
+/// Prints the error chain (`{:#}`). Every failure here comes from input the user can fix (a
+/// file, a flag, an env id), so it exits 2, as CS285's argparse does for bad flags.
+pub fn report(e: &anyhow::Error) -> i32 {
+    eprintln!("error: {e:#}");
+    2
+}

@@ -1,0 +1,4 @@
+//! Command-line front ends: `mjil` subcommands and `run_hw1`.
+pub mod app;
+pub mod doctor;
+pub mod replay;

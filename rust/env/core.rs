@@ -1,0 +1,77 @@
+//! The `Env` interface every locomotion env implements, with its step result, info record and spec.
+
+use crate::error::Result;
+
+/// Static facts about an env, as Gymnasium's spaces and `MujocoEnv` attributes state them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvSpec {
+    /// The registry id, e.g. `Hopper-v4`.
+    pub id: String,
+    pub obs_dim: usize,
+    pub act_dim: usize,
+    /// `action_space.low` / `.high`: the model's `actuator_ctrlrange` (as float32 in Gymnasium).
+    pub action_low: Vec<f64>,
+    pub action_high: Vec<f64>,
+    pub frame_skip: usize,
+    /// `model.opt.timestep * frame_skip`.
+    pub dt: f64,
+    /// Gymnasium's `TimeLimit` (1000 for these envs); CS285's `--ep_len` overrides it.
+    pub max_episode_steps: usize,
+    pub nq: usize,
+    pub nv: usize,
+}
+
+/// The `info` dict of one step or reset: Gymnasium's keys in Gymnasium's order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Info {
+    entries: Vec<(&'static str, f64)>,
+}
+
+impl Info {
+    pub fn clear(&mut self) {
+        self.entries.clear();
+    }
+    /// Sets `key` (replacing an earlier value, as a Python dict assignment does).
+    pub fn set(&mut self, key: &'static str, value: f64) {
+        match self.entries.iter_mut().find(|(k, _)| *k == key) {
+            Some(entry) => entry.1 = value,
+            None => self.entries.push((key, value)),
+        }
+    }
+    pub fn get(&self, key: &str) -> Option<f64> {
+        self.entries.iter().find(|(k, _)| *k == key).map(|e| e.1)
+    }
+    pub fn entries(&self) -> &[(&'static str, f64)] {
+        &self.entries
+    }
+}
+
+/// What `step` returns; the observation and info are borrowed from the env's own buffers so
+/// a step allocates nothing.
+#[derive(Debug)]
+pub struct Step<'a> {
+    pub obs: &'a [f64],
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    pub info: &'a Info,
+}
+
+/// A Gymnasium-style env. `reset(Some(seed))` reseeds the reset-noise generator; `reset(None)`
+/// continues its stream.
+pub trait Env: Send {
+    fn spec(&self) -> &EnvSpec;
+    fn reset(&mut self, seed: Option<u64>) -> &[f64];
+    /// Gymnasium's `reset` info (empty for the v4 envs).
+    fn reset_info(&self) -> &Info;
+    fn step(&mut self, action: &[f64]) -> Result<Step<'_>>;
+    /// The current observation (the last one `reset` or `step` returned).
+    fn obs(&self) -> &[f64];
+    fn qpos(&self) -> &[f64];
+    fn qvel(&self) -> &[f64];
+    /// Gymnasium's `set_state`: writes `qpos` and `qvel`, then `mj_forward`, and refreshes the
+    /// observation. Does not touch the step counter.
+    fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()>;
+    /// Steps taken since the last reset (Gymnasium's `TimeLimit._elapsed_steps`).
+    fn elapsed_steps(&self) -> usize;
+}

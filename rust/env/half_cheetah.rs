@@ -1,0 +1,86 @@
+//! HalfCheetah-v4 and HalfCheetah-v5, as gymnasium/envs/mujoco/half_cheetah_v4.py and _v5.py.
+use mjil_bindings::mujoco::Model;
+
+use super::Version;
+use super::core::Info;
+use super::mujoco_env::{Sim, Task, np_sum_squares};
+use super::rng::ResetRng;
+
+/// HalfCheetah's constructor arguments with Gymnasium's defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HalfCheetah {
+    pub version: Version,
+    pub xml_file: String,
+    pub frame_skip: usize,
+    pub forward_reward_weight: f64,
+    pub ctrl_cost_weight: f64,
+    pub reset_noise_scale: f64,
+    pub exclude_current_positions_from_observation: bool,
+}
+
+impl HalfCheetah {
+    pub fn new(version: Version) -> HalfCheetah {
+        HalfCheetah {
+            version,
+            xml_file: "half_cheetah.xml".into(),
+            frame_skip: 5,
+            forward_reward_weight: 1.0,
+            ctrl_cost_weight: 0.1,
+            reset_noise_scale: 0.1,
+            exclude_current_positions_from_observation: true,
+        }
+    }
+}
+
+impl Task for HalfCheetah {
+    fn xml_file(&self) -> &str {
+        &self.xml_file
+    }
+    fn frame_skip(&self) -> usize {
+        self.frame_skip
+    }
+    fn obs_dim(&self, model: &Model) -> usize {
+        model.nq() + model.nv() - self.exclude_current_positions_from_observation as usize
+    }
+    fn observe(&mut self, sim: &Sim, obs: &mut Vec<f64>) {
+        obs.clear();
+        let skip = self.exclude_current_positions_from_observation as usize;
+        obs.extend_from_slice(&sim.qpos()[skip..]);
+        obs.extend_from_slice(sim.qvel());
+    }
+    fn position(&self, sim: &Sim) -> [f64; 2] {
+        [sim.qpos()[0], 0.0]
+    }
+    fn reward(
+        &mut self,
+        sim: &Sim,
+        before: [f64; 2],
+        after: [f64; 2],
+        action: &[f64],
+        info: &mut Info,
+    ) -> (f64, bool) {
+        let x_velocity = (after[0] - before[0]) / sim.dt;
+        let ctrl_cost = self.ctrl_cost_weight * np_sum_squares(action);
+        let forward_reward = self.forward_reward_weight * x_velocity;
+        let reward = forward_reward - ctrl_cost;
+        info.set("x_position", after[0]);
+        info.set("x_velocity", x_velocity);
+        match self.version {
+            Version::V4 => info.set("reward_run", forward_reward),
+            Version::V5 => info.set("reward_forward", forward_reward),
+        }
+        info.set("reward_ctrl", -ctrl_cost);
+        (reward, false)
+    }
+    fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]) {
+        let s = self.reset_noise_scale;
+        qpos.iter_mut().for_each(|q| *q += rng.uniform(-s, s));
+        qvel.iter_mut()
+            .for_each(|q| *q += s * rng.standard_normal());
+    }
+    fn reset_info(&self, sim: &Sim, info: &mut Info) {
+        if self.version == Version::V5 {
+            info.set("x_position", sim.qpos()[0]);
+        }
+    }
+}

@@ -1,0 +1,123 @@
+//! Hopper-v4 and Hopper-v5, as gymnasium/envs/mujoco/hopper_v4.py and hopper_v5.py.
+use mjil_bindings::mujoco::Model;
+
+use super::Version;
+use super::core::Info;
+use super::mujoco_env::{Sim, Task, np_clip, np_sum_squares};
+use super::rng::ResetRng;
+
+/// Hopper's constructor arguments with Gymnasium's defaults (`xml_file` and `frame_skip`
+/// are arguments from v5 on; v4 fixes them to the same values).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hopper {
+    pub version: Version,
+    pub xml_file: String,
+    pub frame_skip: usize,
+    pub forward_reward_weight: f64,
+    pub ctrl_cost_weight: f64,
+    pub healthy_reward: f64,
+    pub terminate_when_unhealthy: bool,
+    pub healthy_state_range: (f64, f64),
+    pub healthy_z_range: (f64, f64),
+    pub healthy_angle_range: (f64, f64),
+    pub reset_noise_scale: f64,
+    pub exclude_current_positions_from_observation: bool,
+}
+
+impl Hopper {
+    pub fn new(version: Version) -> Hopper {
+        Hopper {
+            version,
+            xml_file: "hopper.xml".into(),
+            frame_skip: 4,
+            forward_reward_weight: 1.0,
+            ctrl_cost_weight: 1e-3,
+            healthy_reward: 1.0,
+            terminate_when_unhealthy: true,
+            healthy_state_range: (-100.0, 100.0),
+            healthy_z_range: (0.7, f64::INFINITY),
+            healthy_angle_range: (-0.2, 0.2),
+            reset_noise_scale: 5e-3,
+            exclude_current_positions_from_observation: true,
+        }
+    }
+
+    fn is_healthy(&self, sim: &Sim) -> bool {
+        let qpos = sim.qpos();
+        let (z, angle) = (qpos[1], qpos[2]);
+        let (lo, hi) = self.healthy_state_range;
+        // state_vector()[2:]: qpos[2:] then all of qvel.
+        let healthy_state = qpos[2..]
+            .iter()
+            .chain(sim.qvel())
+            .all(|&s| lo < s && s < hi);
+        let healthy_z = self.healthy_z_range.0 < z && z < self.healthy_z_range.1;
+        let healthy_angle =
+            self.healthy_angle_range.0 < angle && angle < self.healthy_angle_range.1;
+        healthy_state && healthy_z && healthy_angle
+    }
+}
+
+impl Task for Hopper {
+    fn xml_file(&self) -> &str {
+        &self.xml_file
+    }
+    fn frame_skip(&self) -> usize {
+        self.frame_skip
+    }
+    fn obs_dim(&self, model: &Model) -> usize {
+        model.nq() + model.nv() - self.exclude_current_positions_from_observation as usize
+    }
+    fn observe(&mut self, sim: &Sim, obs: &mut Vec<f64>) {
+        obs.clear();
+        let skip = self.exclude_current_positions_from_observation as usize;
+        obs.extend_from_slice(&sim.qpos()[skip..]);
+        obs.extend(sim.qvel().iter().map(|&v| np_clip(v, -10.0, 10.0)));
+    }
+    fn position(&self, sim: &Sim) -> [f64; 2] {
+        [sim.qpos()[0], 0.0]
+    }
+    fn reward(
+        &mut self,
+        sim: &Sim,
+        before: [f64; 2],
+        after: [f64; 2],
+        action: &[f64],
+        info: &mut Info,
+    ) -> (f64, bool) {
+        let x_velocity = (after[0] - before[0]) / sim.dt;
+        let ctrl_cost = self.ctrl_cost_weight * np_sum_squares(action);
+        let forward_reward = self.forward_reward_weight * x_velocity;
+        let is_healthy = self.is_healthy(sim);
+        let healthy_reward = match self.version {
+            Version::V4 => {
+                (is_healthy || self.terminate_when_unhealthy) as u8 as f64 * self.healthy_reward
+            }
+            Version::V5 => is_healthy as u8 as f64 * self.healthy_reward,
+        };
+        let reward = (forward_reward + healthy_reward) - ctrl_cost;
+        let terminated = !is_healthy && self.terminate_when_unhealthy;
+        info.set("x_position", after[0]);
+        if self.version == Version::V5 {
+            info.set("z_distance_from_origin", sim.qpos()[1] - sim.init_qpos[1]);
+        }
+        info.set("x_velocity", x_velocity);
+        if self.version == Version::V5 {
+            info.set("reward_forward", forward_reward);
+            info.set("reward_ctrl", -ctrl_cost);
+            info.set("reward_survive", healthy_reward);
+        }
+        (reward, terminated)
+    }
+    fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]) {
+        let s = self.reset_noise_scale;
+        qpos.iter_mut().for_each(|q| *q += rng.uniform(-s, s));
+        qvel.iter_mut().for_each(|q| *q += rng.uniform(-s, s));
+    }
+    fn reset_info(&self, sim: &Sim, info: &mut Info) {
+        if self.version == Version::V5 {
+            info.set("x_position", sim.qpos()[0]);
+            info.set("z_distance_from_origin", sim.qpos()[1] - sim.init_qpos[1]);
+        }
+    }
+}

@@ -1,0 +1,298 @@
+//! Gymnasium's `MujocoEnv` plus `TimeLimit`: one generic env over a `Task` (the per-env
+//! observation, reward and reset noise), so the four envs share stepping, state and limits.
+use std::path::Path;
+use std::sync::Arc;
+
+use mjil_bindings::mujoco::{Data, Model};
+
+use super::core::{Env, EnvSpec, Info, Step};
+use super::rng::ResetRng;
+use crate::error::{Error, Result};
+
+/// The simulation a task reads: MuJoCo data plus Gymnasium's `init_qpos`/`init_qvel`.
+pub struct Sim {
+    pub data: Data,
+    pub frame_skip: usize,
+    pub dt: f64,
+    pub init_qpos: Vec<f64>,
+    pub init_qvel: Vec<f64>,
+}
+
+impl Sim {
+    pub fn qpos(&self) -> &[f64] {
+        self.data.qpos()
+    }
+    pub fn qvel(&self) -> &[f64] {
+        self.data.qvel()
+    }
+    /// `cfrc_ext` as Gymnasium's `contact_forces`: clipped to `range`, into `out` (nbody × 6).
+    pub fn contact_forces_into(&self, range: (f64, f64), out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(
+            self.data
+                .cfrc_ext()
+                .iter()
+                .map(|&f| np_clip(f, range.0, range.1)),
+        );
+    }
+}
+
+/// What makes an env an Ant, a Hopper, ...: Gymnasium's `_get_obs`, `step` reward and
+/// `reset_model` noise, with the constructor arguments as fields.
+pub trait Task: Send + 'static {
+    /// The `xml_file` of the config, a name inside gymnasium's assets or a path.
+    fn xml_file(&self) -> &str;
+    fn frame_skip(&self) -> usize;
+    fn obs_dim(&self, model: &Model) -> usize;
+    /// Called once after the model loads (e.g. to resolve a body id).
+    fn bind(&mut self, _model: &Model) -> Result<()> {
+        Ok(())
+    }
+    fn observe(&mut self, sim: &Sim, obs: &mut Vec<f64>);
+    /// The position whose change over a step gives the velocity (x, y).
+    fn position(&self, sim: &Sim) -> [f64; 2];
+    /// Reward and `terminated` after a step; fills `info` in Gymnasium's key order.
+    fn reward(
+        &mut self,
+        sim: &Sim,
+        before: [f64; 2],
+        after: [f64; 2],
+        action: &[f64],
+        info: &mut Info,
+    ) -> (f64, bool);
+    /// `reset_model`'s draws: noise added to `qpos` first, then to `qvel`.
+    fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]);
+    /// `_get_reset_info`.
+    fn reset_info(&self, _sim: &Sim, _info: &mut Info) {}
+}
+
+/// One Gymnasium MuJoCo env wrapped in its `TimeLimit`.
+pub struct MujocoEnv<T: Task> {
+    pub task: T,
+    sim: Sim,
+    spec: EnvSpec,
+    rng: ResetRng,
+    obs: Vec<f64>,
+    info: Info,
+    reset_info: Info,
+    elapsed: usize,
+    scratch_qpos: Vec<f64>,
+    scratch_qvel: Vec<f64>,
+}
+
+impl<T: Task> MujocoEnv<T> {
+    /// Loads the task's XML (relative names resolve inside `assets`) and builds the env.
+    pub fn new(id: &str, mut task: T, assets: &Path, max_episode_steps: usize) -> Result<Self> {
+        let xml = task.xml_file();
+        let path = if xml.starts_with('/') || xml.starts_with('.') {
+            Path::new(xml).to_path_buf()
+        } else {
+            assets.join(xml)
+        };
+        let model: Arc<Model> = Model::from_xml(&path)?;
+        task.bind(&model)?;
+        let data = Data::new(model.clone())?;
+        let frame_skip = task.frame_skip();
+        let ctrlrange = model.actuator_ctrlrange();
+        // Gymnasium's action_space bounds are float32.
+        let action_low = (0..model.nu())
+            .map(|i| ctrlrange[2 * i] as f32 as f64)
+            .collect();
+        let action_high = (0..model.nu())
+            .map(|i| ctrlrange[2 * i + 1] as f32 as f64)
+            .collect();
+        let spec = EnvSpec {
+            id: id.to_string(),
+            obs_dim: task.obs_dim(&model),
+            act_dim: model.nu(),
+            action_low,
+            action_high,
+            frame_skip,
+            dt: model.timestep() * frame_skip as f64,
+            max_episode_steps,
+            nq: model.nq(),
+            nv: model.nv(),
+        };
+        let sim = Sim {
+            init_qpos: data.qpos().to_vec(),
+            init_qvel: data.qvel().to_vec(),
+            dt: spec.dt,
+            frame_skip,
+            data,
+        };
+        let mut env = MujocoEnv {
+            task,
+            scratch_qpos: vec![0.0; spec.nq],
+            scratch_qvel: vec![0.0; spec.nv],
+            obs: Vec::with_capacity(spec.obs_dim),
+            sim,
+            spec,
+            rng: ResetRng::from_entropy(),
+            info: Info::default(),
+            reset_info: Info::default(),
+            elapsed: 0,
+        };
+        env.task.observe(&env.sim, &mut env.obs);
+        Ok(env)
+    }
+
+    fn write_state(&mut self, qpos_from_scratch: bool) {
+        if qpos_from_scratch {
+            self.sim.data.qpos_mut().copy_from_slice(&self.scratch_qpos);
+            self.sim.data.qvel_mut().copy_from_slice(&self.scratch_qvel);
+        }
+        self.sim.data.forward();
+        self.task.observe(&self.sim, &mut self.obs);
+    }
+}
+
+impl<T: Task> Env for MujocoEnv<T> {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> &[f64] {
+        if let Some(seed) = seed {
+            self.rng = ResetRng::from_seed(seed);
+        }
+        self.sim.data.reset();
+        self.scratch_qpos.copy_from_slice(&self.sim.init_qpos);
+        self.scratch_qvel.copy_from_slice(&self.sim.init_qvel);
+        self.task.reset_noise(
+            &mut self.rng,
+            &mut self.scratch_qpos,
+            &mut self.scratch_qvel,
+        );
+        self.write_state(true);
+        self.elapsed = 0;
+        self.reset_info.clear();
+        self.task.reset_info(&self.sim, &mut self.reset_info);
+        &self.obs
+    }
+
+    fn reset_info(&self) -> &Info {
+        &self.reset_info
+    }
+
+    fn step(&mut self, action: &[f64]) -> Result<Step<'_>> {
+        if action.len() != self.spec.act_dim {
+            return Err(Error::ActionLength {
+                env: self.spec.id.clone(),
+                expected: self.spec.act_dim,
+                actual: action.len(),
+            });
+        }
+        if let Some((index, &value)) = action.iter().enumerate().find(|(_, a)| !a.is_finite()) {
+            return Err(Error::NonFiniteAction {
+                env: self.spec.id.clone(),
+                index,
+                value,
+            });
+        }
+        let before = self.task.position(&self.sim);
+        // Gymnasium's _step_mujoco_simulation: ctrl unclipped (MuJoCo clamps to ctrlrange),
+        // frame_skip mj_steps, then one mj_rnePostConstraint for cfrc_ext.
+        self.sim.data.ctrl_mut().copy_from_slice(action);
+        self.sim.data.step(self.sim.frame_skip);
+        self.sim.data.rne_post_constraint();
+        let after = self.task.position(&self.sim);
+        self.info.clear();
+        let (reward, terminated) =
+            self.task
+                .reward(&self.sim, before, after, action, &mut self.info);
+        self.task.observe(&self.sim, &mut self.obs);
+        self.elapsed += 1;
+        let truncated = self.elapsed >= self.spec.max_episode_steps;
+        Ok(Step {
+            obs: &self.obs,
+            reward,
+            terminated,
+            truncated,
+            info: &self.info,
+        })
+    }
+
+    fn obs(&self) -> &[f64] {
+        &self.obs
+    }
+
+    fn qpos(&self) -> &[f64] {
+        self.sim.qpos()
+    }
+
+    fn qvel(&self) -> &[f64] {
+        self.sim.qvel()
+    }
+
+    fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()> {
+        for (field, got, want) in [
+            ("qpos", qpos.len(), self.spec.nq),
+            ("qvel", qvel.len(), self.spec.nv),
+        ] {
+            if got != want {
+                return Err(Error::StateLength {
+                    env: self.spec.id.clone(),
+                    field,
+                    expected: want,
+                    actual: got,
+                });
+            }
+        }
+        self.scratch_qpos.copy_from_slice(qpos);
+        self.scratch_qvel.copy_from_slice(qvel);
+        self.write_state(true);
+        Ok(())
+    }
+
+    fn elapsed_steps(&self) -> usize {
+        self.elapsed
+    }
+}
+
+/// `np.clip` of one value (NaN passes through, as in numpy).
+pub fn np_clip(x: f64, low: f64, high: f64) -> f64 {
+    if x < low {
+        low
+    } else if x > high {
+        high
+    } else {
+        x
+    }
+}
+
+/// `np.sum(np.square(a))` with numpy's summation order (first element, then pairwise blocks
+/// of 8 over the rest), so costs match Gymnasium to the last bit.
+pub fn np_sum_squares(a: &[f64]) -> f64 {
+    fn pairwise(a: &[f64]) -> f64 {
+        let n = a.len();
+        if n < 8 {
+            a.iter().fold(0.0, |acc, &x| acc + x * x)
+        } else if n <= 128 {
+            let mut r = [0.0f64; 8];
+            for (j, r) in r.iter_mut().enumerate() {
+                *r = a[j] * a[j];
+            }
+            let full = n - n % 8;
+            let mut i = 8;
+            while i < full {
+                for (j, r) in r.iter_mut().enumerate() {
+                    *r += a[i + j] * a[i + j];
+                }
+                i += 8;
+            }
+            let mut res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+            for &x in &a[full..] {
+                res += x * x;
+            }
+            res
+        } else {
+            let mut n2 = n / 2;
+            n2 -= n2 % 8;
+            pairwise(&a[..n2]) + pairwise(&a[n2..])
+        }
+    }
+    match a.split_first() {
+        None => 0.0,
+        Some((first, rest)) => first * first + pairwise(rest),
+    }
+}

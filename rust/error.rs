@@ -1,0 +1,85 @@
+//! The library's error type: every variant names the thing at fault and the expected and
+//! actual values, so a user can fix the input without reading the source.
+use std::path::PathBuf;
+
+pub use mjil_bindings::{BridgeError, MujocoError};
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Mujoco(#[from] MujocoError),
+    #[error(transparent)]
+    Bridge(#[from] BridgeError),
+    #[error("unknown env id '{id}'; known ids: {known}")]
+    UnknownEnv { id: String, known: String },
+    #[error("{env}: unknown option '{name}'; options of this env: {known}")]
+    UnknownOption {
+        env: String,
+        name: String,
+        known: String,
+    },
+    #[error("{env}: option '{name}' expects {expected}, got '{value}'")]
+    BadOption {
+        env: String,
+        name: String,
+        expected: &'static str,
+        value: String,
+    },
+    #[error("{env}: action has length {actual}, expected {expected}")]
+    ActionLength {
+        env: String,
+        expected: usize,
+        actual: usize,
+    },
+    #[error("{env}: action[{index}] is {value}; actions must be finite")]
+    NonFiniteAction {
+        env: String,
+        index: usize,
+        value: f64,
+    },
+    #[error("{env}: {field} has length {actual}, the model expects {expected}")]
+    StateLength {
+        env: String,
+        field: &'static str,
+        expected: usize,
+        actual: usize,
+    },
+    #[error("gymnasium's MuJoCo assets not found at {path}: run ./scripts/setup")]
+    MissingAssets { path: PathBuf },
+    #[error("{path}: field '{field}': {message}")]
+    BadFile {
+        path: PathBuf,
+        field: String,
+        message: String,
+    },
+    #[error("{path}: {what} width is {actual}, but {env} expects {expected}{hint}")]
+    WidthMismatch {
+        path: PathBuf,
+        what: &'static str,
+        env: String,
+        expected: usize,
+        actual: usize,
+        hint: String,
+    },
+    #[error("{what}: expected {expected}, got {actual}")]
+    Shape {
+        what: String,
+        expected: String,
+        actual: String,
+    },
+    #[error("{path}: {message}")]
+    Io { path: PathBuf, message: String },
+    #[error("invalid setting {name}: {message}")]
+    Config { name: String, message: String },
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    pub(crate) fn io(path: impl Into<PathBuf>, e: impl std::fmt::Display) -> Error {
+        Error::Io {
+            path: path.into(),
+            message: e.to_string(),
+        }
+    }
+}

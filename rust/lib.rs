@@ -1,0 +1,8 @@
+//! mjil: behaviour cloning and DAgger on Gymnasium's MuJoCo locomotion envs.
+pub mod cli;
+pub mod env;
+pub mod error;
+mod locate;
+
+pub use error::{Error, Result};
+pub use locate::{expert_file, experts_dir};
