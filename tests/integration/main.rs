@@ -1,1 +1,4 @@
-
+//! mjil's one integration test binary (as ripgrep has one): each module tests one part.
+mod common;
+mod env_parity;
+mod models;

@@ -1,0 +1,55 @@
+//! Helpers shared by the integration tests: the venv's Python, temp folders, expert files.
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `.venv/bin/python`, the interpreter of the pinned packages.
+pub fn python() -> PathBuf {
+    mjil_bindings::python::venv_dir().join("bin").join("python")
+}
+
+/// Runs `.venv/bin/python ARGS`, panicking with its stderr when it fails.
+pub fn run_python(args: &[&str]) -> String {
+    let out = Command::new(python())
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("start .venv/bin/python");
+    assert!(
+        out.status.success(),
+        "python {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+pub fn tempdir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("temp dir")
+}
+
+/// An expert file by name. When the experts are not found the test is skipped, saying so,
+/// unless MJIL_REQUIRE_EXPERTS is set (as .ci/run sets it): then it fails.
+pub fn expert(name: &str) -> Option<PathBuf> {
+    match mjil::expert_file(name) {
+        Ok(p) => Some(p),
+        Err(why) => {
+            if std::env::var_os("MJIL_REQUIRE_EXPERTS").is_some() {
+                panic!("expert file {name} is required (MJIL_REQUIRE_EXPERTS) but: {why}");
+            }
+            eprintln!("SKIPPED: expert file {name} not found ({why}); set MJIL_EXPERTS");
+            None
+        }
+    }
+}
+
+/// The mjil binary cargo built for these tests.
+pub fn mjil_bin() -> &'static Path {
+    Path::new(env!("CARGO_BIN_EXE_mjil"))
+}
+
+pub fn run_hw1_bin() -> &'static Path {
+    Path::new(env!("CARGO_BIN_EXE_run_hw1"))
+}
