@@ -2,6 +2,7 @@
 pub mod cli;
 pub mod env;
 pub mod error;
+pub mod il;
 mod locate;
 
 pub use error::{Error, Result};

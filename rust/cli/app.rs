@@ -1,7 +1,7 @@
 //! The `mjil` command line: subcommands and the exit-code rule (2 for any error).
 use clap::{Parser, Subcommand};
 
-use super::{doctor, replay};
+use super::{doctor, expert, replay};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -20,6 +20,8 @@ pub enum Command {
     Doctor,
     /// Replay an action sequence and write the trajectory (.npz).
     Replay(replay::ReplayArgs),
+    /// Roll a CS285 expert out and print its returns.
+    Expert(expert::ExpertArgs),
 }
 
 /// Runs a parsed command line; returns the process exit code.
@@ -27,6 +29,7 @@ pub fn run(cli: Cli) -> i32 {
     let result = match cli.command {
         Command::Doctor => doctor::run().map(|ok| if ok { 0 } else { 1 }),
         Command::Replay(args) => replay::run(&args).map(|_| 0),
+        Command::Expert(args) => expert::run(&args).map(|_| 0),
     };
     match result {
         Ok(code) => code,

@@ -1,4 +1,5 @@
 //! Command-line front ends: `mjil` subcommands and `run_hw1`.
 pub mod app;
 pub mod doctor;
+pub mod expert;
 pub mod replay;

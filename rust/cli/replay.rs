@@ -24,11 +24,11 @@ pub struct ReplayArgs {
     /// Where to write the trajectory (.npz).
     #[arg(long)]
     pub out: PathBuf,
-    /// Env constructor argument, Gymnasium's name: `--env-arg ctrl_cost_weight=0.1` (repeatable).
-    #[arg(long = "env-arg")]
+    /// Env constructor argument, Gymnasium's name: `--env_arg ctrl_cost_weight=0.1` (repeatable).
+    #[arg(long = "env_arg")]
     pub env_args: Vec<String>,
     /// Override max_episode_steps (1000).
-    #[arg(long)]
+    #[arg(long = "max_episode_steps")]
     pub max_episode_steps: Option<usize>,
 }
 

@@ -1,0 +1,55 @@
+//! `mjil expert`: rolls a CS285 expert out and reports its returns.
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+
+use crate::env::EnvOptions;
+use crate::il::{Actor, ExpertPolicy, Roller, return_stats};
+
+#[derive(Debug, clap::Args)]
+pub struct ExpertArgs {
+    /// Env id, e.g. Ant-v4.
+    #[arg(long)]
+    pub env: String,
+    /// The expert pickle (CS285 GaussianPolicy format).
+    #[arg(long = "expert_policy_file")]
+    pub expert_policy_file: PathBuf,
+    #[arg(long, default_value_t = 5)]
+    pub episodes: usize,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Episode length limit (Gymnasium's 1000).
+    #[arg(long = "ep_len")]
+    pub ep_len: Option<usize>,
+    #[arg(long = "num_threads", default_value_t = default_threads())]
+    pub num_threads: usize,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+pub fn run(args: &ExpertArgs) -> Result<()> {
+    let expert = ExpertPolicy::load(&args.expert_policy_file)?;
+    let mut roller = Roller::new(&args.env, &EnvOptions::with_max_episode_steps(args.ep_len), args.num_threads)?;
+    let ep_len = roller.env().spec().max_episode_steps;
+    let actor = Actor { learner: &expert, expert: None, beta: 0.0 };
+    let paths = roller
+        .sample_n_trajectories(&actor, args.episodes, ep_len, args.seed, 0)
+        .with_context(|| format!("rolling out {}", args.expert_policy_file.display()))?;
+    let s = return_stats(&paths);
+    if args.json {
+        println!("{}", serde_json::json!({
+            "env": args.env, "expert_policy_file": args.expert_policy_file, "seed": args.seed,
+            "episodes": s.episodes, "mean_return": s.mean, "std_return": s.std,
+            "max_return": s.max, "min_return": s.min, "mean_ep_len": s.mean_len,
+        }));
+    } else {
+        println!("{} expert on {}: {} episodes", args.expert_policy_file.display(), args.env, s.episodes);
+        println!("return mean {:.2} std {:.2} min {:.2} max {:.2}; mean episode length {:.1}", s.mean, s.std, s.min, s.max, s.mean_len);
+    }
+    Ok(())
+}

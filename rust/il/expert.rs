@@ -1,0 +1,235 @@
+//! CS285's expert policies (`<Env>.pkl`, the GaussianPolicy dict): validated loading and
+//! batched inference in Rust with the course loader's input rule.
+use std::path::{Path, PathBuf};
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatRef, Par};
+use mjil_bindings::python::{NdArray, PyData, load_pickle};
+
+use crate::error::{Error, Result};
+
+/// The hidden-layer nonlinearity named by `nonlin_type`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Nonlin {
+    Tanh,
+    /// CS285's leaky ReLU: `0.5(1+leak)x + 0.5(1-leak)|x|` with leak 0.01.
+    Lrelu,
+}
+
+#[derive(Debug, Clone)]
+struct Affine {
+    /// `[in × out]`, as the pickle's `W`.
+    w: Mat<f64>,
+    b: Vec<f64>,
+}
+
+/// A loaded expert. Inference runs in f64 (the pickles hold float64 weights).
+#[derive(Debug, Clone)]
+pub struct ExpertPolicy {
+    path: PathBuf,
+    obs_mean: Vec<f64>,
+    obs_std: Vec<f64>,
+    hidden: Vec<Affine>,
+    out: Affine,
+    nonlin: Nonlin,
+    pub logstd: Vec<f64>,
+}
+
+fn bad(path: &Path, field: &str, message: impl Into<String>) -> Error {
+    Error::BadFile {
+        path: path.to_path_buf(),
+        field: field.to_string(),
+        message: message.into(),
+    }
+}
+
+fn child<'a>(path: &Path, node: &'a PyData, at: &str, key: &str) -> Result<&'a PyData> {
+    let field = if at.is_empty() { key.to_string() } else { format!("{at}.{key}") };
+    match node {
+        PyData::Dict(_) => node
+            .get(key)
+            .ok_or_else(|| bad(path, &field, "missing (expected the CS285 GaussianPolicy format)")),
+        other => Err(bad(path, at, format!("expected a dict, found {}", other.kind()))),
+    }
+}
+
+fn array<'a>(path: &Path, node: &'a PyData, field: &str) -> Result<&'a NdArray> {
+    match node {
+        PyData::Array(a) => {
+            if let Some(i) = a.data.iter().position(|x| !x.is_finite()) {
+                return Err(bad(path, field, format!("element {i} is {}, not finite", a.data[i])));
+            }
+            Ok(a)
+        }
+        other => Err(bad(path, field, format!("expected an array, found {}", other.kind()))),
+    }
+}
+
+/// A `(1, n)` or `(n,)` array as a vector.
+fn row(path: &Path, node: &PyData, field: &str) -> Result<Vec<f64>> {
+    let a = array(path, node, field)?;
+    match a.shape.as_slice() {
+        [1, _] | [_] => Ok(a.data.clone()),
+        s => Err(bad(path, field, format!("expected shape (1, n), found {s:?}"))),
+    }
+}
+
+fn affine(path: &Path, node: &PyData, at: &str) -> Result<Affine> {
+    let layer = child(path, node, at, "AffineLayer")?;
+    let at = format!("{at}.AffineLayer");
+    let w = array(path, child(path, layer, &at, "W")?, &format!("{at}.W"))?;
+    let [rows, cols] = w.shape[..] else {
+        return Err(bad(path, &format!("{at}.W"), format!("expected 2 dimensions, found shape {:?}", w.shape)));
+    };
+    let b = row(path, child(path, layer, &at, "b")?, &format!("{at}.b"))?;
+    if b.len() != cols {
+        return Err(bad(path, &format!("{at}.b"), format!("has {} entries, W has {cols} columns", b.len())));
+    }
+    Ok(Affine {
+        w: Mat::from_fn(rows, cols, |i, j| w.data[i * cols + j]),
+        b,
+    })
+}
+
+impl ExpertPolicy {
+    /// Loads a CS285 expert pickle through the restricted unpickler and validates it.
+    pub fn load(path: &Path) -> Result<ExpertPolicy> {
+        let data = load_pickle(path)?;
+        ExpertPolicy::from_data(path, &data)
+    }
+
+    /// Builds the policy from an unpickled GaussianPolicy dict; `path` names the source in errors.
+    pub fn from_data(path: &Path, data: &PyData) -> Result<ExpertPolicy> {
+        let nonlin = match child(path, data, "", "nonlin_type")? {
+            PyData::Str(s) if s == "tanh" => Nonlin::Tanh,
+            PyData::Str(s) if s == "lrelu" => Nonlin::Lrelu,
+            other => {
+                return Err(bad(path, "nonlin_type", format!("expected 'tanh' or 'lrelu', found {other:?}")));
+            }
+        };
+        let policy = child(path, data, "", "GaussianPolicy")?;
+        let at = "GaussianPolicy";
+        let std_node = child(path, child(path, policy, at, "obsnorm")?, "GaussianPolicy.obsnorm", "Standardizer")?;
+        let sat = "GaussianPolicy.obsnorm.Standardizer";
+        let mean = row(path, child(path, std_node, sat, "mean_1_D")?, &format!("{sat}.mean_1_D"))?;
+        let meansq = row(path, child(path, std_node, sat, "meansq_1_D")?, &format!("{sat}.meansq_1_D"))?;
+        if mean.len() != meansq.len() {
+            return Err(bad(path, &format!("{sat}.meansq_1_D"), format!("has {} entries, mean_1_D has {}", meansq.len(), mean.len())));
+        }
+        // The course loader: std = sqrt(max(0, E[x²] − E[x]²)).
+        let obs_std = mean
+            .iter()
+            .zip(&meansq)
+            .map(|(m, sq)| (sq - m * m).max(0.0).sqrt())
+            .collect();
+        let net = child(path, child(path, policy, at, "hidden")?, "GaussianPolicy.hidden", "FeedforwardNet")?;
+        let PyData::Dict(layers) = net else {
+            return Err(bad(path, "GaussianPolicy.hidden.FeedforwardNet", "expected a dict of layers"));
+        };
+        // Layers in name order, by their numeric suffix (layer_0, layer_2, ... layer_10).
+        let mut names: Vec<(u64, &str)> = layers
+            .iter()
+            .map(|(k, _)| {
+                let n = k.rsplit('_').next().and_then(|d| d.parse().ok()).unwrap_or(u64::MAX);
+                (n, k.as_str())
+            })
+            .collect();
+        names.sort();
+        let hidden = names
+            .iter()
+            .map(|(_, name)| {
+                let at = format!("GaussianPolicy.hidden.FeedforwardNet.{name}");
+                affine(path, net.get(name).expect("listed key"), &at)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let out = affine(path, child(path, policy, at, "out")?, "GaussianPolicy.out")?;
+        let logstd = row(path, child(path, policy, at, "logstdevs_1_Da")?, "GaussianPolicy.logstdevs_1_Da")?;
+        // Shapes must chain: obs → hidden... → out.
+        let mut width = mean.len();
+        let named = names.iter().map(|(_, n)| *n).zip(&hidden).chain([("out", &out)]);
+        for (name, layer) in named {
+            if layer.w.nrows() != width {
+                return Err(bad(
+                    path,
+                    &format!("{name}.AffineLayer.W"),
+                    format!("has {} rows, but its input has width {width}", layer.w.nrows()),
+                ));
+            }
+            width = layer.w.ncols();
+        }
+        if logstd.len() != out.w.ncols() {
+            return Err(bad(path, "GaussianPolicy.logstdevs_1_Da", format!("has {} entries, the action has {}", logstd.len(), out.w.ncols())));
+        }
+        Ok(ExpertPolicy {
+            path: path.to_path_buf(),
+            obs_mean: mean,
+            obs_std,
+            hidden,
+            out,
+            nonlin,
+            logstd,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+    /// The observation width the expert was trained on (Ant: 111).
+    pub fn obs_dim(&self) -> usize {
+        self.obs_mean.len()
+    }
+    pub fn act_dim(&self) -> usize {
+        self.out.w.ncols()
+    }
+    pub fn nonlin(&self) -> Nonlin {
+        self.nonlin
+    }
+
+    /// The mean action for each row of `obs` (`[n × obs_width]`, row-major), into `actions`
+    /// (`[n × act_dim]`). Rows narrower than the expert's input are zero-padded, wider ones
+    /// truncated (the course loader's rule), then normalized as `(obs − mean) / (std + 1e-6)`.
+    pub fn act_batch(&self, obs: &[f64], obs_width: usize, actions: &mut Vec<f64>) {
+        let n = if obs_width == 0 { 0 } else { obs.len() / obs_width };
+        let d = self.obs_dim();
+        let mut x = Mat::<f64>::from_fn(n, d, |i, j| {
+            let v = if j < obs_width { obs[i * obs_width + j] } else { 0.0 };
+            (v - self.obs_mean[j]) / (self.obs_std[j] + 1e-6)
+        });
+        for layer in &self.hidden {
+            let mut h = affine_forward(x.as_ref(), layer);
+            let f = |v: f64| match self.nonlin {
+                Nonlin::Tanh => v.tanh(),
+                Nonlin::Lrelu => 0.5 * (1.0 + 0.01) * v + 0.5 * (1.0 - 0.01) * v.abs(),
+            };
+            for j in 0..h.ncols() {
+                h.col_mut(j).iter_mut().for_each(|v| *v = f(*v));
+            }
+            x = h;
+        }
+        let y = affine_forward(x.as_ref(), &self.out);
+        actions.clear();
+        actions.reserve(n * self.act_dim());
+        for i in 0..n {
+            actions.extend((0..y.ncols()).map(|j| y[(i, j)]));
+        }
+    }
+
+    /// The mean action for one observation.
+    pub fn act(&self, obs: &[f64]) -> Vec<f64> {
+        let mut out = Vec::new();
+        self.act_batch(obs, obs.len(), &mut out);
+        out
+    }
+}
+
+fn affine_forward(x: MatRef<'_, f64>, layer: &Affine) -> Mat<f64> {
+    let mut h = Mat::<f64>::from_fn(x.nrows(), layer.b.len(), |_, j| layer.b[j]);
+    matmul(h.as_mut(), Accum::Add, x, layer.w.as_ref(), 1.0, Par::Seq);
+    h
+}
+
+impl super::rollout::Policy for ExpertPolicy {
+    fn act_batch(&self, obs: &[f64], obs_width: usize, actions: &mut Vec<f64>) {
+        ExpertPolicy::act_batch(self, obs, obs_width, actions)
+    }
+}

@@ -1,0 +1,8 @@
+//! Imitation learning: experts, expert data, buffers, rollouts, and the BC/DAgger loop.
+pub mod expert;
+pub mod paths;
+pub mod rollout;
+
+pub use expert::{ExpertPolicy, Nonlin};
+pub use paths::{Trajectory, check_widths, load_paths, save_paths};
+pub use rollout::{Actor, Policy, ReturnStats, Roller, derive_seed, return_stats, sample_trajectory};

@@ -1,0 +1,218 @@
+//! Expert data in CS285's paths format: a list of dicts of numpy arrays (`observation`,
+//! `action`, `reward`, `next_observation`, `terminal`), read and written as `.pkl` or `.npz`.
+use std::path::Path;
+
+use mjil_bindings::python::{NdArray, PyData, load_npz, load_pickle, save_npz, save_pickle};
+
+use crate::env::EnvSpec;
+use crate::error::{Error, Result};
+
+/// The five arrays of a path, in the order CS285's `Path` builds them.
+pub const FIELDS: [&str; 5] = ["observation", "action", "reward", "next_observation", "terminal"];
+
+/// One trajectory. Arrays are row-major `f64` (exact for the files' f32/f64/bool); `dtypes`
+/// keeps each field's numpy dtype so a save writes the same types back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    pub ob_dim: usize,
+    pub ac_dim: usize,
+    pub observation: Vec<f64>,
+    pub action: Vec<f64>,
+    pub reward: Vec<f64>,
+    pub next_observation: Vec<f64>,
+    pub terminal: Vec<f64>,
+    pub dtypes: [String; 5],
+}
+
+impl Trajectory {
+    /// An empty path with the expert data's dtypes: float64 observations and rewards,
+    /// float32 actions, bool terminals.
+    pub fn new(ob_dim: usize, ac_dim: usize) -> Trajectory {
+        Trajectory {
+            ob_dim,
+            ac_dim,
+            observation: vec![],
+            action: vec![],
+            reward: vec![],
+            next_observation: vec![],
+            terminal: vec![],
+            dtypes: ["<f8", "<f4", "<f8", "<f8", "|b1"].map(String::from),
+        }
+    }
+    pub fn len(&self) -> usize {
+        self.reward.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.reward.is_empty()
+    }
+    pub fn total_reward(&self) -> f64 {
+        self.reward.iter().sum()
+    }
+
+    fn arrays(&self) -> [NdArray; 5] {
+        let t = self.len();
+        let shapes = [vec![t, self.ob_dim], vec![t, self.ac_dim], vec![t], vec![t, self.ob_dim], vec![t]];
+        let data = [&self.observation, &self.action, &self.reward, &self.next_observation, &self.terminal];
+        let mut i = 0;
+        shapes.map(|shape| {
+            let a = NdArray::new(&self.dtypes[i], shape, data[i].clone());
+            i += 1;
+            a
+        })
+    }
+
+    fn from_arrays(file: &Path, at: &str, get: impl Fn(&str) -> Option<NdArray>) -> Result<Trajectory> {
+        let field = |name: &str| -> Result<NdArray> {
+            let a = get(name).ok_or_else(|| Error::BadFile {
+                path: file.to_path_buf(),
+                field: format!("{at}.{name}"),
+                message: "missing".into(),
+            })?;
+            if let Some(i) = a.data.iter().position(|x| !x.is_finite()) {
+                return Err(Error::BadFile {
+                    path: file.to_path_buf(),
+                    field: format!("{at}.{name}"),
+                    message: format!("element {i} is {}, not finite", a.data[i]),
+                });
+            }
+            Ok(a)
+        };
+        let [o, a, r, no, term] = FIELDS.map(field);
+        let (o, a, r, no, term) = (o?, a?, r?, no?, term?);
+        let t = r.data.len();
+        let width = |x: &NdArray, name: &str| -> Result<usize> {
+            match x.shape[..] {
+                [rows, w] if rows == t => Ok(w),
+                [rows] if rows == t => Ok(1),
+                _ => Err(Error::BadFile {
+                    path: file.to_path_buf(),
+                    field: format!("{at}.{name}"),
+                    message: format!("has shape {:?}, expected {t} rows (the length of reward)", x.shape),
+                }),
+            }
+        };
+        let ob_dim = width(&o, "observation")?;
+        let ac_dim = width(&a, "action")?;
+        if width(&no, "next_observation")? != ob_dim {
+            return Err(Error::BadFile {
+                path: file.to_path_buf(),
+                field: format!("{at}.next_observation"),
+                message: format!("has shape {:?}, observation has width {ob_dim}", no.shape),
+            });
+        }
+        width(&term, "terminal")?;
+        Ok(Trajectory {
+            ob_dim,
+            ac_dim,
+            dtypes: [&o, &a, &r, &no, &term].map(|x| x.dtype.clone()),
+            observation: o.data,
+            action: a.data,
+            reward: r.data,
+            next_observation: no.data,
+            terminal: term.data,
+        })
+    }
+}
+
+/// Reads CS285 paths from a `.pkl` (restricted unpickler) or an `.npz` written by `save_paths`.
+pub fn load_paths(path: &Path) -> Result<Vec<Trajectory>> {
+    if path.extension().is_some_and(|e| e == "npz") {
+        let arrays = load_npz(path)?;
+        let mut out = Vec::new();
+        while arrays.iter().any(|(k, _)| k.starts_with(&format!("path{}_", out.len()))) {
+            let i = out.len();
+            let get = |name: &str| {
+                let key = format!("path{i}_{name}");
+                arrays.iter().find(|(k, _)| *k == key).map(|(_, a)| a.clone())
+            };
+            out.push(Trajectory::from_arrays(path, &format!("path{i}"), get)?);
+        }
+        return Ok(out);
+    }
+    let data = load_pickle(path)?;
+    let PyData::List(items) = data else {
+        return Err(Error::BadFile {
+            path: path.to_path_buf(),
+            field: "(top level)".into(),
+            message: format!("expected a list of paths, found {}", data.kind()),
+        });
+    };
+    items
+        .iter()
+        .enumerate()
+        .map(|(i, item)| {
+            let at = format!("[{i}]");
+            if !matches!(item, PyData::Dict(_)) {
+                return Err(Error::BadFile {
+                    path: path.to_path_buf(),
+                    field: at,
+                    message: format!("expected a dict, found {}", item.kind()),
+                });
+            }
+            let get = |name: &str| match item.get(name) {
+                Some(PyData::Array(a)) => Some(a.clone()),
+                _ => None,
+            };
+            Trajectory::from_arrays(path, &at, get)
+        })
+        .collect()
+}
+
+/// Writes paths as a pickle (a list of dicts of plain numpy arrays, loadable with a bare
+/// `pickle.load`) or, when the name ends in `.npz`, as `path<i>_<field>` arrays.
+pub fn save_paths(path: &Path, paths: &[Trajectory]) -> Result<()> {
+    if path.extension().is_some_and(|e| e == "npz") {
+        let mut arrays = Vec::new();
+        for (i, p) in paths.iter().enumerate() {
+            for (name, a) in FIELDS.iter().zip(p.arrays()) {
+                arrays.push((format!("path{i}_{name}"), a));
+            }
+        }
+        return Ok(save_npz(path, &arrays)?);
+    }
+    let list = paths
+        .iter()
+        .map(|p| {
+            PyData::Dict(
+                FIELDS
+                    .iter()
+                    .zip(p.arrays())
+                    .map(|(name, a)| (name.to_string(), PyData::Array(a)))
+                    .collect(),
+            )
+        })
+        .collect();
+    Ok(save_pickle(path, &PyData::List(list))?)
+}
+
+/// Checks that expert data fits the env: observation and action widths, naming both.
+pub fn check_widths(file: &Path, paths: &[Trajectory], spec: &EnvSpec) -> Result<()> {
+    for p in paths {
+        for (what, actual, expected) in [("observation", p.ob_dim, spec.obs_dim), ("action", p.ac_dim, spec.act_dim)] {
+            if actual != expected {
+                let hint = guess_env(p.ob_dim, p.ac_dim)
+                    .map(|g| format!(" (this looks like {g} data)"))
+                    .unwrap_or_default();
+                return Err(Error::WidthMismatch {
+                    path: file.to_path_buf(),
+                    what,
+                    env: spec.id.clone(),
+                    expected,
+                    actual,
+                    hint,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+fn guess_env(ob: usize, ac: usize) -> Option<&'static str> {
+    match (ob, ac) {
+        (27, 8) | (111, 8) => Some("Ant"),
+        (17, 6) => Some("HalfCheetah or Walker2d"),
+        (11, 3) => Some("Hopper"),
+        (376, 17) => Some("Humanoid"),
+        _ => None,
+    }
+}

@@ -1,0 +1,189 @@
+//! Rollouts as CS285's `sample_trajectories`: whole episodes until a step budget is met, run
+//! in parallel with one env per thread. Episode k is reset with its own seed and draws from
+//! its own RNG, so the paths are the same whatever the thread count.
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+
+use super::paths::Trajectory;
+use crate::env::{Env, EnvOptions, make};
+use crate::error::{Error, Result};
+
+/// Anything that maps a batch of observations to actions.
+pub trait Policy: Sync {
+    /// Actions for each row of `obs` (`[n × obs_width]`), into `actions` (`[n × act_dim]`).
+    fn act_batch(&self, obs: &[f64], obs_width: usize, actions: &mut Vec<f64>);
+}
+
+/// A seed for stream `stream` (train, eval, ...) and index `k`, from the run seed: a
+/// SplitMix64 mix, so nearby seeds give unrelated streams.
+pub fn derive_seed(seed: u64, stream: u64, k: u64) -> u64 {
+    let mut z = seed
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(stream.wrapping_mul(0xD1B5_4A32_D192_ED03))
+        .wrapping_add(k.wrapping_mul(0xBF58_476D_1CE4_E5B9));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Who acts: the learner, or with probability `beta` per step the expert (DAgger's β-mixture).
+pub struct Actor<'a> {
+    pub learner: &'a dyn Policy,
+    pub expert: Option<&'a dyn Policy>,
+    pub beta: f64,
+}
+
+/// One env per worker thread, reused across rollouts.
+pub struct Roller {
+    envs: Vec<Box<dyn Env>>,
+    pool: rayon::ThreadPool,
+}
+
+impl Roller {
+    pub fn new(env_id: &str, options: &EnvOptions, num_threads: usize) -> Result<Roller> {
+        let n = num_threads.max(1);
+        let envs = (0..n).map(|_| make(env_id, options)).collect::<Result<Vec<_>>>()?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| Error::Config {
+                name: "num_threads".into(),
+                message: e.to_string(),
+            })?;
+        Ok(Roller { envs, pool })
+    }
+
+    pub fn env(&self) -> &dyn Env {
+        self.envs[0].as_ref()
+    }
+
+    /// Whole episodes (each at most `max_path_length` steps) until they hold at least
+    /// `min_timesteps` steps; episode k resets with `derive_seed(seed, stream, k)`.
+    pub fn sample_trajectories(
+        &mut self,
+        actor: &Actor<'_>,
+        min_timesteps: usize,
+        max_path_length: usize,
+        seed: u64,
+        stream: u64,
+    ) -> Result<Vec<Trajectory>> {
+        let mut paths = Vec::new();
+        let mut total = 0;
+        let mut next = 0u64;
+        while total < min_timesteps {
+            // A wave of one episode per env; episodes past the budget are dropped, so the
+            // result equals the sequential one.
+            let envs = &mut self.envs;
+            let wave: Vec<Result<Trajectory>> = self.pool.install(|| {
+                envs.par_iter_mut()
+                    .enumerate()
+                    .map(|(i, env)| {
+                        let k = next + i as u64;
+                        sample_trajectory(env.as_mut(), actor, max_path_length, derive_seed(seed, stream, k))
+                    })
+                    .collect()
+            });
+            next += wave.len() as u64;
+            for path in wave {
+                if total >= min_timesteps {
+                    break;
+                }
+                let path = path?;
+                total += path.len();
+                paths.push(path);
+            }
+        }
+        Ok(paths)
+    }
+
+    /// `n` whole episodes of at most `max_path_length` steps (for videos and `mjil expert`).
+    pub fn sample_n_trajectories(
+        &mut self,
+        actor: &Actor<'_>,
+        n: usize,
+        max_path_length: usize,
+        seed: u64,
+        stream: u64,
+    ) -> Result<Vec<Trajectory>> {
+        let mut paths = Vec::with_capacity(n);
+        let envs = &mut self.envs;
+        let threads = envs.len();
+        for start in (0..n).step_by(threads) {
+            let count = threads.min(n - start);
+            let wave: Vec<Result<Trajectory>> = self.pool.install(|| {
+                envs[..count]
+                    .par_iter_mut()
+                    .enumerate()
+                    .map(|(i, env)| {
+                        let k = (start + i) as u64;
+                        sample_trajectory(env.as_mut(), actor, max_path_length, derive_seed(seed, stream, k))
+                    })
+                    .collect()
+            });
+            for p in wave {
+                paths.push(p?);
+            }
+        }
+        Ok(paths)
+    }
+}
+
+/// One episode: reset with `seed`, act until terminated, truncated or `max_path_length`.
+pub fn sample_trajectory(
+    env: &mut dyn Env,
+    actor: &Actor<'_>,
+    max_path_length: usize,
+    seed: u64,
+) -> Result<Trajectory> {
+    let spec = env.spec().clone();
+    let mut rng = Pcg64::seed_from_u64(seed ^ 0x5EED);
+    let mut path = Trajectory::new(spec.obs_dim, spec.act_dim);
+    let mut ob = env.reset(Some(seed)).to_vec();
+    let mut action = Vec::with_capacity(spec.act_dim);
+    for steps in 1..=max_path_length.max(1) {
+        let use_expert = actor.beta > 0.0 && rng.random::<f64>() < actor.beta;
+        match (use_expert, actor.expert) {
+            (true, Some(expert)) => expert.act_batch(&ob, spec.obs_dim, &mut action),
+            _ => actor.learner.act_batch(&ob, spec.obs_dim, &mut action),
+        }
+        let step = env.step(&action)?;
+        let done = step.terminated || step.truncated || steps == max_path_length;
+        path.observation.extend_from_slice(&ob);
+        path.action.extend(action.iter().map(|&a| a as f32 as f64));
+        path.reward.push(step.reward);
+        path.next_observation.extend_from_slice(step.obs);
+        path.terminal.push(done as u8 as f64);
+        ob.copy_from_slice(step.obs);
+        if done {
+            break;
+        }
+    }
+    Ok(path)
+}
+
+/// Mean, std (population, as numpy), max and min of the paths' returns, and mean length.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ReturnStats {
+    pub mean: f64,
+    pub std: f64,
+    pub max: f64,
+    pub min: f64,
+    pub mean_len: f64,
+    pub episodes: usize,
+}
+
+pub fn return_stats(paths: &[Trajectory]) -> ReturnStats {
+    let returns: Vec<f64> = paths.iter().map(|p| p.total_reward()).collect();
+    let n = returns.len().max(1) as f64;
+    let mean = returns.iter().sum::<f64>() / n;
+    let var = returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n;
+    ReturnStats {
+        mean,
+        std: var.sqrt(),
+        max: returns.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        min: returns.iter().cloned().fold(f64::INFINITY, f64::min),
+        mean_len: paths.iter().map(|p| p.len() as f64).sum::<f64>() / n,
+        episodes: returns.len(),
+    }
+}
