@@ -34,22 +34,41 @@ pub fn default_threads() -> usize {
 
 pub fn run(args: &ExpertArgs) -> Result<()> {
     let expert = ExpertPolicy::load(&args.expert_policy_file)?;
-    let mut roller = Roller::new(&args.env, &EnvOptions::with_max_episode_steps(args.ep_len), args.num_threads)?;
+    let mut roller = Roller::new(
+        &args.env,
+        &EnvOptions::with_max_episode_steps(args.ep_len),
+        args.num_threads,
+    )?;
     let ep_len = roller.env().spec().max_episode_steps;
-    let actor = Actor { learner: &expert, expert: None, beta: 0.0 };
+    let actor = Actor {
+        learner: &expert,
+        expert: None,
+        beta: 0.0,
+    };
     let paths = roller
         .sample_n_trajectories(&actor, args.episodes, ep_len, args.seed, 0)
         .with_context(|| format!("rolling out {}", args.expert_policy_file.display()))?;
     let s = return_stats(&paths);
     if args.json {
-        println!("{}", serde_json::json!({
-            "env": args.env, "expert_policy_file": args.expert_policy_file, "seed": args.seed,
-            "episodes": s.episodes, "mean_return": s.mean, "std_return": s.std,
-            "max_return": s.max, "min_return": s.min, "mean_ep_len": s.mean_len,
-        }));
+        println!(
+            "{}",
+            serde_json::json!({
+                "env": args.env, "expert_policy_file": args.expert_policy_file, "seed": args.seed,
+                "episodes": s.episodes, "mean_return": s.mean, "std_return": s.std,
+                "max_return": s.max, "min_return": s.min, "mean_ep_len": s.mean_len,
+            })
+        );
     } else {
-        println!("{} expert on {}: {} episodes", args.expert_policy_file.display(), args.env, s.episodes);
-        println!("return mean {:.2} std {:.2} min {:.2} max {:.2}; mean episode length {:.1}", s.mean, s.std, s.min, s.max, s.mean_len);
+        println!(
+            "{} expert on {}: {} episodes",
+            args.expert_policy_file.display(),
+            args.env,
+            s.episodes
+        );
+        println!(
+            "return mean {:.2} std {:.2} min {:.2} max {:.2}; mean episode length {:.1}",
+            s.mean, s.std, s.min, s.max, s.mean_len
+        );
     }
     Ok(())
 }

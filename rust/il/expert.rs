@@ -44,12 +44,24 @@ fn bad(path: &Path, field: &str, message: impl Into<String>) -> Error {
 }
 
 fn child<'a>(path: &Path, node: &'a PyData, at: &str, key: &str) -> Result<&'a PyData> {
-    let field = if at.is_empty() { key.to_string() } else { format!("{at}.{key}") };
+    let field = if at.is_empty() {
+        key.to_string()
+    } else {
+        format!("{at}.{key}")
+    };
     match node {
-        PyData::Dict(_) => node
-            .get(key)
-            .ok_or_else(|| bad(path, &field, "missing (expected the CS285 GaussianPolicy format)")),
-        other => Err(bad(path, at, format!("expected a dict, found {}", other.kind()))),
+        PyData::Dict(_) => node.get(key).ok_or_else(|| {
+            bad(
+                path,
+                &field,
+                "missing (expected the CS285 GaussianPolicy format)",
+            )
+        }),
+        other => Err(bad(
+            path,
+            at,
+            format!("expected a dict, found {}", other.kind()),
+        )),
     }
 }
 
@@ -57,11 +69,19 @@ fn array<'a>(path: &Path, node: &'a PyData, field: &str) -> Result<&'a NdArray> 
     match node {
         PyData::Array(a) => {
             if let Some(i) = a.data.iter().position(|x| !x.is_finite()) {
-                return Err(bad(path, field, format!("element {i} is {}, not finite", a.data[i])));
+                return Err(bad(
+                    path,
+                    field,
+                    format!("element {i} is {}, not finite", a.data[i]),
+                ));
             }
             Ok(a)
         }
-        other => Err(bad(path, field, format!("expected an array, found {}", other.kind()))),
+        other => Err(bad(
+            path,
+            field,
+            format!("expected an array, found {}", other.kind()),
+        )),
     }
 }
 
@@ -70,7 +90,11 @@ fn row(path: &Path, node: &PyData, field: &str) -> Result<Vec<f64>> {
     let a = array(path, node, field)?;
     match a.shape.as_slice() {
         [1, _] | [_] => Ok(a.data.clone()),
-        s => Err(bad(path, field, format!("expected shape (1, n), found {s:?}"))),
+        s => Err(bad(
+            path,
+            field,
+            format!("expected shape (1, n), found {s:?}"),
+        )),
     }
 }
 
@@ -79,11 +103,19 @@ fn affine(path: &Path, node: &PyData, at: &str) -> Result<Affine> {
     let at = format!("{at}.AffineLayer");
     let w = array(path, child(path, layer, &at, "W")?, &format!("{at}.W"))?;
     let [rows, cols] = w.shape[..] else {
-        return Err(bad(path, &format!("{at}.W"), format!("expected 2 dimensions, found shape {:?}", w.shape)));
+        return Err(bad(
+            path,
+            &format!("{at}.W"),
+            format!("expected 2 dimensions, found shape {:?}", w.shape),
+        ));
     };
     let b = row(path, child(path, layer, &at, "b")?, &format!("{at}.b"))?;
     if b.len() != cols {
-        return Err(bad(path, &format!("{at}.b"), format!("has {} entries, W has {cols} columns", b.len())));
+        return Err(bad(
+            path,
+            &format!("{at}.b"),
+            format!("has {} entries, W has {cols} columns", b.len()),
+        ));
     }
     Ok(Affine {
         w: Mat::from_fn(rows, cols, |i, j| w.data[i * cols + j]),
@@ -104,17 +136,38 @@ impl ExpertPolicy {
             PyData::Str(s) if s == "tanh" => Nonlin::Tanh,
             PyData::Str(s) if s == "lrelu" => Nonlin::Lrelu,
             other => {
-                return Err(bad(path, "nonlin_type", format!("expected 'tanh' or 'lrelu', found {other:?}")));
+                return Err(bad(
+                    path,
+                    "nonlin_type",
+                    format!("expected 'tanh' or 'lrelu', found {other:?}"),
+                ));
             }
         };
         let policy = child(path, data, "", "GaussianPolicy")?;
         let at = "GaussianPolicy";
-        let std_node = child(path, child(path, policy, at, "obsnorm")?, "GaussianPolicy.obsnorm", "Standardizer")?;
+        let std_node = child(
+            path,
+            child(path, policy, at, "obsnorm")?,
+            "GaussianPolicy.obsnorm",
+            "Standardizer",
+        )?;
         let sat = "GaussianPolicy.obsnorm.Standardizer";
-        let mean = row(path, child(path, std_node, sat, "mean_1_D")?, &format!("{sat}.mean_1_D"))?;
-        let meansq = row(path, child(path, std_node, sat, "meansq_1_D")?, &format!("{sat}.meansq_1_D"))?;
+        let mean = row(
+            path,
+            child(path, std_node, sat, "mean_1_D")?,
+            &format!("{sat}.mean_1_D"),
+        )?;
+        let meansq = row(
+            path,
+            child(path, std_node, sat, "meansq_1_D")?,
+            &format!("{sat}.meansq_1_D"),
+        )?;
         if mean.len() != meansq.len() {
-            return Err(bad(path, &format!("{sat}.meansq_1_D"), format!("has {} entries, mean_1_D has {}", meansq.len(), mean.len())));
+            return Err(bad(
+                path,
+                &format!("{sat}.meansq_1_D"),
+                format!("has {} entries, mean_1_D has {}", meansq.len(), mean.len()),
+            ));
         }
         // The course loader: std = sqrt(max(0, E[x²] − E[x]²)).
         let obs_std = mean
@@ -122,15 +175,28 @@ impl ExpertPolicy {
             .zip(&meansq)
             .map(|(m, sq)| (sq - m * m).max(0.0).sqrt())
             .collect();
-        let net = child(path, child(path, policy, at, "hidden")?, "GaussianPolicy.hidden", "FeedforwardNet")?;
+        let net = child(
+            path,
+            child(path, policy, at, "hidden")?,
+            "GaussianPolicy.hidden",
+            "FeedforwardNet",
+        )?;
         let PyData::Dict(layers) = net else {
-            return Err(bad(path, "GaussianPolicy.hidden.FeedforwardNet", "expected a dict of layers"));
+            return Err(bad(
+                path,
+                "GaussianPolicy.hidden.FeedforwardNet",
+                "expected a dict of layers",
+            ));
         };
         // Layers in name order, by their numeric suffix (layer_0, layer_2, ... layer_10).
         let mut names: Vec<(u64, &str)> = layers
             .iter()
             .map(|(k, _)| {
-                let n = k.rsplit('_').next().and_then(|d| d.parse().ok()).unwrap_or(u64::MAX);
+                let n = k
+                    .rsplit('_')
+                    .next()
+                    .and_then(|d| d.parse().ok())
+                    .unwrap_or(u64::MAX);
                 (n, k.as_str())
             })
             .collect();
@@ -143,22 +209,41 @@ impl ExpertPolicy {
             })
             .collect::<Result<Vec<_>>>()?;
         let out = affine(path, child(path, policy, at, "out")?, "GaussianPolicy.out")?;
-        let logstd = row(path, child(path, policy, at, "logstdevs_1_Da")?, "GaussianPolicy.logstdevs_1_Da")?;
+        let logstd = row(
+            path,
+            child(path, policy, at, "logstdevs_1_Da")?,
+            "GaussianPolicy.logstdevs_1_Da",
+        )?;
         // Shapes must chain: obs → hidden... → out.
         let mut width = mean.len();
-        let named = names.iter().map(|(_, n)| *n).zip(&hidden).chain([("out", &out)]);
+        let named = names
+            .iter()
+            .map(|(_, n)| *n)
+            .zip(&hidden)
+            .chain([("out", &out)]);
         for (name, layer) in named {
             if layer.w.nrows() != width {
                 return Err(bad(
                     path,
                     &format!("{name}.AffineLayer.W"),
-                    format!("has {} rows, but its input has width {width}", layer.w.nrows()),
+                    format!(
+                        "has {} rows, but its input has width {width}",
+                        layer.w.nrows()
+                    ),
                 ));
             }
             width = layer.w.ncols();
         }
         if logstd.len() != out.w.ncols() {
-            return Err(bad(path, "GaussianPolicy.logstdevs_1_Da", format!("has {} entries, the action has {}", logstd.len(), out.w.ncols())));
+            return Err(bad(
+                path,
+                "GaussianPolicy.logstdevs_1_Da",
+                format!(
+                    "has {} entries, the action has {}",
+                    logstd.len(),
+                    out.w.ncols()
+                ),
+            ));
         }
         Ok(ExpertPolicy {
             path: path.to_path_buf(),
@@ -189,10 +274,18 @@ impl ExpertPolicy {
     /// (`[n × act_dim]`). Rows narrower than the expert's input are zero-padded, wider ones
     /// truncated (the course loader's rule), then normalized as `(obs − mean) / (std + 1e-6)`.
     pub fn act_batch(&self, obs: &[f64], obs_width: usize, actions: &mut Vec<f64>) {
-        let n = if obs_width == 0 { 0 } else { obs.len() / obs_width };
+        let n = if obs_width == 0 {
+            0
+        } else {
+            obs.len() / obs_width
+        };
         let d = self.obs_dim();
         let mut x = Mat::<f64>::from_fn(n, d, |i, j| {
-            let v = if j < obs_width { obs[i * obs_width + j] } else { 0.0 };
+            let v = if j < obs_width {
+                obs[i * obs_width + j]
+            } else {
+                0.0
+            };
             (v - self.obs_mean[j]) / (self.obs_std[j] + 1e-6)
         });
         for layer in &self.hidden {

@@ -5,4 +5,6 @@ pub mod rollout;
 
 pub use expert::{ExpertPolicy, Nonlin};
 pub use paths::{Trajectory, check_widths, load_paths, save_paths};
-pub use rollout::{Actor, Policy, ReturnStats, Roller, derive_seed, return_stats, sample_trajectory};
+pub use rollout::{
+    Actor, Policy, ReturnStats, Roller, derive_seed, return_stats, sample_trajectory,
+};

@@ -8,7 +8,13 @@ use crate::env::EnvSpec;
 use crate::error::{Error, Result};
 
 /// The five arrays of a path, in the order CS285's `Path` builds them.
-pub const FIELDS: [&str; 5] = ["observation", "action", "reward", "next_observation", "terminal"];
+pub const FIELDS: [&str; 5] = [
+    "observation",
+    "action",
+    "reward",
+    "next_observation",
+    "terminal",
+];
 
 /// One trajectory. Arrays are row-major `f64` (exact for the files' f32/f64/bool); `dtypes`
 /// keeps each field's numpy dtype so a save writes the same types back.
@@ -51,8 +57,20 @@ impl Trajectory {
 
     fn arrays(&self) -> [NdArray; 5] {
         let t = self.len();
-        let shapes = [vec![t, self.ob_dim], vec![t, self.ac_dim], vec![t], vec![t, self.ob_dim], vec![t]];
-        let data = [&self.observation, &self.action, &self.reward, &self.next_observation, &self.terminal];
+        let shapes = [
+            vec![t, self.ob_dim],
+            vec![t, self.ac_dim],
+            vec![t],
+            vec![t, self.ob_dim],
+            vec![t],
+        ];
+        let data = [
+            &self.observation,
+            &self.action,
+            &self.reward,
+            &self.next_observation,
+            &self.terminal,
+        ];
         let mut i = 0;
         shapes.map(|shape| {
             let a = NdArray::new(&self.dtypes[i], shape, data[i].clone());
@@ -61,7 +79,11 @@ impl Trajectory {
         })
     }
 
-    fn from_arrays(file: &Path, at: &str, get: impl Fn(&str) -> Option<NdArray>) -> Result<Trajectory> {
+    fn from_arrays(
+        file: &Path,
+        at: &str,
+        get: impl Fn(&str) -> Option<NdArray>,
+    ) -> Result<Trajectory> {
         let field = |name: &str| -> Result<NdArray> {
             let a = get(name).ok_or_else(|| Error::BadFile {
                 path: file.to_path_buf(),
@@ -87,7 +109,10 @@ impl Trajectory {
                 _ => Err(Error::BadFile {
                     path: file.to_path_buf(),
                     field: format!("{at}.{name}"),
-                    message: format!("has shape {:?}, expected {t} rows (the length of reward)", x.shape),
+                    message: format!(
+                        "has shape {:?}, expected {t} rows (the length of reward)",
+                        x.shape
+                    ),
                 }),
             }
         };
@@ -119,11 +144,17 @@ pub fn load_paths(path: &Path) -> Result<Vec<Trajectory>> {
     if path.extension().is_some_and(|e| e == "npz") {
         let arrays = load_npz(path)?;
         let mut out = Vec::new();
-        while arrays.iter().any(|(k, _)| k.starts_with(&format!("path{}_", out.len()))) {
+        while arrays
+            .iter()
+            .any(|(k, _)| k.starts_with(&format!("path{}_", out.len())))
+        {
             let i = out.len();
             let get = |name: &str| {
                 let key = format!("path{i}_{name}");
-                arrays.iter().find(|(k, _)| *k == key).map(|(_, a)| a.clone())
+                arrays
+                    .iter()
+                    .find(|(k, _)| *k == key)
+                    .map(|(_, a)| a.clone())
             };
             out.push(Trajectory::from_arrays(path, &format!("path{i}"), get)?);
         }
@@ -188,7 +219,10 @@ pub fn save_paths(path: &Path, paths: &[Trajectory]) -> Result<()> {
 /// Checks that expert data fits the env: observation and action widths, naming both.
 pub fn check_widths(file: &Path, paths: &[Trajectory], spec: &EnvSpec) -> Result<()> {
     for p in paths {
-        for (what, actual, expected) in [("observation", p.ob_dim, spec.obs_dim), ("action", p.ac_dim, spec.act_dim)] {
+        for (what, actual, expected) in [
+            ("observation", p.ob_dim, spec.obs_dim),
+            ("action", p.ac_dim, spec.act_dim),
+        ] {
             if actual != expected {
                 let hint = guess_env(p.ob_dim, p.ac_dim)
                     .map(|g| format!(" (this looks like {g} data)"))

@@ -43,7 +43,9 @@ pub struct Roller {
 impl Roller {
     pub fn new(env_id: &str, options: &EnvOptions, num_threads: usize) -> Result<Roller> {
         let n = num_threads.max(1);
-        let envs = (0..n).map(|_| make(env_id, options)).collect::<Result<Vec<_>>>()?;
+        let envs = (0..n)
+            .map(|_| make(env_id, options))
+            .collect::<Result<Vec<_>>>()?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
@@ -80,7 +82,12 @@ impl Roller {
                     .enumerate()
                     .map(|(i, env)| {
                         let k = next + i as u64;
-                        sample_trajectory(env.as_mut(), actor, max_path_length, derive_seed(seed, stream, k))
+                        sample_trajectory(
+                            env.as_mut(),
+                            actor,
+                            max_path_length,
+                            derive_seed(seed, stream, k),
+                        )
                     })
                     .collect()
             });
@@ -117,7 +124,12 @@ impl Roller {
                     .enumerate()
                     .map(|(i, env)| {
                         let k = (start + i) as u64;
-                        sample_trajectory(env.as_mut(), actor, max_path_length, derive_seed(seed, stream, k))
+                        sample_trajectory(
+                            env.as_mut(),
+                            actor,
+                            max_path_length,
+                            derive_seed(seed, stream, k),
+                        )
                     })
                     .collect()
             });

@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use mjil::env::{Env, EnvOptions, ENV_IDS, make};
+use mjil::env::{ENV_IDS, Env, EnvOptions, make};
 use mjil_bindings::python::{NdArray, load_npz, save_npz};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
@@ -63,11 +63,19 @@ fn run_episode(env: &mut dyn Env, seed: u64, mut act: impl FnMut(&[f64], &mut [f
 }
 
 fn get<'a>(arrays: &'a BTreeMap<String, NdArray>, key: &str) -> &'a NdArray {
-    arrays.get(key).unwrap_or_else(|| panic!("python output lacks {key}"))
+    arrays
+        .get(key)
+        .unwrap_or_else(|| panic!("python output lacks {key}"))
 }
 
 fn assert_close(id: &str, what: &str, rust: &[f64], py: &[f64]) {
-    assert_eq!(rust.len(), py.len(), "{id} {what}: lengths {} (rust) vs {} (gymnasium)", rust.len(), py.len());
+    assert_eq!(
+        rust.len(),
+        py.len(),
+        "{id} {what}: lengths {} (rust) vs {} (gymnasium)",
+        rust.len(),
+        py.len()
+    );
     for (i, (r, p)) in rust.iter().zip(py).enumerate() {
         assert!(
             (r - p).abs() <= TOL || (r.is_nan() && p.is_nan()),
@@ -83,8 +91,14 @@ fn check_against_gymnasium(id: &str, episodes: &[Episode], dir: &Path) {
     let mut input = Vec::new();
     for (i, ep) in episodes.iter().enumerate() {
         let t = ep.actions.len() / spec.act_dim;
-        input.push((format!("ep{i}_qpos"), NdArray::new("<f8", vec![spec.nq], ep.qpos.clone())));
-        input.push((format!("ep{i}_qvel"), NdArray::new("<f8", vec![spec.nv], ep.qvel.clone())));
+        input.push((
+            format!("ep{i}_qpos"),
+            NdArray::new("<f8", vec![spec.nq], ep.qpos.clone()),
+        ));
+        input.push((
+            format!("ep{i}_qvel"),
+            NdArray::new("<f8", vec![spec.nv], ep.qvel.clone()),
+        ));
         input.push((
             format!("ep{i}_actions"),
             NdArray::new("<f8", vec![t, spec.act_dim], ep.actions.clone()),
@@ -105,12 +119,36 @@ fn check_against_gymnasium(id: &str, episodes: &[Episode], dir: &Path) {
     let keys = std::fs::read_to_string(format!("{}.keys", out.display())).unwrap();
     for (i, (ep, py_keys)) in episodes.iter().zip(keys.lines()).enumerate() {
         let tag = format!("{id} episode {i}");
-        assert_close(&tag, "obs", &ep.obs, &get(&arrays, &format!("ep{i}_obs")).data);
-        assert_close(&tag, "reward", &ep.reward, &get(&arrays, &format!("ep{i}_reward")).data);
-        assert_close(&tag, "terminated", &ep.terminated, &get(&arrays, &format!("ep{i}_terminated")).data);
-        assert_close(&tag, "truncated", &ep.truncated, &get(&arrays, &format!("ep{i}_truncated")).data);
+        assert_close(
+            &tag,
+            "obs",
+            &ep.obs,
+            &get(&arrays, &format!("ep{i}_obs")).data,
+        );
+        assert_close(
+            &tag,
+            "reward",
+            &ep.reward,
+            &get(&arrays, &format!("ep{i}_reward")).data,
+        );
+        assert_close(
+            &tag,
+            "terminated",
+            &ep.terminated,
+            &get(&arrays, &format!("ep{i}_terminated")).data,
+        );
+        assert_close(
+            &tag,
+            "truncated",
+            &ep.truncated,
+            &get(&arrays, &format!("ep{i}_truncated")).data,
+        );
         let rust_keys: Vec<&str> = ep.info.iter().map(|(k, _)| *k).collect();
-        assert_eq!(rust_keys.join(","), py_keys, "{tag}: info keys (and their order)");
+        assert_eq!(
+            rust_keys.join(","),
+            py_keys,
+            "{tag}: info keys (and their order)"
+        );
         for (k, col) in &ep.info {
             assert_close(&tag, k, col, &get(&arrays, &format!("ep{i}_info_{k}")).data);
         }
@@ -145,9 +183,15 @@ fn random_and_out_of_bounds_actions_match_gymnasium_for_all_eight_ids() {
     let dir = tempdir();
     for id in ENV_IDS {
         let episodes = random_episodes(id);
-        let ended: usize = episodes.iter().map(|e| e.terminated.iter().sum::<f64>() as usize).sum();
-        eprintln!("{id}: {} episodes, {} steps, {ended} terminations", episodes.len(),
-            episodes.iter().map(|e| e.reward.len()).sum::<usize>());
+        let ended: usize = episodes
+            .iter()
+            .map(|e| e.terminated.iter().sum::<f64>() as usize)
+            .sum();
+        eprintln!(
+            "{id}: {} episodes, {} steps, {ended} terminations",
+            episodes.len(),
+            episodes.iter().map(|e| e.reward.len()).sum::<usize>()
+        );
         check_against_gymnasium(id, &episodes, dir.path());
     }
 }
@@ -206,14 +250,30 @@ fn reset_noise_has_gymnasiums_distribution() {
         };
         let (m, sd, max) = stats(&dq);
         let uniform_sd = s / 3f64.sqrt();
-        assert!(m.abs() < 4.0 * uniform_sd / (dq.len() as f64).sqrt(), "{id} qpos mean {m}");
-        assert!((sd / uniform_sd - 1.0).abs() < 0.02, "{id} qpos sd {sd} vs {uniform_sd}");
+        assert!(
+            m.abs() < 4.0 * uniform_sd / (dq.len() as f64).sqrt(),
+            "{id} qpos mean {m}"
+        );
+        assert!(
+            (sd / uniform_sd - 1.0).abs() < 0.02,
+            "{id} qpos sd {sd} vs {uniform_sd}"
+        );
         assert!(max <= s, "{id} qpos noise {max} beyond ±{s}");
         let (m, sd, max) = stats(&dv);
         let want_sd = if normal_qvel { s } else { uniform_sd };
-        assert!(m.abs() < 4.0 * want_sd / (dv.len() as f64).sqrt(), "{id} qvel mean {m}");
-        assert!((sd / want_sd - 1.0).abs() < 0.02, "{id} qvel sd {sd} vs {want_sd}");
-        assert_eq!(max > s, normal_qvel, "{id} qvel support (max |noise| {max})");
+        assert!(
+            m.abs() < 4.0 * want_sd / (dv.len() as f64).sqrt(),
+            "{id} qvel mean {m}"
+        );
+        assert!(
+            (sd / want_sd - 1.0).abs() < 0.02,
+            "{id} qvel sd {sd} vs {want_sd}"
+        );
+        assert_eq!(
+            max > s,
+            normal_qvel,
+            "{id} qvel support (max |noise| {max})"
+        );
     }
 }
 
@@ -233,29 +293,47 @@ fn bad_actions_are_errors_and_the_env_stays_usable() {
     let mut env = make("Hopper-v4", &EnvOptions::default()).unwrap();
     env.reset(Some(3));
     let err = env.step(&[0.0, 0.0]).unwrap_err().to_string();
-    assert!(err.contains("expected 3") && err.contains("length 2"), "{err}");
+    assert!(
+        err.contains("expected 3") && err.contains("length 2"),
+        "{err}"
+    );
     let err = env.step(&[0.0, f64::NAN, 0.0]).unwrap_err().to_string();
     assert!(err.contains("action[1]") && err.contains("NaN"), "{err}");
-    let err = env.step(&[f64::INFINITY, 0.0, 0.0]).unwrap_err().to_string();
+    let err = env
+        .step(&[f64::INFINITY, 0.0, 0.0])
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("action[0]"), "{err}");
     assert_eq!(env.elapsed_steps(), 0);
     let step = env.step(&[0.1, 0.1, 0.1]).unwrap();
     assert!(step.reward.is_finite());
     assert_eq!(env.elapsed_steps(), 1);
     let err = env.set_state(&[0.0; 5], &[0.0; 6]).unwrap_err().to_string();
-    assert!(err.contains("qpos") && err.contains("expects 6") && err.contains("length 5"), "{err}");
+    assert!(
+        err.contains("qpos") && err.contains("expects 6") && err.contains("length 5"),
+        "{err}"
+    );
 }
 
 #[test]
 fn unknown_ids_and_options_list_the_known_ones() {
-    let err = make("Humanoid-v4", &EnvOptions::default()).err().unwrap().to_string();
-    assert!(err.contains("Humanoid-v4") && err.contains("Walker2d-v5"), "{err}");
+    let err = make("Humanoid-v4", &EnvOptions::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("Humanoid-v4") && err.contains("Walker2d-v5"),
+        "{err}"
+    );
     let opts = EnvOptions {
         args: vec![("ctrl_cost".into(), "0.1".into())],
         max_episode_steps: None,
     };
     let err = make("Hopper-v4", &opts).err().unwrap().to_string();
-    assert!(err.contains("ctrl_cost") && err.contains("ctrl_cost_weight"), "{err}");
+    assert!(
+        err.contains("ctrl_cost") && err.contains("ctrl_cost_weight"),
+        "{err}"
+    );
     let opts = EnvOptions {
         args: vec![("healthy_z_range".into(), "0.5".into())],
         max_episode_steps: None,

@@ -1,4 +1,5 @@
 //! mjil's one integration test binary (as ripgrep has one): each module tests one part.
 mod common;
 mod env_parity;
+mod experts;
 mod models;

@@ -14,7 +14,13 @@ fn loaded_libmujoco_is_the_pinned_one() {
 #[test]
 fn gymnasium_xmls_load_and_step_with_python_sizes() {
     let assets = assets_dir().expect("assets");
-    for xml in ["ant.xml", "half_cheetah.xml", "hopper.xml", "walker2d.xml", "walker2d_v5.xml"] {
+    for xml in [
+        "ant.xml",
+        "half_cheetah.xml",
+        "hopper.xml",
+        "walker2d.xml",
+        "walker2d_v5.xml",
+    ] {
         let path = assets.join(xml);
         let model = Model::from_xml(&path).expect("load");
         let mut data = Data::new(model.clone()).expect("data");
@@ -32,17 +38,26 @@ fn gymnasium_xmls_load_and_step_with_python_sizes() {
         assert_eq!(model.nq().to_string(), f[0], "{xml} nq");
         assert_eq!(model.nv().to_string(), f[1], "{xml} nv");
         assert_eq!(model.nu().to_string(), f[2], "{xml} nu");
-        assert_eq!(model.timestep(), f[3].parse::<f64>().unwrap(), "{xml} timestep");
+        assert_eq!(
+            model.timestep(),
+            f[3].parse::<f64>().unwrap(),
+            "{xml} timestep"
+        );
     }
 }
 
 #[test]
 fn missing_and_broken_xml_are_clear_errors() {
-    let err = Model::from_xml(std::path::Path::new("/nonexistent/x.xml")).err().unwrap();
+    let err = Model::from_xml(std::path::Path::new("/nonexistent/x.xml"))
+        .err()
+        .unwrap();
     assert!(err.to_string().contains("/nonexistent/x.xml"), "{err}");
     let dir = crate::common::tempdir();
     let bad = dir.path().join("bad.xml");
     std::fs::write(&bad, "<mujoco><worldbody><body></mujoco>").unwrap();
     let err = Model::from_xml(&bad).err().unwrap().to_string();
-    assert!(err.contains("bad.xml") && err.contains("MuJoCo could not load"), "{err}");
+    assert!(
+        err.contains("bad.xml") && err.contains("MuJoCo could not load"),
+        "{err}"
+    );
 }

@@ -1,0 +1,193 @@
+//! The expert bridge: CS285's experts load and perform, their inference matches numpy
+//! (tests/expert_numpy.py), crafted pickles are refused without running, data round-trips.
+use std::process::Command;
+
+use mjil::env::{EnvOptions, make};
+use mjil::il::{Actor, ExpertPolicy, Roller, check_widths, load_paths, return_stats, save_paths};
+use mjil_bindings::python::load_npz;
+
+use crate::common::{expert, mjil_bin, run_python, tempdir};
+
+const ENVS: [(&str, f64); 4] = [
+    ("Ant", 4700.0),
+    ("HalfCheetah", 4100.0),
+    ("Hopper", 3720.0),
+    ("Walker2d", 5400.0),
+];
+
+#[test]
+fn experts_reach_the_reference_returns_on_v4() {
+    for (name, reference) in ENVS {
+        let Some(file) = expert(&format!("{name}.pkl")) else {
+            return;
+        };
+        let policy = ExpertPolicy::load(&file).unwrap();
+        let mut roller = Roller::new(&format!("{name}-v4"), &EnvOptions::default(), 2).unwrap();
+        let actor = Actor {
+            learner: &policy,
+            expert: None,
+            beta: 0.0,
+        };
+        let paths = roller.sample_n_trajectories(&actor, 5, 1000, 0, 0).unwrap();
+        let s = return_stats(&paths);
+        eprintln!(
+            "{name}-v4 expert: mean {:.1} ± {:.1} over {}",
+            s.mean, s.std, s.episodes
+        );
+        assert_eq!(s.episodes, 5);
+        assert!(
+            (s.mean / reference - 1.0).abs() < 0.05,
+            "{name}: mean return {} vs reference {reference}",
+            s.mean
+        );
+    }
+}
+
+#[test]
+fn expert_actions_match_numpy_on_the_expert_data() {
+    let dir = tempdir();
+    for (name, _) in ENVS {
+        let (Some(pol), Some(data)) = (
+            expert(&format!("{name}.pkl")),
+            expert(&format!("expert_data_{name}-v4.pkl")),
+        ) else {
+            return;
+        };
+        let out = dir.path().join(format!("{name}.npz"));
+        let script = crate::common::root().join("tests/expert_numpy.py");
+        run_python(&[
+            script.to_str().unwrap(),
+            pol.to_str().unwrap(),
+            data.to_str().unwrap(),
+            out.to_str().unwrap(),
+        ]);
+        let arrays = load_npz(&out).unwrap();
+        let (obs, want) = (&arrays[0].1, &arrays[1].1);
+        assert_eq!(obs.shape[0], 2000, "{name}: 2000 observations");
+        let policy = ExpertPolicy::load(&pol).unwrap();
+        let mut got = Vec::new();
+        policy.act_batch(&obs.data, obs.shape[1], &mut got);
+        assert_eq!(got.len(), want.data.len());
+        let worst = got
+            .iter()
+            .zip(&want.data)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        eprintln!("{name}: max |rust - numpy| = {worst:e}");
+        assert!(worst < 1e-5, "{name}: worst difference {worst}");
+    }
+}
+
+#[test]
+fn ant_v4_observations_are_zero_padded_to_the_experts_width() {
+    let Some(file) = expert("Ant.pkl") else {
+        return;
+    };
+    let policy = ExpertPolicy::load(&file).unwrap();
+    assert_eq!((policy.obs_dim(), policy.act_dim()), (111, 8));
+    let obs27: Vec<f64> = (0..27).map(|i| i as f64 * 0.01).collect();
+    let mut obs111 = obs27.clone();
+    obs111.resize(111, 0.0);
+    assert_eq!(policy.act(&obs27), policy.act(&obs111));
+    let mut wide = obs111.clone();
+    wide.extend([5.0; 10]);
+    assert_eq!(policy.act(&wide), policy.act(&obs111));
+}
+
+#[test]
+fn crafted_pickles_are_refused_and_never_run() {
+    let Some(reference) = expert("Hopper.pkl") else {
+        return;
+    };
+    let dir = tempdir();
+    let marker = dir.path().join("PWNED");
+    let script = crate::common::root().join("tests/make_bad_pickles.py");
+    run_python(&[
+        script.to_str().unwrap(),
+        dir.path().to_str().unwrap(),
+        marker.to_str().unwrap(),
+        reference.to_str().unwrap(),
+    ]);
+    let cases = [
+        ("os_system.pkl", "refused global 'posix.system'"),
+        ("builtins_eval.pkl", "refused global 'builtins.eval'"),
+        ("popen.pkl", "refused global 'subprocess.Popen'"),
+        ("object_array.pkl", "dtype object refused"),
+        ("truncated.pkl", "not a readable pickle"),
+        ("not_a_pickle.pkl", "not a readable pickle"),
+        ("missing_obsnorm.pkl", "GaussianPolicy.obsnorm"),
+        ("unchained.pkl", "layer_2.AffineLayer.W"),
+    ];
+    for (file, needle) in cases {
+        let path = dir.path().join(file);
+        let out = Command::new(mjil_bin())
+            .args([
+                "expert",
+                "--env",
+                "Hopper-v4",
+                "--episodes",
+                "1",
+                "--expert_policy_file",
+            ])
+            .arg(&path)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{file}: exit code; stderr: {stderr}"
+        );
+        assert!(
+            stderr.contains(needle) && stderr.contains(file),
+            "{file}: expected '{needle}' and the file name in: {stderr}"
+        );
+        assert!(!marker.exists(), "{file}: the payload ran");
+    }
+}
+
+#[test]
+fn expert_data_round_trips_exactly_and_loads_in_plain_python() {
+    let Some(file) = expert("expert_data_Hopper-v4.pkl") else {
+        return;
+    };
+    let paths = load_paths(&file).unwrap();
+    assert_eq!(paths.len(), 2);
+    assert_eq!(
+        (paths[0].len(), paths[0].ob_dim, paths[0].ac_dim),
+        (1000, 11, 3)
+    );
+    let dir = tempdir();
+    for name in ["again.pkl", "again.npz"] {
+        let out = dir.path().join(name);
+        save_paths(&out, &paths).unwrap();
+        let back = load_paths(&out).unwrap();
+        assert_eq!(back, paths, "{name}");
+    }
+    let check = format!(
+        "import pickle, numpy as np\na = pickle.load(open({:?}, 'rb'))\nb = pickle.load(open({:?}, 'rb'))\n\
+         assert len(a) == len(b)\nfor x, y in zip(a, b):\n    assert list(x) == list(y)\n    for k in x:\n        \
+         assert x[k].dtype == y[k].dtype and np.array_equal(x[k], y[k]), k\nprint('same')",
+        file.display().to_string(),
+        dir.path().join("again.pkl").display().to_string()
+    );
+    assert_eq!(run_python(&["-c", &check]).trim(), "same");
+}
+
+#[test]
+fn expert_data_of_another_env_names_both_widths() {
+    let Some(file) = expert("expert_data_Hopper-v4.pkl") else {
+        return;
+    };
+    let paths = load_paths(&file).unwrap();
+    let env = make("Ant-v4", &EnvOptions::default()).unwrap();
+    let err = check_widths(&file, &paths, env.spec())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("observation width is 11")
+            && err.contains("Ant-v4 expects 27")
+            && err.contains("Hopper"),
+        "{err}"
+    );
+}
