@@ -4,6 +4,7 @@ pub mod env;
 pub mod error;
 pub mod il;
 mod locate;
+pub mod nn;
 
 pub use error::{Error, Result};
 pub use locate::{expert_file, experts_dir};

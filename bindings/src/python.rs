@@ -2,9 +2,9 @@
 //! version queries. Nothing but plain Rust values (arrays as `Vec<f64>` with shapes) leaves it.
 use std::ffi::CString;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBytes, PyList, PyModule, PyTuple};
 
 use crate::error::BridgeError;
@@ -203,14 +203,16 @@ fn py_err(py: Python<'_>, e: PyErr) -> BridgeError {
     }
 }
 
-static HELPER_MODULE: OnceLock<Result<Py<PyModule>, String>> = OnceLock::new();
+// PyOnceLock, not OnceLock: imports during initialization release the GIL, and a second
+// thread blocking on a plain OnceLock while holding the GIL would deadlock.
+static HELPER_MODULE: PyOnceLock<Result<Py<PyModule>, String>> = PyOnceLock::new();
 
 /// Runs `f` with the helper module, starting the interpreter once per process.
 fn with_helper<R>(
     f: impl for<'py> FnOnce(Python<'py>, &Bound<'py, PyModule>) -> Result<R, BridgeError>,
 ) -> Result<R, BridgeError> {
     Python::attach(|py| {
-        let module = HELPER_MODULE.get_or_init(|| {
+        let module = HELPER_MODULE.get_or_init(py, || {
             let venv = venv_dir();
             let site = venv_site_packages(&venv).ok_or_else(|| {
                 format!(

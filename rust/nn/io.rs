@@ -1,0 +1,156 @@
+//! Policy files: safetensors with torch's state-dict names (`mean_net.<i>.weight`,
+//! `mean_net.<i>.bias`, `logstd`) and metadata (ob_dim, ac_dim, n_layers, size, activation, loss).
+use std::collections::HashMap;
+use std::path::Path;
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+
+use super::linear::Linear;
+use super::loss::Loss;
+use super::mlp::Mlp;
+use crate::error::{Error, Result};
+
+/// A policy with the loss it was trained with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyFile {
+    pub mlp: Mlp,
+    pub loss: Loss,
+}
+
+fn bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// torch's Sequential index of layer `l` (Linear, Tanh, Linear, ...): 0, 2, 4, ...
+fn name(l: usize, what: &str) -> String {
+    format!("mean_net.{}.{what}", 2 * l)
+}
+
+pub fn save_policy(path: &Path, mlp: &Mlp, loss: Loss) -> Result<()> {
+    let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    for (l, layer) in mlp.layers.iter().enumerate() {
+        owned.push((
+            name(l, "weight"),
+            vec![layer.out_dim, layer.in_dim],
+            bytes(&layer.weight),
+        ));
+        owned.push((name(l, "bias"), vec![layer.out_dim], bytes(&layer.bias)));
+    }
+    owned.push(("logstd".into(), vec![mlp.ac_dim], bytes(&mlp.logstd)));
+    let views = owned
+        .iter()
+        .map(|(n, shape, data)| {
+            TensorView::new(Dtype::F32, shape.clone(), data)
+                .map(|v| (n.clone(), v))
+                .map_err(|e| Error::io(path, e))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let meta: HashMap<String, String> = [
+        ("ob_dim", mlp.ob_dim.to_string()),
+        ("ac_dim", mlp.ac_dim.to_string()),
+        ("n_layers", mlp.n_layers.to_string()),
+        ("size", mlp.size.to_string()),
+        ("activation", "tanh".to_string()),
+        ("loss", loss.name().to_string()),
+        ("format", "mjil-policy-1".to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    safetensors::serialize_to_file(views, Some(meta), path).map_err(|e| Error::io(path, e))
+}
+
+/// Loads a policy file; `expect` (ob_dim, ac_dim, env id) makes a mismatch an error naming both.
+pub fn load_policy(path: &Path, expect: Option<(usize, usize, &str)>) -> Result<PolicyFile> {
+    let raw = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let st = SafeTensors::deserialize(&raw)
+        .map_err(|e| Error::io(path, format!("not a safetensors file: {e}")))?;
+    let (_, header) = SafeTensors::read_metadata(&raw).map_err(|e| Error::io(path, e))?;
+    let meta = header.metadata().clone().unwrap_or_default();
+    let field = |k: &str| -> Result<usize> {
+        let v = meta.get(k).ok_or_else(|| Error::BadFile {
+            path: path.to_path_buf(),
+            field: format!("metadata.{k}"),
+            message: "missing".into(),
+        })?;
+        v.parse().map_err(|_| Error::BadFile {
+            path: path.to_path_buf(),
+            field: format!("metadata.{k}"),
+            message: format!("'{v}' is not a whole number"),
+        })
+    };
+    let (ob_dim, ac_dim, n_layers, size) = (
+        field("ob_dim")?,
+        field("ac_dim")?,
+        field("n_layers")?,
+        field("size")?,
+    );
+    if let Some((ob, ac, env)) = expect {
+        for (what, actual, expected) in [("observation", ob_dim, ob), ("action", ac_dim, ac)] {
+            if actual != expected {
+                return Err(Error::WidthMismatch {
+                    path: path.to_path_buf(),
+                    what,
+                    env: env.to_string(),
+                    expected,
+                    actual,
+                    hint: " (the policy was trained on another env)".into(),
+                });
+            }
+        }
+    }
+    let loss = meta
+        .get("loss")
+        .map(|s| s.parse::<Loss>())
+        .transpose()
+        .map_err(|m| Error::BadFile {
+            path: path.to_path_buf(),
+            field: "metadata.loss".into(),
+            message: m,
+        })?
+        .unwrap_or(Loss::L1);
+    let tensor = |n: &str, shape: &[usize]| -> Result<Vec<f32>> {
+        let t = st.tensor(n).map_err(|_| Error::BadFile {
+            path: path.to_path_buf(),
+            field: n.to_string(),
+            message: "missing tensor".into(),
+        })?;
+        if t.dtype() != Dtype::F32 || t.shape() != shape {
+            return Err(Error::BadFile {
+                path: path.to_path_buf(),
+                field: n.to_string(),
+                message: format!(
+                    "expected F32 {shape:?}, found {:?} {:?}",
+                    t.dtype(),
+                    t.shape()
+                ),
+            });
+        }
+        Ok(t.data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
+            .collect())
+    };
+    let mut layers = Vec::new();
+    let mut width = ob_dim;
+    for l in 0..=n_layers {
+        let out = if l == n_layers { ac_dim } else { size };
+        let w = tensor(&name(l, "weight"), &[out, width])?;
+        let b = tensor(&name(l, "bias"), &[out])?;
+        layers.push(Linear::from_parts(width, out, w, b));
+        width = out;
+    }
+    let logstd = tensor("logstd", &[ac_dim])?;
+    Ok(PolicyFile {
+        mlp: Mlp {
+            ob_dim,
+            ac_dim,
+            n_layers,
+            size,
+            layers,
+            grad_logstd: vec![0.0; ac_dim],
+            logstd,
+        },
+        loss,
+    })
+}

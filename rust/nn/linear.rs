@@ -1,0 +1,169 @@
+//! A fully connected layer in PyTorch's layout (`weight` `[out × in]`, row-major), with its
+//! gradients and `nn.Linear`'s initialization.
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
+use rand::{Rng, RngExt};
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Linear {
+    pub in_dim: usize,
+    pub out_dim: usize,
+    /// `[out × in]`, row-major, as `torch.nn.Linear.weight`.
+    pub weight: Vec<f32>,
+    pub bias: Vec<f32>,
+    pub grad_weight: Vec<f32>,
+    pub grad_bias: Vec<f32>,
+}
+
+impl Linear {
+    /// `nn.Linear`'s default init: weight kaiming-uniform with a = √5, i.e. U(±1/√fan_in),
+    /// and bias U(±1/√fan_in); weight drawn first, row by row, then bias.
+    pub fn new(in_dim: usize, out_dim: usize, rng: &mut impl Rng) -> Linear {
+        let bound = 1.0 / (in_dim as f64).sqrt();
+        let mut draw = || (rng.random::<f64>() * 2.0 - 1.0) * bound;
+        let weight = (0..in_dim * out_dim).map(|_| draw() as f32).collect();
+        let bias = (0..out_dim).map(|_| draw() as f32).collect();
+        Linear::from_parts(in_dim, out_dim, weight, bias)
+    }
+
+    pub fn from_parts(in_dim: usize, out_dim: usize, weight: Vec<f32>, bias: Vec<f32>) -> Linear {
+        assert_eq!(weight.len(), in_dim * out_dim, "weight size");
+        assert_eq!(bias.len(), out_dim, "bias size");
+        Linear {
+            in_dim,
+            out_dim,
+            grad_weight: vec![0.0; weight.len()],
+            grad_bias: vec![0.0; out_dim],
+            weight,
+            bias,
+        }
+    }
+
+    pub fn weight_ref(&self) -> MatRef<'_, f32> {
+        MatRef::from_row_major_slice(&self.weight, self.out_dim, self.in_dim)
+    }
+
+    /// `y = x Wᵀ + b` for `x` `[batch × in]` into `y` `[batch × out]`.
+    pub fn forward(&self, x: MatRef<'_, f32>, mut y: MatMut<'_, f32>) {
+        for i in 0..y.nrows() {
+            for j in 0..self.out_dim {
+                y[(i, j)] = self.bias[j];
+            }
+        }
+        matmul(
+            y.as_mut(),
+            Accum::Add,
+            x,
+            self.weight_ref().transpose(),
+            1.0,
+            Par::Seq,
+        );
+    }
+
+    /// Given `dy` `[batch × out]` and the layer input `x`, sets the parameter gradients
+    /// (`dW = dyᵀ x`, `db = Σ dy`) and, if asked, writes `dx = dy W`.
+    pub fn backward(
+        &mut self,
+        x: MatRef<'_, f32>,
+        dy: MatRef<'_, f32>,
+        dx: Option<MatMut<'_, f32>>,
+    ) {
+        let gw = MatMut::from_row_major_slice_mut(&mut self.grad_weight, self.out_dim, self.in_dim);
+        matmul(gw, Accum::Replace, dy.transpose(), x, 1.0, Par::Seq);
+        column_sums(dy, &mut self.grad_bias);
+        if let Some(dx) = dx {
+            let w = MatRef::from_row_major_slice(&self.weight, self.out_dim, self.in_dim);
+            matmul(dx, Accum::Replace, dy, w, 1.0, Par::Seq);
+        }
+    }
+}
+
+/// Column sums of `m` in the order PyTorch's CPU `sum(dim=0)` adds them (ATen's SumKernel
+/// with 8-wide float vectors, as torch 2.15 runs it here; probed against torch for 2 to 80
+/// columns). The order matters: L1's output gradient
+/// holds only ±1/n, so a bias gradient is often exactly zero in one order and ±1e-10 in
+/// another, which Adam turns into a full-size step.
+pub fn column_sums(m: MatRef<'_, f32>, out: &mut [f32]) {
+    const VEC: usize = 8;
+    let (rows, cols) = (m.nrows(), m.ncols());
+    let col = |j: usize| move |i: usize| m[(i, j)];
+    let mut j = 0;
+    if cols >= VEC {
+        // vectorized_outer_sum: blocks of 4 vectors by multi_row_sum, then single vectors
+        // and the scalar tail by row_sum.
+        while j + 4 * VEC <= cols {
+            for c in j..j + 4 * VEC {
+                out[c] = multi_row_sum(col(c), rows, 1);
+            }
+            j += 4 * VEC;
+        }
+    } else {
+        // scalar_outer_sum: groups of 4 columns by multi_row_sum, the rest by row_sum.
+        while j + 3 < cols {
+            for c in j..j + 4 {
+                out[c] = multi_row_sum(col(c), rows, 1);
+            }
+            j += 4;
+        }
+    }
+    for (c, o) in out.iter_mut().enumerate().take(cols).skip(j) {
+        *o = row_sum(col(c), rows);
+    }
+}
+
+/// ATen's `multi_row_sum` for one lane: a 4-level cascade over rows `offset + stride·i`.
+fn multi_row_sum(x: impl Fn(usize) -> f32, size: usize, stride: usize) -> f32 {
+    multi_row_sum_at(&x, size, stride, 0)
+}
+
+fn multi_row_sum_at(x: &impl Fn(usize) -> f32, size: usize, stride: usize, offset: usize) -> f32 {
+    const LEVELS: usize = 4;
+    let ceil_log2 = if size <= 1 {
+        0
+    } else {
+        (usize::BITS - (size - 1).leading_zeros()) as usize
+    };
+    let level_power = (ceil_log2 / LEVELS).max(4);
+    let level_step = 1usize << level_power;
+    let level_mask = level_step - 1;
+    let mut acc = [0.0f32; LEVELS];
+    let mut i = 0;
+    while i + level_step <= size {
+        for _ in 0..level_step {
+            acc[0] += x(offset + i * stride);
+            i += 1;
+        }
+        for j in 1..LEVELS {
+            acc[j] += acc[j - 1];
+            acc[j - 1] = 0.0;
+            if i & (level_mask << (j * level_power)) != 0 {
+                break;
+            }
+        }
+    }
+    while i < size {
+        acc[0] += x(offset + i * stride);
+        i += 1;
+    }
+    for j in 1..LEVELS {
+        acc[0] += acc[j];
+    }
+    acc[0]
+}
+
+/// ATen's `row_sum`: four interleaved cascades (rows 4i+k), the remainder into the first.
+fn row_sum(x: impl Fn(usize) -> f32, size: usize) -> f32 {
+    const ILP: usize = 4;
+    let size_ilp = size / ILP;
+    let mut partial = [0.0f32; ILP];
+    for (k, p) in partial.iter_mut().enumerate() {
+        *p = multi_row_sum_at(&x, size_ilp, ILP, k);
+    }
+    for i in size_ilp * ILP..size {
+        partial[0] += x(i);
+    }
+    for k in 1..ILP {
+        partial[0] += partial[k];
+    }
+    partial[0]
+}

@@ -1,0 +1,188 @@
+//! CS285's `build_mlp` policy: `n_layers` tanh hidden layers of `size` units and a linear
+//! output, plus the state-independent `logstd` of `MLPPolicySL`; batched forward and backward
+//! over preallocated workspaces, so a steady-state train step allocates nothing.
+use faer::{MatMut, MatRef};
+use rand::Rng;
+
+use super::linear::Linear;
+use super::loss::{Loss, loss_and_grad};
+use super::optim::Adam;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mlp {
+    pub ob_dim: usize,
+    pub ac_dim: usize,
+    pub n_layers: usize,
+    pub size: usize,
+    /// Hidden layers then the output layer (`mean_net.0`, `.2`, ... in torch's Sequential).
+    pub layers: Vec<Linear>,
+    /// `logstd`, initialized to zeros as CS285's `MLPPolicySL`.
+    pub logstd: Vec<f32>,
+    pub grad_logstd: Vec<f32>,
+}
+
+/// Activations and gradients for one batch size, kept between steps.
+#[derive(Debug, Default, Clone)]
+pub struct Workspace {
+    batch: usize,
+    /// acts[0] is the input copy; acts[l+1] the output of layer l (tanh applied for hidden).
+    acts: Vec<Vec<f32>>,
+    grads: Vec<Vec<f32>>,
+}
+
+impl Mlp {
+    /// A freshly initialized policy; layers are drawn in order from `rng` (torch's order).
+    pub fn new(
+        ob_dim: usize,
+        ac_dim: usize,
+        n_layers: usize,
+        size: usize,
+        rng: &mut impl Rng,
+    ) -> Mlp {
+        let mut layers = Vec::with_capacity(n_layers + 1);
+        let mut width = ob_dim;
+        for _ in 0..n_layers {
+            layers.push(Linear::new(width, size, rng));
+            width = size;
+        }
+        layers.push(Linear::new(width, ac_dim, rng));
+        Mlp {
+            ob_dim,
+            ac_dim,
+            n_layers,
+            size,
+            layers,
+            logstd: vec![0.0; ac_dim],
+            grad_logstd: vec![0.0; ac_dim],
+        }
+    }
+
+    pub fn num_params(&self) -> usize {
+        self.layers
+            .iter()
+            .map(|l| l.weight.len() + l.bias.len())
+            .sum::<usize>()
+            + self.logstd.len()
+    }
+
+    fn prepare(&self, ws: &mut Workspace, batch: usize) {
+        let fits = ws.batch == batch
+            && ws.acts.len() == self.layers.len() + 1
+            && ws.acts[0].len() == batch * self.ob_dim
+            && self
+                .layers
+                .iter()
+                .zip(&ws.acts[1..])
+                .all(|(l, a)| a.len() == batch * l.out_dim);
+        if fits {
+            return;
+        }
+        ws.batch = batch;
+        ws.acts = std::iter::once(self.ob_dim)
+            .chain(self.layers.iter().map(|l| l.out_dim))
+            .map(|w| vec![0.0; batch * w])
+            .collect();
+        ws.grads = ws.acts.iter().map(|a| vec![0.0; a.len()]).collect();
+    }
+
+    /// Forward pass of `obs` (`[batch × ob_dim]`, row-major); returns the mean actions
+    /// (`[batch × ac_dim]`), a view into the workspace.
+    pub fn forward<'w>(&self, obs: &[f32], ws: &'w mut Workspace) -> &'w [f32] {
+        let batch = obs.len() / self.ob_dim;
+        self.prepare(ws, batch);
+        ws.acts[0].copy_from_slice(obs);
+        let last = self.layers.len() - 1;
+        for (l, layer) in self.layers.iter().enumerate() {
+            let (done, rest) = ws.acts.split_at_mut(l + 1);
+            let x = MatRef::from_row_major_slice(&done[l], batch, layer.in_dim);
+            let y = MatMut::from_row_major_slice_mut(&mut rest[0], batch, layer.out_dim);
+            layer.forward(x, y);
+            if l < last {
+                rest[0].iter_mut().for_each(|v| *v = v.tanh());
+            }
+        }
+        &ws.acts[last + 1]
+    }
+
+    /// Forward, loss and backward on one batch; leaves the gradients in the layers and
+    /// returns the loss.
+    pub fn loss_and_backward(
+        &mut self,
+        loss: Loss,
+        obs: &[f32],
+        target: &[f32],
+        ws: &mut Workspace,
+    ) -> f32 {
+        self.forward(obs, ws);
+        let batch = ws.batch;
+        let last = self.layers.len() - 1;
+        let value = loss_and_grad(
+            loss,
+            &ws.acts[last + 1],
+            target,
+            &self.logstd,
+            &mut ws.grads[last + 1],
+            &mut self.grad_logstd,
+        );
+        for l in (0..self.layers.len()).rev() {
+            let (lower, upper) = ws.grads.split_at_mut(l + 1);
+            let layer = &mut self.layers[l];
+            let x = MatRef::from_row_major_slice(&ws.acts[l], batch, layer.in_dim);
+            let dy = MatRef::from_row_major_slice(&upper[0], batch, layer.out_dim);
+            if l == 0 {
+                layer.backward(x, dy, None);
+            } else {
+                let dx = MatMut::from_row_major_slice_mut(&mut lower[l], batch, layer.in_dim);
+                layer.backward(x, dy, Some(dx));
+                // Through the tanh that produced acts[l]: d/dz = 1 − tanh².
+                for (g, a) in lower[l].iter_mut().zip(&ws.acts[l]) {
+                    *g *= 1.0 - a * a;
+                }
+            }
+        }
+        value
+    }
+
+    /// One optimizer step on one batch; `logstd` is a parameter only for NLL (with L1 or MSE
+    /// it gets no gradient, as in torch where its `.grad` stays `None`).
+    pub fn train_step(
+        &mut self,
+        loss: Loss,
+        obs: &[f32],
+        target: &[f32],
+        ws: &mut Workspace,
+        adam: &mut Adam,
+    ) -> f32 {
+        let value = self.loss_and_backward(loss, obs, target, ws);
+        adam.begin_step();
+        // torch's parameter order in CS285: logstd first, then mean_net's.
+        if loss == Loss::Nll {
+            adam.update(0, &mut self.logstd, &self.grad_logstd);
+        }
+        for (l, layer) in self.layers.iter_mut().enumerate() {
+            adam.update(1 + 2 * l, &mut layer.weight, &layer.grad_weight);
+            adam.update(2 + 2 * l, &mut layer.bias, &layer.grad_bias);
+        }
+        value
+    }
+}
+
+thread_local! {
+    static INFER: std::cell::RefCell<(Workspace, Vec<f32>)> = std::cell::RefCell::new(Default::default());
+}
+
+impl crate::il::Policy for Mlp {
+    /// The mean action (the policy is deterministic at evaluation, as CS285's `get_action`
+    /// of `MLPPolicySL` returns the mean).
+    fn act_batch(&self, obs: &[f64], obs_width: usize, actions: &mut Vec<f64>) {
+        debug_assert_eq!(obs_width, self.ob_dim);
+        INFER.with(|cell| {
+            let (ws, buf) = &mut *cell.borrow_mut();
+            buf.clear();
+            buf.extend(obs.iter().map(|&x| x as f32));
+            let out = self.forward(buf, ws);
+            actions.clear();
+            actions.extend(out.iter().map(|&a| a as f64));
+        })
+    }
+}

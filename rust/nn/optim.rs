@@ -1,0 +1,74 @@
+//! Adam with `torch.optim.Adam`'s semantics: betas (0.9, 0.999), eps 1e-8, bias correction,
+//! and `weight_decay` added to the gradient (L2, not AdamW).
+
+#[derive(Debug, Clone)]
+pub struct Adam {
+    pub lr: f64,
+    pub beta1: f64,
+    pub beta2: f64,
+    pub eps: f64,
+    pub weight_decay: f64,
+    step: u64,
+    exp_avg: Vec<Vec<f32>>,
+    exp_avg_sq: Vec<Vec<f32>>,
+}
+
+impl Adam {
+    pub fn new(lr: f64) -> Adam {
+        Adam {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            weight_decay: 0.0,
+            step: 0,
+            exp_avg: Vec::new(),
+            exp_avg_sq: Vec::new(),
+        }
+    }
+
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// Starts a step; then call `update` once per parameter tensor, in a fixed order.
+    pub fn begin_step(&mut self) {
+        self.step += 1;
+    }
+
+    /// Updates parameter tensor `index` from its gradient (torch's `_single_tensor_adam`).
+    pub fn update(&mut self, index: usize, param: &mut [f32], grad: &[f32]) {
+        while self.exp_avg.len() <= index {
+            self.exp_avg.push(Vec::new());
+            self.exp_avg_sq.push(Vec::new());
+        }
+        let (m, v) = (&mut self.exp_avg[index], &mut self.exp_avg_sq[index]);
+        if m.len() != param.len() {
+            m.resize(param.len(), 0.0);
+            v.resize(param.len(), 0.0);
+        }
+        let t = self.step as i32;
+        let bias_correction1 = 1.0 - self.beta1.powi(t);
+        let bias_correction2 = 1.0 - self.beta2.powi(t);
+        let step_size = (self.lr / bias_correction1) as f32;
+        let bc2_sqrt = bias_correction2.sqrt() as f32;
+        let (b1, b2) = ((1.0 - self.beta1) as f32, self.beta2 as f32);
+        let (one_minus_b2, eps, wd) = (
+            (1.0 - self.beta2) as f32,
+            self.eps as f32,
+            self.weight_decay as f32,
+        );
+        for (((p, &g), m), v) in param
+            .iter_mut()
+            .zip(grad)
+            .zip(m.iter_mut())
+            .zip(v.iter_mut())
+        {
+            let g = if wd != 0.0 { g + wd * *p } else { g };
+            *m += (g - *m) * b1;
+            *v = *v * b2 + one_minus_b2 * g * g;
+            let denom = v.sqrt() / bc2_sqrt + eps;
+            *p -= step_size * (*m / denom);
+        }
+    }
+}
