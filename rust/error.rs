@@ -69,6 +69,8 @@ pub enum Error {
     },
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
+    #[error("interrupted")]
+    Interrupted,
     #[error("invalid setting {name}: {message}")]
     Config { name: String, message: String },
 }

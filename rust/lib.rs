@@ -3,6 +3,7 @@ pub mod cli;
 pub mod env;
 pub mod error;
 pub mod il;
+pub mod log;
 mod locate;
 pub mod nn;
 

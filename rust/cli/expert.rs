@@ -44,6 +44,7 @@ pub fn run(args: &ExpertArgs) -> Result<()> {
         learner: &expert,
         expert: None,
         beta: 0.0,
+        stop: None,
     };
     let paths = roller
         .sample_n_trajectories(&actor, args.episodes, ep_len, args.seed, 0)

@@ -2,4 +2,5 @@
 pub mod app;
 pub mod doctor;
 pub mod expert;
+pub mod hw1;
 pub mod replay;

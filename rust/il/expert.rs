@@ -274,11 +274,7 @@ impl ExpertPolicy {
     /// (`[n × act_dim]`). Rows narrower than the expert's input are zero-padded, wider ones
     /// truncated (the course loader's rule), then normalized as `(obs − mean) / (std + 1e-6)`.
     pub fn act_batch(&self, obs: &[f64], obs_width: usize, actions: &mut Vec<f64>) {
-        let n = if obs_width == 0 {
-            0
-        } else {
-            obs.len() / obs_width
-        };
+        let n = obs.len().checked_div(obs_width).unwrap_or(0);
         let d = self.obs_dim();
         let mut x = Mat::<f64>::from_fn(n, d, |i, j| {
             let v = if j < obs_width {

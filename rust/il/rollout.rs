@@ -1,6 +1,8 @@
 //! Rollouts as CS285's `sample_trajectories`: whole episodes until a step budget is met, run
 //! in parallel with one env per thread. Episode k is reset with its own seed and draws from
 //! its own RNG, so the paths are the same whatever the thread count.
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
@@ -32,6 +34,8 @@ pub struct Actor<'a> {
     pub learner: &'a dyn Policy,
     pub expert: Option<&'a dyn Policy>,
     pub beta: f64,
+    /// When set (Ctrl-C), a rollout stops at its next step with `Error::Interrupted`.
+    pub stop: Option<&'a AtomicBool>,
 }
 
 /// One env per worker thread, reused across rollouts.
@@ -154,6 +158,9 @@ pub fn sample_trajectory(
     let mut ob = env.reset(Some(seed)).to_vec();
     let mut action = Vec::with_capacity(spec.act_dim);
     for steps in 1..=max_path_length.max(1) {
+        if actor.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            return Err(Error::Interrupted);
+        }
         let use_expert = actor.beta > 0.0 && rng.random::<f64>() < actor.beta;
         match (use_expert, actor.expert) {
             (true, Some(expert)) => expert.act_batch(&ob, spec.obs_dim, &mut action),

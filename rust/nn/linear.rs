@@ -92,16 +92,16 @@ pub fn column_sums(m: MatRef<'_, f32>, out: &mut [f32]) {
         // vectorized_outer_sum: blocks of 4 vectors by multi_row_sum, then single vectors
         // and the scalar tail by row_sum.
         while j + 4 * VEC <= cols {
-            for c in j..j + 4 * VEC {
-                out[c] = multi_row_sum(col(c), rows, 1);
+            for (c, o) in out.iter_mut().enumerate().skip(j).take(4 * VEC) {
+                *o = multi_row_sum(col(c), rows, 1);
             }
             j += 4 * VEC;
         }
     } else {
         // scalar_outer_sum: groups of 4 columns by multi_row_sum, the rest by row_sum.
         while j + 3 < cols {
-            for c in j..j + 4 {
-                out[c] = multi_row_sum(col(c), rows, 1);
+            for (c, o) in out.iter_mut().enumerate().skip(j).take(4) {
+                *o = multi_row_sum(col(c), rows, 1);
             }
             j += 4;
         }

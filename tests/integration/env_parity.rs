@@ -164,7 +164,7 @@ fn random_episodes(id: &str) -> Vec<Episode> {
     let mut total = 0;
     let mut k = 0u64;
     while total < 1000 || episodes.len() < 4 {
-        let scale = if k % 2 == 0 { 1.0 } else { 5.0 };
+        let scale = if k.is_multiple_of(2) { 1.0 } else { 5.0 };
         let ep = run_episode(env.as_mut(), k, |_, a| {
             for (j, x) in a.iter_mut().enumerate() {
                 let (lo, hi) = (spec.action_low[j] * scale, spec.action_high[j] * scale);

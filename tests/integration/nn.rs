@@ -34,7 +34,7 @@ fn gradients_match_finite_differences_for_every_loss() {
         mlp.loss_and_backward(loss, &obs, &act, &mut ws);
         let analytic = mlp.clone();
         let eps = 1e-2f32;
-        let mut check = |get: &dyn Fn(&mut Mlp) -> &mut f32, grad: f32, what: &str| {
+        let check = |get: &dyn Fn(&mut Mlp) -> &mut f32, grad: f32, what: &str| {
             let mut plus = analytic.clone();
             *get(&mut plus) += eps;
             let lp = plus.loss_and_backward(loss, &obs, &act, &mut Workspace::default());

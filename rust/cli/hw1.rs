@@ -1,0 +1,179 @@
+//! `run_hw1`: CS285 hw1's `run_hw1.py` command line (same flags, short aliases and defaults),
+//! plus mjil's documented extensions; sets up the log folder, params.json and Ctrl-C.
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result};
+use clap::Parser;
+
+use crate::il::{TrainConfig, logdir_in, run_training_loop};
+use crate::nn::Loss;
+
+#[derive(Debug, Clone, Parser, serde::Serialize)]
+#[command(name = "run_hw1", about = "Behaviour cloning and DAgger, with CS285 hw1's flags")]
+pub struct Hw1Args {
+    /// The expert policy pickle (alias -epf).
+    #[arg(long = "expert_policy_file")]
+    pub expert_policy_file: PathBuf,
+    /// The expert data pickle (alias -ed).
+    #[arg(long = "expert_data")]
+    pub expert_data: PathBuf,
+    /// Env id, e.g. Ant-v4 (alias -env).
+    #[arg(long = "env_name")]
+    pub env_name: String,
+    /// Experiment name, used in the log folder's name (alias -exp).
+    #[arg(long = "exp_name")]
+    pub exp_name: String,
+    #[arg(long = "do_dagger")]
+    pub do_dagger: bool,
+    /// Episode length limit (default: the env's max_episode_steps, 1000).
+    #[arg(long = "ep_len")]
+    pub ep_len: Option<usize>,
+    #[arg(long = "num_agent_train_steps_per_iter", default_value_t = 1000)]
+    pub num_agent_train_steps_per_iter: usize,
+    #[arg(long = "n_iter", short = 'n', default_value_t = 1)]
+    pub n_iter: usize,
+    /// Env steps collected per DAgger iteration.
+    #[arg(long = "batch_size", default_value_t = 1000)]
+    pub batch_size: usize,
+    /// Env steps of evaluation per logged iteration.
+    #[arg(long = "eval_batch_size", default_value_t = 1000)]
+    pub eval_batch_size: usize,
+    #[arg(long = "train_batch_size", default_value_t = 100)]
+    pub train_batch_size: usize,
+    #[arg(long = "n_layers", default_value_t = 2)]
+    pub n_layers: usize,
+    #[arg(long = "size", default_value_t = 64)]
+    pub size: usize,
+    /// Adam's learning rate (alias -lr).
+    #[arg(long = "learning_rate", default_value_t = 5e-3)]
+    pub learning_rate: f64,
+    /// Record eval videos every N iterations (-1: never).
+    #[arg(long = "video_log_freq", default_value_t = 5, allow_hyphen_values = true)]
+    pub video_log_freq: i64,
+    #[arg(long = "scalar_log_freq", default_value_t = 1, allow_hyphen_values = true)]
+    pub scalar_log_freq: i64,
+    /// Accepted for CS285 compatibility; mjil runs on the CPU (alias -ngpu).
+    #[arg(long = "no_gpu")]
+    pub no_gpu: bool,
+    /// Accepted for CS285 compatibility; unused.
+    #[arg(long = "which_gpu", default_value_t = 0)]
+    pub which_gpu: i64,
+    #[arg(long = "max_replay_buffer_size", default_value_t = 1_000_000)]
+    pub max_replay_buffer_size: usize,
+    /// Save the policy after every iteration (policy_itr_<N>.safetensors).
+    #[arg(long = "save_params")]
+    pub save_params: bool,
+    #[arg(long = "seed", default_value_t = 1)]
+    pub seed: u64,
+    /// mjil: training loss, l1 (CS285's default), mse or nll.
+    #[arg(long = "loss", default_value = "l1")]
+    pub loss: Loss,
+    /// mjil: DAgger's β — the expert executes each step with probability β·decay^(itr−1); the
+    /// expert's action is always the label. 0 is CS285's pure DAgger.
+    #[arg(long = "dagger_beta", default_value_t = 0.0)]
+    pub dagger_beta: f64,
+    #[arg(long = "dagger_beta_decay", default_value_t = 1.0)]
+    pub dagger_beta_decay: f64,
+    /// mjil: threads for rollouts (default: all cores). Results do not depend on it.
+    #[arg(long = "num_threads", default_value_t = super::expert::default_threads())]
+    pub num_threads: usize,
+    /// mjil: where log folders go.
+    #[arg(long = "output_dir", default_value = "data")]
+    pub output_dir: PathBuf,
+}
+
+/// CS285's single-dash multi-letter aliases, rewritten for clap.
+const ALIASES: [(&str, &str); 6] = [
+    ("-epf", "--expert_policy_file"),
+    ("-ed", "--expert_data"),
+    ("-env", "--env_name"),
+    ("-exp", "--exp_name"),
+    ("-lr", "--learning_rate"),
+    ("-ngpu", "--no_gpu"),
+];
+
+pub fn expand_aliases(args: impl IntoIterator<Item = String>) -> Vec<String> {
+    args.into_iter()
+        .map(|a| {
+            for (short, long) in ALIASES {
+                if a == short {
+                    return long.to_string();
+                }
+                if let Some(v) = a.strip_prefix(&format!("{short}=")) {
+                    return format!("{long}={v}");
+                }
+            }
+            a
+        })
+        .collect()
+}
+
+fn versions() -> serde_json::Value {
+    let py = mjil_bindings::python::python_info().ok();
+    serde_json::json!({
+        "mjil": env!("CARGO_PKG_VERSION"),
+        "git_commit": env!("MJIL_GIT_COMMIT"),
+        "mujoco": mjil_bindings::mujoco::library_version_string(),
+        "gymnasium": py.as_ref().map(|p| p.gymnasium.clone()),
+        "numpy": py.as_ref().map(|p| p.numpy.clone()),
+        "python": py.as_ref().map(|p| p.python.clone()),
+    })
+}
+
+pub fn run(args: Hw1Args) -> Result<i32> {
+    if args.no_gpu || args.which_gpu != 0 {
+        eprintln!("note: --no_gpu/--which_gpu are accepted for CS285 compatibility; mjil runs on the CPU");
+    }
+    let logdir = logdir_in(&args.output_dir, args.do_dagger, &args.exp_name, &args.env_name);
+    let cfg = TrainConfig {
+        expert_policy_file: args.expert_policy_file.clone(),
+        expert_data: args.expert_data.clone(),
+        env_name: args.env_name.clone(),
+        do_dagger: args.do_dagger,
+        ep_len: args.ep_len,
+        num_agent_train_steps_per_iter: args.num_agent_train_steps_per_iter,
+        n_iter: args.n_iter,
+        batch_size: args.batch_size,
+        eval_batch_size: args.eval_batch_size,
+        train_batch_size: args.train_batch_size,
+        n_layers: args.n_layers,
+        size: args.size,
+        learning_rate: args.learning_rate,
+        scalar_log_freq: args.scalar_log_freq,
+        max_replay_buffer_size: args.max_replay_buffer_size,
+        save_params: args.save_params,
+        seed: args.seed,
+        loss: args.loss,
+        dagger_beta: args.dagger_beta,
+        dagger_beta_decay: args.dagger_beta_decay,
+        num_threads: args.num_threads,
+        logdir: logdir.clone(),
+        verbose: true,
+    };
+    cfg.validate()?;
+    std::fs::create_dir_all(&logdir).with_context(|| format!("creating {}", logdir.display()))?;
+    let params = serde_json::json!({ "args": args, "logdir": logdir, "versions": versions() });
+    let params_path = logdir.join("params.json");
+    std::fs::write(&params_path, serde_json::to_string_pretty(&params)? + "\n")
+        .with_context(|| format!("writing {}", params_path.display()))?;
+    println!("########################\nlogging outputs to  {}\n########################", logdir.display());
+    if args.video_log_freq != -1 {
+        println!("note: rollout videos are not recorded yet (video_log_freq {} is ignored)", args.video_log_freq);
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // A second Ctrl-C is not needed: the loop checks the flag every env and train step.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    let summary = run_training_loop(&cfg, &stop)?;
+    if summary.interrupted {
+        eprintln!(
+            "interrupted after {} complete iteration(s); metrics.csv and params.json in {} are valid",
+            summary.iterations_done,
+            logdir.display()
+        );
+        return Ok(130);
+    }
+    Ok(0)
+}

@@ -1,0 +1,268 @@
+//! The BC/DAgger loop of CS285 hw1 (`run_training_loop`), top to bottom: load expert data,
+//! then per iteration collect (DAgger), relabel with the expert, train on minibatches from
+//! the replay buffer, evaluate, log.
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+
+use super::buffer::ReplayBuffer;
+use super::expert::ExpertPolicy;
+use super::paths::{Trajectory, check_widths, load_paths, save_paths};
+use super::rollout::{Actor, Roller, derive_seed};
+use crate::env::EnvOptions;
+use crate::error::{Error, Result};
+use crate::log::{EventWriter, MetricsCsv, compute_metrics};
+use crate::nn::{Adam, Loss, Mlp, Workspace, save_policy};
+
+/// Seed streams derived from the one run seed.
+const STREAM_INIT: u64 = 1;
+const STREAM_MINIBATCH: u64 = 2;
+const STREAM_COLLECT: u64 = 100;
+const STREAM_EVAL: u64 = 1000;
+
+/// Everything a run needs, with CS285's names.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TrainConfig {
+    pub expert_policy_file: PathBuf,
+    pub expert_data: PathBuf,
+    pub env_name: String,
+    pub do_dagger: bool,
+    pub ep_len: Option<usize>,
+    pub num_agent_train_steps_per_iter: usize,
+    pub n_iter: usize,
+    pub batch_size: usize,
+    pub eval_batch_size: usize,
+    pub train_batch_size: usize,
+    pub n_layers: usize,
+    pub size: usize,
+    pub learning_rate: f64,
+    pub scalar_log_freq: i64,
+    pub max_replay_buffer_size: usize,
+    pub save_params: bool,
+    pub seed: u64,
+    pub loss: Loss,
+    pub dagger_beta: f64,
+    pub dagger_beta_decay: f64,
+    pub num_threads: usize,
+    pub logdir: PathBuf,
+    /// Print CS285's per-iteration log to stdout and show progress bars.
+    #[serde(skip)]
+    pub verbose: bool,
+}
+
+/// What a finished (or interrupted) run leaves.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    pub iterations_done: usize,
+    pub interrupted: bool,
+    pub last_metrics: Vec<(&'static str, f64)>,
+}
+
+impl TrainConfig {
+    /// CS285's argument rules: BC is one iteration, DAgger more than one; sizes positive.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: &str, message: String| Err(Error::Config { name: name.into(), message });
+        if self.do_dagger && self.n_iter <= 1 {
+            return bad("n_iter", format!("DAgger needs n_iter > 1 (got {})", self.n_iter));
+        }
+        if !self.do_dagger && self.n_iter != 1 {
+            return bad("n_iter", format!("behaviour cloning needs n_iter == 1 (got {}); add --do_dagger for more", self.n_iter));
+        }
+        for (name, v) in [
+            ("num_agent_train_steps_per_iter", self.num_agent_train_steps_per_iter),
+            ("batch_size", self.batch_size),
+            ("eval_batch_size", self.eval_batch_size),
+            ("train_batch_size", self.train_batch_size),
+            ("size", self.size),
+            ("max_replay_buffer_size", self.max_replay_buffer_size),
+            ("num_threads", self.num_threads),
+        ] {
+            if v == 0 {
+                return bad(name, "must be positive (got 0)".into());
+            }
+        }
+        if self.ep_len == Some(0) {
+            return bad("ep_len", "must be positive (got 0)".into());
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return bad("learning_rate", format!("must be a positive number (got {})", self.learning_rate));
+        }
+        if !(0.0..=1.0).contains(&self.dagger_beta) || !(0.0..=1.0).contains(&self.dagger_beta_decay) {
+            return bad("dagger_beta", format!("beta {} and decay {} must lie in [0, 1]", self.dagger_beta, self.dagger_beta_decay));
+        }
+        Ok(())
+    }
+}
+
+fn bar(verbose: bool, len: u64, what: &str) -> ProgressBar {
+    if !verbose {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(len);
+    pb.set_style(
+        ProgressStyle::with_template("{msg:>10} [{bar:30}] {pos}/{len} {per_sec}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    pb.set_message(what.to_string());
+    pb
+}
+
+fn interrupted(stop: &AtomicBool) -> Result<()> {
+    if stop.load(Ordering::Relaxed) { Err(Error::Interrupted) } else { Ok(()) }
+}
+
+/// Runs BC (n_iter = 1) or DAgger; writes metrics.csv, TensorBoard events, policies and the
+/// DAgger dataset into `cfg.logdir`. `stop` (set by Ctrl-C) ends the run after the current step.
+pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSummary> {
+    cfg.validate()?;
+    let say = |s: String| {
+        if cfg.verbose {
+            println!("{s}");
+        }
+    };
+    let options = EnvOptions::with_max_episode_steps(cfg.ep_len);
+    let mut roller = Roller::new(&cfg.env_name, &options, cfg.num_threads)?;
+    let spec = roller.env().spec().clone();
+    let ep_len = spec.max_episode_steps;
+
+    let expert = ExpertPolicy::load(&cfg.expert_policy_file)?;
+    if expert.act_dim() != spec.act_dim {
+        return Err(Error::WidthMismatch {
+            path: cfg.expert_policy_file.clone(),
+            what: "action",
+            env: spec.id.clone(),
+            expected: spec.act_dim,
+            actual: expert.act_dim(),
+        hint: " (the expert was trained for another env)".into(),
+        });
+    }
+    let mut rng_init = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_INIT, 0));
+    let mut rng_batch = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_MINIBATCH, 0));
+    let mut policy = Mlp::new(spec.obs_dim, spec.act_dim, cfg.n_layers, cfg.size, &mut rng_init);
+    let mut adam = Adam::new(cfg.learning_rate);
+    let mut ws = Workspace::default();
+    let mut buffer = ReplayBuffer::new(spec.obs_dim, spec.act_dim, cfg.max_replay_buffer_size);
+
+    std::fs::create_dir_all(&cfg.logdir).map_err(|e| Error::io(&cfg.logdir, e))?;
+    let mut csv = MetricsCsv::create(&cfg.logdir.join("metrics.csv"))?;
+    let mut events = EventWriter::create(&cfg.logdir)?;
+    let mut all_paths: Vec<Trajectory> = Vec::new();
+    let mut total_envsteps = 0usize;
+    let mut initial_return = f64::NAN;
+    let mut summary = RunSummary { iterations_done: 0, interrupted: false, last_metrics: vec![] };
+    let start = Instant::now();
+    let (mut ob_batch, mut ac_batch) = (Vec::new(), Vec::new());
+
+    for itr in 0..cfg.n_iter {
+        say(format!("\n\n********** Iteration {itr} ************"));
+        let step = (|| -> Result<Vec<(&'static str, f64)>> {
+            // 1. Data: the expert's paths at iteration 0, then the current policy's (DAgger).
+            let (mut paths, envsteps) = if itr == 0 {
+                say("\nLoading expert data...".into());
+                let paths = load_paths(&cfg.expert_data)?;
+                check_widths(&cfg.expert_data, &paths, &spec)?;
+                (paths, 0)
+            } else {
+                say("\nCollecting data to be used for training...".into());
+                let beta = cfg.dagger_beta * cfg.dagger_beta_decay.powi(itr as i32 - 1);
+                let actor = Actor { learner: &policy, expert: Some(&expert), beta, stop: Some(stop) };
+                let paths = roller.sample_trajectories(&actor, cfg.batch_size, ep_len, cfg.seed, STREAM_COLLECT + itr as u64)?;
+                let steps = paths.iter().map(|p| p.len()).sum();
+                (paths, steps)
+            };
+            // 2. DAgger: every visited observation is labelled by the expert, in one batch.
+            if cfg.do_dagger && itr >= 1 {
+                say("\nRelabelling collected observations with labels from an expert policy...".into());
+                let obs: Vec<f64> = paths.iter().flat_map(|p| p.observation.iter().copied()).collect();
+                let mut labels = Vec::new();
+                expert.act_batch(&obs, spec.obs_dim, &mut labels);
+                let mut rows = labels.chunks(spec.act_dim);
+                for p in &mut paths {
+                    p.action.clear();
+                    for _ in 0..p.len() {
+                        p.action.extend(rows.next().expect("one label per observation").iter().map(|&a| a as f32 as f64));
+                    }
+                }
+            }
+            total_envsteps += envsteps;
+            buffer.add_rollouts(&paths);
+
+            // 3. Train on minibatches of the replay buffer.
+            say("\nTraining agent using sampled data from replay buffer...".into());
+            let pb = bar(cfg.verbose, cfg.num_agent_train_steps_per_iter as u64, "train");
+            let mut last_loss = f64::NAN;
+            for _ in 0..cfg.num_agent_train_steps_per_iter {
+                interrupted(stop)?;
+                buffer.sample_into(cfg.train_batch_size, &mut rng_batch, &mut ob_batch, &mut ac_batch);
+                last_loss = policy.train_step(cfg.loss, &ob_batch, &ac_batch, &mut ws, &mut adam) as f64;
+                pb.inc(1);
+            }
+            pb.finish_and_clear();
+
+            // 4. Evaluate and log.
+            let mut logs = Vec::new();
+            let log_metrics = cfg.scalar_log_freq > 0 && itr as i64 % cfg.scalar_log_freq == 0;
+            if log_metrics {
+                say("\nBeginning logging procedure...".into());
+                say("\nCollecting data for eval...".into());
+                let actor = Actor { learner: &policy, expert: None, beta: 0.0, stop: Some(stop) };
+                let eval_paths = roller.sample_trajectories(&actor, cfg.eval_batch_size, ep_len, cfg.seed, STREAM_EVAL + itr as u64)?;
+                logs = compute_metrics(&paths, &eval_paths);
+                if itr == 0 {
+                    initial_return = logs.iter().find(|(k, _)| *k == "Train_AverageReturn").map_or(f64::NAN, |x| x.1);
+                }
+                logs.push(("Training Loss", last_loss));
+                logs.push(("Train_EnvstepsSoFar", total_envsteps as f64));
+                logs.push(("TimeSinceStart", start.elapsed().as_secs_f64()));
+                logs.push(("Initial_DataCollection_AverageReturn", initial_return));
+                for (k, v) in &logs {
+                    say(format!("{k} : {v:?}"));
+                    events.scalar(k, *v, itr as i64)?;
+                }
+                csv.row(itr, &logs)?;
+                events.flush()?;
+                say("Done logging...\n\n".into());
+            }
+            if cfg.save_params {
+                save_policy(&cfg.logdir.join(format!("policy_itr_{itr}.safetensors")), &policy, cfg.loss)?;
+            }
+            if cfg.do_dagger {
+                all_paths.extend(paths);
+                save_paths(&cfg.logdir.join("dagger_data.pkl"), &all_paths)?;
+            }
+            Ok(logs)
+        })();
+        match step {
+            Ok(logs) => {
+                summary.iterations_done = itr + 1;
+                if !logs.is_empty() {
+                    summary.last_metrics = logs;
+                }
+            }
+            Err(Error::Interrupted) => {
+                summary.interrupted = true;
+                break;
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    events.flush()?;
+    Ok(summary)
+}
+
+/// CS285's log folder name: `q1_` (BC) or `q2_` (DAgger), exp name, env, timestamp.
+pub fn logdir_name(do_dagger: bool, exp_name: &str, env_name: &str) -> String {
+    let prefix = if do_dagger { "q2_" } else { "q1_" };
+    let stamp = chrono::Local::now().format("%d-%m-%Y_%H-%M-%S");
+    format!("{prefix}{exp_name}_{env_name}_{stamp}")
+}
+
+/// The folder a run writes into: `<output_dir>/<logdir_name>`.
+pub fn logdir_in(output_dir: &Path, do_dagger: bool, exp_name: &str, env_name: &str) -> PathBuf {
+    output_dir.join(logdir_name(do_dagger, exp_name, env_name))
+}

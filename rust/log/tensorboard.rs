@@ -1,0 +1,96 @@
+//! A TensorBoard event-file writer for scalars: TFRecord framing (masked CRC-32C) around
+//! hand-encoded `Event` protos, which is all `tensorboard --logdir` needs to plot them.
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+pub struct EventWriter {
+    path: PathBuf,
+    out: BufWriter<File>,
+}
+
+fn masked_crc(data: &[u8]) -> u32 {
+    let crc = crc32c::crc32c(data);
+    crc.rotate_right(15).wrapping_add(0xa282_ead8)
+}
+
+fn varint(mut v: u64, out: &mut Vec<u8>) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+fn field_bytes(field: u32, bytes: &[u8], out: &mut Vec<u8>) {
+    varint(((field << 3) | 2) as u64, out);
+    varint(bytes.len() as u64, out);
+    out.extend_from_slice(bytes);
+}
+
+/// `Event { wall_time = 1, step = 2, file_version = 3 | summary = 5 }`.
+fn event(wall_time: f64, step: i64, body: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
+    let mut e = Vec::new();
+    varint((1 << 3) | 1, &mut e);
+    e.extend_from_slice(&wall_time.to_le_bytes());
+    varint(2 << 3, &mut e);
+    varint(step as u64, &mut e);
+    body(&mut e);
+    e
+}
+
+fn now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+impl EventWriter {
+    /// Creates `events.out.tfevents.<time>.<host>` in `dir`.
+    pub fn create(dir: &Path) -> Result<EventWriter> {
+        let host = std::fs::read_to_string("/etc/hostname")
+            .map(|h| h.trim().to_string())
+            .unwrap_or_else(|_| "localhost".into());
+        let path = dir.join(format!("events.out.tfevents.{}.{host}", now() as u64));
+        let file = File::create(&path).map_err(|e| Error::io(&path, e))?;
+        let mut w = EventWriter {
+            path,
+            out: BufWriter::new(file),
+        };
+        let first = event(now(), 0, |e| field_bytes(3, b"brain.Event:2", e));
+        w.record(&first)?;
+        Ok(w)
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn record(&mut self, data: &[u8]) -> Result<()> {
+        let len = (data.len() as u64).to_le_bytes();
+        let mut buf = Vec::with_capacity(data.len() + 16);
+        buf.extend_from_slice(&len);
+        buf.extend_from_slice(&masked_crc(&len).to_le_bytes());
+        buf.extend_from_slice(data);
+        buf.extend_from_slice(&masked_crc(data).to_le_bytes());
+        self.out.write_all(&buf).map_err(|e| Error::io(&self.path, e))
+    }
+
+    /// `Summary { value = 1: Value { tag = 1, simple_value = 2 } }` at `step`.
+    pub fn scalar(&mut self, tag: &str, value: f64, step: i64) -> Result<()> {
+        let mut v = Vec::new();
+        field_bytes(1, tag.as_bytes(), &mut v);
+        varint((2 << 3) | 5, &mut v);
+        v.extend_from_slice(&(value as f32).to_le_bytes());
+        let mut summary = Vec::new();
+        field_bytes(1, &v, &mut summary);
+        let e = event(now(), step, |e| field_bytes(5, &summary, e));
+        self.record(&e)
+    }
+
+    pub fn flush(&mut self) -> Result<()> {
+        self.out.flush().map_err(|e| Error::io(&self.path, e))
+    }
+}
