@@ -3,8 +3,8 @@ pub mod cli;
 pub mod env;
 pub mod error;
 pub mod il;
-pub mod log;
 mod locate;
+pub mod log;
 pub mod nn;
 
 pub use error::{Error, Result};

@@ -1,7 +1,7 @@
 //! The `mjil` command line: subcommands and the exit-code rule (2 for any error).
 use clap::{Parser, Subcommand};
 
-use super::{doctor, expert, replay};
+use super::{bench, doctor, expert, replay};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -22,6 +22,8 @@ pub enum Command {
     Replay(replay::ReplayArgs),
     /// Roll a CS285 expert out and print its returns.
     Expert(expert::ExpertArgs),
+    /// Throughput benchmarks (envs, train); ./scripts/bench runs them with their anchors.
+    Bench(bench::BenchArgs),
 }
 
 /// Runs a parsed command line; returns the process exit code.
@@ -30,6 +32,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Doctor => doctor::run().map(|ok| if ok { 0 } else { 1 }),
         Command::Replay(args) => replay::run(&args).map(|_| 0),
         Command::Expert(args) => expert::run(&args).map(|_| 0),
+        Command::Bench(args) => bench::run(&args).map(|_| 0),
     };
     match result {
         Ok(code) => code,

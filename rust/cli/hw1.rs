@@ -11,7 +11,10 @@ use crate::il::{TrainConfig, logdir_in, run_training_loop};
 use crate::nn::Loss;
 
 #[derive(Debug, Clone, Parser, serde::Serialize)]
-#[command(name = "run_hw1", about = "Behaviour cloning and DAgger, with CS285 hw1's flags")]
+#[command(
+    name = "run_hw1",
+    about = "Behaviour cloning and DAgger, with CS285 hw1's flags"
+)]
 pub struct Hw1Args {
     /// The expert policy pickle (alias -epf).
     #[arg(long = "expert_policy_file")]
@@ -50,9 +53,17 @@ pub struct Hw1Args {
     #[arg(long = "learning_rate", default_value_t = 5e-3)]
     pub learning_rate: f64,
     /// Record eval videos every N iterations (-1: never).
-    #[arg(long = "video_log_freq", default_value_t = 5, allow_hyphen_values = true)]
+    #[arg(
+        long = "video_log_freq",
+        default_value_t = 5,
+        allow_hyphen_values = true
+    )]
     pub video_log_freq: i64,
-    #[arg(long = "scalar_log_freq", default_value_t = 1, allow_hyphen_values = true)]
+    #[arg(
+        long = "scalar_log_freq",
+        default_value_t = 1,
+        allow_hyphen_values = true
+    )]
     pub scalar_log_freq: i64,
     /// Accepted for CS285 compatibility; mjil runs on the CPU (alias -ngpu).
     #[arg(long = "no_gpu")]
@@ -124,9 +135,16 @@ fn versions() -> serde_json::Value {
 
 pub fn run(args: Hw1Args) -> Result<i32> {
     if args.no_gpu || args.which_gpu != 0 {
-        eprintln!("note: --no_gpu/--which_gpu are accepted for CS285 compatibility; mjil runs on the CPU");
+        eprintln!(
+            "note: --no_gpu/--which_gpu are accepted for CS285 compatibility; mjil runs on the CPU"
+        );
     }
-    let logdir = logdir_in(&args.output_dir, args.do_dagger, &args.exp_name, &args.env_name);
+    let logdir = logdir_in(
+        &args.output_dir,
+        args.do_dagger,
+        &args.exp_name,
+        &args.env_name,
+    );
     let cfg = TrainConfig {
         expert_policy_file: args.expert_policy_file.clone(),
         expert_data: args.expert_data.clone(),
@@ -158,9 +176,15 @@ pub fn run(args: Hw1Args) -> Result<i32> {
     let params_path = logdir.join("params.json");
     std::fs::write(&params_path, serde_json::to_string_pretty(&params)? + "\n")
         .with_context(|| format!("writing {}", params_path.display()))?;
-    println!("########################\nlogging outputs to  {}\n########################", logdir.display());
+    println!(
+        "########################\nlogging outputs to  {}\n########################",
+        logdir.display()
+    );
     if args.video_log_freq != -1 {
-        println!("note: rollout videos are not recorded yet (video_log_freq {} is ignored)", args.video_log_freq);
+        println!(
+            "note: rollout videos are not recorded yet (video_log_freq {} is ignored)",
+            args.video_log_freq
+        );
     }
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();

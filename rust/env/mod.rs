@@ -6,7 +6,7 @@ mod hopper;
 mod mujoco_env;
 mod registry;
 mod rng;
-mod vec_env;
+pub mod vec_env;
 mod walker2d;
 
 pub use ant::Ant;

@@ -46,7 +46,13 @@ impl ReplayBuffer {
 
     /// A minibatch of `n` distinct transitions drawn uniformly (as CS285's
     /// `np.random.permutation(len)[:n]`), copied into `obs` and `acs`.
-    pub fn sample_into(&self, n: usize, rng: &mut impl Rng, obs: &mut Vec<f32>, acs: &mut Vec<f32>) {
+    pub fn sample_into(
+        &self,
+        n: usize,
+        rng: &mut impl Rng,
+        obs: &mut Vec<f32>,
+        acs: &mut Vec<f32>,
+    ) {
         let len = self.len();
         let n = n.min(len);
         obs.clear();

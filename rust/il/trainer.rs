@@ -65,15 +65,32 @@ pub struct RunSummary {
 impl TrainConfig {
     /// CS285's argument rules: BC is one iteration, DAgger more than one; sizes positive.
     pub fn validate(&self) -> Result<()> {
-        let bad = |name: &str, message: String| Err(Error::Config { name: name.into(), message });
+        let bad = |name: &str, message: String| {
+            Err(Error::Config {
+                name: name.into(),
+                message,
+            })
+        };
         if self.do_dagger && self.n_iter <= 1 {
-            return bad("n_iter", format!("DAgger needs n_iter > 1 (got {})", self.n_iter));
+            return bad(
+                "n_iter",
+                format!("DAgger needs n_iter > 1 (got {})", self.n_iter),
+            );
         }
         if !self.do_dagger && self.n_iter != 1 {
-            return bad("n_iter", format!("behaviour cloning needs n_iter == 1 (got {}); add --do_dagger for more", self.n_iter));
+            return bad(
+                "n_iter",
+                format!(
+                    "behaviour cloning needs n_iter == 1 (got {}); add --do_dagger for more",
+                    self.n_iter
+                ),
+            );
         }
         for (name, v) in [
-            ("num_agent_train_steps_per_iter", self.num_agent_train_steps_per_iter),
+            (
+                "num_agent_train_steps_per_iter",
+                self.num_agent_train_steps_per_iter,
+            ),
             ("batch_size", self.batch_size),
             ("eval_batch_size", self.eval_batch_size),
             ("train_batch_size", self.train_batch_size),
@@ -89,10 +106,21 @@ impl TrainConfig {
             return bad("ep_len", "must be positive (got 0)".into());
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
-            return bad("learning_rate", format!("must be a positive number (got {})", self.learning_rate));
+            return bad(
+                "learning_rate",
+                format!("must be a positive number (got {})", self.learning_rate),
+            );
         }
-        if !(0.0..=1.0).contains(&self.dagger_beta) || !(0.0..=1.0).contains(&self.dagger_beta_decay) {
-            return bad("dagger_beta", format!("beta {} and decay {} must lie in [0, 1]", self.dagger_beta, self.dagger_beta_decay));
+        if !(0.0..=1.0).contains(&self.dagger_beta)
+            || !(0.0..=1.0).contains(&self.dagger_beta_decay)
+        {
+            return bad(
+                "dagger_beta",
+                format!(
+                    "beta {} and decay {} must lie in [0, 1]",
+                    self.dagger_beta, self.dagger_beta_decay
+                ),
+            );
         }
         Ok(())
     }
@@ -113,7 +141,11 @@ fn bar(verbose: bool, len: u64, what: &str) -> ProgressBar {
 }
 
 fn interrupted(stop: &AtomicBool) -> Result<()> {
-    if stop.load(Ordering::Relaxed) { Err(Error::Interrupted) } else { Ok(()) }
+    if stop.load(Ordering::Relaxed) {
+        Err(Error::Interrupted)
+    } else {
+        Ok(())
+    }
 }
 
 /// Runs BC (n_iter = 1) or DAgger; writes metrics.csv, TensorBoard events, policies and the
@@ -138,12 +170,18 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
             env: spec.id.clone(),
             expected: spec.act_dim,
             actual: expert.act_dim(),
-        hint: " (the expert was trained for another env)".into(),
+            hint: " (the expert was trained for another env)".into(),
         });
     }
     let mut rng_init = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_INIT, 0));
     let mut rng_batch = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_MINIBATCH, 0));
-    let mut policy = Mlp::new(spec.obs_dim, spec.act_dim, cfg.n_layers, cfg.size, &mut rng_init);
+    let mut policy = Mlp::new(
+        spec.obs_dim,
+        spec.act_dim,
+        cfg.n_layers,
+        cfg.size,
+        &mut rng_init,
+    );
     let mut adam = Adam::new(cfg.learning_rate);
     let mut ws = Workspace::default();
     let mut buffer = ReplayBuffer::new(spec.obs_dim, spec.act_dim, cfg.max_replay_buffer_size);
@@ -154,7 +192,11 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
     let mut all_paths: Vec<Trajectory> = Vec::new();
     let mut total_envsteps = 0usize;
     let mut initial_return = f64::NAN;
-    let mut summary = RunSummary { iterations_done: 0, interrupted: false, last_metrics: vec![] };
+    let mut summary = RunSummary {
+        iterations_done: 0,
+        interrupted: false,
+        last_metrics: vec![],
+    };
     let start = Instant::now();
     let (mut ob_batch, mut ac_batch) = (Vec::new(), Vec::new());
 
@@ -170,22 +212,44 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
             } else {
                 say("\nCollecting data to be used for training...".into());
                 let beta = cfg.dagger_beta * cfg.dagger_beta_decay.powi(itr as i32 - 1);
-                let actor = Actor { learner: &policy, expert: Some(&expert), beta, stop: Some(stop) };
-                let paths = roller.sample_trajectories(&actor, cfg.batch_size, ep_len, cfg.seed, STREAM_COLLECT + itr as u64)?;
+                let actor = Actor {
+                    learner: &policy,
+                    expert: Some(&expert),
+                    beta,
+                    stop: Some(stop),
+                };
+                let paths = roller.sample_trajectories(
+                    &actor,
+                    cfg.batch_size,
+                    ep_len,
+                    cfg.seed,
+                    STREAM_COLLECT + itr as u64,
+                )?;
                 let steps = paths.iter().map(|p| p.len()).sum();
                 (paths, steps)
             };
             // 2. DAgger: every visited observation is labelled by the expert, in one batch.
             if cfg.do_dagger && itr >= 1 {
-                say("\nRelabelling collected observations with labels from an expert policy...".into());
-                let obs: Vec<f64> = paths.iter().flat_map(|p| p.observation.iter().copied()).collect();
+                say(
+                    "\nRelabelling collected observations with labels from an expert policy..."
+                        .into(),
+                );
+                let obs: Vec<f64> = paths
+                    .iter()
+                    .flat_map(|p| p.observation.iter().copied())
+                    .collect();
                 let mut labels = Vec::new();
                 expert.act_batch(&obs, spec.obs_dim, &mut labels);
                 let mut rows = labels.chunks(spec.act_dim);
                 for p in &mut paths {
                     p.action.clear();
                     for _ in 0..p.len() {
-                        p.action.extend(rows.next().expect("one label per observation").iter().map(|&a| a as f32 as f64));
+                        p.action.extend(
+                            rows.next()
+                                .expect("one label per observation")
+                                .iter()
+                                .map(|&a| a as f32 as f64),
+                        );
                     }
                 }
             }
@@ -194,12 +258,22 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
 
             // 3. Train on minibatches of the replay buffer.
             say("\nTraining agent using sampled data from replay buffer...".into());
-            let pb = bar(cfg.verbose, cfg.num_agent_train_steps_per_iter as u64, "train");
+            let pb = bar(
+                cfg.verbose,
+                cfg.num_agent_train_steps_per_iter as u64,
+                "train",
+            );
             let mut last_loss = f64::NAN;
             for _ in 0..cfg.num_agent_train_steps_per_iter {
                 interrupted(stop)?;
-                buffer.sample_into(cfg.train_batch_size, &mut rng_batch, &mut ob_batch, &mut ac_batch);
-                last_loss = policy.train_step(cfg.loss, &ob_batch, &ac_batch, &mut ws, &mut adam) as f64;
+                buffer.sample_into(
+                    cfg.train_batch_size,
+                    &mut rng_batch,
+                    &mut ob_batch,
+                    &mut ac_batch,
+                );
+                last_loss =
+                    policy.train_step(cfg.loss, &ob_batch, &ac_batch, &mut ws, &mut adam) as f64;
                 pb.inc(1);
             }
             pb.finish_and_clear();
@@ -210,11 +284,25 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
             if log_metrics {
                 say("\nBeginning logging procedure...".into());
                 say("\nCollecting data for eval...".into());
-                let actor = Actor { learner: &policy, expert: None, beta: 0.0, stop: Some(stop) };
-                let eval_paths = roller.sample_trajectories(&actor, cfg.eval_batch_size, ep_len, cfg.seed, STREAM_EVAL + itr as u64)?;
+                let actor = Actor {
+                    learner: &policy,
+                    expert: None,
+                    beta: 0.0,
+                    stop: Some(stop),
+                };
+                let eval_paths = roller.sample_trajectories(
+                    &actor,
+                    cfg.eval_batch_size,
+                    ep_len,
+                    cfg.seed,
+                    STREAM_EVAL + itr as u64,
+                )?;
                 logs = compute_metrics(&paths, &eval_paths);
                 if itr == 0 {
-                    initial_return = logs.iter().find(|(k, _)| *k == "Train_AverageReturn").map_or(f64::NAN, |x| x.1);
+                    initial_return = logs
+                        .iter()
+                        .find(|(k, _)| *k == "Train_AverageReturn")
+                        .map_or(f64::NAN, |x| x.1);
                 }
                 logs.push(("Training Loss", last_loss));
                 logs.push(("Train_EnvstepsSoFar", total_envsteps as f64));
@@ -229,7 +317,11 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
                 say("Done logging...\n\n".into());
             }
             if cfg.save_params {
-                save_policy(&cfg.logdir.join(format!("policy_itr_{itr}.safetensors")), &policy, cfg.loss)?;
+                save_policy(
+                    &cfg.logdir.join(format!("policy_itr_{itr}.safetensors")),
+                    &policy,
+                    cfg.loss,
+                )?;
             }
             if cfg.do_dagger {
                 all_paths.extend(paths);

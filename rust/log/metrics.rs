@@ -29,7 +29,10 @@ pub const COLUMNS: [&str; 14] = [
 pub const TIMING_COLUMNS: [&str; 1] = ["TimeSinceStart"];
 
 /// One iteration's metrics, in `COLUMNS` order.
-pub fn compute_metrics(paths: &[Trajectory], eval_paths: &[Trajectory]) -> Vec<(&'static str, f64)> {
+pub fn compute_metrics(
+    paths: &[Trajectory],
+    eval_paths: &[Trajectory],
+) -> Vec<(&'static str, f64)> {
     let e = return_stats(eval_paths);
     let t = return_stats(paths);
     vec![
@@ -58,7 +61,10 @@ impl MetricsCsv {
             path: path.to_path_buf(),
             out: BufWriter::new(file),
         };
-        let header = std::iter::once("itr").chain(COLUMNS).collect::<Vec<_>>().join(",");
+        let header = std::iter::once("itr")
+            .chain(COLUMNS)
+            .collect::<Vec<_>>()
+            .join(",");
         writeln!(csv.out, "{header}").map_err(|e| Error::io(path, e))?;
         csv.out.flush().map_err(|e| Error::io(path, e))?;
         Ok(csv)

@@ -75,7 +75,9 @@ impl EventWriter {
         buf.extend_from_slice(&masked_crc(&len).to_le_bytes());
         buf.extend_from_slice(data);
         buf.extend_from_slice(&masked_crc(data).to_le_bytes());
-        self.out.write_all(&buf).map_err(|e| Error::io(&self.path, e))
+        self.out
+            .write_all(&buf)
+            .map_err(|e| Error::io(&self.path, e))
     }
 
     /// `Summary { value = 1: Value { tag = 1, simple_value = 2 } }` at `step`.

@@ -98,7 +98,7 @@ impl Mlp {
             let y = MatMut::from_row_major_slice_mut(&mut rest[0], batch, layer.out_dim);
             layer.forward(x, y);
             if l < last {
-                rest[0].iter_mut().for_each(|v| *v = v.tanh());
+                tanh_in_place(&mut rest[0]);
             }
         }
         &ws.acts[last + 1]
@@ -165,6 +165,39 @@ impl Mlp {
         }
         value
     }
+}
+
+/// `tanh` over a slice, compiled for AVX-512 and AVX2 as well (picked at run time). Plain
+/// multiplies and adds (no FMA contraction), so every target gives the same bits.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2"))]
+pub fn tanh_in_place(v: &mut [f32]) {
+    for x in v {
+        *x = tanh(*x);
+    }
+}
+
+/// tanh as Eigen's and XLA's float kernel computes it: a [13/6] rational approximation on
+/// [-7.9, 7.9] (a few ulp from the exact value, like torch's own vectorized tanh) that the
+/// compiler vectorizes, where libm's `tanhf` costs as much as the matrix products here.
+#[inline]
+pub fn tanh(x: f32) -> f32 {
+    const CLAMP: f32 = 7.905_311;
+    let small = x.abs() < 0.0004;
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    let mut p = -2.760_768_5e-16f32;
+    p = p * x2 + 2.000_187_9e-13;
+    p = p * x2 + -8.604_671_5e-11;
+    p = p * x2 + 5.122_297e-8;
+    p = p * x2 + 1.485_722_4e-5;
+    p = p * x2 + 6.372_619_3e-4;
+    p = p * x2 + 4.893_524_6e-3;
+    p *= x;
+    let mut q = 1.198_258_4e-6f32;
+    q = q * x2 + 1.185_347_1e-4;
+    q = q * x2 + 2.268_434_6e-3;
+    q = q * x2 + 4.893_525e-3;
+    if small { x } else { p / q }
 }
 
 thread_local! {

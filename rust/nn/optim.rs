@@ -58,17 +58,31 @@ impl Adam {
             self.eps as f32,
             self.weight_decay as f32,
         );
-        for (((p, &g), m), v) in param
-            .iter_mut()
-            .zip(grad)
-            .zip(m.iter_mut())
-            .zip(v.iter_mut())
-        {
-            let g = if wd != 0.0 { g + wd * *p } else { g };
-            *m += (g - *m) * b1;
-            *v = *v * b2 + one_minus_b2 * g * g;
-            let denom = v.sqrt() / bc2_sqrt + eps;
-            *p -= step_size * (*m / denom);
-        }
+        adam_kernel(
+            param,
+            grad,
+            m,
+            v,
+            [b1, b2, one_minus_b2, eps, wd, step_size, bc2_sqrt],
+        );
+    }
+}
+
+/// The elementwise update, compiled for AVX-512 and AVX2 too; IEEE add, mul, div and sqrt
+/// only, so every target gives the same bits.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2"))]
+fn adam_kernel(param: &mut [f32], grad: &[f32], m: &mut [f32], v: &mut [f32], c: [f32; 7]) {
+    let [b1, b2, one_minus_b2, eps, wd, step_size, bc2_sqrt] = c;
+    for (((p, &g), m), v) in param
+        .iter_mut()
+        .zip(grad)
+        .zip(m.iter_mut())
+        .zip(v.iter_mut())
+    {
+        let g = if wd != 0.0 { g + wd * *p } else { g };
+        *m += (g - *m) * b1;
+        *v = *v * b2 + one_minus_b2 * g * g;
+        let denom = v.sqrt() / bc2_sqrt + eps;
+        *p -= step_size * (*m / denom);
     }
 }

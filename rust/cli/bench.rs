@@ -1,0 +1,184 @@
+//! `mjil bench`: throughput measurements (not tests), each against its anchor in the same run.
+use std::time::Instant;
+
+use anyhow::Result;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+
+use crate::env::vec_env::VecStep;
+use crate::env::{ENV_IDS, EnvOptions, VecEnv, assets_dir, make};
+use crate::nn::{Adam, Loss, Mlp, Workspace};
+
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    /// envs | train
+    pub what: String,
+    /// Env steps (per env) or train steps to time.
+    #[arg(long, default_value_t = 20000)]
+    pub steps: usize,
+    /// Print JSON lines instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn random_actions(n: usize, low: &[f64], high: &[f64], seed: u64) -> Vec<f64> {
+    let mut rng = Pcg64::seed_from_u64(seed);
+    (0..n * low.len())
+        .map(|i| {
+            let j = i % low.len();
+            low[j] + (high[j] - low[j]) * rng.random::<f64>()
+        })
+        .collect()
+}
+
+/// Env steps/s of the Rust env, of a bare `mj_step × frame_skip` loop on the same model, and
+/// of the vectorized env at 1 and 2 threads (4 envs).
+fn envs(steps: usize, json: bool) -> Result<()> {
+    if !json {
+        println!(
+            "{:<16} {:>12} {:>12} {:>7} {:>12} {:>12} {:>7}",
+            "env", "rust env/s", "mj_step/s", "ratio", "vec 1 thr/s", "vec 2 thr/s", "2t/1t"
+        );
+    }
+    let assets = assets_dir()?;
+    for id in ENV_IDS.iter().filter(|id| id.ends_with("-v4")) {
+        let mut env = make(id, &EnvOptions::with_max_episode_steps(Some(usize::MAX)))?;
+        let spec = env.spec().clone();
+        let actions = random_actions(steps, &spec.action_low, &spec.action_high, 0);
+        // Small actions keep the terminating envs alive longer; resets are counted as they come.
+        env.reset(Some(0));
+        let t = Instant::now();
+        for a in actions.chunks(spec.act_dim) {
+            let s = env.step(a)?;
+            if s.terminated {
+                env.reset(None);
+            }
+        }
+        let rust = steps as f64 / t.elapsed().as_secs_f64();
+        // The floor: the same physics with nothing around it.
+        let xml = match *id {
+            "Ant-v4" => "ant.xml",
+            "HalfCheetah-v4" => "half_cheetah.xml",
+            "Hopper-v4" => "hopper.xml",
+            _ => "walker2d.xml",
+        };
+        let model = mjil_bindings::mujoco::Model::from_xml(&assets.join(xml))?;
+        let mut data = mjil_bindings::mujoco::Data::new(model.clone())?;
+        let init_qpos = data.qpos().to_vec();
+        let t = Instant::now();
+        for a in actions.chunks(spec.act_dim) {
+            data.ctrl_mut().copy_from_slice(a);
+            data.step(spec.frame_skip);
+            data.rne_post_constraint();
+            if data.qpos().iter().any(|q| !q.is_finite())
+                || (spec.nq > 2
+                    && (data.qpos()[1] < 0.7 && !id.starts_with("Ant") && !id.starts_with("Half")))
+            {
+                data.reset();
+                data.qpos_mut().copy_from_slice(&init_qpos);
+                data.forward();
+            }
+        }
+        let floor = steps as f64 / t.elapsed().as_secs_f64();
+        let mut vec_rate = [0.0; 2];
+        for (k, threads) in [1usize, 2].into_iter().enumerate() {
+            let n = 4;
+            let mut venv = VecEnv::new(
+                id,
+                &EnvOptions::with_max_episode_steps(Some(usize::MAX)),
+                n,
+                threads,
+            )?;
+            let mut out = VecStep::default();
+            venv.reset(0, &mut out);
+            let per = steps / n;
+            let acts = random_actions(per * n, &spec.action_low, &spec.action_high, 1);
+            let t = Instant::now();
+            for a in acts.chunks(n * spec.act_dim) {
+                venv.step(a, &mut out)?;
+            }
+            vec_rate[k] = (per * n) as f64 / t.elapsed().as_secs_f64();
+        }
+        if json {
+            println!(
+                "{}",
+                serde_json::json!({"env": id, "rust_env_steps_per_s": rust, "mj_step_floor_per_s": floor, "vec_1_thread": vec_rate[0], "vec_2_threads": vec_rate[1]})
+            );
+        } else {
+            println!(
+                "{:<16} {:>12.0} {:>12.0} {:>7.3} {:>12.0} {:>12.0} {:>7.2}",
+                id,
+                rust,
+                floor,
+                rust / floor,
+                vec_rate[0],
+                vec_rate[1],
+                vec_rate[1] / vec_rate[0]
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Train steps/s at batch 100, single-threaded, for the homework and a Humanoid-sized net.
+fn train(steps: usize, json: bool) -> Result<()> {
+    for (ob, ac, layers, size) in [(27usize, 8usize, 2usize, 64usize), (376, 17, 2, 256)] {
+        let mut rng = Pcg64::seed_from_u64(0);
+        let mut mlp = Mlp::new(ob, ac, layers, size, &mut rng);
+        let obs: Vec<f32> = (0..100 * ob)
+            .map(|i| ((i % 97) as f32 / 50.0) - 1.0)
+            .collect();
+        let act: Vec<f32> = (0..100 * ac)
+            .map(|i| ((i % 89) as f32 / 45.0) - 1.0)
+            .collect();
+        let mut ws = Workspace::default();
+        let mut adam = Adam::new(5e-3);
+        for _ in 0..50 {
+            mlp.train_step(Loss::L1, &obs, &act, &mut ws, &mut adam);
+        }
+        let t = Instant::now();
+        for _ in 0..steps {
+            mlp.train_step(Loss::L1, &obs, &act, &mut ws, &mut adam);
+        }
+        let rate = steps as f64 / t.elapsed().as_secs_f64();
+        // Where a step's time goes: forward alone, forward+loss+backward, the rest is Adam.
+        let t = Instant::now();
+        for _ in 0..steps {
+            std::hint::black_box(mlp.forward(&obs, &mut ws));
+        }
+        let fwd = t.elapsed().as_secs_f64() / steps as f64;
+        let t = Instant::now();
+        for _ in 0..steps {
+            std::hint::black_box(mlp.loss_and_backward(Loss::L1, &obs, &act, &mut ws));
+        }
+        let fb = t.elapsed().as_secs_f64() / steps as f64;
+        if !json {
+            println!(
+                "    forward {:.1} µs, backward {:.1} µs, adam {:.1} µs",
+                fwd * 1e6,
+                (fb - fwd) * 1e6,
+                (1.0 / rate - fb) * 1e6
+            );
+        }
+        if json {
+            println!(
+                "{}",
+                serde_json::json!({"net": format!("{ob}->{layers}x{size}->{ac}"), "batch": 100, "train_steps_per_s": rate})
+            );
+        } else {
+            println!(
+                "{ob:>4} -> {layers}x{size:<4} -> {ac:<3} batch 100: {rate:>10.0} train steps/s ({:.1} µs/step)",
+                1e6 / rate
+            );
+        }
+    }
+    Ok(())
+}
+
+pub fn run(args: &BenchArgs) -> Result<()> {
+    match args.what.as_str() {
+        "envs" => envs(args.steps, args.json),
+        "train" => train(args.steps, args.json),
+        other => anyhow::bail!("unknown benchmark '{other}'; expected envs or train"),
+    }
+}
