@@ -3,5 +3,6 @@ mod alloc;
 mod common;
 mod env_parity;
 mod experts;
+mod hw1;
 mod models;
 mod nn;
