@@ -175,7 +175,7 @@ fn ctrl_c_stops_with_valid_logs() {
     }
     let out = tempdir();
     let (epf, ed) = hopper_files().unwrap();
-    let mut child = Command::new(run_hw1_bin())
+    let child = Command::new(run_hw1_bin())
         .args([
             "-epf",
             epf.to_str().unwrap(),
@@ -202,15 +202,15 @@ fn ctrl_c_stops_with_valid_logs() {
     // Wait for the first metrics row, then interrupt.
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
     let csv = loop {
-        if let Ok(mut entries) = std::fs::read_dir(out.path()) {
-            if let Some(Ok(e)) = entries.next() {
-                let p = e.path().join("metrics.csv");
-                if std::fs::read_to_string(&p)
-                    .map(|t| t.lines().count() >= 2)
-                    .unwrap_or(false)
-                {
-                    break p;
-                }
+        let first = std::fs::read_dir(out.path())
+            .ok()
+            .and_then(|mut entries| entries.next())
+            .and_then(|e| e.ok());
+        if let Some(e) = first {
+            let p = e.path().join("metrics.csv");
+            let rows = std::fs::read_to_string(&p).map_or(0, |t| t.lines().count());
+            if rows >= 2 {
+                break p;
             }
         }
         assert!(
