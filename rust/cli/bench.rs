@@ -11,8 +11,13 @@ use crate::nn::{Adam, Loss, Mlp, Workspace};
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// envs | train
+    /// envs | train | expert
     pub what: String,
+    /// For `expert`: the Ant expert policy and its expert data (observations to relabel).
+    #[arg(long = "expert_policy_file")]
+    pub expert_policy_file: Option<std::path::PathBuf>,
+    #[arg(long = "expert_data")]
+    pub expert_data: Option<std::path::PathBuf>,
     /// Env steps (per env) or train steps to time.
     #[arg(long, default_value_t = 20000)]
     pub steps: usize,
@@ -175,10 +180,35 @@ fn train(steps: usize, json: bool) -> Result<()> {
     Ok(())
 }
 
+/// Relabelling `steps` Ant-v4 observations (the expert data's, tiled) in one batched call.
+fn expert(args: &BenchArgs) -> Result<()> {
+    let (Some(epf), Some(ed)) = (&args.expert_policy_file, &args.expert_data) else {
+        anyhow::bail!("bench expert needs --expert_policy_file and --expert_data");
+    };
+    let t = Instant::now();
+    let policy = crate::il::ExpertPolicy::load(epf)?;
+    let load_s = t.elapsed().as_secs_f64();
+    let paths = crate::il::load_paths(ed)?;
+    let width = paths[0].ob_dim;
+    let pool: Vec<f64> = paths.iter().flat_map(|p| p.observation.iter().copied()).collect();
+    let obs: Vec<f64> = pool.iter().copied().cycle().take(args.steps * width).collect();
+    let mut actions = Vec::new();
+    let t = Instant::now();
+    policy.act_batch(&obs, width, &mut actions);
+    let s = t.elapsed().as_secs_f64();
+    if args.json {
+        println!("{}", serde_json::json!({"rust_relabel_s": s, "n": args.steps, "load_s": load_s}));
+    } else {
+        println!("relabel {} observations: {:.4} s ({:.0} obs/s); expert load (starts Python) {:.3} s", args.steps, s, args.steps as f64 / s, load_s);
+    }
+    Ok(())
+}
+
 pub fn run(args: &BenchArgs) -> Result<()> {
     match args.what.as_str() {
         "envs" => envs(args.steps, args.json),
         "train" => train(args.steps, args.json),
-        other => anyhow::bail!("unknown benchmark '{other}'; expected envs or train"),
+        "expert" => expert(args),
+        other => anyhow::bail!("unknown benchmark '{other}'; expected envs, train or expert"),
     }
 }

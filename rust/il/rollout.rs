@@ -38,6 +38,13 @@ pub struct Actor<'a> {
     pub stop: Option<&'a AtomicBool>,
 }
 
+/// One `sample_trajectories` request: who acts, how many steps, which seed stream.
+pub struct Batch<'a, 'b> {
+    pub actor: &'a Actor<'b>,
+    pub min_timesteps: usize,
+    pub stream: u64,
+}
+
 /// One env per worker thread, reused across rollouts.
 pub struct Roller {
     envs: Vec<Box<dyn Env>>,
@@ -74,38 +81,64 @@ impl Roller {
         seed: u64,
         stream: u64,
     ) -> Result<Vec<Trajectory>> {
-        let mut paths = Vec::new();
-        let mut total = 0;
-        let mut next = 0u64;
-        while total < min_timesteps {
-            // A wave of one episode per env; episodes past the budget are dropped, so the
-            // result equals the sequential one.
-            let envs = &mut self.envs;
+        let batch = Batch {
+            actor,
+            min_timesteps,
+            stream,
+        };
+        Ok(self
+            .sample_batches(&[batch], max_path_length, seed)?
+            .remove(0))
+    }
+
+    /// Several `sample_trajectories` batches at once, sharing the threads (e.g. one iteration's
+    /// eval and the next one's DAgger collection, which use the same policy). Each batch's
+    /// paths are exactly those it would get alone.
+    pub fn sample_batches(
+        &mut self,
+        batches: &[Batch<'_, '_>],
+        max_path_length: usize,
+        seed: u64,
+    ) -> Result<Vec<Vec<Trajectory>>> {
+        let ep_len = max_path_length.max(1);
+        let mut out: Vec<Vec<Trajectory>> = batches.iter().map(|_| Vec::new()).collect();
+        let mut totals = vec![0usize; batches.len()];
+        let mut next = vec![0u64; batches.len()];
+        loop {
+            // Episodes are at most ep_len long, so at least `needed` more are certain to be
+            // used: running only those wastes none, and results do not depend on threads.
+            let mut jobs: Vec<(usize, u64)> = Vec::new();
+            for (b, batch) in batches.iter().enumerate() {
+                let needed = batch
+                    .min_timesteps
+                    .saturating_sub(totals[b])
+                    .div_ceil(ep_len);
+                let room = self.envs.len() - jobs.len();
+                for j in 0..needed.min(room) {
+                    jobs.push((b, next[b] + j as u64));
+                }
+            }
+            if jobs.is_empty() {
+                return Ok(out);
+            }
+            let envs = &mut self.envs[..jobs.len()];
             let wave: Vec<Result<Trajectory>> = self.pool.install(|| {
                 envs.par_iter_mut()
-                    .enumerate()
-                    .map(|(i, env)| {
-                        let k = next + i as u64;
-                        sample_trajectory(
-                            env.as_mut(),
-                            actor,
-                            max_path_length,
-                            derive_seed(seed, stream, k),
-                        )
+                    .zip(jobs.par_iter())
+                    .map(|(env, &(b, k))| {
+                        let batch = &batches[b];
+                        let seed = derive_seed(seed, batch.stream, k);
+                        sample_trajectory(env.as_mut(), batch.actor, max_path_length, seed)
                     })
                     .collect()
             });
-            next += wave.len() as u64;
-            for path in wave {
-                if total >= min_timesteps {
-                    break;
-                }
+            for (path, &(b, _)) in wave.into_iter().zip(&jobs) {
                 let path = path?;
-                total += path.len();
-                paths.push(path);
+                totals[b] += path.len();
+                next[b] += 1;
+                out[b].push(path);
             }
         }
-        Ok(paths)
     }
 
     /// `n` whole episodes of at most `max_path_length` steps (for videos and `mjil expert`).

@@ -12,7 +12,7 @@ use rand_pcg::Pcg64;
 use super::buffer::ReplayBuffer;
 use super::expert::ExpertPolicy;
 use super::paths::{Trajectory, check_widths, load_paths, save_paths};
-use super::rollout::{Actor, Roller, derive_seed};
+use super::rollout::{Actor, Batch, Roller, derive_seed};
 use crate::env::EnvOptions;
 use crate::error::{Error, Result};
 use crate::log::{EventWriter, MetricsCsv, compute_metrics};
@@ -199,6 +199,9 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
     };
     let start = Instant::now();
     let (mut ob_batch, mut ac_batch) = (Vec::new(), Vec::new());
+    // The next iteration's DAgger paths, when they were collected alongside this one's eval.
+    let mut collected_early: Option<Vec<Trajectory>> = None;
+    let beta_at = |itr: usize| cfg.dagger_beta * cfg.dagger_beta_decay.powi(itr as i32 - 1);
 
     for itr in 0..cfg.n_iter {
         say(format!("\n\n********** Iteration {itr} ************"));
@@ -211,20 +214,25 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
                 (paths, 0)
             } else {
                 say("\nCollecting data to be used for training...".into());
-                let beta = cfg.dagger_beta * cfg.dagger_beta_decay.powi(itr as i32 - 1);
-                let actor = Actor {
-                    learner: &policy,
-                    expert: Some(&expert),
-                    beta,
-                    stop: Some(stop),
+                let paths = match collected_early.take() {
+                    Some(paths) => paths,
+                    None => {
+                        let actor = Actor {
+                            learner: &policy,
+                            expert: Some(&expert),
+                            beta: beta_at(itr),
+                            stop: Some(stop),
+                        };
+                        let stream = STREAM_COLLECT + itr as u64;
+                        roller.sample_trajectories(
+                            &actor,
+                            cfg.batch_size,
+                            ep_len,
+                            cfg.seed,
+                            stream,
+                        )?
+                    }
                 };
-                let paths = roller.sample_trajectories(
-                    &actor,
-                    cfg.batch_size,
-                    ep_len,
-                    cfg.seed,
-                    STREAM_COLLECT + itr as u64,
-                )?;
                 let steps = paths.iter().map(|p| p.len()).sum();
                 (paths, steps)
             };
@@ -284,19 +292,37 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
             if log_metrics {
                 say("\nBeginning logging procedure...".into());
                 say("\nCollecting data for eval...".into());
-                let actor = Actor {
+                // The next iteration collects with this same policy: run its episodes alongside
+                // the eval's (each episode keeps its own seed, so the paths are the same).
+                let eval_actor = Actor {
                     learner: &policy,
                     expert: None,
                     beta: 0.0,
                     stop: Some(stop),
                 };
-                let eval_paths = roller.sample_trajectories(
-                    &actor,
-                    cfg.eval_batch_size,
-                    ep_len,
-                    cfg.seed,
-                    STREAM_EVAL + itr as u64,
-                )?;
+                let collect_actor = Actor {
+                    learner: &policy,
+                    expert: Some(&expert),
+                    beta: beta_at(itr + 1),
+                    stop: Some(stop),
+                };
+                let mut batches = vec![Batch {
+                    actor: &eval_actor,
+                    min_timesteps: cfg.eval_batch_size,
+                    stream: STREAM_EVAL + itr as u64,
+                }];
+                if cfg.do_dagger && itr + 1 < cfg.n_iter {
+                    batches.push(Batch {
+                        actor: &collect_actor,
+                        min_timesteps: cfg.batch_size,
+                        stream: STREAM_COLLECT + itr as u64 + 1,
+                    });
+                }
+                let mut sampled = roller
+                    .sample_batches(&batches, ep_len, cfg.seed)?
+                    .into_iter();
+                let eval_paths = sampled.next().expect("the eval batch");
+                collected_early = sampled.next();
                 logs = compute_metrics(&paths, &eval_paths);
                 if itr == 0 {
                     initial_return = logs
