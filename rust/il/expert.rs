@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Accum, MatMut, MatRef, Par};
 use mjil_bindings::python::{NdArray, PyData, load_pickle};
 
 use crate::error::{Error, Result};
@@ -18,12 +18,15 @@ pub enum Nonlin {
 
 #[derive(Debug, Clone)]
 struct Affine {
-    /// `[in × out]`, as the pickle's `W`.
-    w: Mat<f64>,
-    b: Vec<f64>,
+    rows: usize,
+    cols: usize,
+    /// `[in × out]` row-major, as the pickle's `W`, in f32.
+    w: Vec<f32>,
+    b: Vec<f32>,
 }
 
-/// A loaded expert. Inference runs in f64 (the pickles hold float64 weights).
+/// A loaded expert. Observations are normalized in f64; the layers run in f32 (as the
+/// course's PyTorch loader does), within 1e-5 of a float64 numpy evaluation.
 #[derive(Debug, Clone)]
 pub struct ExpertPolicy {
     path: PathBuf,
@@ -118,8 +121,10 @@ fn affine(path: &Path, node: &PyData, at: &str) -> Result<Affine> {
         ));
     }
     Ok(Affine {
-        w: Mat::from_fn(rows, cols, |i, j| w.data[i * cols + j]),
-        b,
+        rows,
+        cols,
+        w: w.data.iter().map(|&x| x as f32).collect(),
+        b: b.iter().map(|&x| x as f32).collect(),
     })
 }
 
@@ -222,26 +227,26 @@ impl ExpertPolicy {
             .zip(&hidden)
             .chain([("out", &out)]);
         for (name, layer) in named {
-            if layer.w.nrows() != width {
+            if layer.rows != width {
                 return Err(bad(
                     path,
                     &format!("{name}.AffineLayer.W"),
                     format!(
                         "has {} rows, but its input has width {width}",
-                        layer.w.nrows()
+                        layer.rows
                     ),
                 ));
             }
-            width = layer.w.ncols();
+            width = layer.cols;
         }
-        if logstd.len() != out.w.ncols() {
+        if logstd.len() != out.cols {
             return Err(bad(
                 path,
                 "GaussianPolicy.logstdevs_1_Da",
                 format!(
                     "has {} entries, the action has {}",
                     logstd.len(),
-                    out.w.ncols()
+                    out.cols
                 ),
             ));
         }
@@ -264,7 +269,7 @@ impl ExpertPolicy {
         self.obs_mean.len()
     }
     pub fn act_dim(&self) -> usize {
-        self.out.w.ncols()
+        self.out.cols
     }
     pub fn nonlin(&self) -> Nonlin {
         self.nonlin
@@ -276,31 +281,23 @@ impl ExpertPolicy {
     pub fn act_batch(&self, obs: &[f64], obs_width: usize, actions: &mut Vec<f64>) {
         let n = obs.len().checked_div(obs_width).unwrap_or(0);
         let d = self.obs_dim();
-        let mut x = Mat::<f64>::from_fn(n, d, |i, j| {
-            let v = if j < obs_width {
-                obs[i * obs_width + j]
-            } else {
-                0.0
-            };
-            (v - self.obs_mean[j]) / (self.obs_std[j] + 1e-6)
-        });
+        let mut x: Vec<f32> = Vec::with_capacity(n * d);
+        for row in obs.chunks_exact(obs_width.max(1)).take(n) {
+            x.extend((0..d).map(|j| {
+                let v = if j < obs_width { row[j] } else { 0.0 };
+                ((v - self.obs_mean[j]) / (self.obs_std[j] + 1e-6)) as f32
+            }));
+        }
         for layer in &self.hidden {
-            let mut h = affine_forward(x.as_ref(), layer);
-            let f = |v: f64| match self.nonlin {
-                Nonlin::Tanh => v.tanh(),
-                Nonlin::Lrelu => 0.5 * (1.0 + 0.01) * v + 0.5 * (1.0 - 0.01) * v.abs(),
-            };
-            for j in 0..h.ncols() {
-                h.col_mut(j).iter_mut().for_each(|v| *v = f(*v));
+            x = affine_forward(&x, n, layer);
+            match self.nonlin {
+                Nonlin::Tanh => crate::nn::mlp::tanh_in_place(&mut x),
+                Nonlin::Lrelu => x.iter_mut().for_each(|v| *v = 0.5 * (1.0 + 0.01) * *v + 0.5 * (1.0 - 0.01) * v.abs()),
             }
-            x = h;
         }
-        let y = affine_forward(x.as_ref(), &self.out);
+        let y = affine_forward(&x, n, &self.out);
         actions.clear();
-        actions.reserve(n * self.act_dim());
-        for i in 0..n {
-            actions.extend((0..y.ncols()).map(|j| y[(i, j)]));
-        }
+        actions.extend(y.iter().map(|&a| a as f64));
     }
 
     /// The mean action for one observation.
@@ -311,9 +308,22 @@ impl ExpertPolicy {
     }
 }
 
-fn affine_forward(x: MatRef<'_, f64>, layer: &Affine) -> Mat<f64> {
-    let mut h = Mat::<f64>::from_fn(x.nrows(), layer.b.len(), |_, j| layer.b[j]);
-    matmul(h.as_mut(), Accum::Add, x, layer.w.as_ref(), 1.0, Par::Seq);
+/// `x W + b` for `x` `[n × in]` row-major.
+fn affine_forward(x: &[f32], n: usize, layer: &Affine) -> Vec<f32> {
+    let mut h = vec![0.0f32; n * layer.cols];
+    matmul(
+        MatMut::from_row_major_slice_mut(&mut h, n, layer.cols),
+        Accum::Replace,
+        MatRef::from_row_major_slice(x, n, layer.rows),
+        MatRef::from_row_major_slice(&layer.w, layer.rows, layer.cols),
+        1.0,
+        Par::Seq,
+    );
+    for row in h.chunks_exact_mut(layer.cols) {
+        for (v, b) in row.iter_mut().zip(&layer.b) {
+            *v += b;
+        }
+    }
     h
 }
 
