@@ -36,6 +36,15 @@ fn random_actions(n: usize, low: &[f64], high: &[f64], seed: u64) -> Vec<f64> {
         .collect()
 }
 
+fn xml_of(id: &str) -> &'static str {
+    match id {
+        "Ant-v4" => "ant.xml",
+        "HalfCheetah-v4" => "half_cheetah.xml",
+        "Hopper-v4" => "hopper.xml",
+        _ => "walker2d.xml",
+    }
+}
+
 /// Env steps/s of the Rust env, of a bare `mj_step × frame_skip` loop on the same model, and
 /// of the vectorized env at 1 and 2 threads (4 envs).
 fn envs(steps: usize, json: bool) -> Result<()> {
@@ -50,41 +59,41 @@ fn envs(steps: usize, json: bool) -> Result<()> {
         let mut env = make(id, &EnvOptions::with_max_episode_steps(Some(usize::MAX)))?;
         let spec = env.spec().clone();
         let actions = random_actions(steps, &spec.action_low, &spec.action_high, 0);
-        // Small actions keep the terminating envs alive longer; resets are counted as they come.
-        env.reset(Some(0));
-        let t = Instant::now();
-        for a in actions.chunks(spec.act_dim) {
-            let s = env.step(a)?;
-            if s.terminated {
-                env.reset(None);
+        // Best of 3 alternating rounds: these machines are noisy.
+        let (mut rust, mut floor) = (0.0f64, 0.0f64);
+        for _round in 0..3 {
+            env.reset(Some(0));
+            // Resets (state after each) so the floor loop can replay the very same trajectory:
+            // MuJoCo's cost depends on the state (contacts), so only the same states compare.
+            let mut resets: Vec<(usize, Vec<f64>, Vec<f64>)> =
+                vec![(0, env.qpos().to_vec(), env.qvel().to_vec())];
+            let t = Instant::now();
+            for (i, a) in actions.chunks(spec.act_dim).enumerate() {
+                let s = env.step(a)?;
+                if s.terminated {
+                    env.reset(None);
+                    resets.push((i + 1, env.qpos().to_vec(), env.qvel().to_vec()));
+                }
             }
-        }
-        let rust = steps as f64 / t.elapsed().as_secs_f64();
-        // The floor: the same physics with nothing around it.
-        let xml = match *id {
-            "Ant-v4" => "ant.xml",
-            "HalfCheetah-v4" => "half_cheetah.xml",
-            "Hopper-v4" => "hopper.xml",
-            _ => "walker2d.xml",
-        };
-        let model = mjil_bindings::mujoco::Model::from_xml(&assets.join(xml))?;
-        let mut data = mjil_bindings::mujoco::Data::new(model.clone())?;
-        let init_qpos = data.qpos().to_vec();
-        let t = Instant::now();
-        for a in actions.chunks(spec.act_dim) {
-            data.ctrl_mut().copy_from_slice(a);
-            data.step(spec.frame_skip);
-            data.rne_post_constraint();
-            if data.qpos().iter().any(|q| !q.is_finite())
-                || (spec.nq > 2
-                    && (data.qpos()[1] < 0.7 && !id.starts_with("Ant") && !id.starts_with("Half")))
-            {
-                data.reset();
-                data.qpos_mut().copy_from_slice(&init_qpos);
-                data.forward();
+            rust = rust.max(steps as f64 / t.elapsed().as_secs_f64());
+            // The floor: the same physics with nothing around it.
+            let model = mjil_bindings::mujoco::Model::from_xml(&assets.join(xml_of(id)))?;
+            let mut data = mjil_bindings::mujoco::Data::new(model.clone())?;
+            let mut next_reset = resets.iter().peekable();
+            let t = Instant::now();
+            for (i, a) in actions.chunks(spec.act_dim).enumerate() {
+                if let Some((_, qpos, qvel)) = next_reset.next_if(|r| r.0 == i) {
+                    data.reset();
+                    data.qpos_mut().copy_from_slice(qpos);
+                    data.qvel_mut().copy_from_slice(qvel);
+                    data.forward();
+                }
+                data.ctrl_mut().copy_from_slice(a);
+                data.step(spec.frame_skip);
+                data.rne_post_constraint();
             }
+            floor = floor.max(steps as f64 / t.elapsed().as_secs_f64());
         }
-        let floor = steps as f64 / t.elapsed().as_secs_f64();
         let mut vec_rate = [0.0; 2];
         for (k, threads) in [1usize, 2].into_iter().enumerate() {
             let n = 4;
@@ -190,16 +199,33 @@ fn expert(args: &BenchArgs) -> Result<()> {
     let load_s = t.elapsed().as_secs_f64();
     let paths = crate::il::load_paths(ed)?;
     let width = paths[0].ob_dim;
-    let pool: Vec<f64> = paths.iter().flat_map(|p| p.observation.iter().copied()).collect();
-    let obs: Vec<f64> = pool.iter().copied().cycle().take(args.steps * width).collect();
+    let pool: Vec<f64> = paths
+        .iter()
+        .flat_map(|p| p.observation.iter().copied())
+        .collect();
+    let obs: Vec<f64> = pool
+        .iter()
+        .copied()
+        .cycle()
+        .take(args.steps * width)
+        .collect();
     let mut actions = Vec::new();
     let t = Instant::now();
     policy.act_batch(&obs, width, &mut actions);
     let s = t.elapsed().as_secs_f64();
     if args.json {
-        println!("{}", serde_json::json!({"rust_relabel_s": s, "n": args.steps, "load_s": load_s}));
+        println!(
+            "{}",
+            serde_json::json!({"rust_relabel_s": s, "n": args.steps, "load_s": load_s})
+        );
     } else {
-        println!("relabel {} observations: {:.4} s ({:.0} obs/s); expert load (starts Python) {:.3} s", args.steps, s, args.steps as f64 / s, load_s);
+        println!(
+            "relabel {} observations: {:.4} s ({:.0} obs/s); expert load (starts Python) {:.3} s",
+            args.steps,
+            s,
+            args.steps as f64 / s,
+            load_s
+        );
     }
     Ok(())
 }

@@ -231,10 +231,7 @@ impl ExpertPolicy {
                 return Err(bad(
                     path,
                     &format!("{name}.AffineLayer.W"),
-                    format!(
-                        "has {} rows, but its input has width {width}",
-                        layer.rows
-                    ),
+                    format!("has {} rows, but its input has width {width}", layer.rows),
                 ));
             }
             width = layer.cols;
@@ -243,11 +240,7 @@ impl ExpertPolicy {
             return Err(bad(
                 path,
                 "GaussianPolicy.logstdevs_1_Da",
-                format!(
-                    "has {} entries, the action has {}",
-                    logstd.len(),
-                    out.cols
-                ),
+                format!("has {} entries, the action has {}", logstd.len(), out.cols),
             ));
         }
         Ok(ExpertPolicy {
@@ -292,7 +285,9 @@ impl ExpertPolicy {
             x = affine_forward(&x, n, layer);
             match self.nonlin {
                 Nonlin::Tanh => crate::nn::mlp::tanh_in_place(&mut x),
-                Nonlin::Lrelu => x.iter_mut().for_each(|v| *v = 0.5 * (1.0 + 0.01) * *v + 0.5 * (1.0 - 0.01) * v.abs()),
+                Nonlin::Lrelu => x
+                    .iter_mut()
+                    .for_each(|v| *v = 0.5 * (1.0 + 0.01) * *v + 0.5 * (1.0 - 0.01) * v.abs()),
             }
         }
         let y = affine_forward(&x, n, &self.out);
