@@ -1,7 +1,7 @@
 //! The `mjil` command line: subcommands and the exit-code rule (2 for any error).
 use clap::{Parser, Subcommand};
 
-use super::{bench, doctor, expert, replay};
+use super::{bench, doctor, expert, plot, replay, sweep};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -24,6 +24,10 @@ pub enum Command {
     Expert(expert::ExpertArgs),
     /// Throughput benchmarks (envs, train); ./scripts/bench runs them with their anchors.
     Bench(bench::BenchArgs),
+    /// Sweep one run_hw1 flag over values and seeds, in parallel; sweep.csv/png/svg.
+    Sweep(sweep::SweepArgs),
+    /// Learning curves of run folders (CS285's parse_tensorboard.py), PNG or SVG.
+    Plot(plot::PlotArgs),
 }
 
 /// Runs a parsed command line; returns the process exit code.
@@ -33,6 +37,8 @@ pub fn run(cli: Cli) -> i32 {
         Command::Replay(args) => replay::run(&args).map(|_| 0),
         Command::Expert(args) => expert::run(&args).map(|_| 0),
         Command::Bench(args) => bench::run(&args).map(|_| 0),
+        Command::Sweep(args) => sweep::run(&args).map(|_| 0),
+        Command::Plot(args) => plot::run(&args).map(|_| 0),
     };
     match result {
         Ok(code) => code,

@@ -1,6 +1,6 @@
 //! `run_hw1`: CS285 hw1's `run_hw1.py` command line (same flags, short aliases and defaults),
 //! plus mjil's documented extensions; sets up the log folder, params.json and Ctrl-C.
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -133,19 +133,9 @@ fn versions() -> serde_json::Value {
     })
 }
 
-pub fn run(args: Hw1Args) -> Result<i32> {
-    if args.no_gpu || args.which_gpu != 0 {
-        eprintln!(
-            "note: --no_gpu/--which_gpu are accepted for CS285 compatibility; mjil runs on the CPU"
-        );
-    }
-    let logdir = logdir_in(
-        &args.output_dir,
-        args.do_dagger,
-        &args.exp_name,
-        &args.env_name,
-    );
-    let cfg = TrainConfig {
+/// The loop's configuration for these flags, writing into `logdir`.
+pub fn train_config(args: &Hw1Args, logdir: PathBuf, verbose: bool) -> TrainConfig {
+    TrainConfig {
         expert_policy_file: args.expert_policy_file.clone(),
         expert_data: args.expert_data.clone(),
         env_name: args.env_name.clone(),
@@ -167,15 +157,35 @@ pub fn run(args: Hw1Args) -> Result<i32> {
         dagger_beta: args.dagger_beta,
         dagger_beta_decay: args.dagger_beta_decay,
         num_threads: args.num_threads,
-        logdir: logdir.clone(),
-        verbose: true,
-    };
-    cfg.validate()?;
-    std::fs::create_dir_all(&logdir).with_context(|| format!("creating {}", logdir.display()))?;
+        logdir,
+        verbose,
+    }
+}
+
+/// Creates `logdir` and writes `params.json`: every flag, the versions, the git commit.
+pub fn write_params(args: &Hw1Args, logdir: &Path) -> Result<()> {
+    std::fs::create_dir_all(logdir).with_context(|| format!("creating {}", logdir.display()))?;
     let params = serde_json::json!({ "args": args, "logdir": logdir, "versions": versions() });
     let params_path = logdir.join("params.json");
     std::fs::write(&params_path, serde_json::to_string_pretty(&params)? + "\n")
-        .with_context(|| format!("writing {}", params_path.display()))?;
+        .with_context(|| format!("writing {}", params_path.display()))
+}
+
+pub fn run(args: Hw1Args) -> Result<i32> {
+    if args.no_gpu || args.which_gpu != 0 {
+        eprintln!(
+            "note: --no_gpu/--which_gpu are accepted for CS285 compatibility; mjil runs on the CPU"
+        );
+    }
+    let logdir = logdir_in(
+        &args.output_dir,
+        args.do_dagger,
+        &args.exp_name,
+        &args.env_name,
+    );
+    let cfg = train_config(&args, logdir.clone(), true);
+    cfg.validate()?;
+    write_params(&args, &logdir)?;
     println!(
         "########################\nlogging outputs to  {}\n########################",
         logdir.display()

@@ -4,4 +4,6 @@ pub mod bench;
 pub mod doctor;
 pub mod expert;
 pub mod hw1;
+pub mod plot;
 pub mod replay;
+pub mod sweep;

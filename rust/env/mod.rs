@@ -2,19 +2,17 @@
 mod ant;
 mod core;
 mod half_cheetah;
-mod hopper;
 mod mujoco_env;
 mod registry;
 mod rng;
 pub mod vec_env;
-mod walker2d;
+mod walker;
 
 pub use ant::Ant;
 pub use core::{Env, EnvSpec, Info, Step};
 pub use half_cheetah::HalfCheetah;
-pub use hopper::Hopper;
 pub use mujoco_env::{MujocoEnv, Sim, Task, np_sum_squares};
 pub use registry::{ENV_IDS, EnvOptions, MAX_EPISODE_STEPS, Version, assets_dir, make};
 pub use rng::ResetRng;
 pub use vec_env::VecEnv;
-pub use walker2d::Walker2d;
+pub use walker::Walker;

@@ -5,9 +5,8 @@ use std::path::PathBuf;
 use super::ant::Ant;
 use super::core::Env;
 use super::half_cheetah::HalfCheetah;
-use super::hopper::Hopper;
 use super::mujoco_env::MujocoEnv;
-use super::walker2d::Walker2d;
+use super::walker::Walker;
 use crate::error::{Error, Result};
 
 /// Which of Gymnasium's env versions to reproduce.
@@ -156,43 +155,13 @@ pub fn make(id: &str, options: &EnvOptions) -> Result<Box<dyn Env>> {
     let v5 = version == Version::V5;
     let args = &options.args;
     match name {
-        "Hopper" => {
-            let mut t = Hopper::new(version);
-            let mut f = vec![
-                (
-                    "forward_reward_weight",
-                    Opt::F64(&mut t.forward_reward_weight),
-                ),
-                ("ctrl_cost_weight", Opt::F64(&mut t.ctrl_cost_weight)),
-                ("healthy_reward", Opt::F64(&mut t.healthy_reward)),
-                (
-                    "terminate_when_unhealthy",
-                    Opt::Bool(&mut t.terminate_when_unhealthy),
-                ),
-                (
-                    "healthy_state_range",
-                    Opt::Range(&mut t.healthy_state_range),
-                ),
-                ("healthy_z_range", Opt::Range(&mut t.healthy_z_range)),
-                (
-                    "healthy_angle_range",
-                    Opt::Range(&mut t.healthy_angle_range),
-                ),
-                ("reset_noise_scale", Opt::F64(&mut t.reset_noise_scale)),
-                (
-                    "exclude_current_positions_from_observation",
-                    Opt::Bool(&mut t.exclude_current_positions_from_observation),
-                ),
-            ];
-            if v5 {
-                f.push(("xml_file", Opt::Str(&mut t.xml_file)));
-                f.push(("frame_skip", Opt::Usize(&mut t.frame_skip)));
-            }
-            apply(id, args, f)?;
-            Ok(Box::new(MujocoEnv::new(id, t, &assets, steps)?))
-        }
-        "Walker2d" => {
-            let mut t = Walker2d::new(version);
+        "Hopper" | "Walker2d" => {
+            let mut t = if name == "Hopper" {
+                Walker::hopper(version)
+            } else {
+                Walker::walker2d(version)
+            };
+            let mut state_range = t.healthy_state_range.unwrap_or_default();
             let mut f = vec![
                 (
                     "forward_reward_weight",
@@ -215,11 +184,17 @@ pub fn make(id: &str, options: &EnvOptions) -> Result<Box<dyn Env>> {
                     Opt::Bool(&mut t.exclude_current_positions_from_observation),
                 ),
             ];
+            if name == "Hopper" {
+                f.push(("healthy_state_range", Opt::Range(&mut state_range)));
+            }
             if v5 {
                 f.push(("xml_file", Opt::Str(&mut t.xml_file)));
                 f.push(("frame_skip", Opt::Usize(&mut t.frame_skip)));
             }
             apply(id, args, f)?;
+            if t.healthy_state_range.is_some() {
+                t.healthy_state_range = Some(state_range);
+            }
             Ok(Box::new(MujocoEnv::new(id, t, &assets, steps)?))
         }
         "HalfCheetah" => {

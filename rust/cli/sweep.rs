@@ -1,0 +1,296 @@
+//! `mjil sweep`: one run_hw1 flag over several values and seeds, runs in parallel (each
+//! single-threaded, so results match a lone run), resumable; writes sweep.csv, sweep.png and
+//! sweep.svg.
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use super::hw1::{Hw1Args, expand_aliases, train_config, write_params};
+use crate::il::run_training_loop;
+use crate::log::{COLUMNS, Curve, Figure, draw, read_metrics_csv};
+
+/// The numeric run_hw1 flags a sweep may vary, and whether each takes whole numbers.
+pub const PARAMS: [(&str, bool); 12] = [
+    ("learning_rate", false),
+    ("num_agent_train_steps_per_iter", true),
+    ("n_iter", true),
+    ("batch_size", true),
+    ("eval_batch_size", true),
+    ("train_batch_size", true),
+    ("n_layers", true),
+    ("size", true),
+    ("max_replay_buffer_size", true),
+    ("ep_len", true),
+    ("dagger_beta", false),
+    ("dagger_beta_decay", false),
+];
+
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// The run_hw1 flag to vary, e.g. learning_rate.
+    #[arg(long)]
+    pub param: String,
+    /// Comma-separated values.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub values: Vec<String>,
+    /// Comma-separated seeds.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub seeds: Vec<u64>,
+    /// Runs at once (default: the cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// run_hw1's flags, after `--`.
+    #[arg(last = true, required = true)]
+    pub flags: Vec<String>,
+}
+
+/// Drops `--name v`, `--name=v` (and flag-only `--name`) from `flags`.
+fn without(flags: &[String], names: &[&str]) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < flags.len() {
+        let f = &flags[i];
+        let hit = names
+            .iter()
+            .find(|n| f == &format!("--{n}") || f.starts_with(&format!("--{n}=")));
+        match hit {
+            Some(n) if f == &format!("--{n}") => i += 2,
+            Some(_) => i += 1,
+            None => {
+                out.push(f.clone());
+                i += 1;
+            }
+        }
+    }
+    out
+}
+
+struct Job {
+    value: String,
+    seed: u64,
+    args: Hw1Args,
+    logdir: PathBuf,
+}
+
+fn parse_value(param: &str, integer: bool, v: &str) -> Result<f64> {
+    let x: f64 = v
+        .trim()
+        .parse()
+        .with_context(|| format!("--values: '{v}' is not a number (for --{param})"))?;
+    if integer && x.fract() != 0.0 {
+        bail!("--values: '{v}' is not a whole number, which --{param} needs");
+    }
+    Ok(x)
+}
+
+fn stddev(v: &[f64]) -> f64 {
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+}
+
+pub fn run(args: &SweepArgs) -> Result<()> {
+    let Some(&(param, integer)) = PARAMS.iter().find(|(p, _)| *p == args.param) else {
+        bail!(
+            "unknown sweep parameter '{}'; numeric run_hw1 flags: {}",
+            args.param,
+            PARAMS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+        );
+    };
+    let xs = args
+        .values
+        .iter()
+        .map(|v| parse_value(param, integer, v))
+        .collect::<Result<Vec<f64>>>()?;
+    let flags = expand_aliases(args.flags.iter().cloned());
+    let base = without(&flags, &[param, "seed", "num_threads"]);
+    let probe =
+        Hw1Args::try_parse_from(std::iter::once("run_hw1".to_string()).chain(base.iter().cloned()))
+            .map_err(|e| anyhow::anyhow!("run_hw1 flags after --: {e}"))?;
+    // The sweep folder: an earlier one with the same spec is resumed.
+    let spec = serde_json::json!({ "param": param, "values": args.values, "seeds": args.seeds, "flags": base });
+    let prefix = format!("sweep_{param}_{}_", probe.env_name);
+    let existing = std::fs::read_dir(&probe.output_dir).ok().and_then(|rd| {
+        rd.flatten().map(|e| e.path()).find(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with(&prefix))
+                && std::fs::read_to_string(p.join("sweep.json"))
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                    == Some(spec.clone())
+        })
+    });
+    let dir = existing.unwrap_or_else(|| {
+        probe.output_dir.join(format!(
+            "{prefix}{}",
+            chrono::Local::now().format("%d-%m-%Y_%H-%M-%S")
+        ))
+    });
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::write(
+        dir.join("sweep.json"),
+        serde_json::to_string_pretty(&spec)? + "\n",
+    )?;
+
+    let mut jobs = Vec::new();
+    for value in &args.values {
+        for &seed in &args.seeds {
+            let mut argv = vec!["run_hw1".to_string()];
+            argv.extend(base.iter().cloned());
+            argv.extend([
+                format!("--{param}"),
+                value.trim().to_string(),
+                "--seed".into(),
+                seed.to_string(),
+            ]);
+            argv.extend(["--num_threads".into(), "1".into()]);
+            let hw1 = Hw1Args::try_parse_from(&argv)
+                .map_err(|e| anyhow::anyhow!("--{param} {value}: {e}"))?;
+            let prefix = if hw1.do_dagger { "q2_" } else { "q1_" };
+            let name = format!(
+                "{prefix}{}_{}_{param}{}_seed{seed}",
+                hw1.exp_name,
+                hw1.env_name,
+                value.trim()
+            );
+            jobs.push(Job {
+                value: value.trim().to_string(),
+                seed,
+                logdir: dir.join(name),
+                args: hw1,
+            });
+        }
+    }
+    let todo: Vec<&Job> = jobs
+        .iter()
+        .filter(|j| !j.logdir.join("done").is_file())
+        .collect();
+    println!(
+        "sweep {}: {} runs, {} already done, {} to run",
+        dir.display(),
+        jobs.len(),
+        jobs.len() - todo.len(),
+        todo.len()
+    );
+    for job in &todo {
+        let cfg = train_config(&job.args, job.logdir.clone(), false);
+        cfg.validate()
+            .with_context(|| format!("--{param} {}", job.value))?;
+    }
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    let threads = args
+        .jobs
+        .unwrap_or_else(super::expert::default_threads)
+        .max(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let pb = ProgressBar::new(todo.len() as u64);
+    pb.set_style(
+        ProgressStyle::with_template("sweep [{bar:30}] {pos}/{len} runs {elapsed}")
+            .expect("template")
+            .progress_chars("=> "),
+    );
+    let results: Vec<Result<bool>> = pool.install(|| {
+        todo.par_iter()
+            .map(|job| {
+                let _ = std::fs::remove_dir_all(&job.logdir);
+                write_params(&job.args, &job.logdir)?;
+                let cfg = train_config(&job.args, job.logdir.clone(), false);
+                let summary = run_training_loop(&cfg, &stop)?;
+                if !summary.interrupted {
+                    std::fs::write(job.logdir.join("done"), "")?;
+                }
+                pb.inc(1);
+                Ok(!summary.interrupted)
+            })
+            .collect()
+    });
+    pb.finish_and_clear();
+    let mut interrupted = false;
+    for r in results {
+        interrupted |= !r?;
+    }
+    if interrupted {
+        eprintln!(
+            "sweep interrupted; rerun the same command to finish it (finished runs are kept)"
+        );
+        std::process::exit(130);
+    }
+    write_outputs(&dir, param, &jobs, &xs)
+}
+
+/// sweep.csv (value, seed, the last row of each run's metrics) and the sweep figures.
+fn write_outputs(dir: &Path, param: &str, jobs: &[Job], xs: &[f64]) -> Result<()> {
+    let mut csv = format!("{param},seed,{}\n", COLUMNS.join(","));
+    let mut finals: Vec<(f64, f64, f64)> = Vec::new(); // (x, Eval_AverageReturn, expert)
+    for job in jobs {
+        let (header, rows) = read_metrics_csv(&job.logdir.join("metrics.csv"))?;
+        let last = rows
+            .last()
+            .with_context(|| format!("{}: metrics.csv has no rows", job.logdir.display()))?;
+        let get = |c: &str| {
+            header
+                .iter()
+                .position(|h| h == c)
+                .map_or(f64::NAN, |i| last[i])
+        };
+        csv.push_str(&format!("{},{}", job.value, job.seed));
+        for c in COLUMNS {
+            csv.push_str(&format!(",{:?}", get(c)));
+        }
+        csv.push('\n');
+        finals.push((
+            job.value.parse()?,
+            get("Eval_AverageReturn"),
+            get("Initial_DataCollection_AverageReturn"),
+        ));
+    }
+    std::fs::write(dir.join("sweep.csv"), csv)?;
+    let mut points = Vec::new();
+    let mut uniq: Vec<f64> = xs.to_vec();
+    uniq.dedup();
+    for &x in &uniq {
+        let ys: Vec<f64> = finals.iter().filter(|f| f.0 == x).map(|f| f.1).collect();
+        points.push((x, ys.iter().sum::<f64>() / ys.len() as f64, stddev(&ys)));
+    }
+    let experts: Vec<f64> = finals
+        .iter()
+        .map(|f| f.2)
+        .filter(|e| e.is_finite())
+        .collect();
+    let (lo, hi) = xs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    let fig = Figure {
+        title: format!("final Eval_AverageReturn vs {param}"),
+        x_label: param.to_string(),
+        y_label: "Eval_AverageReturn".into(),
+        curves: vec![Curve {
+            name: "mjil (mean ± std over seeds)".into(),
+            points,
+        }],
+        lines: if experts.is_empty() {
+            vec![]
+        } else {
+            vec![(
+                "expert".into(),
+                experts.iter().sum::<f64>() / experts.len() as f64,
+            )]
+        },
+        log_x: lo > 0.0 && hi / lo > 10.0,
+    };
+    draw(&fig, &dir.join("sweep.png"))?;
+    draw(&fig, &dir.join("sweep.svg"))?;
+    println!("wrote {}/sweep.csv, sweep.png, sweep.svg", dir.display());
+    Ok(())
+}
