@@ -20,8 +20,11 @@ fn varint(buf: &[u8], pos: &mut usize) -> Option<u64> {
     None
 }
 
-/// The fields of one protobuf message: (field number, wire type, payload bytes or value).
-fn fields(buf: &[u8]) -> Option<Vec<(u64, u8, &[u8], u64)>> {
+/// One protobuf field: (field number, wire type, payload bytes, varint value).
+type Field<'a> = (u64, u8, &'a [u8], u64);
+
+/// The fields of one protobuf message.
+fn fields(buf: &[u8]) -> Option<Vec<Field<'_>>> {
     let mut out = Vec::new();
     let mut pos = 0;
     while pos < buf.len() {

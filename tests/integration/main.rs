@@ -6,3 +6,4 @@ mod experts;
 mod hw1;
 mod models;
 mod nn;
+mod sweep;

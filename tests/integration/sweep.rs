@@ -1,0 +1,244 @@
+//! mjil sweep and mjil plot: the CSV's rows and columns, resuming, and figures that are the
+//! stated size, not blank, titled, with one line per run.
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use mjil::log::COLUMNS;
+
+use crate::common::{expert, mjil_bin, tempdir};
+
+fn sweep(out: &Path) -> String {
+    let (epf, ed) = (
+        expert("Hopper.pkl").unwrap(),
+        expert("expert_data_Hopper-v4.pkl").unwrap(),
+    );
+    let o = Command::new(mjil_bin())
+        .args([
+            "sweep",
+            "--param",
+            "learning_rate",
+            "--values",
+            "1e-3,1e-2",
+            "--seeds",
+            "1,2",
+            "--jobs",
+            "2",
+            "--",
+        ])
+        .args([
+            "-epf",
+            epf.to_str().unwrap(),
+            "-ed",
+            ed.to_str().unwrap(),
+            "-env",
+            "Hopper-v4",
+            "-exp",
+            "sw",
+        ])
+        .args([
+            "--num_agent_train_steps_per_iter",
+            "100",
+            "--eval_batch_size",
+            "300",
+            "--video_log_freq",
+            "-1",
+        ])
+        .args(["--output_dir", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn sweep_dir(out: &Path) -> PathBuf {
+    let dirs: Vec<PathBuf> = std::fs::read_dir(out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    assert_eq!(dirs.len(), 1, "{dirs:?}");
+    assert!(
+        dirs[0]
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("sweep_learning_rate_Hopper-v4_")
+    );
+    dirs[0].clone()
+}
+
+/// Width, height and the variance of the grey levels of a PNG.
+fn png_stats(path: &Path) -> (u32, u32, f64) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let px = info.color_type.samples();
+    let grey: Vec<f64> = buf[..info.buffer_size()]
+        .chunks(px)
+        .map(|p| p.iter().take(3).map(|&c| c as f64).sum::<f64>() / 3.0)
+        .collect();
+    let m = grey.iter().sum::<f64>() / grey.len() as f64;
+    (
+        info.width,
+        info.height,
+        grey.iter().map(|g| (g - m).powi(2)).sum::<f64>() / grey.len() as f64,
+    )
+}
+
+#[test]
+fn a_sweep_writes_its_csv_and_figures_and_resumes() {
+    if expert("Hopper.pkl").is_none() {
+        return;
+    }
+    let out = tempdir();
+    let first = sweep(out.path());
+    assert!(
+        first.contains("4 runs, 0 already done, 4 to run"),
+        "{first}"
+    );
+    let dir = sweep_dir(out.path());
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        format!("learning_rate,seed,{}", COLUMNS.join(","))
+    );
+    assert_eq!(lines.len(), 5, "{csv}");
+    let keys: Vec<String> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').take(2).collect::<Vec<_>>().join(","))
+        .collect();
+    assert_eq!(keys, ["1e-3,1", "1e-3,2", "1e-2,1", "1e-2,2"]);
+    for l in &lines[1..] {
+        let ret: f64 = l.split(',').nth(2).unwrap().parse().unwrap();
+        assert!(ret.is_finite() && ret > 0.0, "{l}");
+    }
+    let (w, h, var) = png_stats(&dir.join("sweep.png"));
+    assert_eq!((w, h), (mjil::log::plot::WIDTH, mjil::log::plot::HEIGHT));
+    assert!(var > 100.0, "the PNG looks blank (grey variance {var})");
+    let svg = std::fs::read_to_string(dir.join("sweep.svg")).unwrap();
+    assert!(svg.contains("final Eval_AverageReturn vs learning_rate"));
+    // The rerun finds the same sweep and runs nothing.
+    let before = std::fs::metadata(dir.join("q1_sw_Hopper-v4_learning_rate1e-3_seed1/metrics.csv"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    let second = sweep(out.path());
+    assert!(
+        second.contains("4 runs, 4 already done, 0 to run"),
+        "{second}"
+    );
+    assert_eq!(sweep_dir(out.path()), dir);
+    let after = std::fs::metadata(dir.join("q1_sw_Hopper-v4_learning_rate1e-3_seed1/metrics.csv"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    assert_eq!(before, after);
+
+    // mjil plot over two runs: SVG with the title and one line per run, PNG of the stated size.
+    let runs: Vec<PathBuf> = [
+        "q1_sw_Hopper-v4_learning_rate1e-3_seed1",
+        "q1_sw_Hopper-v4_learning_rate1e-2_seed1",
+    ]
+    .iter()
+    .map(|r| dir.join(r))
+    .collect();
+    for file in ["curves.svg", "curves.png"] {
+        let o = Command::new(mjil_bin())
+            .arg("plot")
+            .args(&runs)
+            .args([
+                "--title",
+                "Hopper BC",
+                "--output_file",
+                out.path().join(file).to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let svg = std::fs::read_to_string(out.path().join("curves.svg")).unwrap();
+    assert!(svg.contains("Hopper BC"));
+    // One drawn line (and legend swatch) per run: blue and red, the first two series colours.
+    for colour in ["#0000FF", "#FF0000"] {
+        let lines = svg
+            .matches(&format!(
+                "<polyline fill=\"none\" opacity=\"1\" stroke=\"{colour}\""
+            ))
+            .count();
+        assert!(lines >= 2, "{colour}: {lines} polylines");
+    }
+    for r in &runs {
+        assert!(
+            svg.contains(r.file_name().unwrap().to_str().unwrap()),
+            "legend entry for {r:?}"
+        );
+    }
+    let (w, h, var) = png_stats(&out.path().join("curves.png"));
+    assert_eq!((w, h), (800, 600));
+    assert!(var > 100.0);
+    // Without metrics.csv, plot reads the TensorBoard event file.
+    std::fs::remove_file(runs[0].join("metrics.csv")).unwrap();
+    let o = Command::new(mjil_bin())
+        .arg("plot")
+        .arg(&runs[0])
+        .args(["--output_file", out.path().join("tb.svg").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn bad_sweep_and_plot_input_are_clear_errors() {
+    let dir = tempdir();
+    let run = |args: &[&str]| {
+        let o = Command::new(mjil_bin()).args(args).output().unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run(&[
+        "sweep",
+        "--param",
+        "colour",
+        "--values",
+        "1",
+        "--",
+        "-env",
+        "Hopper-v4",
+    ]);
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("unknown sweep parameter 'colour'") && err.contains("learning_rate"),
+        "{err}"
+    );
+    let (code, err) = run(&[
+        "sweep",
+        "--param",
+        "size",
+        "--values",
+        "64,big",
+        "--",
+        "-env",
+        "Hopper-v4",
+    ]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("'big' is not a number"), "{err}");
+    let (code, err) = run(&[
+        "sweep",
+        "--param",
+        "size",
+        "--values",
+        "6.5",
+        "--",
+        "-env",
+        "Hopper-v4",
+    ]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("whole number"), "{err}");
+    let (code, err) = run(&["plot", dir.path().to_str().unwrap()]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("no metrics.csv"), "{err}");
+}
