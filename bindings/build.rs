@@ -30,8 +30,14 @@ fn main() {
     let py_libdir = lines.next().unwrap_or("").to_string();
     let py_version = lines.next().unwrap_or("").to_string();
     let venv = std::env::var("MJIL_VENV").unwrap_or_default();
+    // A copy of the same library beside the build, searched after .venv's: the binaries then
+    // still start when .venv is gone, so `mjil doctor` can say how to get it back.
+    let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR"));
+    let real = std::fs::canonicalize(link_dir.join("libmujoco.so")).expect("resolve libmujoco.so");
+    let soname = real.file_name().expect("file name").to_owned();
+    std::fs::copy(&real, out_dir.join(&soname)).expect("copy libmujoco next to the build");
     // Handed to dependents (the mjil package) as DEP_MJIL_NATIVE_RPATH.
-    let rpath = format!("{}:{}", link_dir.display(), py_libdir);
+    let rpath = format!("{}:{}:{}", link_dir.display(), py_libdir, out_dir.display());
     println!("cargo::metadata=rpath={rpath}");
     for dir in rpath.split(':') {
         println!("cargo::rustc-link-arg=-Wl,-rpath,{dir}");
