@@ -46,7 +46,7 @@ fn xml_of(id: &str) -> &'static str {
 }
 
 /// Env steps/s of the Rust env, of a bare `mj_step × frame_skip` loop on the same model, and
-/// of the vectorized env at 1 and 2 threads (4 envs).
+/// of the vectorized env at 1 and 2 threads (8 envs).
 fn envs(steps: usize, json: bool) -> Result<()> {
     if !json {
         println!(
@@ -96,7 +96,7 @@ fn envs(steps: usize, json: bool) -> Result<()> {
         }
         let mut vec_rate = [0.0; 2];
         for (k, threads) in [1usize, 2].into_iter().enumerate() {
-            let n = 4;
+            let n = 8;
             let mut venv = VecEnv::new(
                 id,
                 &EnvOptions::with_max_episode_steps(Some(usize::MAX)),

@@ -8,6 +8,8 @@ use crate::error::{Error, Result};
 
 pub struct VecEnv {
     envs: Vec<Box<dyn Env>>,
+    /// Which envs ended at the last step (reset before their next one); kept to not allocate.
+    done: Vec<bool>,
     pool: rayon::ThreadPool,
     spec: EnvSpec,
 }
@@ -41,7 +43,12 @@ impl VecEnv {
                 message: e.to_string(),
             })?;
         let spec = envs[0].spec().clone();
-        Ok(VecEnv { envs, pool, spec })
+        Ok(VecEnv {
+            done: vec![false; envs.len()],
+            envs,
+            pool,
+            spec,
+        })
     }
 
     pub fn spec(&self) -> &EnvSpec {
@@ -61,6 +68,7 @@ impl VecEnv {
     pub fn reset(&mut self, seed: u64, out: &mut VecStep) {
         let d = self.spec.obs_dim;
         out.obs.resize(self.envs.len() * d, 0.0);
+        self.done.iter_mut().for_each(|d| *d = false);
         for (i, (env, row)) in self.envs.iter_mut().zip(out.obs.chunks_mut(d)).enumerate() {
             row.copy_from_slice(env.reset(Some(seed.wrapping_add(i as u64))));
         }
@@ -82,12 +90,6 @@ impl VecEnv {
         out.reward.resize(n, 0.0);
         out.terminated.resize(n, false);
         out.truncated.resize(n, false);
-        let done_before: Vec<bool> = out
-            .terminated
-            .iter()
-            .zip(&out.truncated)
-            .map(|(a, b)| *a || *b)
-            .collect();
         let envs = &mut self.envs;
         let VecStep {
             obs,
@@ -101,9 +103,10 @@ impl VecEnv {
                 .zip(actions.par_chunks(a))
                 .zip(reward.par_iter_mut())
                 .zip(terminated.par_iter_mut().zip(truncated.par_iter_mut()))
-                .zip(done_before.par_iter())
+                .zip(self.done.par_iter_mut())
                 .try_for_each(|(((((env, o), act), r), (te, tr)), done)| {
                     if *done {
+                        *done = false;
                         o.copy_from_slice(env.reset(None));
                         *r = 0.0;
                         *te = false;
@@ -115,6 +118,7 @@ impl VecEnv {
                     *r = step.reward;
                     *te = step.terminated;
                     *tr = step.truncated;
+                    *done = step.terminated || step.truncated;
                     Ok(())
                 })
         })

@@ -3,7 +3,7 @@ skeleton has it (run_hw1.py / bc_trainer), with the completed TODOs: Gymnasium e
 course's LoadedGaussianPolicy expert (numpy), MLPPolicySL (build_mlp + L1 loss + Adam), a
 replay buffer, sample_trajectories until batch_size steps, eval until eval_batch_size steps.
 
-Usage: python torch_hw1.py EXPERT.pkl EXPERT_DATA.pkl ENV_ID N_ITER EVAL_BATCH_SIZE [--dagger]
+Usage: python torch_hw1.py EXPERT.pkl EXPERT_DATA.pkl ENV_ID N_ITER EVAL_BATCH_SIZE [--dagger] [--lr LR] [--seed S]
 Prints the Eval_AverageReturn per iteration and the wall time.
 """
 import itertools
@@ -20,7 +20,12 @@ t0 = time.time()
 torch.set_num_threads(1)
 epf, ed, env_id, n_iter, eval_batch = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5])
 dagger = "--dagger" in sys.argv
-steps_per_iter, batch_size, train_batch, lr, seed = 1000, 1000, 100, 5e-3, 1
+def flag(name, default):
+    return type(default)(sys.argv[sys.argv.index(name) + 1]) if name in sys.argv else default
+
+
+steps_per_iter, batch_size, train_batch = 1000, 1000, 100
+lr, seed = flag("--lr", 5e-3), flag("--seed", 1)
 np.random.seed(seed)
 torch.manual_seed(seed)
 

@@ -358,3 +358,48 @@ fn options_change_the_env_as_gymnasium_would() {
         assert_eq!(step.truncated, t == 3);
     }
 }
+
+#[test]
+fn vec_env_results_do_not_depend_on_threads() {
+    use mjil::env::VecEnv;
+    use mjil::env::vec_env::VecStep;
+    let id = "Hopper-v5";
+    let opts = EnvOptions::with_max_episode_steps(Some(50));
+    let mut runs = Vec::new();
+    for threads in [1, 2] {
+        let mut venv = VecEnv::new(id, &opts, 3, threads).unwrap();
+        let spec = venv.spec().clone();
+        let mut out = VecStep::default();
+        venv.reset(10, &mut out);
+        // Env i starts where a lone env reset with seed 10 + i starts.
+        for i in 0..3 {
+            let mut lone = make(id, &opts).unwrap();
+            assert_eq!(
+                &out.obs[i * spec.obs_dim..(i + 1) * spec.obs_dim],
+                lone.reset(Some(10 + i as u64))
+            );
+        }
+        let mut rng = Pcg64::seed_from_u64(1);
+        let mut trace = Vec::new();
+        let mut ended = 0;
+        for _ in 0..200 {
+            let a: Vec<f64> = (0..3 * spec.act_dim)
+                .map(|_| rng.random::<f64>() * 2.0 - 1.0)
+                .collect();
+            venv.step(&a, &mut out).unwrap();
+            trace.extend(out.obs.iter().map(|x| x.to_bits()));
+            trace.extend(out.reward.iter().map(|x| x.to_bits()));
+            trace.extend(out.truncated.iter().map(|&t| t as u64));
+            ended += out
+                .terminated
+                .iter()
+                .zip(&out.truncated)
+                .filter(|(a, b)| **a || **b)
+                .count();
+        }
+        // Episodes end (random actions topple Hopper; 50 steps truncate) and autoreset.
+        assert!(ended >= 3, "{ended} episode ends");
+        runs.push(trace);
+    }
+    assert_eq!(runs[0], runs[1]);
+}

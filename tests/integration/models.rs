@@ -64,9 +64,15 @@ fn missing_and_broken_xml_are_clear_errors() {
 
 #[test]
 fn doctor_reports_versions_and_how_to_fix_a_missing_venv() {
-    let ok = std::process::Command::new(crate::common::mjil_bin()).arg("doctor").output().unwrap();
+    let ok = std::process::Command::new(crate::common::mjil_bin())
+        .arg("doctor")
+        .output()
+        .unwrap();
     let text = String::from_utf8_lossy(&ok.stdout);
-    assert!(text.contains("mujoco       3.17.0") && text.contains("gymnasium    1.4.0"), "{text}");
+    assert!(
+        text.contains("mujoco       3.17.0") && text.contains("gymnasium    1.4.0"),
+        "{text}"
+    );
     assert!(text.contains("gymnasium/envs/mujoco/assets"), "{text}");
     let missing = std::process::Command::new(crate::common::mjil_bin())
         .arg("doctor")
@@ -75,5 +81,8 @@ fn doctor_reports_versions_and_how_to_fix_a_missing_venv() {
         .unwrap();
     let text = String::from_utf8_lossy(&missing.stdout);
     assert_eq!(missing.status.code(), Some(1), "{text}");
-    assert!(text.contains("venv         MISSING — /nonexistent-venv not found; run ./scripts/setup"), "{text}");
+    assert!(
+        text.contains("venv         MISSING — /nonexistent-venv not found; run ./scripts/setup"),
+        "{text}"
+    );
 }
