@@ -107,11 +107,14 @@ fn envs(steps: usize, json: bool) -> Result<()> {
             venv.reset(0, &mut out);
             let per = steps / n;
             let acts = random_actions(per * n, &spec.action_low, &spec.action_high, 1);
-            let t = Instant::now();
-            for a in acts.chunks(n * spec.act_dim) {
-                venv.step(a, &mut out)?;
+            for _round in 0..3 {
+                venv.reset(0, &mut out);
+                let t = Instant::now();
+                for a in acts.chunks(n * spec.act_dim) {
+                    venv.step(a, &mut out)?;
+                }
+                vec_rate[k] = f64::max(vec_rate[k], (per * n) as f64 / t.elapsed().as_secs_f64());
             }
-            vec_rate[k] = (per * n) as f64 / t.elapsed().as_secs_f64();
         }
         if json {
             println!(

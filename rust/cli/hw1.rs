@@ -171,6 +171,16 @@ pub fn write_params(args: &Hw1Args, logdir: &Path) -> Result<()> {
         .with_context(|| format!("writing {}", params_path.display()))
 }
 
+/// User + system CPU seconds of this process so far (Linux `/proc/self/stat`, 100 ticks/s).
+fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 pub fn run(args: Hw1Args) -> Result<i32> {
     if args.no_gpu || args.which_gpu != 0 {
         eprintln!(
@@ -201,6 +211,16 @@ pub fn run(args: Hw1Args) -> Result<i32> {
     // A second Ctrl-C is not needed: the loop checks the flag every env and train step.
     let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     let summary = run_training_loop(&cfg, &stop)?;
+    if let Some(cpu) = process_cpu_seconds() {
+        let share = summary.physics_seconds / cpu;
+        println!(
+            "MuJoCo stepping: {:.2} s of {:.2} s process CPU time ({:.1}%); outside it: {:.1}%",
+            summary.physics_seconds,
+            cpu,
+            100.0 * share,
+            100.0 * (1.0 - share)
+        );
+    }
     if summary.interrupted {
         eprintln!(
             "interrupted after {} complete iteration(s); metrics.csv and params.json in {} are valid",

@@ -74,4 +74,7 @@ pub trait Env: Send {
     fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()>;
     /// Steps taken since the last reset (Gymnasium's `TimeLimit._elapsed_steps`).
     fn elapsed_steps(&self) -> usize;
+    /// Seconds spent inside MuJoCo's stepping (`mj_step`, `mj_rnePostConstraint`) over this
+    /// env's life: the physics share of a run's time.
+    fn physics_seconds(&self) -> f64;
 }

@@ -76,6 +76,7 @@ pub struct MujocoEnv<T: Task> {
     info: Info,
     reset_info: Info,
     elapsed: usize,
+    physics: std::time::Duration,
     scratch_qpos: Vec<f64>,
     scratch_qvel: Vec<f64>,
 }
@@ -131,6 +132,7 @@ impl<T: Task> MujocoEnv<T> {
             info: Info::default(),
             reset_info: Info::default(),
             elapsed: 0,
+            physics: std::time::Duration::ZERO,
         };
         env.task.observe(&env.sim, &mut env.obs);
         Ok(env)
@@ -193,8 +195,10 @@ impl<T: Task> Env for MujocoEnv<T> {
         // Gymnasium's _step_mujoco_simulation: ctrl unclipped (MuJoCo clamps to ctrlrange),
         // frame_skip mj_steps, then one mj_rnePostConstraint for cfrc_ext.
         self.sim.data.ctrl_mut().copy_from_slice(action);
+        let t = std::time::Instant::now();
         self.sim.data.step(self.sim.frame_skip);
         self.sim.data.rne_post_constraint();
+        self.physics += t.elapsed();
         let after = self.task.position(&self.sim);
         self.info.clear();
         let (reward, terminated) =
@@ -246,6 +250,10 @@ impl<T: Task> Env for MujocoEnv<T> {
 
     fn elapsed_steps(&self) -> usize {
         self.elapsed
+    }
+
+    fn physics_seconds(&self) -> f64 {
+        self.physics.as_secs_f64()
     }
 }
 

@@ -71,6 +71,11 @@ impl Roller {
         self.envs[0].as_ref()
     }
 
+    /// Seconds all this roller's envs spent in MuJoCo's stepping.
+    pub fn physics_seconds(&self) -> f64 {
+        self.envs.iter().map(|e| e.physics_seconds()).sum()
+    }
+
     /// Whole episodes (each at most `max_path_length` steps) until they hold at least
     /// `min_timesteps` steps; episode k resets with `derive_seed(seed, stream, k)`.
     pub fn sample_trajectories(

@@ -60,6 +60,8 @@ pub struct RunSummary {
     pub iterations_done: usize,
     pub interrupted: bool,
     pub last_metrics: Vec<(&'static str, f64)>,
+    /// CPU seconds inside MuJoCo's stepping, summed over the rollout threads.
+    pub physics_seconds: f64,
 }
 
 impl TrainConfig {
@@ -196,6 +198,7 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
         iterations_done: 0,
         interrupted: false,
         last_metrics: vec![],
+        physics_seconds: 0.0,
     };
     let start = Instant::now();
     let (mut ob_batch, mut ac_batch) = (Vec::new(), Vec::new());
@@ -370,6 +373,7 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
         }
     }
     events.flush()?;
+    summary.physics_seconds = roller.physics_seconds();
     Ok(summary)
 }
 
