@@ -178,6 +178,38 @@ fn random_episodes(id: &str) -> Vec<Episode> {
     episodes
 }
 
+/// The expert's actions (as a homework rollout has them), for 1000 steps (the expert data
+/// episodes' length; 300 per episode here, so through several resets).
+fn expert_episodes(id: &str, expert: &mjil::il::ExpertPolicy) -> Vec<Episode> {
+    let mut env = make(id, &EnvOptions::with_max_episode_steps(Some(MAX_STEPS))).unwrap();
+    let mut episodes = Vec::new();
+    let mut total = 0;
+    let mut k = 100u64;
+    while total < 1000 {
+        let ep = run_episode(env.as_mut(), k, |obs, a| {
+            a.copy_from_slice(&expert.act(obs))
+        });
+        total += ep.reward.len();
+        episodes.push(ep);
+        k += 1;
+    }
+    episodes
+}
+
+#[test]
+fn expert_actions_match_gymnasium_for_all_eight_ids() {
+    let dir = tempdir();
+    for id in ENV_IDS {
+        let name = id.split('-').next().unwrap();
+        let Some(file) = crate::common::expert(&format!("{name}.pkl")) else {
+            return;
+        };
+        let expert = mjil::il::ExpertPolicy::load(&file).unwrap();
+        let episodes = expert_episodes(id, &expert);
+        check_against_gymnasium(id, &episodes, dir.path());
+    }
+}
+
 #[test]
 fn random_and_out_of_bounds_actions_match_gymnasium_for_all_eight_ids() {
     let dir = tempdir();
