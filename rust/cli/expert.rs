@@ -16,7 +16,7 @@ pub struct ExpertArgs {
     pub expert_policy_file: PathBuf,
     #[arg(long, default_value_t = 5)]
     pub episodes: usize,
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = super::replay::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Episode length limit (Gymnasium's 1000).
     #[arg(long = "ep_len")]

@@ -76,7 +76,7 @@ pub struct Hw1Args {
     /// Save the policy after every iteration (policy_itr_<N>.safetensors).
     #[arg(long = "save_params")]
     pub save_params: bool,
-    #[arg(long = "seed", default_value_t = 1)]
+    #[arg(long = "seed", default_value_t = 1, value_parser = super::replay::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// mjil: training loss, l1 (CS285's default), mse or nll.
     #[arg(long = "loss", default_value = "l1")]

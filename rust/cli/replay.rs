@@ -12,8 +12,8 @@ pub struct ReplayArgs {
     /// Env id, e.g. Hopper-v4.
     #[arg(long)]
     pub env: String,
-    /// Seed of the reset the replay starts from.
-    #[arg(long, default_value_t = 0, conflicts_with = "init")]
+    /// Seed of the reset the replay starts from (as gymnasium.make(ID).reset(seed=S)).
+    #[arg(long, default_value_t = 0, conflicts_with = "init", value_parser = parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Start from this state instead: an .npz holding `qpos` and `qvel`.
     #[arg(long)]
@@ -30,6 +30,19 @@ pub struct ReplayArgs {
     /// Override max_episode_steps (1000).
     #[arg(long = "max_episode_steps")]
     pub max_episode_steps: Option<usize>,
+}
+
+/// A reset seed as Gymnasium takes it: a non-negative integer (numpy's SeedSequence refuses
+/// negative ones); mjil's seeds go up to 2^64 − 1.
+pub fn parse_seed(s: &str) -> Result<u64, String> {
+    match s.trim().parse::<i128>() {
+        Ok(v) if v < 0 => Err(format!(
+            "{v} is negative: Gymnasium seeds must be non-negative integers (np.random.SeedSequence rejects negative entropy)"
+        )),
+        Ok(v) => u64::try_from(v)
+            .map_err(|_| format!("{v} is above 2^64 - 1, the largest seed mjil takes")),
+        Err(_) => Err(format!("'{s}' is not an integer seed")),
+    }
 }
 
 fn vector(arrays: &[(String, NdArray)], key: &str, path: &Path) -> Result<Vec<f64>> {

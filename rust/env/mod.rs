@@ -7,12 +7,13 @@ mod registry;
 mod rng;
 pub mod vec_env;
 mod walker;
+mod ziggurat_tables;
 
 pub use ant::Ant;
 pub use core::{Env, EnvSpec, Info, Step};
 pub use half_cheetah::HalfCheetah;
 pub use mujoco_env::{MujocoEnv, Sim, Task, np_sum_squares};
 pub use registry::{ENV_IDS, EnvOptions, MAX_EPISODE_STEPS, Version, assets_dir, make};
-pub use rng::ResetRng;
+pub use rng::{ResetRng, seed_sequence_state};
 pub use vec_env::VecEnv;
 pub use walker::Walker;

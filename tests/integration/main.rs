@@ -6,4 +6,5 @@ mod experts;
 mod hw1;
 mod models;
 mod nn;
+mod rng;
 mod sweep;
