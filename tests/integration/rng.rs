@@ -110,7 +110,7 @@ fn replay_starts_where_gymnasium_resets_and_checks_its_input() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let traj: BTreeMap<String, NdArray> = load_npz(&out).unwrap().into_iter().collect();
     let t = traj["reward"].shape[0];
-    assert!(t >= 1 && t <= 30);
+    assert!((1..=30).contains(&t));
     assert_eq!(traj["obs"].shape, vec![t + 1, 11]);
     let want = run_python(&[
         "-c",
