@@ -61,12 +61,6 @@ pub enum Error {
         actual: usize,
         hint: String,
     },
-    #[error("{what}: expected {expected}, got {actual}")]
-    Shape {
-        what: String,
-        expected: String,
-        actual: String,
-    },
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
     #[error("interrupted")]
