@@ -49,6 +49,8 @@ pub struct Batch<'a, 'b> {
 pub struct Roller {
     envs: Vec<Box<dyn Env>>,
     pool: rayon::ThreadPool,
+    /// Advanced by each finished episode's length (hidden unless `set_progress` gives one).
+    progress: indicatif::ProgressBar,
 }
 
 impl Roller {
@@ -64,11 +66,20 @@ impl Roller {
                 name: "num_threads".into(),
                 message: e.to_string(),
             })?;
-        Ok(Roller { envs, pool })
+        Ok(Roller {
+            envs,
+            pool,
+            progress: indicatif::ProgressBar::hidden(),
+        })
     }
 
     pub fn env(&self) -> &dyn Env {
         self.envs[0].as_ref()
+    }
+
+    /// Shows env steps as episodes finish; returns the bar that was there.
+    pub fn set_progress(&mut self, bar: indicatif::ProgressBar) -> indicatif::ProgressBar {
+        std::mem::replace(&mut self.progress, bar)
     }
 
     /// Seconds all this roller's envs spent in MuJoCo's stepping.
@@ -141,6 +152,7 @@ impl Roller {
                 let path = path?;
                 totals[b] += path.len();
                 next[b] += 1;
+                self.progress.inc(path.len() as u64);
                 out[b].push(path);
             }
         }

@@ -227,13 +227,18 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
                             stop: Some(stop),
                         };
                         let stream = STREAM_COLLECT + itr as u64;
-                        roller.sample_trajectories(
+                        roller.set_progress(bar(cfg.verbose, cfg.batch_size as u64, "collect"));
+                        let paths = roller.sample_trajectories(
                             &actor,
                             cfg.batch_size,
                             ep_len,
                             cfg.seed,
                             stream,
-                        )?
+                        );
+                        roller
+                            .set_progress(ProgressBar::hidden())
+                            .finish_and_clear();
+                        paths?
                     }
                 };
                 let steps = paths.iter().map(|p| p.len()).sum();
@@ -321,9 +326,13 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
                         stream: STREAM_COLLECT + itr as u64 + 1,
                     });
                 }
-                let mut sampled = roller
-                    .sample_batches(&batches, ep_len, cfg.seed)?
-                    .into_iter();
+                let steps: usize = batches.iter().map(|b| b.min_timesteps).sum();
+                roller.set_progress(bar(cfg.verbose, steps as u64, "eval"));
+                let sampled = roller.sample_batches(&batches, ep_len, cfg.seed);
+                roller
+                    .set_progress(ProgressBar::hidden())
+                    .finish_and_clear();
+                let mut sampled = sampled?.into_iter();
                 let eval_paths = sampled.next().expect("the eval batch");
                 collected_early = sampled.next();
                 logs = compute_metrics(&paths, &eval_paths);
