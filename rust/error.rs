@@ -63,6 +63,12 @@ pub enum Error {
     },
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
+    #[error("{path}: ffmpeg {action} failed: {message}")]
+    Video {
+        path: PathBuf,
+        action: &'static str,
+        message: String,
+    },
     #[error("interrupted")]
     Interrupted,
     #[error("invalid setting {name}: {message}")]

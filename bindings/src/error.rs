@@ -20,7 +20,7 @@ pub enum MujocoError {
     MakeData { path: PathBuf },
 }
 
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum BridgeError {
     #[error("embedded Python could not start: {message}")]
     Init { message: String },
@@ -39,4 +39,6 @@ pub enum BridgeError {
     Io { path: PathBuf, message: String },
     #[error("Python error: {message}")]
     Python { message: String },
+    #[error("no OpenGL backend renders here (tried {tried}): {hint}")]
+    NoGl { tried: String, hint: &'static str },
 }

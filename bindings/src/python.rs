@@ -196,7 +196,7 @@ fn venv_site_packages(venv: &Path) -> Option<PathBuf> {
     })
 }
 
-fn py_err(py: Python<'_>, e: PyErr) -> BridgeError {
+pub(crate) fn py_err(py: Python<'_>, e: PyErr) -> BridgeError {
     let _ = py;
     BridgeError::Python {
         message: e.to_string(),
@@ -208,7 +208,7 @@ fn py_err(py: Python<'_>, e: PyErr) -> BridgeError {
 static HELPER_MODULE: PyOnceLock<Result<Py<PyModule>, String>> = PyOnceLock::new();
 
 /// Runs `f` with the helper module, starting the interpreter once per process.
-fn with_helper<R>(
+pub(crate) fn with_helper<R>(
     f: impl for<'py> FnOnce(Python<'py>, &Bound<'py, PyModule>) -> Result<R, BridgeError>,
 ) -> Result<R, BridgeError> {
     Python::attach(|py| {

@@ -1,7 +1,7 @@
 //! The `mjil` command line: subcommands and the exit-code rule (2 for any error).
 use clap::{Parser, Subcommand};
 
-use super::{bench, doctor, expert, plot, replay, sweep};
+use super::{bench, doctor, expert, plot, render, replay, sweep};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -26,6 +26,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Sweep one run_hw1 flag over values and seeds, in parallel; sweep.csv/png/svg.
     Sweep(sweep::SweepArgs),
+    /// One episode of a policy or expert as an MP4, with Gymnasium's camera.
+    Render(render::RenderArgs),
     /// Learning curves of run folders (CS285's parse_tensorboard.py), PNG or SVG.
     Plot(plot::PlotArgs),
 }
@@ -39,6 +41,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Bench(args) => bench::run(&args).map(|_| 0),
         Command::Sweep(args) => sweep::run(&args).map(|_| 0),
         Command::Plot(args) => plot::run(&args).map(|_| 0),
+        Command::Render(args) => render::run(&args).map(|_| 0),
     };
     match result {
         Ok(code) => code,

@@ -1,4 +1,5 @@
-//! `mjil doctor`: what this installation found (MuJoCo, gymnasium, Python, assets, experts)
+//! `mjil doctor`: what this installation found (MuJoCo, gymnasium, Python, assets, the GL
+//! backend and ffmpeg for videos, experts)
 //! and, for anything missing, the command that fixes it.
 use anyhow::Result;
 
@@ -52,6 +53,19 @@ pub fn run() -> Result<bool> {
         assets_dir()
             .map(|p| p.display().to_string())
             .map_err(|e| e.to_string()),
+    );
+    // Videos (run_hw1's default --video_log_freq 5) need a GL backend and ffmpeg.
+    line(
+        "gl",
+        mjil_bindings::render::gl_backend()
+            .map(|b| format!("{b} renders (MUJOCO_GL={b}; videos work)"))
+            .map_err(|e| e.to_string()),
+    );
+    line(
+        "ffmpeg",
+        mjil_bindings::render::ffmpeg_exe()
+            .map(|p| p.display().to_string())
+            .map_err(|e| format!("{e}; {setup}")),
     );
     line(
         "experts",

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result};
 use clap::Parser;
 
-use crate::il::{TrainConfig, logdir_in, run_training_loop};
+use crate::il::{TrainConfig, VideoSettings, logdir_in, run_training_loop};
 use crate::nn::Loss;
 
 #[derive(Debug, Clone, Parser, serde::Serialize)]
@@ -52,7 +52,7 @@ pub struct Hw1Args {
     /// Adam's learning rate (alias -lr).
     #[arg(long = "learning_rate", default_value_t = 5e-3)]
     pub learning_rate: f64,
-    /// Record eval videos every N iterations (-1: never).
+    /// Record MAX_NVIDEO = 2 eval rollouts as videos every N iterations (-1: never).
     #[arg(
         long = "video_log_freq",
         default_value_t = 5,
@@ -90,6 +90,9 @@ pub struct Hw1Args {
     /// mjil: threads for rollouts (default: all cores). Results do not depend on it.
     #[arg(long = "num_threads", default_value_t = super::expert::default_threads())]
     pub num_threads: usize,
+    /// mjil: shadow-map size of video frames; 0 keeps the model's own 4096 (twice the cost).
+    #[arg(long = "video_shadowsize", default_value_t = VideoSettings::default().shadowsize)]
+    pub video_shadowsize: usize,
     /// mjil: where log folders go.
     #[arg(long = "output_dir", default_value = "data")]
     pub output_dir: PathBuf,
@@ -150,6 +153,11 @@ pub fn train_config(args: &Hw1Args, logdir: PathBuf, verbose: bool) -> TrainConf
         size: args.size,
         learning_rate: args.learning_rate,
         scalar_log_freq: args.scalar_log_freq,
+        video_log_freq: args.video_log_freq,
+        video: VideoSettings {
+            shadowsize: args.video_shadowsize,
+            ..VideoSettings::default()
+        },
         max_replay_buffer_size: args.max_replay_buffer_size,
         save_params: args.save_params,
         seed: args.seed,
@@ -200,12 +208,6 @@ pub fn run(args: Hw1Args) -> Result<i32> {
         "########################\nlogging outputs to  {}\n########################",
         logdir.display()
     );
-    if args.video_log_freq != -1 {
-        println!(
-            "note: rollout videos are not recorded yet (video_log_freq {} is ignored)",
-            args.video_log_freq
-        );
-    }
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     // A second Ctrl-C is not needed: the loop checks the flag every env and train step.
@@ -219,6 +221,14 @@ pub fn run(args: Hw1Args) -> Result<i32> {
             cpu,
             100.0 * share,
             100.0 * (1.0 - share)
+        );
+    }
+    if summary.video_frames > 0 {
+        println!(
+            "video logging: {} frames in {:.1} s wall ({:.1} frames/s, GL probe included)",
+            summary.video_frames,
+            summary.video_seconds,
+            summary.video_frames as f64 / summary.video_seconds
         );
     }
     if summary.interrupted {

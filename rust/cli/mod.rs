@@ -5,5 +5,6 @@ pub mod doctor;
 pub mod expert;
 pub mod hw1;
 pub mod plot;
+pub mod render;
 pub mod replay;
 pub mod sweep;

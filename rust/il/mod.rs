@@ -1,14 +1,21 @@
-//! Imitation learning: experts, expert data, buffers, rollouts, and the BC/DAgger loop.
+//! Imitation learning: experts, expert data, buffers, rollouts, the BC/DAgger loop and its
+//! videos.
 pub mod buffer;
 pub mod expert;
 pub mod paths;
 pub mod rollout;
 pub mod trainer;
+pub mod video;
 
 pub use buffer::ReplayBuffer;
 pub use expert::{ExpertPolicy, Nonlin};
 pub use paths::{Trajectory, check_widths, load_paths, save_paths};
 pub use rollout::{
     Actor, Policy, ReturnStats, Roller, derive_seed, return_stats, sample_trajectory,
+    sample_trajectory_states,
 };
 pub use trainer::{RunSummary, TrainConfig, logdir_in, logdir_name, run_training_loop};
+pub use video::{
+    MAX_NVIDEO, StateEpisode, VIDEO_TAG, VideoRecorder, VideoSettings, log_eval_videos,
+    record_episode,
+};

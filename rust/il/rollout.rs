@@ -77,6 +77,10 @@ impl Roller {
         self.envs[0].as_ref()
     }
 
+    pub fn env_mut(&mut self) -> &mut dyn Env {
+        self.envs[0].as_mut()
+    }
+
     /// Shows env steps as episodes finish; returns the bar that was there.
     pub fn set_progress(&mut self, bar: indicatif::ProgressBar) -> indicatif::ProgressBar {
         std::mem::replace(&mut self.progress, bar)
@@ -202,6 +206,18 @@ pub fn sample_trajectory(
     max_path_length: usize,
     seed: u64,
 ) -> Result<Trajectory> {
+    sample_trajectory_states(env, actor, max_path_length, seed, None)
+}
+
+/// `sample_trajectory`, also keeping the `qpos` and `qvel` before each action (the states a
+/// video shows) in `states` when given.
+pub fn sample_trajectory_states(
+    env: &mut dyn Env,
+    actor: &Actor<'_>,
+    max_path_length: usize,
+    seed: u64,
+    mut states: Option<&mut (Vec<f64>, Vec<f64>)>,
+) -> Result<Trajectory> {
     let spec = env.spec().clone();
     let mut rng = Pcg64::seed_from_u64(seed ^ 0x5EED);
     let mut path = Trajectory::new(spec.obs_dim, spec.act_dim);
@@ -210,6 +226,10 @@ pub fn sample_trajectory(
     for steps in 1..=max_path_length.max(1) {
         if actor.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Err(Error::Interrupted);
+        }
+        if let Some((qpos, qvel)) = states.as_deref_mut() {
+            qpos.extend_from_slice(env.qpos());
+            qvel.extend_from_slice(env.qvel());
         }
         let use_expert = actor.beta > 0.0 && rng.random::<f64>() < actor.beta;
         match (use_expert, actor.expert) {

@@ -13,6 +13,7 @@ use super::buffer::ReplayBuffer;
 use super::expert::ExpertPolicy;
 use super::paths::{Trajectory, check_widths, load_paths, save_paths};
 use super::rollout::{Actor, Batch, Roller, derive_seed};
+use super::video::{VideoRecorder, VideoSettings, log_eval_videos};
 use crate::env::EnvOptions;
 use crate::error::{Error, Result};
 use crate::log::{EventWriter, MetricsCsv, compute_metrics};
@@ -23,6 +24,7 @@ const STREAM_INIT: u64 = 1;
 const STREAM_MINIBATCH: u64 = 2;
 const STREAM_COLLECT: u64 = 100;
 const STREAM_EVAL: u64 = 1000;
+const STREAM_VIDEO: u64 = 10_000;
 
 /// Everything a run needs, with CS285's names.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -41,6 +43,9 @@ pub struct TrainConfig {
     pub size: usize,
     pub learning_rate: f64,
     pub scalar_log_freq: i64,
+    /// Videos at iterations where `itr % video_log_freq == 0`; -1 never.
+    pub video_log_freq: i64,
+    pub video: VideoSettings,
     pub max_replay_buffer_size: usize,
     pub save_params: bool,
     pub seed: u64,
@@ -62,6 +67,9 @@ pub struct RunSummary {
     pub last_metrics: Vec<(&'static str, f64)>,
     /// CPU seconds inside MuJoCo's stepping, summed over the rollout threads.
     pub physics_seconds: f64,
+    /// Wall seconds spent recording, drawing and encoding videos (with the GL probe).
+    pub video_seconds: f64,
+    pub video_frames: usize,
 }
 
 impl TrainConfig {
@@ -103,6 +111,15 @@ impl TrainConfig {
             if v == 0 {
                 return bad(name, "must be positive (got 0)".into());
             }
+        }
+        if self.video_log_freq == 0 || self.video_log_freq < -1 {
+            return bad(
+                "video_log_freq",
+                format!(
+                    "must be positive, or -1 for no videos (got {})",
+                    self.video_log_freq
+                ),
+            );
         }
         if self.ep_len == Some(0) {
             return bad("ep_len", "must be positive (got 0)".into());
@@ -175,6 +192,15 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
             hint: " (the expert was trained for another env)".into(),
         });
     }
+    // Made before any work, so a machine without GL fails at once with what to install.
+    let video_start = Instant::now();
+    let recorder = if cfg.video_log_freq > 0 {
+        Some(VideoRecorder::new(&spec, &options, cfg.video)?)
+    } else {
+        None
+    };
+    let mut video_time = video_start.elapsed();
+    let mut video_frames = 0;
     let mut rng_init = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_INIT, 0));
     let mut rng_batch = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_MINIBATCH, 0));
     let mut policy = Mlp::new(
@@ -199,6 +225,8 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
         interrupted: false,
         last_metrics: vec![],
         physics_seconds: 0.0,
+        video_seconds: 0.0,
+        video_frames: 0,
     };
     let start = Instant::now();
     let (mut ob_batch, mut ac_batch) = (Vec::new(), Vec::new());
@@ -354,6 +382,38 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
                 events.flush()?;
                 say("Done logging...\n\n".into());
             }
+            if let Some(recorder) = recorder
+                .as_ref()
+                .filter(|_| itr as i64 % cfg.video_log_freq == 0)
+            {
+                say("\nCollecting video rollouts eval".into());
+                let video_start = Instant::now();
+                let actor = Actor {
+                    learner: &policy,
+                    expert: None,
+                    beta: 0.0,
+                    stop: Some(stop),
+                };
+                let files = log_eval_videos(
+                    recorder,
+                    roller.env_mut(),
+                    &actor,
+                    ep_len,
+                    cfg.seed,
+                    STREAM_VIDEO + itr as u64,
+                    &cfg.logdir,
+                    itr,
+                    &mut events,
+                    |n| bar(cfg.verbose, n, "render"),
+                )?;
+                video_time += video_start.elapsed();
+                video_frames += files.iter().map(|f| f.1).sum::<usize>();
+                say(format!(
+                    "Saved {} eval rollouts as videos ({} ...) and into TensorBoard",
+                    files.len(),
+                    files[0].0.display()
+                ));
+            }
             if cfg.save_params {
                 save_policy(
                     &cfg.logdir.join(format!("policy_itr_{itr}.safetensors")),
@@ -383,6 +443,8 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
     }
     events.flush()?;
     summary.physics_seconds = roller.physics_seconds();
+    summary.video_seconds = video_time.as_secs_f64();
+    summary.video_frames = video_frames;
     Ok(summary)
 }
 

@@ -1,10 +1,12 @@
-//! Run logs: the metrics CSV, TensorBoard event files (written and read), and figures.
+//! Run logs: the metrics CSV, TensorBoard event files (written and read), figures and videos.
 pub mod events_reader;
 pub mod metrics;
 pub mod plot;
 pub mod tensorboard;
+pub mod video;
 
 pub use events_reader::read_scalars;
 pub use metrics::{COLUMNS, MetricsCsv, TIMING_COLUMNS, compute_metrics, read_metrics_csv};
 pub use plot::{Curve, Figure, draw};
 pub use tensorboard::EventWriter;
+pub use video::{Mp4Writer, decode_rgb, gif_side_by_side};

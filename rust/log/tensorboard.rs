@@ -1,4 +1,4 @@
-//! A TensorBoard event-file writer for scalars: TFRecord framing (masked CRC-32C) around
+//! A TensorBoard event-file writer for scalars and images: TFRecord framing (masked CRC-32C) around
 //! hand-encoded `Event` protos, which is all `tensorboard --logdir` needs to plot them.
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -86,6 +86,31 @@ impl EventWriter {
         field_bytes(1, tag.as_bytes(), &mut v);
         varint((2 << 3) | 5, &mut v);
         v.extend_from_slice(&(value as f32).to_le_bytes());
+        let mut summary = Vec::new();
+        field_bytes(1, &v, &mut summary);
+        let e = event(now(), step, |e| field_bytes(5, &summary, e));
+        self.record(&e)
+    }
+
+    /// `Summary { value = 1: Value { tag = 1, image = 4: Image { height = 1, width = 2,
+    /// colorspace = 3, encoded_image_string = 4 } } }`: an encoded PNG or (animated) GIF, as
+    /// tensorboardX's `add_video` writes a video.
+    pub fn image(
+        &mut self,
+        tag: &str,
+        (width, height): (usize, usize),
+        encoded: &[u8],
+        step: i64,
+    ) -> Result<()> {
+        let mut img = Vec::new();
+        for (field, v) in [(1u32, height as u64), (2, width as u64), (3, 3)] {
+            varint((field << 3) as u64, &mut img);
+            varint(v, &mut img);
+        }
+        field_bytes(4, encoded, &mut img);
+        let mut v = Vec::new();
+        field_bytes(1, tag.as_bytes(), &mut v);
+        field_bytes(4, &img, &mut v);
         let mut summary = Vec::new();
         field_bytes(1, &v, &mut summary);
         let e = event(now(), step, |e| field_bytes(5, &summary, e));

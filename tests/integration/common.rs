@@ -53,3 +53,18 @@ pub fn mjil_bin() -> &'static Path {
 pub fn run_hw1_bin() -> &'static Path {
     Path::new(env!("CARGO_BIN_EXE_run_hw1"))
 }
+
+/// Whether a GL backend renders here. When none does the test is skipped, saying so, unless
+/// MJIL_REQUIRE_GL is set (as .ci/run sets it): then it fails.
+pub fn gl() -> bool {
+    match mjil_bindings::render::gl_backend() {
+        Ok(_) => true,
+        Err(why) => {
+            if std::env::var_os("MJIL_REQUIRE_GL").is_some() {
+                panic!("a GL backend is required (MJIL_REQUIRE_GL) but: {why}");
+            }
+            eprintln!("SKIPPED: no GL backend ({why})");
+            false
+        }
+    }
+}

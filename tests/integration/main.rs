@@ -8,3 +8,4 @@ mod models;
 mod nn;
 mod rng;
 mod sweep;
+mod video;

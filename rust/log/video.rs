@@ -1,0 +1,183 @@
+//! Video files through the ffmpeg that `imageio-ffmpeg` ships: H.264 MP4s streamed from RGB
+//! frames, the side-by-side GIF that TensorBoard shows, and decoding back (for checks).
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+
+use crate::error::{Error, Result};
+
+/// Browsers show GIF frame delays under 2/100 s as 1/10 s, so GIFs are capped at 50 fps.
+pub const GIF_MAX_FPS: u32 = 50;
+
+fn video_err(path: &Path, action: &'static str, message: impl std::fmt::Display) -> Error {
+    Error::Video {
+        path: path.to_path_buf(),
+        action,
+        message: message.to_string(),
+    }
+}
+
+/// An MP4 being written: RGB frames go down a pipe to an ffmpeg child.
+pub struct Mp4Writer {
+    path: PathBuf,
+    child: Child,
+    stdin: Option<ChildStdin>,
+    frame_bytes: usize,
+    frames: usize,
+}
+
+impl Mp4Writer {
+    /// Starts encoding `width × height` RGB frames at `fps` into `path` (H.264, yuv420p for
+    /// even sizes so every player plays it; yuv444p otherwise).
+    pub fn create(
+        ffmpeg: &Path,
+        path: &Path,
+        width: usize,
+        height: usize,
+        fps: u32,
+    ) -> Result<Mp4Writer> {
+        let pix_fmt = if width.is_multiple_of(2) && height.is_multiple_of(2) {
+            "yuv420p"
+        } else {
+            "yuv444p"
+        };
+        let mut child = Command::new(ffmpeg)
+            .args(["-hide_banner", "-loglevel", "error", "-y"])
+            .args(["-f", "rawvideo", "-pix_fmt", "rgb24"])
+            .args(["-s", &format!("{width}x{height}"), "-r", &fps.to_string()])
+            .args(["-i", "-", "-an", "-c:v", "libx264", "-preset", "fast"])
+            .args(["-pix_fmt", pix_fmt, "-movflags", "+faststart"])
+            .arg(path)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| video_err(path, "start", format!("{}: {e}", ffmpeg.display())))?;
+        let stdin = child.stdin.take();
+        Ok(Mp4Writer {
+            path: path.to_path_buf(),
+            child,
+            stdin,
+            frame_bytes: width * height * 3,
+            frames: 0,
+        })
+    }
+
+    /// Appends whole frames (`k × height × width × 3` bytes).
+    pub fn write_frames(&mut self, rgb: &[u8]) -> Result<()> {
+        if self.frame_bytes == 0 || !rgb.len().is_multiple_of(self.frame_bytes) {
+            return Err(video_err(
+                &self.path,
+                "write",
+                format!(
+                    "{} bytes are not whole frames of {} bytes",
+                    rgb.len(),
+                    self.frame_bytes
+                ),
+            ));
+        }
+        let stdin = self.stdin.as_mut().expect("open until finish");
+        if let Err(e) = stdin.write_all(rgb) {
+            let detail = self.stderr_text();
+            return Err(video_err(&self.path, "encode", format!("{e} {detail}")));
+        }
+        self.frames += rgb.len() / self.frame_bytes;
+        Ok(())
+    }
+
+    fn stderr_text(&mut self) -> String {
+        let mut s = String::new();
+        if let Some(err) = self.child.stderr.as_mut() {
+            let _ = err.read_to_string(&mut s);
+        }
+        s.trim().to_string()
+    }
+
+    /// Closes the pipe and waits for ffmpeg; returns the number of frames written.
+    pub fn finish(mut self) -> Result<usize> {
+        drop(self.stdin.take());
+        let status = self
+            .child
+            .wait()
+            .map_err(|e| video_err(&self.path, "encode", e))?;
+        if !status.success() {
+            let detail = self.stderr_text();
+            return Err(video_err(
+                &self.path,
+                "encode",
+                format!("{status}: {detail}"),
+            ));
+        }
+        Ok(self.frames)
+    }
+}
+
+fn run_ffmpeg(
+    ffmpeg: &Path,
+    about: &Path,
+    action: &'static str,
+    cmd: &mut Command,
+) -> Result<Vec<u8>> {
+    let out = cmd
+        .stdin(Stdio::null())
+        .output()
+        .map_err(|e| video_err(about, action, format!("{}: {e}", ffmpeg.display())))?;
+    if !out.status.success() {
+        return Err(video_err(
+            about,
+            action,
+            format!(
+                "{}: {}",
+                out.status,
+                String::from_utf8_lossy(&out.stderr).trim()
+            ),
+        ));
+    }
+    Ok(out.stdout)
+}
+
+/// The videos side by side in one looping GIF, as tensorboardX's `add_video` lays out two
+/// rollouts; a shorter video holds its last frame, as CS285 pads them.
+pub fn gif_side_by_side(ffmpeg: &Path, videos: &[PathBuf], fps: u32) -> Result<Vec<u8>> {
+    let first = videos.first().ok_or_else(|| Error::Config {
+        name: "videos".into(),
+        message: "a GIF needs at least one video".into(),
+    })?;
+    let mut cmd = Command::new(ffmpeg);
+    cmd.args(["-hide_banner", "-loglevel", "error"]);
+    for v in videos {
+        cmd.arg("-i").arg(v);
+    }
+    let inputs: String = (0..videos.len()).map(|i| format!("[{i}:v]")).collect();
+    let stack = if videos.len() > 1 {
+        format!("{inputs}hstack=inputs={},", videos.len())
+    } else {
+        inputs.clone()
+    };
+    let rate = if fps > GIF_MAX_FPS {
+        format!("fps={GIF_MAX_FPS},")
+    } else {
+        String::new()
+    };
+    let graph = format!("{stack}{rate}split[a][b];[a]palettegen[p];[b][p]paletteuse");
+    cmd.args(["-filter_complex", &graph, "-loop", "0", "-f", "gif", "-"]);
+    run_ffmpeg(ffmpeg, first, "GIF", &mut cmd)
+}
+
+/// Decodes a video into RGB frames (`frames × height × width × 3` bytes).
+pub fn decode_rgb(ffmpeg: &Path, path: &Path, width: usize, height: usize) -> Result<Vec<Vec<u8>>> {
+    let mut cmd = Command::new(ffmpeg);
+    cmd.args(["-hide_banner", "-loglevel", "error", "-i"])
+        .arg(path)
+        .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"]);
+    let raw = run_ffmpeg(ffmpeg, path, "decode", &mut cmd)?;
+    let frame = width * height * 3;
+    if frame == 0 || !raw.len().is_multiple_of(frame) {
+        return Err(video_err(
+            path,
+            "decode",
+            format!("{} bytes are not whole {width}x{height} frames", raw.len()),
+        ));
+    }
+    Ok(raw.chunks(frame).map(<[u8]>::to_vec).collect())
+}

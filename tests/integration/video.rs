@@ -1,0 +1,200 @@
+//! Rollout videos: `mjil render` gives an MP4 of the asked frames and size whose pixels move,
+//! run_hw1 logs MP4s and a TensorBoard GIF without changing its numbers, and a missing GL
+//! backend is a clear error that `--video_log_freq -1` never meets.
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use mjil::log::{TIMING_COLUMNS, decode_rgb, read_metrics_csv};
+use rand::SeedableRng;
+
+use crate::common::{expert, gl, mjil_bin, run_hw1_bin, run_python, tempdir};
+
+/// A seeded, untrained HalfCheetah policy: it moves the joints, so frames differ, and
+/// HalfCheetah never terminates, so an episode runs all its steps.
+fn random_policy(dir: &Path) -> PathBuf {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+    let mlp = mjil::nn::Mlp::new(17, 6, 2, 64, &mut rng);
+    let path = dir.join("policy.safetensors");
+    mjil::nn::save_policy(&path, &mlp, mjil::nn::Loss::L1).unwrap();
+    path
+}
+
+/// `mjil render` of the random HalfCheetah policy into `out`, `MUJOCO_GL` set when given.
+fn render(policy: &Path, out: &Path, args: &[&str], gl_env: Option<&str>) -> Output {
+    let mut cmd = Command::new(mjil_bin());
+    cmd.args(["render", "--env", "HalfCheetah-v4", "--policy"])
+        .arg(policy)
+        .arg("--out")
+        .arg(out)
+        .args(args);
+    if let Some(b) = gl_env {
+        cmd.env("MUJOCO_GL", b);
+    }
+    cmd.output().unwrap()
+}
+
+#[test]
+fn render_50_steps_decodes_to_50_moving_frames_of_the_asked_size() {
+    if !gl() {
+        return;
+    }
+    let dir = tempdir();
+    let policy = random_policy(dir.path());
+    let out = dir.path().join("cheetah.mp4");
+    let o = render(
+        &policy,
+        &out,
+        &[
+            "--steps", "50", "--width", "160", "--height", "120", "--seed", "4",
+        ],
+        None,
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("50 frames of 160x120 at 20 fps"),
+        "{stdout}"
+    );
+    let ffmpeg = mjil_bindings::render::ffmpeg_exe().unwrap();
+    let frames = decode_rgb(&ffmpeg, &out, 160, 120).unwrap();
+    assert_eq!(frames.len(), 50);
+    for f in &frames {
+        let (lo, hi) = (f.iter().min().unwrap(), f.iter().max().unwrap());
+        assert!(hi - lo > 100, "a near-constant frame ({lo}..{hi})");
+    }
+    let changed = |a: &[u8], b: &[u8]| {
+        a.iter()
+            .zip(b)
+            .filter(|(x, y)| x.abs_diff(**y) > 16)
+            .count()
+    };
+    for (i, pair) in frames.windows(2).enumerate() {
+        let n = changed(&pair[0], &pair[1]);
+        assert!(n > 0, "frames {i} and {} are the same", i + 1);
+    }
+    let n = changed(&frames[0], &frames[49]);
+    assert!(
+        n > 1000,
+        "the first and last frames differ in only {n} pixels"
+    );
+}
+
+#[test]
+fn a_missing_gl_backend_names_what_to_install() {
+    let dir = tempdir();
+    let policy = random_policy(dir.path());
+    let out = dir.path().join("x.mp4");
+    let o = render(&policy, &out, &["--steps", "5"], Some("no_such_backend"));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("no OpenGL backend")
+            && stderr.contains("no_such_backend")
+            && stderr.contains("apt-get install libosmesa6")
+            && stderr.contains("--video_log_freq -1"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
+}
+
+fn hw1(out: &Path, video: &[&str], gl_env: Option<&str>) -> Option<Output> {
+    let (epf, ed) = (expert("Hopper.pkl")?, expert("expert_data_Hopper-v4.pkl")?);
+    let mut cmd = Command::new(run_hw1_bin());
+    cmd.args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
+        .args(["-env", "Hopper-v4", "-exp", "vid", "--do_dagger", "-n", "2"])
+        .args(["--num_agent_train_steps_per_iter", "100", "--ep_len", "40"])
+        .args(["--batch_size", "200", "--eval_batch_size", "200"])
+        .args(["--output_dir", out.to_str().unwrap()])
+        .args(video);
+    if let Some(b) = gl_env {
+        cmd.env("MUJOCO_GL", b);
+    }
+    Some(cmd.output().unwrap())
+}
+
+fn logdir(out: &Path) -> PathBuf {
+    std::fs::read_dir(out)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path()
+}
+
+fn metrics_without_timing(dir: &Path) -> Vec<Vec<u64>> {
+    let (header, rows) = read_metrics_csv(&dir.join("metrics.csv")).unwrap();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&i| !TIMING_COLUMNS.contains(&header[i].as_str()))
+        .collect();
+    rows.iter()
+        .map(|r| keep.iter().map(|&i| r[i].to_bits()).collect())
+        .collect()
+}
+
+#[test]
+fn hw1_logs_eval_videos_and_a_tensorboard_gif_without_changing_its_numbers() {
+    if !gl() {
+        return;
+    }
+    let with = tempdir();
+    let Some(o) = hw1(with.path(), &["--video_log_freq", "1"], None) else {
+        return;
+    };
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = logdir(with.path());
+    let ffmpeg = mjil_bindings::render::ffmpeg_exe().unwrap();
+    for itr in 0..2 {
+        for k in 0..2 {
+            let mp4 = dir.join(format!("eval_rollouts_itr{itr}_{k}.mp4"));
+            let frames = decode_rgb(&ffmpeg, &mp4, 250, 250).unwrap();
+            // --ep_len 40 caps the episodes; a falling Hopper may end sooner.
+            assert!(
+                (1..=40).contains(&frames.len()),
+                "{}: {}",
+                mp4.display(),
+                frames.len()
+            );
+        }
+    }
+    let script = crate::common::root().join("tests/read_events.py");
+    let tb = run_python(&[script.to_str().unwrap(), dir.to_str().unwrap()]);
+    let line = tb
+        .lines()
+        .find(|l| l.starts_with("image:eval_rollouts\t"))
+        .unwrap_or_else(|| panic!("no eval_rollouts image summary in\n{tb}"));
+    assert_eq!(
+        line,
+        "image:eval_rollouts\t0:500x250:GIF89a,1:500x250:GIF89a"
+    );
+
+    // The same run without videos: the same numbers.
+    let without = tempdir();
+    let o = hw1(
+        without.path(),
+        &["--video_log_freq", "-1"],
+        Some("no_such_backend"),
+    )
+    .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let plain = logdir(without.path());
+    assert_eq!(metrics_without_timing(&dir), metrics_without_timing(&plain));
+    assert!(
+        !std::fs::read_dir(&plain)
+            .unwrap()
+            .flatten()
+            .any(|e| e.path().extension().is_some_and(|x| x == "mp4"))
+    );
+}
+
+#[test]
+fn hw1_with_videos_and_no_gl_stops_before_training() {
+    let out = tempdir();
+    let Some(o) = hw1(out.path(), &[], Some("no_such_backend")) else {
+        return;
+    };
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("libosmesa6"), "{stderr}");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(!stdout.contains("Training agent"), "{stdout}");
+}
