@@ -90,7 +90,9 @@ fn envs(steps: usize, json: bool) -> Result<()> {
                 }
                 data.ctrl_mut().copy_from_slice(a);
                 data.step(spec.frame_skip);
-                data.rne_post_constraint();
+                if spec.runs_rne_post_constraint {
+                    data.rne_post_constraint();
+                }
             }
             floor = floor.max(steps as f64 / t.elapsed().as_secs_f64());
         }

@@ -177,6 +177,10 @@ impl Task for Ant {
             }
         }
     }
+    fn reads_cfrc_ext(&self) -> bool {
+        // v5 always charges the contact cost; v4 only observes and charges it on request.
+        self.version == Version::V5 || self.use_contact_forces
+    }
     fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]) {
         let s = self.reset_noise_scale;
         qpos.iter_mut().for_each(|q| *q += rng.uniform(-s, s));

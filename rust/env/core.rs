@@ -19,6 +19,9 @@ pub struct EnvSpec {
     pub max_episode_steps: usize,
     pub nq: usize,
     pub nv: usize,
+    /// Whether a step ends with `mj_rnePostConstraint`, as Gymnasium's always do: only where
+    /// contact forces are observed or charged (Ant-v5, Ant-v4 with `use_contact_forces`).
+    pub runs_rne_post_constraint: bool,
 }
 
 /// The `info` dict of one step or reset: Gymnasium's keys in Gymnasium's order.
@@ -74,7 +77,7 @@ pub trait Env: Send {
     fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()>;
     /// Steps taken since the last reset (Gymnasium's `TimeLimit._elapsed_steps`).
     fn elapsed_steps(&self) -> usize;
-    /// Seconds spent inside MuJoCo's stepping (`mj_step`, `mj_rnePostConstraint`) over this
+    /// Seconds spent inside MuJoCo's stepping (`mj_step`, and `mj_rnePostConstraint` where run) over this
     /// env's life: the physics share of a run's time.
     fn physics_seconds(&self) -> f64;
 }

@@ -64,6 +64,12 @@ pub trait Task: Send + 'static {
     fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]);
     /// `_get_reset_info`.
     fn reset_info(&self, _sim: &Sim, _info: &mut Info) {}
+    /// Whether `observe` or `reward` read `cfrc_ext`. Gymnasium runs `mj_rnePostConstraint`
+    /// after every step for it; that call writes only `cacc`, `cfrc_int` and `cfrc_ext`, which
+    /// nothing else reads, so it is skipped when this is false without changing a number.
+    fn reads_cfrc_ext(&self) -> bool {
+        false
+    }
 }
 
 /// One Gymnasium MuJoCo env wrapped in its `TimeLimit`.
@@ -113,6 +119,7 @@ impl<T: Task> MujocoEnv<T> {
             max_episode_steps,
             nq: model.nq(),
             nv: model.nv(),
+            runs_rne_post_constraint: task.reads_cfrc_ext(),
         };
         let sim = Sim {
             init_qpos: data.qpos().to_vec(),
@@ -193,11 +200,13 @@ impl<T: Task> Env for MujocoEnv<T> {
         }
         let before = self.task.position(&self.sim);
         // Gymnasium's _step_mujoco_simulation: ctrl unclipped (MuJoCo clamps to ctrlrange),
-        // frame_skip mj_steps, then one mj_rnePostConstraint for cfrc_ext.
+        // frame_skip mj_steps, then one mj_rnePostConstraint for cfrc_ext (when read).
         self.sim.data.ctrl_mut().copy_from_slice(action);
         let t = std::time::Instant::now();
         self.sim.data.step(self.sim.frame_skip);
-        self.sim.data.rne_post_constraint();
+        if self.spec.runs_rne_post_constraint {
+            self.sim.data.rne_post_constraint();
+        }
         self.physics += t.elapsed();
         let after = self.task.position(&self.sim);
         self.info.clear();

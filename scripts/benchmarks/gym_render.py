@@ -24,4 +24,5 @@ for _ in range(frames):
     if term or trunc:
         env.reset()
 dt = time.perf_counter() - t
+env.close()  # before exit: EGL contexts freed at interpreter teardown print tracebacks
 print(json.dumps({"env": env_id, "frames": frames, "gymnasium_frames_per_s": frames / dt}))
