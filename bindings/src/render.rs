@@ -74,6 +74,11 @@ class StateRenderer:
         qpos = np.frombuffer(qpos, dtype="<f8").reshape(n, self.nq)
         qvel = np.frombuffer(qvel, dtype="<f8").reshape(n, self.nv)
         out = np.empty((n, self.height, self.width, 3), dtype=np.uint8)
+        # Several renderers may take turns on one thread (runs of a sweep): make this one's
+        # GL context current, which Gymnasium does only at its first frame.
+        viewer = self.u.mujoco_renderer.viewer
+        if viewer is not None:
+            viewer.make_context_current()
         for i in range(n):
             self.u.set_state(qpos[i], qvel[i])
             out[i] = self.env.render()

@@ -198,3 +198,52 @@ fn hw1_with_videos_and_no_gl_stops_before_training() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(!stdout.contains("Training agent"), "{stdout}");
 }
+
+#[test]
+fn a_sweep_with_videos_renders_every_run() {
+    if !gl() {
+        return;
+    }
+    let Some((epf, ed)) = expert("Hopper.pkl").zip(expert("expert_data_Hopper-v4.pkl")) else {
+        return;
+    };
+    let out = tempdir();
+    // Two runs at once on two threads, each with its own renderer and GL context.
+    let o = Command::new(mjil_bin())
+        .args(["sweep", "--param", "learning_rate", "--values", "1e-3,1e-2"])
+        .args(["--seeds", "1", "--jobs", "2", "--"])
+        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
+        .args(["-env", "Hopper-v4", "-exp", "sv", "--ep_len", "15"])
+        .args([
+            "--num_agent_train_steps_per_iter",
+            "50",
+            "--eval_batch_size",
+            "30",
+        ])
+        .args([
+            "--video_log_freq",
+            "1",
+            "--output_dir",
+            out.path().to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sweep = logdir(out.path());
+    let ffmpeg = mjil_bindings::render::ffmpeg_exe().unwrap();
+    let mut runs = 0;
+    for run in std::fs::read_dir(&sweep).unwrap().flatten() {
+        if !run.path().is_dir() {
+            continue;
+        }
+        runs += 1;
+        for k in 0..2 {
+            let mp4 = run.path().join(format!("eval_rollouts_itr0_{k}.mp4"));
+            let frames = decode_rgb(&ffmpeg, &mp4, 250, 250).unwrap();
+            assert!((1..=15).contains(&frames.len()), "{}", mp4.display());
+            let f = &frames[0];
+            assert!(f.iter().max().unwrap() - f.iter().min().unwrap() > 100);
+        }
+    }
+    assert_eq!(runs, 2);
+}
