@@ -4,7 +4,7 @@
 use std::ffi::CString;
 use std::path::PathBuf;
 use std::process::Command;
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -56,7 +56,7 @@ def ffmpeg_exe():
 class StateRenderer:
     """gymnasium.make(id, render_mode="rgb_array") with its default camera, drawing the
     states it is given (set_state, as Gymnasium's own envs do) instead of its own."""
-    def __init__(self, env_id, width, height, shadowsize, kwargs):
+    def __init__(self, env_id, width, height, shadowsize, frame_skip, kwargs):
         import gymnasium
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -67,12 +67,14 @@ class StateRenderer:
         if shadowsize > 0:
             # Read when the GL context is made, at the first render.
             self.u.model.vis.quality.shadowsize = shadowsize
-        self.nq, self.nv = self.u.model.nq, self.u.model.nv
-        self.width, self.height = width, height
+        m = self.u.model
+        self.nq, self.nv, self.nu = m.nq, m.nv, m.nu
+        self.width, self.height, self.frame_skip = width, height, frame_skip
 
-    def render(self, qpos, qvel, n):
+    def render(self, qpos, qvel, ctrl, n):
         qpos = np.frombuffer(qpos, dtype="<f8").reshape(n, self.nq)
         qvel = np.frombuffer(qvel, dtype="<f8").reshape(n, self.nv)
+        ctrl = np.frombuffer(ctrl, dtype="<f8").reshape(n, self.nu) if len(ctrl) else None
         out = np.empty((n, self.height, self.width, 3), dtype=np.uint8)
         # Several renderers may take turns on one thread (runs of a sweep): make this one's
         # GL context current, which Gymnasium does only at its first frame.
@@ -81,14 +83,29 @@ class StateRenderer:
             viewer.make_context_current()
         for i in range(n):
             self.u.set_state(qpos[i], qvel[i])
+            if ctrl is not None:
+                # After mj_step MuJoCo's poses (xpos, geom_xpos, ...) are those of the last
+                # substep's start, not of the new qpos: redo Gymnasium's step so the frame
+                # shows exactly what Gymnasium's env shows.
+                self.u.do_simulation(ctrl[i], self.frame_skip)
             out[i] = self.env.render()
         return out.tobytes()
 
     def close(self):
+        # Free the GL objects now, in this renderer's own context: left to the garbage
+        # collector they would be freed in whatever context is current on the thread that
+        # collects them, corrupting another renderer's.
+        viewer = self.u.mujoco_renderer.viewer
+        if viewer is not None:
+            viewer.make_context_current()
+            viewer.con.free()
+            viewer.free()
         self.env.close()
 "#;
 
 static RENDER_MODULE: PyOnceLock<Result<Py<PyModule>, String>> = PyOnceLock::new();
+// One renderer draws at a time in a process: GL calls of two contexts never interleave.
+static GL_LOCK: Mutex<()> = Mutex::new(());
 static BACKEND: OnceLock<Result<String, BridgeError>> = OnceLock::new();
 
 fn python_exe() -> PathBuf {
@@ -178,6 +195,7 @@ pub struct Renderer {
     obj: Py<PyAny>,
     nq: usize,
     nv: usize,
+    nu: usize,
     width: usize,
     height: usize,
 }
@@ -185,14 +203,17 @@ pub struct Renderer {
 impl Renderer {
     /// `gymnasium.make(env_id, render_mode="rgb_array", width, height, **kwargs)`; a positive
     /// `shadowsize` replaces the model's `visual/quality/shadowsize` (4096 in these assets).
+    /// `frame_skip` is the env's, for redoing a step (see `render`).
     pub fn new(
         env_id: &str,
         kwargs: &[(String, String)],
         width: usize,
         height: usize,
         shadowsize: usize,
+        frame_skip: usize,
     ) -> Result<Renderer, BridgeError> {
         let backend = gl_backend()?;
+        let _gl = GL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
         with_render_module(|py, m| {
             let err = |e| py_err(py, e);
             m.call_method1("use_backend", (backend.as_str(),))
@@ -203,16 +224,18 @@ impl Renderer {
             }
             let obj = m
                 .getattr("StateRenderer")
-                .and_then(|c| c.call1((env_id, width, height, shadowsize, kw)))
+                .and_then(|c| c.call1((env_id, width, height, shadowsize, frame_skip, kw)))
                 .map_err(|e| BridgeError::Python {
                     message: format!("making the renderer of {env_id}: {}", py_err(py, e)),
                 })?;
             let nq: usize = obj.getattr("nq").and_then(|v| v.extract()).map_err(err)?;
             let nv: usize = obj.getattr("nv").and_then(|v| v.extract()).map_err(err)?;
+            let nu: usize = obj.getattr("nu").and_then(|v| v.extract()).map_err(err)?;
             Ok(Renderer {
                 obj: obj.unbind(),
                 nq,
                 nv,
+                nu,
                 width,
                 height,
             })
@@ -223,39 +246,66 @@ impl Renderer {
         (self.width, self.height)
     }
 
-    /// Frames of the states (`qpos` is `n × nq`, `qvel` `n × nv`, row-major) as `n` RGB
-    /// images of `height × width × 3` bytes, top row first.
-    pub fn render(&self, qpos: &[f64], qvel: &[f64]) -> Result<Vec<u8>, BridgeError> {
+    /// `n` RGB frames (`height × width × 3` bytes each, top row first) of the states in
+    /// `qpos` (`n × nq`) and `qvel` (`n × nv`), row-major. With `ctrl` (`n × nu`), frame i
+    /// is Gymnasium's env after stepping from state i with action i, which is what
+    /// `env.render()` shows after `env.step` (MuJoCo's poses then lag the last substep).
+    pub fn render(
+        &self,
+        qpos: &[f64],
+        qvel: &[f64],
+        ctrl: Option<&[f64]>,
+    ) -> Result<Vec<u8>, BridgeError> {
         let n = qpos.len() / self.nq.max(1);
-        if qpos.len() != n * self.nq || qvel.len() != n * self.nv {
+        let ctrl = ctrl.unwrap_or(&[]);
+        let fits = qpos.len() == n * self.nq
+            && qvel.len() == n * self.nv
+            && (ctrl.is_empty() || ctrl.len() == n * self.nu);
+        if !fits {
             return Err(BridgeError::Python {
                 message: format!(
-                    "render: {} qpos and {} qvel values do not make whole states of nq {} / nv {}",
+                    "render: {} qpos, {} qvel and {} ctrl values are not {n} whole states of \
+                     nq {} / nv {} / nu {}",
                     qpos.len(),
                     qvel.len(),
+                    ctrl.len(),
                     self.nq,
-                    self.nv
+                    self.nv,
+                    self.nu
                 ),
             });
         }
         let bytes = |v: &[f64]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
+        let _gl = GL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
         with_helper(|py, _| {
+            let args = (
+                PyBytes::new(py, &bytes(qpos)),
+                PyBytes::new(py, &bytes(qvel)),
+                PyBytes::new(py, &bytes(ctrl)),
+                n,
+            );
             let out = self
                 .obj
                 .bind(py)
-                .call_method1(
-                    "render",
-                    (
-                        PyBytes::new(py, &bytes(qpos)),
-                        PyBytes::new(py, &bytes(qvel)),
-                        n,
-                    ),
-                )
+                .call_method1("render", args)
                 .map_err(|e| py_err(py, e))?;
             let out = out.cast::<PyBytes>().map_err(|e| BridgeError::Python {
                 message: e.to_string(),
             })?;
             Ok(out.as_bytes().to_vec())
         })
+    }
+}
+
+impl Drop for Renderer {
+    /// Frees the GL context and MuJoCo's GL objects on this thread, in this context.
+    fn drop(&mut self) {
+        let _gl = GL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+        let _ = with_helper(|py, _| {
+            if let Err(e) = self.obj.bind(py).call_method0("close") {
+                eprintln!("warning: closing the renderer: {e}");
+            }
+            Ok(())
+        });
     }
 }

@@ -11,7 +11,7 @@ pub use buffer::ReplayBuffer;
 pub use expert::{ExpertPolicy, Nonlin};
 pub use paths::{Trajectory, check_widths, load_paths, save_paths};
 pub use rollout::{
-    Actor, Policy, ReturnStats, Roller, derive_seed, return_stats, sample_trajectory,
+    Actor, Policy, ReturnStats, Roller, StateLog, derive_seed, return_stats, sample_trajectory,
     sample_trajectory_states,
 };
 pub use trainer::{RunSummary, TrainConfig, logdir_in, logdir_name, run_training_loop};

@@ -209,14 +209,22 @@ pub fn sample_trajectory(
     sample_trajectory_states(env, actor, max_path_length, seed, None)
 }
 
-/// `sample_trajectory`, also keeping the `qpos` and `qvel` before each action (the states a
-/// video shows) in `states` when given.
+/// What a video needs of an episode, one row per step: the state before the action, and the
+/// action exactly as `step` was given it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StateLog {
+    pub qpos: Vec<f64>,
+    pub qvel: Vec<f64>,
+    pub ctrl: Vec<f64>,
+}
+
+/// `sample_trajectory`, also keeping each step's state and action in `states` when given.
 pub fn sample_trajectory_states(
     env: &mut dyn Env,
     actor: &Actor<'_>,
     max_path_length: usize,
     seed: u64,
-    mut states: Option<&mut (Vec<f64>, Vec<f64>)>,
+    mut states: Option<&mut StateLog>,
 ) -> Result<Trajectory> {
     let spec = env.spec().clone();
     let mut rng = Pcg64::seed_from_u64(seed ^ 0x5EED);
@@ -227,14 +235,15 @@ pub fn sample_trajectory_states(
         if actor.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Err(Error::Interrupted);
         }
-        if let Some((qpos, qvel)) = states.as_deref_mut() {
-            qpos.extend_from_slice(env.qpos());
-            qvel.extend_from_slice(env.qvel());
-        }
         let use_expert = actor.beta > 0.0 && rng.random::<f64>() < actor.beta;
         match (use_expert, actor.expert) {
             (true, Some(expert)) => expert.act_batch(&ob, spec.obs_dim, &mut action),
             _ => actor.learner.act_batch(&ob, spec.obs_dim, &mut action),
+        }
+        if let Some(log) = states.as_deref_mut() {
+            log.qpos.extend_from_slice(env.qpos());
+            log.qvel.extend_from_slice(env.qvel());
+            log.ctrl.extend_from_slice(&action);
         }
         let step = env.step(&action)?;
         let done = step.terminated || step.truncated || steps == max_path_length;

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use indicatif::ProgressBar;
 use mjil_bindings::render::{Renderer, ffmpeg_exe};
 
-use super::rollout::{Actor, derive_seed, sample_trajectory_states};
+use super::rollout::{Actor, StateLog, derive_seed, sample_trajectory_states};
 use crate::env::{Env, EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
 use crate::log::{EventWriter, Mp4Writer, gif_side_by_side};
@@ -40,29 +40,28 @@ impl Default for VideoSettings {
     }
 }
 
-/// An episode's states, one row per frame: the state before each action.
+/// An episode to draw: frame t shows what Gymnasium's env holds when CS285 renders before
+/// action t, i.e. right after the step from state t−1 (or the reset for t = 0).
 #[derive(Debug, Clone, Default)]
 pub struct StateEpisode {
-    pub qpos: Vec<f64>,
-    pub qvel: Vec<f64>,
+    pub states: StateLog,
     pub frames: usize,
     pub total_reward: f64,
 }
 
-/// Runs one episode with `actor`, keeping its states.
+/// Runs one episode with `actor`, keeping its states and actions.
 pub fn record_episode(
     env: &mut dyn Env,
     actor: &Actor<'_>,
     max_path_length: usize,
     seed: u64,
 ) -> Result<StateEpisode> {
-    let mut states = (Vec::new(), Vec::new());
+    let mut states = StateLog::default();
     let path = sample_trajectory_states(env, actor, max_path_length, seed, Some(&mut states))?;
     Ok(StateEpisode {
         frames: path.len(),
         total_reward: path.total_reward(),
-        qpos: states.0,
-        qvel: states.1,
+        states,
     })
 }
 
@@ -72,6 +71,7 @@ pub struct VideoRecorder {
     ffmpeg: PathBuf,
     nq: usize,
     nv: usize,
+    nu: usize,
     /// Gymnasium's `metadata["render_fps"]`: `round(1 / dt)`.
     pub fps: u32,
     pub settings: VideoSettings,
@@ -102,12 +102,14 @@ impl VideoRecorder {
             settings.width,
             settings.height,
             settings.shadowsize,
+            spec.frame_skip,
         )?;
         Ok(VideoRecorder {
             renderer,
             ffmpeg: ffmpeg_exe()?,
             nq: spec.nq,
             nv: spec.nv,
+            nu: spec.act_dim,
             fps: (1.0 / spec.dt).round().max(1.0) as u32,
             settings,
         })
@@ -127,15 +129,27 @@ impl VideoRecorder {
     ) -> Result<usize> {
         let (w, h) = (self.settings.width, self.settings.height);
         let mut mp4 = Mp4Writer::create(&self.ffmpeg, path, w, h, self.fps)?;
+        let (log, nq, nv, nu) = (&episode.states, self.nq, self.nv, self.nu);
         for start in (0..episode.frames).step_by(CHUNK) {
             if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
                 return Err(Error::Interrupted);
             }
             let end = (start + CHUNK).min(episode.frames);
-            let frames = self.renderer.render(
-                &episode.qpos[start * self.nq..end * self.nq],
-                &episode.qvel[start * self.nv..end * self.nv],
-            )?;
+            // Frame 0 is the reset state; frame t > 0 is Gymnasium's step from state t − 1.
+            let mut frames = Vec::new();
+            if start == 0 {
+                frames = self
+                    .renderer
+                    .render(&log.qpos[..nq], &log.qvel[..nv], None)?;
+            }
+            let (a, b) = (start.max(1) - 1, end - 1);
+            if b > a {
+                frames.extend(self.renderer.render(
+                    &log.qpos[a * nq..b * nq],
+                    &log.qvel[a * nv..b * nv],
+                    Some(&log.ctrl[a * nu..b * nu]),
+                )?);
+            }
             mp4.write_frames(&frames)?;
             progress.inc((end - start) as u64);
         }

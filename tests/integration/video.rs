@@ -247,3 +247,78 @@ fn a_sweep_with_videos_renders_every_run() {
     }
     assert_eq!(runs, 2);
 }
+
+#[test]
+fn frames_equal_gymnasiums_own_loop_rendering_its_own_states() {
+    if !gl() {
+        return;
+    }
+    use mjil::env::{EnvOptions, make};
+    use mjil_bindings::python::{NdArray, load_npz, save_npz};
+    use rand::RngExt;
+    let dir = tempdir();
+    let (w, h, steps, seed) = (64usize, 48usize, 30usize, 5u64);
+    // Ant-v4's free camera is aimed at the first frame's geoms, Hopper-v4's tracks its torso.
+    for id in ["Ant-v4", "Hopper-v4"] {
+        let mut env = make(id, &EnvOptions::default()).unwrap();
+        let spec = env.spec().clone();
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let actions: Vec<f64> = (0..steps * spec.act_dim)
+            .map(|i| {
+                let j = i % spec.act_dim;
+                rng.random_range(spec.action_low[j]..spec.action_high[j])
+            })
+            .collect();
+        // Our side, as VideoRecorder draws: the reset state, then a redone step per frame;
+        // shadowsize 0 keeps the model's own, as Gymnasium renders.
+        env.reset(Some(seed));
+        let renderer =
+            mjil_bindings::render::Renderer::new(id, &[], w, h, 0, spec.frame_skip).unwrap();
+        let mut ours = renderer.render(env.qpos(), env.qvel(), None).unwrap();
+        let (mut prev_qpos, mut prev_qvel) = (Vec::new(), Vec::new());
+        for a in actions.chunks(spec.act_dim).take(steps - 1) {
+            prev_qpos.extend_from_slice(env.qpos());
+            prev_qvel.extend_from_slice(env.qvel());
+            // Past a termination both sides keep stepping, as Gymnasium's env allows.
+            env.step(a).unwrap();
+        }
+        let n = (steps - 1) * spec.act_dim;
+        ours.extend(
+            renderer
+                .render(&prev_qpos, &prev_qvel, Some(&actions[..n]))
+                .unwrap(),
+        );
+        let act_path = dir.path().join(format!("{id}_actions.npz"));
+        let shape = vec![steps, spec.act_dim];
+        save_npz(
+            &act_path,
+            &[("a".into(), NdArray::new("<f8", shape, actions))],
+        )
+        .unwrap();
+        let out = dir.path().join(format!("{id}_frames.npz"));
+        let backend = mjil_bindings::render::gl_backend().unwrap();
+        let o = Command::new(crate::common::python())
+            .arg(crate::common::root().join("tests/gym_render_frames.py"))
+            .args([id, &seed.to_string(), &w.to_string(), &h.to_string()])
+            .arg(&act_path)
+            .arg(&out)
+            .env("MUJOCO_GL", &backend)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let theirs = &load_npz(&out).unwrap()[0].1;
+        assert_eq!(theirs.shape, vec![steps, h, w, 3]);
+        assert_eq!(ours.len(), theirs.data.len());
+        let differ = ours
+            .iter()
+            .zip(&theirs.data)
+            .filter(|(a, b)| **a as f64 != **b)
+            .count();
+        // Same libmujoco, same GL, the same states bit for bit: the same pixels.
+        assert!(
+            differ == 0,
+            "{id}: {differ} of {} channel values differ from Gymnasium's",
+            ours.len()
+        );
+    }
+}
