@@ -1,14 +1,16 @@
 //! Headless rendering through Gymnasium's own MuJoCo renderer, fed states the Rust env
-//! visited: the GL backend probe (EGL, then OSMesa), the per-env renderer, and the ffmpeg
-//! binary that ships in `imageio-ffmpeg`.
+//! visited: the GL backend probe (EGL, then OSMesa), render workers (child interpreters, so
+//! rollouts draw in parallel), and the ffmpeg binary that ships in `imageio-ffmpeg`.
 use std::ffi::CString;
+use std::io::{Read, Write};
 use std::path::PathBuf;
 use std::process::Command;
-use std::sync::{Mutex, OnceLock};
+use std::process::{Child, ChildStdin, ChildStdout, Stdio};
+use std::sync::{Arc, Mutex, OnceLock};
 
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::{PyBytes, PyDict, PyModule};
+use pyo3::types::PyModule;
 
 use crate::error::BridgeError;
 use crate::python::{py_err, venv_dir, with_helper};
@@ -41,71 +43,69 @@ assert px.shape == (16, 16, 3) and px.max() > 0, "blank frame"
 print("ok")
 "#;
 
-const RENDER_HELPER: &str = r#"
-import os, warnings
-import numpy as np
-
-def use_backend(name):
-    os.environ["MUJOCO_GL"] = name
-    os.environ["PYOPENGL_PLATFORM"] = name
-
+const FFMPEG_HELPER: &str = r#"
 def ffmpeg_exe():
     import imageio_ffmpeg
     return imageio_ffmpeg.get_ffmpeg_exe()
+"#;
 
-class StateRenderer:
-    """gymnasium.make(id, render_mode="rgb_array") with its default camera, drawing the
-    states it is given (set_state, as Gymnasium's own envs do) instead of its own."""
-    def __init__(self, env_id, width, height, shadowsize, frame_skip, kwargs):
-        import gymnasium
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            self.env = gymnasium.make(env_id, render_mode="rgb_array", width=width,
-                                      height=height, **kwargs)
-            self.env.reset(seed=0)
-        self.u = self.env.unwrapped
-        if shadowsize > 0:
-            # Read when the GL context is made, at the first render.
-            self.u.model.vis.quality.shadowsize = shadowsize
-        m = self.u.model
-        self.nq, self.nv, self.nu = m.nq, m.nv, m.nu
-        self.width, self.height, self.frame_skip = width, height, frame_skip
+// A render worker: a child interpreter holding one `gymnasium.make(id, render_mode="rgb_array")`.
+// Own processes draw in parallel (the GIL would serialize threads) and keep GL out of ours.
+// Protocol on stdin/stdout, little-endian u64s: it answers its start with (nq, nv, nu); each
+// request is (n, has_ctrl), then n qpos rows, n qvel rows and, when has_ctrl, n ctrl rows as
+// f64; the answer is n frames of height x width x 3 bytes. EOF ends it.
+const WORKER: &str = r#"
+import struct, sys, warnings
+import numpy as np
 
-    def render(self, qpos, qvel, ctrl, n):
-        qpos = np.frombuffer(qpos, dtype="<f8").reshape(n, self.nq)
-        qvel = np.frombuffer(qvel, dtype="<f8").reshape(n, self.nv)
-        ctrl = np.frombuffer(ctrl, dtype="<f8").reshape(n, self.nu) if len(ctrl) else None
-        out = np.empty((n, self.height, self.width, 3), dtype=np.uint8)
-        # Several renderers may take turns on one thread (runs of a sweep): make this one's
-        # GL context current, which Gymnasium does only at its first frame.
-        viewer = self.u.mujoco_renderer.viewer
-        if viewer is not None:
-            viewer.make_context_current()
+def main():
+    env_id = sys.argv[1]
+    width, height, shadowsize, frame_skip = map(int, sys.argv[2:6])
+    kwargs = dict(a.split("=", 1) for a in sys.argv[6:])
+    import gymnasium
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = gymnasium.make(env_id, render_mode="rgb_array", width=width, height=height,
+                             **kwargs)
+        env.reset(seed=0)
+    u = env.unwrapped
+    if shadowsize > 0:
+        # Read when the GL context is made, at the first render.
+        u.model.vis.quality.shadowsize = shadowsize
+    nq, nv, nu = u.model.nq, u.model.nv, u.model.nu
+    inp, out = sys.stdin.buffer, sys.stdout.buffer
+    out.write(struct.pack("<3Q", nq, nv, nu))
+    out.flush()
+
+    def read(k):
+        b = inp.read(k)
+        if len(b) != k:
+            raise EOFError
+        return b
+
+    while True:
+        try:
+            n, has_ctrl = struct.unpack("<2Q", read(16))
+        except EOFError:
+            break
+        qpos = np.frombuffer(read(8 * n * nq), "<f8").reshape(n, nq)
+        qvel = np.frombuffer(read(8 * n * nv), "<f8").reshape(n, nv)
+        ctrl = np.frombuffer(read(8 * n * nu), "<f8").reshape(n, nu) if has_ctrl else None
         for i in range(n):
-            self.u.set_state(qpos[i], qvel[i])
+            u.set_state(qpos[i], qvel[i])
             if ctrl is not None:
                 # After mj_step MuJoCo's poses (xpos, geom_xpos, ...) are those of the last
                 # substep's start, not of the new qpos: redo Gymnasium's step so the frame
-                # shows exactly what Gymnasium's env shows.
-                self.u.do_simulation(ctrl[i], self.frame_skip)
-            out[i] = self.env.render()
-        return out.tobytes()
+                # shows exactly what env.render() shows after env.step.
+                u.do_simulation(ctrl[i], frame_skip)
+            out.write(np.ascontiguousarray(env.render()).tobytes())
+        out.flush()
+    env.close()
 
-    def close(self):
-        # Free the GL objects now, in this renderer's own context: left to the garbage
-        # collector they would be freed in whatever context is current on the thread that
-        # collects them, corrupting another renderer's.
-        viewer = self.u.mujoco_renderer.viewer
-        if viewer is not None:
-            viewer.make_context_current()
-            viewer.con.free()
-            viewer.free()
-        self.env.close()
+main()
 "#;
 
-static RENDER_MODULE: PyOnceLock<Result<Py<PyModule>, String>> = PyOnceLock::new();
-// One renderer draws at a time in a process: GL calls of two contexts never interleave.
-static GL_LOCK: Mutex<()> = Mutex::new(());
+static FFMPEG_MODULE: PyOnceLock<Result<Py<PyModule>, String>> = PyOnceLock::new();
 static BACKEND: OnceLock<Result<String, BridgeError>> = OnceLock::new();
 
 fn python_exe() -> PathBuf {
@@ -158,29 +158,20 @@ pub fn gl_backend() -> Result<String, BridgeError> {
         .clone()
 }
 
-fn with_render_module<R>(
-    f: impl for<'py> FnOnce(Python<'py>, &Bound<'py, PyModule>) -> Result<R, BridgeError>,
-) -> Result<R, BridgeError> {
+/// The ffmpeg binary of the `imageio-ffmpeg` package in `.venv`.
+pub fn ffmpeg_exe() -> Result<PathBuf, BridgeError> {
     with_helper(|py, _| {
-        let module = RENDER_MODULE.get_or_init(py, || {
-            let code = CString::new(RENDER_HELPER).expect("helper has no NUL");
-            PyModule::from_code(py, &code, c"mjil_render.py", c"mjil_render")
+        let module = FFMPEG_MODULE.get_or_init(py, || {
+            let code = CString::new(FFMPEG_HELPER).expect("helper has no NUL");
+            PyModule::from_code(py, &code, c"mjil_ffmpeg.py", c"mjil_ffmpeg")
                 .map(Bound::unbind)
                 .map_err(|e| e.to_string())
         });
-        match module {
-            Ok(m) => f(py, m.bind(py)),
-            Err(message) => Err(BridgeError::Init {
-                message: message.clone(),
-            }),
-        }
-    })
-}
-
-/// The ffmpeg binary of the `imageio-ffmpeg` package in `.venv`.
-pub fn ffmpeg_exe() -> Result<PathBuf, BridgeError> {
-    with_render_module(|py, m| {
+        let m = module.as_ref().map_err(|message| BridgeError::Init {
+            message: message.clone(),
+        })?;
         let path: String = m
+            .bind(py)
             .call_method0("ffmpeg_exe")
             .and_then(|p| p.extract())
             .map_err(|e| BridgeError::Python {
@@ -190,9 +181,13 @@ pub fn ffmpeg_exe() -> Result<PathBuf, BridgeError> {
     })
 }
 
-/// One env's renderer: Gymnasium's `rgb_array` frames of given states.
+/// One env's renderer, a child interpreter: Gymnasium's `rgb_array` frames of given states.
 pub struct Renderer {
-    obj: Py<PyAny>,
+    env_id: String,
+    child: Child,
+    stdin: Option<ChildStdin>,
+    stdout: ChildStdout,
+    stderr: Arc<Mutex<String>>,
     nq: usize,
     nv: usize,
     nu: usize,
@@ -201,49 +196,91 @@ pub struct Renderer {
 }
 
 impl Renderer {
-    /// `gymnasium.make(env_id, render_mode="rgb_array", width, height, **kwargs)`; a positive
-    /// `shadowsize` replaces the model's `visual/quality/shadowsize` (4096 in these assets).
-    /// `frame_skip` is the env's, for redoing a step (see `render`).
+    /// Starts `gymnasium.make(env_id, render_mode="rgb_array", width, height, **kwargs)` in a
+    /// child interpreter on the probed GL backend; a positive `shadowsize` replaces the
+    /// model's `visual/quality/shadowsize` (4096 in these assets); `frame_skip` is the env's,
+    /// for redoing a step (see `render`). `cpu_threads` > 0 caps the threads a software GL
+    /// (Mesa's llvmpipe) draws with, unless `LP_NUM_THREADS` is set: workers that draw side
+    /// by side each take their share of the cores instead of all of them.
     pub fn new(
         env_id: &str,
         kwargs: &[(String, String)],
-        width: usize,
-        height: usize,
+        (width, height): (usize, usize),
         shadowsize: usize,
         frame_skip: usize,
+        cpu_threads: usize,
     ) -> Result<Renderer, BridgeError> {
         let backend = gl_backend()?;
-        let _gl = GL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-        with_render_module(|py, m| {
-            let err = |e| py_err(py, e);
-            m.call_method1("use_backend", (backend.as_str(),))
-                .map_err(err)?;
-            let kw = PyDict::new(py);
-            for (k, v) in kwargs {
-                kw.set_item(k, v).map_err(err)?;
+        let fail = |message: String| BridgeError::Python {
+            message: format!("the renderer of {env_id}: {message}"),
+        };
+        let mut cmd = Command::new(python_exe());
+        if cpu_threads > 0 && std::env::var_os("LP_NUM_THREADS").is_none() {
+            cmd.env("LP_NUM_THREADS", cpu_threads.to_string());
+        }
+        let mut child = cmd
+            .arg("-c")
+            .arg(WORKER)
+            .arg(env_id)
+            .args([width, height, shadowsize, frame_skip].map(|v| v.to_string()))
+            .args(kwargs.iter().map(|(k, v)| format!("{k}={v}")))
+            .env("MUJOCO_GL", &backend)
+            .env("PYOPENGL_PLATFORM", &backend)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| fail(format!("{}: {e}", python_exe().display())))?;
+        let (stdin, stdout) = (child.stdin.take(), child.stdout.take().expect("piped"));
+        // Drained on a thread so a chatty child never blocks; the tail explains a failure.
+        let stderr = Arc::new(Mutex::new(String::new()));
+        let mut err_pipe = child.stderr.take().expect("piped");
+        let tail = stderr.clone();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            while let Ok(k) = err_pipe.read(&mut buf) {
+                if k == 0 {
+                    break;
+                }
+                let mut t = tail.lock().unwrap_or_else(|e| e.into_inner());
+                t.push_str(&String::from_utf8_lossy(&buf[..k]));
+                if t.len() > 8192 {
+                    let cut = t.len() - 4096;
+                    let cut = (cut..t.len()).find(|&i| t.is_char_boundary(i)).unwrap_or(0);
+                    t.drain(..cut);
+                }
             }
-            let obj = m
-                .getattr("StateRenderer")
-                .and_then(|c| c.call1((env_id, width, height, shadowsize, frame_skip, kw)))
-                .map_err(|e| BridgeError::Python {
-                    message: format!("making the renderer of {env_id}: {}", py_err(py, e)),
-                })?;
-            let nq: usize = obj.getattr("nq").and_then(|v| v.extract()).map_err(err)?;
-            let nv: usize = obj.getattr("nv").and_then(|v| v.extract()).map_err(err)?;
-            let nu: usize = obj.getattr("nu").and_then(|v| v.extract()).map_err(err)?;
-            Ok(Renderer {
-                obj: obj.unbind(),
-                nq,
-                nv,
-                nu,
-                width,
-                height,
-            })
-        })
+        });
+        let mut r = Renderer {
+            env_id: env_id.to_string(),
+            child,
+            stdin,
+            stdout,
+            stderr,
+            nq: 0,
+            nv: 0,
+            nu: 0,
+            width,
+            height,
+        };
+        let mut dims = [0u8; 24];
+        if r.stdout.read_exact(&mut dims).is_err() {
+            return Err(fail(r.failure()));
+        }
+        let word = |i: usize| u64::from_le_bytes(dims[8 * i..8 * i + 8].try_into().unwrap());
+        (r.nq, r.nv, r.nu) = (word(0) as usize, word(1) as usize, word(2) as usize);
+        Ok(r)
     }
 
     pub fn size(&self) -> (usize, usize) {
         (self.width, self.height)
+    }
+
+    /// Why the child stopped: its exit status and the last lines it printed.
+    fn failure(&mut self) -> String {
+        drop(self.stdin.take());
+        let status = self.child.wait().map(|s| s.to_string()).unwrap_or_default();
+        format!("{status}: {}", child_wait_message(&self.stderr))
     }
 
     /// `n` RGB frames (`height × width × 3` bytes each, top row first) of the states in
@@ -251,16 +288,15 @@ impl Renderer {
     /// is Gymnasium's env after stepping from state i with action i, which is what
     /// `env.render()` shows after `env.step` (MuJoCo's poses then lag the last substep).
     pub fn render(
-        &self,
+        &mut self,
         qpos: &[f64],
         qvel: &[f64],
         ctrl: Option<&[f64]>,
     ) -> Result<Vec<u8>, BridgeError> {
         let n = qpos.len() / self.nq.max(1);
-        let ctrl = ctrl.unwrap_or(&[]);
         let fits = qpos.len() == n * self.nq
             && qvel.len() == n * self.nv
-            && (ctrl.is_empty() || ctrl.len() == n * self.nu);
+            && ctrl.is_none_or(|c| c.len() == n * self.nu);
         if !fits {
             return Err(BridgeError::Python {
                 message: format!(
@@ -268,44 +304,47 @@ impl Renderer {
                      nq {} / nv {} / nu {}",
                     qpos.len(),
                     qvel.len(),
-                    ctrl.len(),
+                    ctrl.map_or(0, <[f64]>::len),
                     self.nq,
                     self.nv,
                     self.nu
                 ),
             });
         }
-        let bytes = |v: &[f64]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
-        let _gl = GL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-        with_helper(|py, _| {
-            let args = (
-                PyBytes::new(py, &bytes(qpos)),
-                PyBytes::new(py, &bytes(qvel)),
-                PyBytes::new(py, &bytes(ctrl)),
-                n,
-            );
-            let out = self
-                .obj
-                .bind(py)
-                .call_method1("render", args)
-                .map_err(|e| py_err(py, e))?;
-            let out = out.cast::<PyBytes>().map_err(|e| BridgeError::Python {
-                message: e.to_string(),
-            })?;
-            Ok(out.as_bytes().to_vec())
-        })
+        let mut msg = Vec::with_capacity(16 + 8 * (qpos.len() + qvel.len() + n * self.nu));
+        msg.extend_from_slice(&(n as u64).to_le_bytes());
+        msg.extend_from_slice(&(ctrl.is_some() as u64).to_le_bytes());
+        for v in [qpos, qvel, ctrl.unwrap_or(&[])] {
+            msg.extend(v.iter().flat_map(|x| x.to_le_bytes()));
+        }
+        // The child reads the whole request before it answers, so writing first is safe.
+        let mut frames = vec![0u8; n * self.width * self.height * 3];
+        let sent = self
+            .stdin
+            .as_mut()
+            .map(|w| w.write_all(&msg).and_then(|_| w.flush()));
+        if !matches!(sent, Some(Ok(()))) || self.stdout.read_exact(&mut frames).is_err() {
+            let why = self.failure();
+            return Err(BridgeError::Python {
+                message: format!("the renderer of {} stopped: {why}", self.env_id),
+            });
+        }
+        Ok(frames)
     }
 }
 
+fn child_wait_message(stderr: &Mutex<String>) -> String {
+    // Give the drain thread a moment to collect the child's last words.
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    let t = stderr.lock().unwrap_or_else(|e| e.into_inner());
+    let lines: Vec<&str> = t.lines().filter(|l| !l.trim().is_empty()).collect();
+    lines[lines.len().saturating_sub(3)..].join(" | ")
+}
+
 impl Drop for Renderer {
-    /// Frees the GL context and MuJoCo's GL objects on this thread, in this context.
+    /// Closes the child's stdin (it frees its GL context and exits) and reaps it.
     fn drop(&mut self) {
-        let _gl = GL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-        let _ = with_helper(|py, _| {
-            if let Err(e) = self.obj.bind(py).call_method0("close") {
-                eprintln!("warning: closing the renderer: {e}");
-            }
-            Ok(())
-        });
+        drop(self.stdin.take());
+        let _ = self.child.wait();
     }
 }

@@ -70,7 +70,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         height: args.height,
         shadowsize: args.shadowsize,
     };
-    let recorder = VideoRecorder::new(&spec, &options, settings)?;
+    let mut recorder = VideoRecorder::new(&spec, &options, settings, 1)?;
     let actor = Actor {
         learner: policy.as_ref(),
         expert: None,

@@ -13,7 +13,7 @@ use super::buffer::ReplayBuffer;
 use super::expert::ExpertPolicy;
 use super::paths::{Trajectory, check_widths, load_paths, save_paths};
 use super::rollout::{Actor, Batch, Roller, derive_seed};
-use super::video::{VideoRecorder, VideoSettings, log_eval_videos};
+use super::video::{MAX_NVIDEO, VideoRecorder, VideoSettings, log_eval_videos};
 use crate::env::EnvOptions;
 use crate::error::{Error, Result};
 use crate::log::{EventWriter, MetricsCsv, compute_metrics};
@@ -194,8 +194,8 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
     }
     // Made before any work, so a machine without GL fails at once with what to install.
     let video_start = Instant::now();
-    let recorder = if cfg.video_log_freq > 0 {
-        Some(VideoRecorder::new(&spec, &options, cfg.video)?)
+    let mut recorder = if cfg.video_log_freq > 0 {
+        Some(VideoRecorder::new(&spec, &options, cfg.video, MAX_NVIDEO)?)
     } else {
         None
     };
@@ -383,7 +383,7 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
                 say("Done logging...\n\n".into());
             }
             if let Some(recorder) = recorder
-                .as_ref()
+                .as_mut()
                 .filter(|_| itr as i64 % cfg.video_log_freq == 0)
             {
                 say("\nCollecting video rollouts eval".into());

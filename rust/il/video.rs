@@ -65,21 +65,27 @@ pub fn record_episode(
     })
 }
 
-/// Gymnasium's renderer for one env plus the ffmpeg that encodes its frames.
+/// Gymnasium's renderer for one env, in `workers` child processes that draw episodes side by
+/// side, plus the ffmpeg that encodes their frames.
 pub struct VideoRecorder {
-    renderer: Renderer,
+    renderers: Vec<Renderer>,
+    /// Whether every worker has drawn the run's first frame (see `log_eval_videos`).
+    cameras_set: bool,
     ffmpeg: PathBuf,
-    nq: usize,
-    nv: usize,
-    nu: usize,
+    dims: (usize, usize, usize),
     /// Gymnasium's `metadata["render_fps"]`: `round(1 / dt)`.
     pub fps: u32,
     pub settings: VideoSettings,
 }
 
 impl VideoRecorder {
-    /// Fails with what to install when no GL backend renders here.
-    pub fn new(spec: &EnvSpec, options: &EnvOptions, settings: VideoSettings) -> Result<Self> {
+    /// Starts `workers` renderers; fails with what to install when no GL backend renders.
+    pub fn new(
+        spec: &EnvSpec,
+        options: &EnvOptions,
+        settings: VideoSettings,
+        workers: usize,
+    ) -> Result<Self> {
         if settings.width == 0 || settings.height == 0 {
             return Err(Error::Config {
                 name: "video size".into(),
@@ -96,20 +102,36 @@ impl VideoRecorder {
             .filter(|(k, _)| k == "xml_file")
             .cloned()
             .collect();
-        let renderer = Renderer::new(
-            &spec.id,
-            &kwargs,
-            settings.width,
-            settings.height,
-            settings.shadowsize,
-            spec.frame_skip,
-        )?;
+        let workers = workers.max(1);
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let cpu_threads = if workers > 1 {
+            (cores / workers).max(1)
+        } else {
+            0
+        };
+        let start = || {
+            Renderer::new(
+                &spec.id,
+                &kwargs,
+                (settings.width, settings.height),
+                settings.shadowsize,
+                spec.frame_skip,
+                cpu_threads,
+            )
+        };
+        // Each start imports gymnasium and makes a GL context (about a second): in parallel.
+        let renderers = std::thread::scope(|s| {
+            let handles: Vec<_> = (0..workers).map(|_| s.spawn(start)).collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("renderer start panicked"))
+                .collect::<std::result::Result<Vec<_>, _>>()
+        })?;
         Ok(VideoRecorder {
-            renderer,
+            renderers,
+            cameras_set: false,
             ffmpeg: ffmpeg_exe()?,
-            nq: spec.nq,
-            nv: spec.nv,
-            nu: spec.act_dim,
+            dims: (spec.nq, spec.nv, spec.act_dim),
             fps: (1.0 / spec.dt).round().max(1.0) as u32,
             settings,
         })
@@ -119,17 +141,98 @@ impl VideoRecorder {
         &self.ffmpeg
     }
 
-    /// Draws the episode into an MP4 at `path`; `progress` advances by frames.
+    /// Draws the episode into an MP4 at `path` with the first worker; `progress` advances by
+    /// frames.
     pub fn write_mp4(
+        &mut self,
+        episode: &StateEpisode,
+        path: &Path,
+        progress: &ProgressBar,
+        stop: Option<&AtomicBool>,
+    ) -> Result<usize> {
+        let job = Job {
+            ffmpeg: &self.ffmpeg,
+            fps: self.fps,
+            settings: self.settings,
+            dims: self.dims,
+        };
+        job.write_mp4(&mut self.renderers[0], episode, path, progress, stop)
+    }
+
+    /// Each worker draws one episode into its MP4, all at once.
+    pub fn write_mp4s(
+        &mut self,
+        episodes: &[StateEpisode],
+        paths: &[PathBuf],
+        progress: &ProgressBar,
+        stop: Option<&AtomicBool>,
+    ) -> Result<Vec<usize>> {
+        let job = Job {
+            ffmpeg: &self.ffmpeg,
+            fps: self.fps,
+            settings: self.settings,
+            dims: self.dims,
+        };
+        let mut done = Vec::new();
+        for wave in episodes
+            .iter()
+            .zip(paths)
+            .collect::<Vec<_>>()
+            .chunks(self.renderers.len())
+        {
+            let counts = std::thread::scope(|s| {
+                let handles: Vec<_> = self
+                    .renderers
+                    .iter_mut()
+                    .zip(wave)
+                    .map(|(r, (ep, path))| {
+                        let job = &job;
+                        s.spawn(move || job.write_mp4(r, ep, path, progress, stop))
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().expect("render thread panicked"))
+                    .collect::<Result<Vec<_>>>()
+            })?;
+            done.extend(counts);
+        }
+        Ok(done)
+    }
+
+    /// Has every worker draw `episode`'s first frame and drop it. A Gymnasium free camera
+    /// (Ant's, HalfCheetah's) is aimed at the first frame it ever draws; CS285 draws all
+    /// its videos with one env, so every worker must be aimed where that env would be.
+    fn set_cameras(&mut self, episode: &StateEpisode) -> Result<()> {
+        let (nq, nv, _) = self.dims;
+        for r in &mut self.renderers {
+            r.render(&episode.states.qpos[..nq], &episode.states.qvel[..nv], None)?;
+        }
+        self.cameras_set = true;
+        Ok(())
+    }
+}
+
+/// What drawing one episode needs besides its renderer.
+struct Job<'a> {
+    ffmpeg: &'a Path,
+    fps: u32,
+    settings: VideoSettings,
+    dims: (usize, usize, usize),
+}
+
+impl Job<'_> {
+    fn write_mp4(
         &self,
+        renderer: &mut Renderer,
         episode: &StateEpisode,
         path: &Path,
         progress: &ProgressBar,
         stop: Option<&AtomicBool>,
     ) -> Result<usize> {
         let (w, h) = (self.settings.width, self.settings.height);
-        let mut mp4 = Mp4Writer::create(&self.ffmpeg, path, w, h, self.fps)?;
-        let (log, nq, nv, nu) = (&episode.states, self.nq, self.nv, self.nu);
+        let mut mp4 = Mp4Writer::create(self.ffmpeg, path, w, h, self.fps)?;
+        let (log, (nq, nv, nu)) = (&episode.states, self.dims);
         for start in (0..episode.frames).step_by(CHUNK) {
             if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
                 return Err(Error::Interrupted);
@@ -138,13 +241,11 @@ impl VideoRecorder {
             // Frame 0 is the reset state; frame t > 0 is Gymnasium's step from state t − 1.
             let mut frames = Vec::new();
             if start == 0 {
-                frames = self
-                    .renderer
-                    .render(&log.qpos[..nq], &log.qvel[..nv], None)?;
+                frames = renderer.render(&log.qpos[..nq], &log.qvel[..nv], None)?;
             }
             let (a, b) = (start.max(1) - 1, end - 1);
             if b > a {
-                frames.extend(self.renderer.render(
+                frames.extend(renderer.render(
                     &log.qpos[a * nq..b * nq],
                     &log.qvel[a * nv..b * nv],
                     Some(&log.ctrl[a * nu..b * nu]),
@@ -158,12 +259,12 @@ impl VideoRecorder {
 }
 
 /// One video iteration of the training loop: `MAX_NVIDEO` eval episodes of the learner,
-/// MP4s in `dir` and the side-by-side GIF in TensorBoard at `step`. The episodes have their
-/// own seeds, so recording them changes no other number of the run. Returns each MP4 and
-/// its frame count.
+/// drawn in parallel into MP4s in `dir`, and the side-by-side GIF in TensorBoard at `step`.
+/// The episodes have their own seeds, so recording them changes no other number of the run.
+/// Returns each MP4 and its frame count.
 #[allow(clippy::too_many_arguments)]
 pub fn log_eval_videos(
-    recorder: &VideoRecorder,
+    recorder: &mut VideoRecorder,
     env: &mut dyn Env,
     actor: &Actor<'_>,
     max_path_length: usize,
@@ -184,15 +285,17 @@ pub fn log_eval_videos(
             )
         })
         .collect::<Result<Vec<_>>>()?;
+    if !recorder.cameras_set {
+        recorder.set_cameras(&episodes[0])?;
+    }
     let total: usize = episodes.iter().map(|e| e.frames).sum();
     let pb = progress(total as u64);
-    let mut files = Vec::new();
-    for (k, ep) in episodes.iter().enumerate() {
-        let path = dir.join(format!("{VIDEO_TAG}_itr{step}_{k}.mp4"));
-        let frames = recorder.write_mp4(ep, &path, &pb, actor.stop)?;
-        files.push((path, frames));
-    }
+    let paths: Vec<PathBuf> = (0..MAX_NVIDEO)
+        .map(|k| dir.join(format!("{VIDEO_TAG}_itr{step}_{k}.mp4")))
+        .collect();
+    let counts = recorder.write_mp4s(&episodes, &paths, &pb, actor.stop)?;
     pb.finish_and_clear();
+    let files: Vec<(PathBuf, usize)> = paths.iter().cloned().zip(counts).collect();
     let paths: Vec<PathBuf> = files.iter().map(|f| f.0.clone()).collect();
     let gif = gif_side_by_side(recorder.ffmpeg(), &paths, recorder.fps)?;
     let s = recorder.settings;

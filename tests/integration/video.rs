@@ -272,8 +272,8 @@ fn frames_equal_gymnasiums_own_loop_rendering_its_own_states() {
         // Our side, as VideoRecorder draws: the reset state, then a redone step per frame;
         // shadowsize 0 keeps the model's own, as Gymnasium renders.
         env.reset(Some(seed));
-        let renderer =
-            mjil_bindings::render::Renderer::new(id, &[], w, h, 0, spec.frame_skip).unwrap();
+        let mut renderer =
+            mjil_bindings::render::Renderer::new(id, &[], (w, h), 0, spec.frame_skip, 0).unwrap();
         let mut ours = renderer.render(env.qpos(), env.qvel(), None).unwrap();
         let (mut prev_qpos, mut prev_qvel) = (Vec::new(), Vec::new());
         for a in actions.chunks(spec.act_dim).take(steps - 1) {
