@@ -93,6 +93,10 @@ pub struct Hw1Args {
     /// mjil: shadow-map size of video frames; 0 keeps the model's own 4096 (twice the cost).
     #[arg(long = "video_shadowsize", default_value_t = VideoSettings::default().shadowsize)]
     pub video_shadowsize: usize,
+    /// mjil: videos through the model's `track` camera, which follows the body (Gymnasium
+    /// 1.x's default camera stays put, so a walking robot leaves the picture).
+    #[arg(long = "video_track")]
+    pub video_track: bool,
     /// mjil: where log folders go.
     #[arg(long = "output_dir", default_value = "data")]
     pub output_dir: PathBuf,
@@ -156,6 +160,7 @@ pub fn train_config(args: &Hw1Args, logdir: PathBuf, verbose: bool) -> TrainConf
         video_log_freq: args.video_log_freq,
         video: VideoSettings {
             shadowsize: args.video_shadowsize,
+            track: args.video_track,
             ..VideoSettings::default()
         },
         max_replay_buffer_size: args.max_replay_buffer_size,
@@ -225,7 +230,8 @@ pub fn run(args: Hw1Args) -> Result<i32> {
     }
     if summary.video_frames > 0 {
         println!(
-            "video logging: {} frames in {:.1} s wall ({:.1} frames/s, GL probe included)",
+            "video logging: {} frames in {:.1} s wall ({:.1} frames/s, GL probe included; the \
+             render workers' CPU time is not in the process time above)",
             summary.video_frames,
             summary.video_seconds,
             summary.video_frames as f64 / summary.video_seconds

@@ -37,6 +37,10 @@ pub struct RenderArgs {
     /// Shadow-map size; 0 keeps the model's own (4096), at twice the cost per frame.
     #[arg(long, default_value_t = VideoSettings::default().shadowsize)]
     pub shadowsize: usize,
+    /// Draw through the model's `track` camera, which follows the body, instead of
+    /// Gymnasium's default view.
+    #[arg(long)]
+    pub track: bool,
 }
 
 pub fn run(args: &RenderArgs) -> Result<()> {
@@ -69,6 +73,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         width: args.width,
         height: args.height,
         shadowsize: args.shadowsize,
+        track: args.track,
     };
     let mut recorder = VideoRecorder::new(&spec, &options, settings, 1)?;
     let actor = Actor {

@@ -111,6 +111,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let probe =
         Hw1Args::try_parse_from(std::iter::once("run_hw1".to_string()).chain(base.iter().cloned()))
             .map_err(|e| anyhow::anyhow!("run_hw1 flags after --: {e}"))?;
+    if probe.video_log_freq != -1 {
+        eprintln!(
+            "note: video logging is on (--video_log_freq {}): every run renders two rollouts per \
+             video iteration (about 20 s each on a CPU); add --video_log_freq -1 to skip it",
+            probe.video_log_freq
+        );
+    }
     // The sweep folder: an earlier one with the same spec is resumed.
     let spec = serde_json::json!({ "param": param, "values": args.values, "seeds": args.seeds, "flags": base });
     let prefix = format!("sweep_{param}_{}_", probe.env_name);

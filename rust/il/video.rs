@@ -26,6 +26,10 @@ pub struct VideoSettings {
     pub width: usize,
     pub height: usize,
     pub shadowsize: usize,
+    /// Draw through the model's `track` camera (it follows the body, as gym 0.25 drew CS285's
+    /// videos) instead of Gymnasium 1.x's default free camera, which stays where the first
+    /// frame was.
+    pub track: bool,
 }
 
 impl Default for VideoSettings {
@@ -36,6 +40,7 @@ impl Default for VideoSettings {
             width: 250,
             height: 250,
             shadowsize: 1024,
+            track: false,
         }
     }
 }
@@ -96,12 +101,15 @@ impl VideoRecorder {
             });
         }
         // Only the model file changes what is drawn; reward weights do not.
-        let kwargs: Vec<(String, String)> = options
+        let mut kwargs: Vec<(String, String)> = options
             .args
             .iter()
             .filter(|(k, _)| k == "xml_file")
             .cloned()
             .collect();
+        if settings.track {
+            kwargs.push(("camera_name".into(), "track".into()));
+        }
         let workers = workers.max(1);
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let cpu_threads = if workers > 1 {

@@ -258,8 +258,14 @@ fn frames_equal_gymnasiums_own_loop_rendering_its_own_states() {
     use rand::RngExt;
     let dir = tempdir();
     let (w, h, steps, seed) = (64usize, 48usize, 30usize, 5u64);
-    // Ant-v4's free camera is aimed at the first frame's geoms, Hopper-v4's tracks its torso.
-    for id in ["Ant-v4", "Hopper-v4"] {
+    // Gymnasium's default free camera is aimed at the first frame's geoms; the model's
+    // `track` camera (camera_name="track") follows the body.
+    for (id, track) in [("Ant-v4", false), ("Hopper-v4", false), ("Hopper-v4", true)] {
+        let kwargs: Vec<(String, String)> = if track {
+            vec![("camera_name".into(), "track".into())]
+        } else {
+            vec![]
+        };
         let mut env = make(id, &EnvOptions::default()).unwrap();
         let spec = env.spec().clone();
         let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
@@ -273,7 +279,8 @@ fn frames_equal_gymnasiums_own_loop_rendering_its_own_states() {
         // shadowsize 0 keeps the model's own, as Gymnasium renders.
         env.reset(Some(seed));
         let mut renderer =
-            mjil_bindings::render::Renderer::new(id, &[], (w, h), 0, spec.frame_skip, 0).unwrap();
+            mjil_bindings::render::Renderer::new(id, &kwargs, (w, h), 0, spec.frame_skip, 0)
+                .unwrap();
         let mut ours = renderer.render(env.qpos(), env.qvel(), None).unwrap();
         let (mut prev_qpos, mut prev_qvel) = (Vec::new(), Vec::new());
         for a in actions.chunks(spec.act_dim).take(steps - 1) {
@@ -302,6 +309,7 @@ fn frames_equal_gymnasiums_own_loop_rendering_its_own_states() {
             .args([id, &seed.to_string(), &w.to_string(), &h.to_string()])
             .arg(&act_path)
             .arg(&out)
+            .args(kwargs.iter().map(|(k, v)| format!("--{k}={v}")))
             .env("MUJOCO_GL", &backend)
             .output()
             .unwrap();
@@ -317,7 +325,7 @@ fn frames_equal_gymnasiums_own_loop_rendering_its_own_states() {
         // Same libmujoco, same GL, the same states bit for bit: the same pixels.
         assert!(
             differ == 0,
-            "{id}: {differ} of {} channel values differ from Gymnasium's",
+            "{id} (track {track}): {differ} of {} channel values differ from Gymnasium's",
             ours.len()
         );
     }
