@@ -46,8 +46,9 @@ impl Linear {
     /// `y = x Wᵀ + b` for `x` `[batch × in]` into `y` `[batch × out]`.
     pub fn forward(&self, x: MatRef<'_, f32>, mut y: MatMut<'_, f32>) {
         for i in 0..y.nrows() {
-            for j in 0..self.out_dim {
-                y[(i, j)] = self.bias[j];
+            match y.as_mut().row_mut(i).try_as_row_major_mut() {
+                Some(row) => row.as_slice_mut().copy_from_slice(&self.bias),
+                None => (0..self.out_dim).for_each(|j| y[(i, j)] = self.bias[j]),
             }
         }
         matmul(
@@ -86,6 +87,9 @@ impl Linear {
 pub fn column_sums(m: MatRef<'_, f32>, out: &mut [f32]) {
     const VEC: usize = 8;
     let (rows, cols) = (m.nrows(), m.ncols());
+    if cols > 0 && (0..rows).all(|i| m.row(i).try_as_row_major().is_some()) {
+        return column_sums_lanes(m, out);
+    }
     let col = |j: usize| move |i: usize| m[(i, j)];
     let mut j = 0;
     if cols >= VEC {
@@ -166,4 +170,116 @@ fn row_sum(x: impl Fn(usize) -> f32, size: usize) -> f32 {
         partial[0] += partial[k];
     }
     partial[0]
+}
+
+/// Most columns summed at once by the lane-wise sums below (a block of ATen's 4 vectors).
+const LANES: usize = 32;
+
+/// `column_sums` for rows stored contiguously, several columns at a time: each lane runs the
+/// scalar cascade's additions in the scalar cascade's order, so every column's sum is
+/// bit-identical to `multi_row_sum`/`row_sum` of that column alone, and the adds vectorize.
+fn column_sums_lanes(m: MatRef<'_, f32>, out: &mut [f32]) {
+    const VEC: usize = 8;
+    let (rows, cols) = (m.nrows(), m.ncols());
+    let row = |i: usize| {
+        m.row(i)
+            .try_as_row_major()
+            .expect("contiguous rows")
+            .as_slice()
+    };
+    let mut j = 0;
+    let block = if cols >= VEC { 4 * VEC } else { 4 };
+    while j + block <= cols {
+        multi_row_sum_lanes(&row, rows, 1, 0, j, block, &mut out[j..j + block]);
+        j += block;
+    }
+    while j < cols {
+        let w = (cols - j).min(LANES);
+        row_sum_lanes(&row, rows, j, w, &mut out[j..j + w]);
+        j += w;
+    }
+}
+
+/// `multi_row_sum_at` for columns `c0..c0 + w` (w ≤ LANES) at once.
+fn multi_row_sum_lanes<'a>(
+    row: &impl Fn(usize) -> &'a [f32],
+    size: usize,
+    stride: usize,
+    offset: usize,
+    c0: usize,
+    w: usize,
+    out: &mut [f32],
+) {
+    const LEVELS: usize = 4;
+    let ceil_log2 = if size <= 1 {
+        0
+    } else {
+        (usize::BITS - (size - 1).leading_zeros()) as usize
+    };
+    let level_power = (ceil_log2 / LEVELS).max(4);
+    let level_step = 1usize << level_power;
+    let level_mask = level_step - 1;
+    let mut acc = [[0.0f32; LANES]; LEVELS];
+    let add = |acc: &mut [f32; LANES], r: usize| {
+        let x = &row(offset + r * stride)[c0..c0 + w];
+        for (a, v) in acc.iter_mut().zip(x) {
+            *a += v;
+        }
+    };
+    let mut i = 0;
+    while i + level_step <= size {
+        for _ in 0..level_step {
+            add(&mut acc[0], i);
+            i += 1;
+        }
+        for j in 1..LEVELS {
+            let (lo, hi) = acc.split_at_mut(j);
+            for (h, l) in hi[0].iter_mut().zip(lo[j - 1].iter_mut()).take(w) {
+                *h += *l;
+                *l = 0.0;
+            }
+            if i & (level_mask << (j * level_power)) != 0 {
+                break;
+            }
+        }
+    }
+    while i < size {
+        add(&mut acc[0], i);
+        i += 1;
+    }
+    for (l, o) in out.iter_mut().enumerate().take(w) {
+        let mut s = acc[0][l];
+        for a in &acc[1..] {
+            s += a[l];
+        }
+        *o = s;
+    }
+}
+
+/// `row_sum` for columns `c0..c0 + w` (w ≤ LANES) at once.
+fn row_sum_lanes<'a>(
+    row: &impl Fn(usize) -> &'a [f32],
+    size: usize,
+    c0: usize,
+    w: usize,
+    out: &mut [f32],
+) {
+    const ILP: usize = 4;
+    let size_ilp = size / ILP;
+    let mut partial = [[0.0f32; LANES]; ILP];
+    for (k, p) in partial.iter_mut().enumerate() {
+        multi_row_sum_lanes(row, size_ilp, ILP, k, c0, w, &mut p[..w]);
+    }
+    for i in size_ilp * ILP..size {
+        for (p, v) in partial[0].iter_mut().zip(&row(i)[c0..c0 + w]) {
+            *p += v;
+        }
+    }
+    for (l, o) in out.iter_mut().enumerate().take(w) {
+        let mut s = partial[0][l];
+        for p in &partial[1..] {
+            s += p[l];
+        }
+        *o = s;
+    }
 }

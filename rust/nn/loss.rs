@@ -49,21 +49,7 @@ pub fn loss_and_grad(
     let ac = logstd.len();
     let mut total = 0.0f64;
     match loss {
-        Loss::L1 => {
-            for ((g, &p), &t) in grad.iter_mut().zip(pred).zip(target) {
-                let d = p - t;
-                total += d.abs() as f64;
-                // torch's sign: 0 at 0.
-                let sign = if d > 0.0 {
-                    1.0
-                } else if d < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                };
-                *g = sign / n as f32;
-            }
-        }
+        Loss::L1 => total = l1_and_grad(pred, target, grad, n),
         Loss::Mse => {
             for ((g, &p), &t) in grad.iter_mut().zip(pred).zip(target) {
                 let d = p - t;
@@ -86,4 +72,36 @@ pub fn loss_and_grad(
         }
     }
     (total / n) as f32
+}
+
+/// L1's sum of |pred − target| and its gradient sign/n (torch's sign: 0 at 0). Eight f64
+/// partial sums in a fixed order, so it vectorizes and stays deterministic.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2"))]
+fn l1_and_grad(pred: &[f32], target: &[f32], grad: &mut [f32], n: f64) -> f64 {
+    const K: usize = 8;
+    let inv_n = 1.0 / n as f32;
+    let mut partial = [0.0f64; K];
+    let chunks = pred.len() / K * K;
+    for ((g, p), t) in grad[..chunks]
+        .chunks_exact_mut(K)
+        .zip(pred[..chunks].chunks_exact(K))
+        .zip(target[..chunks].chunks_exact(K))
+    {
+        for k in 0..K {
+            let d = p[k] - t[k];
+            partial[k] += d.abs() as f64;
+            g[k] = ((d > 0.0) as i32 - (d < 0.0) as i32) as f32 * inv_n;
+        }
+    }
+    let mut total = partial.iter().sum::<f64>();
+    for ((g, &p), &t) in grad[chunks..]
+        .iter_mut()
+        .zip(&pred[chunks..])
+        .zip(&target[chunks..])
+    {
+        let d = p - t;
+        total += d.abs() as f64;
+        *g = ((d > 0.0) as i32 - (d < 0.0) as i32) as f32 * inv_n;
+    }
+    total
 }

@@ -134,10 +134,7 @@ impl Mlp {
             } else {
                 let dx = MatMut::from_row_major_slice_mut(&mut lower[l], batch, layer.in_dim);
                 layer.backward(x, dy, Some(dx));
-                // Through the tanh that produced acts[l]: d/dz = 1 − tanh².
-                for (g, a) in lower[l].iter_mut().zip(&ws.acts[l]) {
-                    *g *= 1.0 - a * a;
-                }
+                tanh_backward_in_place(&mut lower[l], &ws.acts[l]);
             }
         }
         value
@@ -173,6 +170,14 @@ impl Mlp {
 pub fn tanh_in_place(v: &mut [f32]) {
     for x in v {
         *x = tanh(*x);
+    }
+}
+
+/// Through the tanh whose outputs are `a`: `g *= 1 − a²` (no FMA contraction, as above).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2"))]
+pub fn tanh_backward_in_place(g: &mut [f32], a: &[f32]) {
+    for (g, a) in g.iter_mut().zip(a) {
+        *g *= 1.0 - a * a;
     }
 }
 
