@@ -4,8 +4,7 @@
 use std::ffi::CString;
 use std::io::{Read, Write};
 use std::path::PathBuf;
-use std::process::Command;
-use std::process::{Child, ChildStdin, ChildStdout, Stdio};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use pyo3::prelude::*;
@@ -15,8 +14,8 @@ use pyo3::types::PyModule;
 use crate::error::BridgeError;
 use crate::python::{py_err, venv_dir, with_helper};
 
-/// The backends tried when `MUJOCO_GL` is not set, in order: EGL needs a GPU driver, OSMesa
-/// renders on the CPU.
+/// The backends tried when `MUJOCO_GL` is not set, in order: EGL (a GPU driver, or Mesa's
+/// software one), then OSMesa (the CPU).
 pub const BACKENDS: [&str; 2] = ["egl", "osmesa"];
 
 /// What to run when no backend works.
@@ -24,8 +23,8 @@ pub const INSTALL_HINT: &str = "install OSMesa for CPU rendering (Debian/Ubuntu:
      libosmesa6`; ./scripts/setup does it when run as root), or use a machine with a GPU for EGL; \
      --video_log_freq -1 turns video logging off";
 
-// Runs in a fresh interpreter: a backend that fails half-way leaves PyOpenGL bound to the
-// wrong platform, so the choice is made outside the process that renders.
+// Runs in a fresh interpreter per backend: one that fails half-way leaves PyOpenGL bound to
+// its platform for the rest of the process.
 const PROBE: &str = r#"
 import os, sys
 b = sys.argv[1]
