@@ -3,6 +3,7 @@
 //! rollouts draw in parallel), and the ffmpeg binary that ships in `imageio-ffmpeg`.
 use std::ffi::CString;
 use std::io::{Read, Write};
+use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -114,6 +115,7 @@ fn python_exe() -> PathBuf {
 /// Tries one backend in a child interpreter; `Err` holds the last line it printed.
 pub fn probe_backend(name: &str) -> Result<(), String> {
     let out = Command::new(python_exe())
+        .process_group(0)
         .arg("-c")
         .arg(PROBE)
         .arg(name)
@@ -214,6 +216,9 @@ impl Renderer {
             message: format!("the renderer of {env_id}: {message}"),
         };
         let mut cmd = Command::new(python_exe());
+        // Its own process group: a terminal's Ctrl-C reaches mjil, which stops the run and
+        // closes the worker, instead of killing the worker mid-frame.
+        cmd.process_group(0);
         if cpu_threads > 0 && std::env::var_os("LP_NUM_THREADS").is_none() {
             cmd.env("LP_NUM_THREADS", cpu_threads.to_string());
         }

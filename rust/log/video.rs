@@ -1,6 +1,7 @@
 //! Video files through the ffmpeg that `imageio-ffmpeg` ships: H.264 MP4s streamed from RGB
 //! frames, the side-by-side GIF that TensorBoard shows, and decoding back (for checks).
 use std::io::{Read, Write};
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 
@@ -41,7 +42,10 @@ impl Mp4Writer {
         } else {
             "yuv444p"
         };
+        // Its own process group (as every ffmpeg here): Ctrl-C stops the run, which then
+        // closes the pipe so ffmpeg finishes a valid file, rather than killing it mid-write.
         let mut child = Command::new(ffmpeg)
+            .process_group(0)
             .args(["-hide_banner", "-loglevel", "error", "-y"])
             .args(["-f", "rawvideo", "-pix_fmt", "rgb24"])
             .args(["-s", &format!("{width}x{height}"), "-r", &fps.to_string()])
@@ -119,6 +123,7 @@ fn run_ffmpeg(
     cmd: &mut Command,
 ) -> Result<Vec<u8>> {
     let out = cmd
+        .process_group(0)
         .stdin(Stdio::null())
         .output()
         .map_err(|e| video_err(about, action, format!("{}: {e}", ffmpeg.display())))?;

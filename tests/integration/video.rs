@@ -330,3 +330,63 @@ fn frames_equal_gymnasiums_own_loop_rendering_its_own_states() {
         );
     }
 }
+
+#[test]
+fn ctrl_c_while_rendering_stops_with_valid_logs() {
+    if !gl() {
+        return;
+    }
+    let Some((epf, ed)) = expert("Ant.pkl").zip(expert("expert_data_Ant-v4.pkl")) else {
+        return;
+    };
+    use std::os::unix::process::CommandExt;
+    let out = tempdir();
+    // Its own process group, signalled as a whole, as a terminal's Ctrl-C is.
+    let child = Command::new(run_hw1_bin())
+        .process_group(0)
+        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
+        .args([
+            "-env",
+            "Ant-v4",
+            "-exp",
+            "sig",
+            "--num_agent_train_steps_per_iter",
+            "50",
+        ])
+        .args(["--output_dir", out.path().to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    let dir = loop {
+        let run = std::fs::read_dir(out.path())
+            .ok()
+            .and_then(|mut d| d.next())
+            .and_then(|e| e.ok())
+            .map(|e| e.path());
+        if let Some(run) = run.filter(|r| r.join("eval_rollouts_itr0_0.mp4").exists()) {
+            break run;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "no video started within 120 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    Command::new("kill")
+        .args(["-INT", "--", &format!("-{}", child.id())])
+        .status()
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{stderr}");
+    assert!(
+        stderr.contains("interrupted after 0 complete iteration"),
+        "{stderr}"
+    );
+    let (header, rows) = read_metrics_csv(&dir.join("metrics.csv")).unwrap();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0].len(), header.len());
+}
