@@ -173,6 +173,10 @@ def versions():
     except Exception:
         out["gymnasium_assets"] = ""
     return out
+
+def ffmpeg_exe():
+    import imageio_ffmpeg
+    return imageio_ffmpeg.get_ffmpeg_exe()
 "#;
 
 /// The `.venv` whose site-packages the embedded interpreter uses: `MJIL_VENV` at run time,

@@ -1,7 +1,6 @@
 //! Headless rendering through Gymnasium's own MuJoCo renderer, fed states the Rust env
 //! visited: the GL backend probe (EGL, then OSMesa), render workers (child interpreters, so
 //! rollouts draw in parallel), and the ffmpeg binary that ships in `imageio-ffmpeg`.
-use std::ffi::CString;
 use std::io::{Read, Write};
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
@@ -9,8 +8,6 @@ use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use pyo3::prelude::*;
-use pyo3::sync::PyOnceLock;
-use pyo3::types::PyModule;
 
 use crate::error::BridgeError;
 use crate::python::{py_err, venv_dir, with_helper};
@@ -41,12 +38,6 @@ px = r.render()
 r.close()
 assert px.shape == (16, 16, 3) and px.max() > 0, "blank frame"
 print("ok")
-"#;
-
-const FFMPEG_HELPER: &str = r#"
-def ffmpeg_exe():
-    import imageio_ffmpeg
-    return imageio_ffmpeg.get_ffmpeg_exe()
 "#;
 
 // A render worker: a child interpreter holding one `gymnasium.make(id, render_mode="rgb_array")`.
@@ -105,7 +96,6 @@ def main():
 main()
 "#;
 
-static FFMPEG_MODULE: PyOnceLock<Result<Py<PyModule>, String>> = PyOnceLock::new();
 static BACKEND: OnceLock<Result<String, BridgeError>> = OnceLock::new();
 
 fn python_exe() -> PathBuf {
@@ -161,18 +151,8 @@ pub fn gl_backend() -> Result<String, BridgeError> {
 
 /// The ffmpeg binary of the `imageio-ffmpeg` package in `.venv`.
 pub fn ffmpeg_exe() -> Result<PathBuf, BridgeError> {
-    with_helper(|py, _| {
-        let module = FFMPEG_MODULE.get_or_init(py, || {
-            let code = CString::new(FFMPEG_HELPER).expect("helper has no NUL");
-            PyModule::from_code(py, &code, c"mjil_ffmpeg.py", c"mjil_ffmpeg")
-                .map(Bound::unbind)
-                .map_err(|e| e.to_string())
-        });
-        let m = module.as_ref().map_err(|message| BridgeError::Init {
-            message: message.clone(),
-        })?;
+    with_helper(|py, m| {
         let path: String = m
-            .bind(py)
             .call_method0("ffmpeg_exe")
             .and_then(|p| p.extract())
             .map_err(|e| BridgeError::Python {
@@ -274,10 +254,6 @@ impl Renderer {
         let word = |i: usize| u64::from_le_bytes(dims[8 * i..8 * i + 8].try_into().unwrap());
         (r.nq, r.nv, r.nu) = (word(0) as usize, word(1) as usize, word(2) as usize);
         Ok(r)
-    }
-
-    pub fn size(&self) -> (usize, usize) {
-        (self.width, self.height)
     }
 
     /// Why the child stopped: its exit status and the last lines it printed.

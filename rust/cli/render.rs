@@ -4,10 +4,11 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::env::{EnvOptions, make};
-use crate::il::{Actor, ExpertPolicy, Policy, VideoRecorder, VideoSettings, record_episode};
+use crate::il::{
+    Actor, ExpertPolicy, Policy, VideoRecorder, VideoSettings, progress_bar, record_episode,
+};
 use crate::nn::load_policy;
 
 #[derive(Debug, clap::Args)]
@@ -83,13 +84,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         stop: None,
     };
     let episode = record_episode(env.as_mut(), &actor, args.steps, args.seed)?;
-    // indicatif draws nothing when stderr is not a terminal.
-    let pb = ProgressBar::new(episode.frames as u64).with_style(
-        ProgressStyle::with_template("{msg:>10} [{bar:30}] {pos}/{len} {per_sec}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    pb.set_message("render");
+    let pb = progress_bar(true, episode.frames as u64, "render");
     let start = Instant::now();
     let frames = recorder
         .write_mp4(&episode, &args.out, &pb, None)
@@ -101,7 +96,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         args.out.display(),
         args.width,
         args.height,
-        recorder.fps,
+        recorder.fps(),
         episode.total_reward,
         frames as f64 / secs
     );

@@ -14,7 +14,9 @@ pub use rollout::{
     Actor, Policy, ReturnStats, Roller, StateLog, derive_seed, return_stats, sample_trajectory,
     sample_trajectory_states,
 };
-pub use trainer::{RunSummary, TrainConfig, logdir_in, logdir_name, run_training_loop};
+pub use trainer::{
+    RunSummary, TrainConfig, logdir_in, logdir_name, progress_bar, run_training_loop,
+};
 pub use video::{
     MAX_NVIDEO, StateEpisode, VIDEO_TAG, VideoRecorder, VideoSettings, log_eval_videos,
     record_episode,

@@ -145,7 +145,9 @@ impl TrainConfig {
     }
 }
 
-fn bar(verbose: bool, len: u64, what: &str) -> ProgressBar {
+/// The progress bar of a run's phases (`what`: train, collect, eval, render); hidden unless
+/// `verbose`, and indicatif draws nothing when stderr is not a terminal.
+pub fn progress_bar(verbose: bool, len: u64, what: &str) -> ProgressBar {
     if !verbose {
         return ProgressBar::hidden();
     }
@@ -255,7 +257,11 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
                             stop: Some(stop),
                         };
                         let stream = STREAM_COLLECT + itr as u64;
-                        roller.set_progress(bar(cfg.verbose, cfg.batch_size as u64, "collect"));
+                        roller.set_progress(progress_bar(
+                            cfg.verbose,
+                            cfg.batch_size as u64,
+                            "collect",
+                        ));
                         let paths = roller.sample_trajectories(
                             &actor,
                             cfg.batch_size,
@@ -302,7 +308,7 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
 
             // 3. Train on minibatches of the replay buffer.
             say("\nTraining agent using sampled data from replay buffer...".into());
-            let pb = bar(
+            let pb = progress_bar(
                 cfg.verbose,
                 cfg.num_agent_train_steps_per_iter as u64,
                 "train",
@@ -355,7 +361,7 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
                     });
                 }
                 let steps: usize = batches.iter().map(|b| b.min_timesteps).sum();
-                roller.set_progress(bar(cfg.verbose, steps as u64, "eval"));
+                roller.set_progress(progress_bar(cfg.verbose, steps as u64, "eval"));
                 let sampled = roller.sample_batches(&batches, ep_len, cfg.seed);
                 roller
                     .set_progress(ProgressBar::hidden())
@@ -404,7 +410,7 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
                     &cfg.logdir,
                     itr,
                     &mut events,
-                    |n| bar(cfg.verbose, n, "render"),
+                    |n| progress_bar(cfg.verbose, n, "render"),
                 )?;
                 video_time += video_start.elapsed();
                 video_frames += files.iter().map(|f| f.1).sum::<usize>();

@@ -76,11 +76,7 @@ pub struct VideoRecorder {
     renderers: Vec<Renderer>,
     /// Whether every worker has drawn the run's first frame (see `log_eval_videos`).
     cameras_set: bool,
-    ffmpeg: PathBuf,
-    dims: (usize, usize, usize),
-    /// Gymnasium's `metadata["render_fps"]`: `round(1 / dt)`.
-    pub fps: u32,
-    pub settings: VideoSettings,
+    encoder: Encoder,
 }
 
 impl VideoRecorder {
@@ -138,15 +134,18 @@ impl VideoRecorder {
         Ok(VideoRecorder {
             renderers,
             cameras_set: false,
-            ffmpeg: ffmpeg_exe()?,
-            dims: (spec.nq, spec.nv, spec.act_dim),
-            fps: (1.0 / spec.dt).round().max(1.0) as u32,
-            settings,
+            encoder: Encoder {
+                ffmpeg: ffmpeg_exe()?,
+                fps: (1.0 / spec.dt).round().max(1.0) as u32,
+                settings,
+                dims: (spec.nq, spec.nv, spec.act_dim),
+            },
         })
     }
 
-    pub fn ffmpeg(&self) -> &Path {
-        &self.ffmpeg
+    /// Gymnasium's `metadata["render_fps"]`: `round(1 / dt)`.
+    pub fn fps(&self) -> u32 {
+        self.encoder.fps
     }
 
     /// Draws the episode into an MP4 at `path` with the first worker; `progress` advances by
@@ -158,13 +157,8 @@ impl VideoRecorder {
         progress: &ProgressBar,
         stop: Option<&AtomicBool>,
     ) -> Result<usize> {
-        let job = Job {
-            ffmpeg: &self.ffmpeg,
-            fps: self.fps,
-            settings: self.settings,
-            dims: self.dims,
-        };
-        job.write_mp4(&mut self.renderers[0], episode, path, progress, stop)
+        self.encoder
+            .write_mp4(&mut self.renderers[0], episode, path, progress, stop)
     }
 
     /// Each worker draws one episode into its MP4, all at once.
@@ -175,12 +169,7 @@ impl VideoRecorder {
         progress: &ProgressBar,
         stop: Option<&AtomicBool>,
     ) -> Result<Vec<usize>> {
-        let job = Job {
-            ffmpeg: &self.ffmpeg,
-            fps: self.fps,
-            settings: self.settings,
-            dims: self.dims,
-        };
+        let encoder = &self.encoder;
         let mut done = Vec::new();
         for wave in episodes
             .iter()
@@ -194,8 +183,7 @@ impl VideoRecorder {
                     .iter_mut()
                     .zip(wave)
                     .map(|(r, (ep, path))| {
-                        let job = &job;
-                        s.spawn(move || job.write_mp4(r, ep, path, progress, stop))
+                        s.spawn(move || encoder.write_mp4(r, ep, path, progress, stop))
                     })
                     .collect();
                 handles
@@ -212,7 +200,7 @@ impl VideoRecorder {
     /// (Ant's, HalfCheetah's) is aimed at the first frame it ever draws; CS285 draws all
     /// its videos with one env, so every worker must be aimed where that env would be.
     fn set_cameras(&mut self, episode: &StateEpisode) -> Result<()> {
-        let (nq, nv, _) = self.dims;
+        let (nq, nv, _) = self.encoder.dims;
         for r in &mut self.renderers {
             r.render(&episode.states.qpos[..nq], &episode.states.qvel[..nv], None)?;
         }
@@ -221,15 +209,16 @@ impl VideoRecorder {
     }
 }
 
-/// What drawing one episode needs besides its renderer.
-struct Job<'a> {
-    ffmpeg: &'a Path,
+/// What turns a renderer's frames into an MP4: ffmpeg, the frame rate and size, and the
+/// widths (nq, nv, nu) of a state row.
+struct Encoder {
+    ffmpeg: PathBuf,
     fps: u32,
     settings: VideoSettings,
     dims: (usize, usize, usize),
 }
 
-impl Job<'_> {
+impl Encoder {
     fn write_mp4(
         &self,
         renderer: &mut Renderer,
@@ -239,7 +228,7 @@ impl Job<'_> {
         stop: Option<&AtomicBool>,
     ) -> Result<usize> {
         let (w, h) = (self.settings.width, self.settings.height);
-        let mut mp4 = Mp4Writer::create(self.ffmpeg, path, w, h, self.fps)?;
+        let mut mp4 = Mp4Writer::create(&self.ffmpeg, path, w, h, self.fps)?;
         let (log, (nq, nv, nu)) = (&episode.states, self.dims);
         for start in (0..episode.frames).step_by(CHUNK) {
             if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
@@ -303,16 +292,10 @@ pub fn log_eval_videos(
         .collect();
     let counts = recorder.write_mp4s(&episodes, &paths, &pb, actor.stop)?;
     pb.finish_and_clear();
-    let files: Vec<(PathBuf, usize)> = paths.iter().cloned().zip(counts).collect();
-    let paths: Vec<PathBuf> = files.iter().map(|f| f.0.clone()).collect();
-    let gif = gif_side_by_side(recorder.ffmpeg(), &paths, recorder.fps)?;
-    let s = recorder.settings;
-    events.image(
-        VIDEO_TAG,
-        (s.width * files.len(), s.height),
-        &gif,
-        step as i64,
-    )?;
+    let enc = &recorder.encoder;
+    let gif = gif_side_by_side(&enc.ffmpeg, &paths, enc.fps)?;
+    let size = (enc.settings.width * paths.len(), enc.settings.height);
+    events.image(VIDEO_TAG, size, &gif, step as i64)?;
     events.flush()?;
-    Ok(files)
+    Ok(paths.into_iter().zip(counts).collect())
 }

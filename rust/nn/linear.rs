@@ -84,133 +84,49 @@ impl Linear {
 /// columns). The order matters: L1's output gradient
 /// holds only ±1/n, so a bias gradient is often exactly zero in one order and ±1e-10 in
 /// another, which Adam turns into a full-size step.
+///
+/// Several columns are summed at once: each lane runs ATen's per-column cascade, with its
+/// additions in ATen's order, so every sum is exactly the one-column sum and the adds
+/// vectorize. The rows of `m` must be contiguous (a row-major matrix).
 pub fn column_sums(m: MatRef<'_, f32>, out: &mut [f32]) {
-    const VEC: usize = 8;
-    let (rows, cols) = (m.nrows(), m.ncols());
-    if cols > 0 && (0..rows).all(|i| m.row(i).try_as_row_major().is_some()) {
-        return column_sums_lanes(m, out);
-    }
-    let col = |j: usize| move |i: usize| m[(i, j)];
-    let mut j = 0;
-    if cols >= VEC {
-        // vectorized_outer_sum: blocks of 4 vectors by multi_row_sum, then single vectors
-        // and the scalar tail by row_sum.
-        while j + 4 * VEC <= cols {
-            for (c, o) in out.iter_mut().enumerate().skip(j).take(4 * VEC) {
-                *o = multi_row_sum(col(c), rows, 1);
-            }
-            j += 4 * VEC;
-        }
-    } else {
-        // scalar_outer_sum: groups of 4 columns by multi_row_sum, the rest by row_sum.
-        while j + 3 < cols {
-            for (c, o) in out.iter_mut().enumerate().skip(j).take(4) {
-                *o = multi_row_sum(col(c), rows, 1);
-            }
-            j += 4;
-        }
-    }
-    for (c, o) in out.iter_mut().enumerate().take(cols).skip(j) {
-        *o = row_sum(col(c), rows);
-    }
-}
-
-/// ATen's `multi_row_sum` for one lane: a 4-level cascade over rows `offset + stride·i`.
-fn multi_row_sum(x: impl Fn(usize) -> f32, size: usize, stride: usize) -> f32 {
-    multi_row_sum_at(&x, size, stride, 0)
-}
-
-fn multi_row_sum_at(x: &impl Fn(usize) -> f32, size: usize, stride: usize, offset: usize) -> f32 {
-    const LEVELS: usize = 4;
-    let ceil_log2 = if size <= 1 {
-        0
-    } else {
-        (usize::BITS - (size - 1).leading_zeros()) as usize
-    };
-    let level_power = (ceil_log2 / LEVELS).max(4);
-    let level_step = 1usize << level_power;
-    let level_mask = level_step - 1;
-    let mut acc = [0.0f32; LEVELS];
-    let mut i = 0;
-    while i + level_step <= size {
-        for _ in 0..level_step {
-            acc[0] += x(offset + i * stride);
-            i += 1;
-        }
-        for j in 1..LEVELS {
-            acc[j] += acc[j - 1];
-            acc[j - 1] = 0.0;
-            if i & (level_mask << (j * level_power)) != 0 {
-                break;
-            }
-        }
-    }
-    while i < size {
-        acc[0] += x(offset + i * stride);
-        i += 1;
-    }
-    for j in 1..LEVELS {
-        acc[0] += acc[j];
-    }
-    acc[0]
-}
-
-/// ATen's `row_sum`: four interleaved cascades (rows 4i+k), the remainder into the first.
-fn row_sum(x: impl Fn(usize) -> f32, size: usize) -> f32 {
-    const ILP: usize = 4;
-    let size_ilp = size / ILP;
-    let mut partial = [0.0f32; ILP];
-    for (k, p) in partial.iter_mut().enumerate() {
-        *p = multi_row_sum_at(&x, size_ilp, ILP, k);
-    }
-    for i in size_ilp * ILP..size {
-        partial[0] += x(i);
-    }
-    for k in 1..ILP {
-        partial[0] += partial[k];
-    }
-    partial[0]
-}
-
-/// Most columns summed at once by the lane-wise sums below (a block of ATen's 4 vectors).
-const LANES: usize = 32;
-
-/// `column_sums` for rows stored contiguously, several columns at a time: each lane runs the
-/// scalar cascade's additions in the scalar cascade's order, so every column's sum is
-/// bit-identical to `multi_row_sum`/`row_sum` of that column alone, and the adds vectorize.
-fn column_sums_lanes(m: MatRef<'_, f32>, out: &mut [f32]) {
     const VEC: usize = 8;
     let (rows, cols) = (m.nrows(), m.ncols());
     let row = |i: usize| {
         m.row(i)
             .try_as_row_major()
-            .expect("contiguous rows")
+            .expect("column_sums needs contiguous rows")
             .as_slice()
     };
-    let mut j = 0;
+    // vectorized_outer_sum (8 or more columns): blocks of 4 vectors by multi_row_sum, then
+    // the rest by row_sum; scalar_outer_sum (fewer): groups of 4 columns, then row_sum.
     let block = if cols >= VEC { 4 * VEC } else { 4 };
+    let mut j = 0;
     while j + block <= cols {
-        multi_row_sum_lanes(&row, rows, 1, 0, j, block, &mut out[j..j + block]);
+        multi_row_sum(&row, rows, 1, 0, j, &mut out[j..j + block]);
         j += block;
     }
     while j < cols {
         let w = (cols - j).min(LANES);
-        row_sum_lanes(&row, rows, j, w, &mut out[j..j + w]);
+        row_sum(&row, rows, j, &mut out[j..j + w]);
         j += w;
     }
 }
 
-/// `multi_row_sum_at` for columns `c0..c0 + w` (w ≤ LANES) at once.
-fn multi_row_sum_lanes<'a>(
+/// Most columns summed at once (a block of ATen's 4 vectors).
+const LANES: usize = 32;
+
+/// ATen's `multi_row_sum` over rows `offset + stride·i` for columns `c0..c0 + out.len()`
+/// (at most `LANES`): a 4-level cascade per lane.
+fn multi_row_sum<'a>(
     row: &impl Fn(usize) -> &'a [f32],
     size: usize,
     stride: usize,
     offset: usize,
     c0: usize,
-    w: usize,
     out: &mut [f32],
 ) {
     const LEVELS: usize = 4;
+    let w = out.len();
     let ceil_log2 = if size <= 1 {
         0
     } else {
@@ -247,7 +163,7 @@ fn multi_row_sum_lanes<'a>(
         add(&mut acc[0], i);
         i += 1;
     }
-    for (l, o) in out.iter_mut().enumerate().take(w) {
+    for (l, o) in out.iter_mut().enumerate() {
         let mut s = acc[0][l];
         for a in &acc[1..] {
             s += a[l];
@@ -256,26 +172,22 @@ fn multi_row_sum_lanes<'a>(
     }
 }
 
-/// `row_sum` for columns `c0..c0 + w` (w ≤ LANES) at once.
-fn row_sum_lanes<'a>(
-    row: &impl Fn(usize) -> &'a [f32],
-    size: usize,
-    c0: usize,
-    w: usize,
-    out: &mut [f32],
-) {
+/// ATen's `row_sum` for columns `c0..c0 + out.len()` (at most `LANES`): four interleaved
+/// cascades (rows 4i+k), the remainder into the first.
+fn row_sum<'a>(row: &impl Fn(usize) -> &'a [f32], size: usize, c0: usize, out: &mut [f32]) {
     const ILP: usize = 4;
+    let w = out.len();
     let size_ilp = size / ILP;
     let mut partial = [[0.0f32; LANES]; ILP];
     for (k, p) in partial.iter_mut().enumerate() {
-        multi_row_sum_lanes(row, size_ilp, ILP, k, c0, w, &mut p[..w]);
+        multi_row_sum(row, size_ilp, ILP, k, c0, &mut p[..w]);
     }
     for i in size_ilp * ILP..size {
         for (p, v) in partial[0].iter_mut().zip(&row(i)[c0..c0 + w]) {
             *p += v;
         }
     }
-    for (l, o) in out.iter_mut().enumerate().take(w) {
+    for (l, o) in out.iter_mut().enumerate() {
         let mut s = partial[0][l];
         for p in &partial[1..] {
             s += p[l];
