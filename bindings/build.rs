@@ -21,7 +21,7 @@ fn main() {
     let out = Command::new(&python)
         .args([
             "-c",
-            "import sysconfig, sys; print(sysconfig.get_config_var('LIBDIR')); print(sys.version.split()[0])",
+            "import sysconfig, sys; print(sysconfig.get_config_var('LIBDIR')); print(sys.version.split()[0]); print(sys.base_prefix)",
         ])
         .output()
         .unwrap_or_else(|e| panic!("cannot run {python}: {e}; run ./scripts/setup"));
@@ -29,6 +29,7 @@ fn main() {
     let mut lines = text.lines();
     let py_libdir = lines.next().unwrap_or("").to_string();
     let py_version = lines.next().unwrap_or("").to_string();
+    let py_home = lines.next().unwrap_or("").to_string();
     let venv = std::env::var("MJIL_VENV").unwrap_or_default();
     // A copy of the same library beside the build, searched after .venv's: the binaries then
     // still start when .venv is gone, so `mjil doctor` can say how to get it back.
@@ -44,4 +45,6 @@ fn main() {
     }
     println!("cargo::rustc-env=MJIL_BUILD_VENV={venv}");
     println!("cargo::rustc-env=MJIL_BUILD_PYTHON_VERSION={py_version}");
+    // The embedded interpreter starts isolated from PYTHONHOME & co., so it is told its home.
+    println!("cargo::rustc-env=MJIL_BUILD_PYTHON_HOME={py_home}");
 }

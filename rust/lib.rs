@@ -6,6 +6,7 @@ pub mod il;
 mod locate;
 pub mod log;
 pub mod nn;
+pub mod outputs;
 
 pub use error::{Error, Result};
 pub use locate::{expert_file, experts_dir};

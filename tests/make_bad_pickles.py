@@ -1,15 +1,21 @@
-"""Writes the crafted pickles of the expert-bridge tests into OUTDIR.
+"""Writes the crafted input files of the expert-bridge tests into OUTDIR.
 
-Usage: python tests/make_bad_pickles.py OUTDIR MARKER REFERENCE_EXPERT.pkl
-The malicious ones would create MARKER if they were ever executed.
+Usage: python tests/make_bad_pickles.py OUTDIR MARKER REFERENCE_EXPERT.pkl REFERENCE_DATA.pkl
+The malicious ones would create MARKER if they were ever executed. Besides code payloads they
+hold the resource attacks found against the loader: tiny files that expand through shared
+references or the allowed numpy helpers, zip bombs, values out of float32's range, empty
+data, and text that would drive a terminal. Prints one line per file: name.
 """
+import io
 import os
 import pickle
+import struct
 import sys
+import zipfile
 
 import numpy as np
 
-out, marker, reference = sys.argv[1], sys.argv[2], sys.argv[3]
+out, marker, reference, reference_data = sys.argv[1:5]
 
 
 class OsSystem:
@@ -29,23 +35,56 @@ class Popen:
         return (subprocess.Popen, (["touch", marker],))
 
 
-def dump(name, obj):
+def write(name, data):
     with open(os.path.join(out, name), "wb") as f:
-        pickle.dump(obj, f)
+        f.write(data)
+    print(name)
+
+
+def dump(name, obj):
+    write(name, pickle.dumps(obj, protocol=2))
+
+
+# Raw pickle opcodes, for what pickle.dumps will not write.
+PROTO2 = b"\x80\x02"
+
+
+def glob(module, name):
+    return b"c" + module.encode() + b"\n" + name.encode() + b"\n"
+
+
+def unicode(s):
+    b = s.encode("utf-8")
+    return b"X" + struct.pack("<I", len(b)) + b
+
+
+def binbytes(b):
+    return b"B" + struct.pack("<I", len(b)) + b
+
+
+def binint(i):
+    return b"J" + struct.pack("<i", i)
+
+
+def dtype_f8():
+    # numpy.dtype('f8', False, True), as numpy pickles it
+    return glob("numpy", "dtype") + unicode("f8") + b"\x89\x88\x87R"
 
 
 with open(reference, "rb") as f:
     raw = f.read()
 good = pickle.loads(raw)
 
+# Code payloads.
 dump("os_system.pkl", {"nonlin_type": "tanh", "GaussianPolicy": OsSystem()})
 dump("builtins_eval.pkl", [BuiltinsEval()])
 dump("popen.pkl", {"x": Popen()})
 dump("object_array.pkl", {"nonlin_type": "tanh", "a": np.array([1, "two", None], dtype=object)})
-with open(os.path.join(out, "truncated.pkl"), "wb") as f:
-    f.write(raw[: len(raw) // 2])
-with open(os.path.join(out, "not_a_pickle.pkl"), "wb") as f:
-    f.write(b"this is a text file, not a pickle\n")
+dump("structured_array.pkl", {"a": np.zeros(3, dtype=[("x", "f8"), ("y", "i4")])})
+write("truncated.pkl", raw[: len(raw) // 2])
+write("not_a_pickle.pkl", b"this is a text file, not a pickle\n")
+
+# Schema faults.
 missing = pickle.loads(raw)
 del missing["GaussianPolicy"]["obsnorm"]
 dump("missing_obsnorm.pkl", missing)
@@ -53,3 +92,68 @@ unchained = pickle.loads(raw)
 layer = unchained["GaussianPolicy"]["hidden"]["FeedforwardNet"]["layer_2"]["AffineLayer"]
 layer["W"] = np.zeros((5, layer["W"].shape[1]))
 dump("unchained.pkl", unchained)
+zero_width = pickle.loads(raw)
+layer = zero_width["GaussianPolicy"]["hidden"]["FeedforwardNet"]["layer_0"]["AffineLayer"]
+layer["W"] = np.zeros((layer["W"].shape[0], 0))
+layer["b"] = np.zeros((1, 0))
+write("zero_width_layer.pkl", pickle.dumps(zero_width, protocol=4))
+huge = pickle.loads(raw)
+huge["GaussianPolicy"]["out"]["AffineLayer"]["W"][0, 0] = 1e300
+dump("f32_overflow.pkl", huge)
+
+# Resource attacks: each file is a few hundred bytes to a few MB.
+# A "billion laughs": 30 levels of 10 references to the level below, 10^30 leaves.
+laughs = ["lol"]
+for _ in range(30):
+    laughs = [laughs] * 10
+dump("billion_laughs.pkl", laughs)
+# Nested _codecs.encode through a growing codec: each level doubles (hex), 32 levels.
+body = binbytes(b"A" * 64)
+for _ in range(32):
+    body = glob("_codecs", "encode") + b"(" + body + unicode("hex") + b"tR"
+write("codecs_bomb.pkl", PROTO2 + body + b".")
+# numpy.ndarray called directly: a stride-0 view of 8 bytes claiming 1.1 GB.
+write(
+    "stride0.pkl",
+    PROTO2 + glob("numpy", "ndarray") + b"(" + b"J" + struct.pack("<i", 140_000_000) + b"\x85"
+    + dtype_f8() + binbytes(b"\0" * 8) + binint(0) + binint(0) + b"\x85" + b"tR.",
+)
+# _reconstruct asked for a 1.1 GB array straight from a number.
+write(
+    "reconstruct_alloc.pkl",
+    PROTO2 + glob("numpy.core.multiarray", "_reconstruct") + b"(" + glob("numpy", "ndarray")
+    + binint(140_000_000) + b"\x85" + b"C\x01b" + b"tR.",
+)
+# 3000 references to one expert-data path: 1 MB on disk, about 1 GB once expanded.
+with open(reference_data, "rb") as f:
+    data = pickle.load(f)
+dump("shared_paths.pkl", [data[0]] * 3000)
+# Nesting 100000 deep, and a list that contains itself.
+write("deep.pkl", PROTO2 + b"]" * 100_001 + b"a" * 100_000 + b".")
+write("cycle.pkl", PROTO2 + b"]q\x00h\x00a.")  # x = []; x.append(x)
+# An integer of 4000 bits where a 64-bit one is read.
+write("huge_int.pkl", PROTO2 + b"}" + unicode("n") + b"\x8b" + struct.pack("<i", 500) + b"\x01" * 500 + b"s.")
+# A global whose name is terminal control text (sets the window title, rings the bell).
+write("escape_global.pkl", PROTO2 + glob("os", "\x1b]0;pwned\x07\x1b[31msystem") + b".")
+# Expert data without paths, and with a path of zero steps.
+dump("zero_paths.pkl", [])
+empty = {k: v[:0] for k, v in data[0].items()}
+write("zero_step_path.pkl", pickle.dumps([empty], protocol=4))
+
+# An .npz zip bomb: 1.5 GiB of zeros deflated to about 1.5 MB.
+with zipfile.ZipFile(os.path.join(out, "bomb.npz"), "w", zipfile.ZIP_DEFLATED) as z:
+    header = io.BytesIO()
+    n = 3 << 29
+    np.lib.format.write_array_header_1_0(header, {"descr": "|u1", "fortran_order": False, "shape": (n,)})
+    with z.open("path0_observation.npy", "w", force_zip64=True) as f:
+        f.write(header.getvalue())
+        chunk = b"\0" * (1 << 24)
+        for _ in range(n // len(chunk)):
+            f.write(chunk)
+print("bomb.npz")
+# An .npz whose header claims far more data than the entry holds.
+with zipfile.ZipFile(os.path.join(out, "lying_header.npz"), "w") as z:
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False, "shape": (100_000_000,)})
+    z.writestr("path0_observation.npy", header.getvalue() + b"\0" * 64)
+print("lying_header.npz")

@@ -18,6 +18,8 @@ pub enum MujocoError {
     Load { path: PathBuf, message: String },
     #[error("mj_makeData failed for the model of {path}")]
     MakeData { path: PathBuf },
+    #[error("MuJoCo error: {message}")]
+    Engine { message: String },
 }
 
 #[derive(Debug, Clone, thiserror::Error)]

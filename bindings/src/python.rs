@@ -2,6 +2,7 @@
 //! version queries. Nothing but plain Rust values (arrays as `Vec<f64>` with shapes) leaves it.
 use std::ffi::CString;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, OnceLock};
 
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -37,7 +38,8 @@ pub enum PyData {
     Int(i64),
     Float(f64),
     Str(String),
-    Array(NdArray),
+    /// Shared: a file may refer to one array from many places.
+    Array(Arc<NdArray>),
     List(Vec<PyData>),
     Dict(Vec<(String, PyData)>),
 }
@@ -66,73 +68,272 @@ impl PyData {
 }
 
 const HELPER: &str = r#"
-import io, pickle, sys, zipfile
+import io, os, pickle, sys, zipfile
 import numpy as np
 
-# The only globals CS285's expert files reference (policies: _reconstruct, ndarray, dtype,
-# _codecs.encode; data: _frombuffer, dtype), under numpy 1's and numpy 2's module names.
-ALLOWED = {
-    ("numpy.core.multiarray", "_reconstruct"),
-    ("numpy._core.multiarray", "_reconstruct"),
-    ("numpy.core.numeric", "_frombuffer"),
-    ("numpy._core.numeric", "_frombuffer"),
-    ("numpy", "ndarray"),
-    ("numpy", "dtype"),
-    ("_codecs", "encode"),
-}
+# Limits on what one input file may produce (docs: README "Limits on input files"). Counts
+# include every reference: a shared object is converted once, but each use of it downstream
+# is a copy, so a file of 3000 references to one path is as big as 3000 paths.
+MAX_FILE_BYTES = 1 << 30        # bytes on disk
+MAX_ELEMENTS = 1 << 27          # array elements in all (1 GiB as float64)
+MAX_NODES = 1 << 20             # lists, dicts and scalars in all
+MAX_DEPTH = 64                  # nesting of lists and dicts
+MAX_NPZ_MEMBERS = 100_000
+MAX_EXPANSION = 16              # what a pickle may produce, as a multiple of its own size
+MAX_NPZ_EXPANSION = 256         # what an .npz may inflate to, as a multiple of its size
+
+class Refused(Exception):
+    pass
 
 class RefusedGlobal(Exception):
     pass
 
+# Stands for numpy.ndarray, which pickles name only as the first argument of _reconstruct:
+# calling ndarray itself would build arrays of any shape and stride over any buffer.
+class _NdarrayToken:
+    __slots__ = ()
+    def __repr__(self):
+        return "numpy.ndarray"
+NDARRAY = _NdarrayToken()
+
+SIMPLE_DTYPES = {"b1", "?", "bool", "f2", "f4", "f8", "float16", "float32", "float64",
+                 "i1", "i2", "i4", "i8", "int8", "int16", "int32", "int64",
+                 "u1", "u2", "u4", "u8", "uint8", "uint16", "uint32", "uint64"}
+
+def simple_dtype(d):
+    return d.kind in "biuf" and d.fields is None and d.subdtype is None and d.itemsize in (1, 2, 4, 8)
+
+def _dtype(obj, align=False, copy=False):
+    name = obj.lstrip("<>|=") if isinstance(obj, str) else None
+    if name not in SIMPLE_DTYPES:
+        raise Refused(f"numpy.dtype({obj!r}) refused: only plain numeric dtypes may be loaded")
+    # A copy, so a BUILD on it cannot alter numpy's shared dtype objects.
+    return np.dtype(obj, bool(align), True)
+
+def _checked_dtype(d, what):
+    if not isinstance(d, np.dtype) or not simple_dtype(d):
+        raise Refused(f"{what}: dtype {d!r} refused: only plain numeric dtypes may be loaded")
+    return d
+
+def _reconstruct(cls, shape, typecode):
+    # numpy's pickles always call _reconstruct(ndarray, (0,), b'b') and fill the array with
+    # __setstate__ from the file's own bytes; any other shape would allocate from a number.
+    if cls is not NDARRAY or tuple(shape) != (0,) or typecode != b"b":
+        raise Refused(f"_reconstruct{(cls, shape, typecode)!r} refused: not numpy's own form")
+    return np.ndarray.__new__(np.ndarray, (0,), np.uint8)
+
+def _frombuffer(buf, dtype, shape, order):
+    if not isinstance(buf, (bytes, bytearray)):
+        raise Refused(f"_frombuffer: buffer of type {type(buf).__name__} refused")
+    d = _checked_dtype(dtype, "_frombuffer")
+    if not isinstance(shape, tuple) or not all(type(n) is int and n >= 0 for n in shape):
+        raise Refused(f"_frombuffer: shape {shape!r} refused")
+    count = 1
+    for n in shape:
+        count *= n
+    if count * d.itemsize != len(buf):
+        raise Refused(f"_frombuffer: shape {shape} of {d} needs {count * d.itemsize} bytes, the file holds {len(buf)}")
+    if order not in ("C", "F"):
+        raise Refused(f"_frombuffer: order {order!r} refused")
+    return np.frombuffer(buf, dtype=d).reshape(shape, order=order)
+
+def _encode(obj, encoding="utf-8", errors="strict"):
+    # numpy stores raw array bytes as latin-1 text in protocol 2 pickles; nothing else may be
+    # encoded (other codecs grow their input, nested they reach gigabytes).
+    if not isinstance(obj, str) or encoding not in ("latin1", "latin-1") or errors != "strict":
+        raise Refused(f"_codecs.encode of a {type(obj).__name__} as {encoding!r} refused: only numpy's latin-1 array bytes")
+    return obj.encode("latin1")
+
+# The only globals CS285's expert files reference (policies: _reconstruct, ndarray, dtype,
+# _codecs.encode; data: _frombuffer, dtype), under numpy 1's and numpy 2's module names,
+# each replaced by a checked stand-in.
+ALLOWED = {
+    ("numpy.core.multiarray", "_reconstruct"): _reconstruct,
+    ("numpy._core.multiarray", "_reconstruct"): _reconstruct,
+    ("numpy.core.numeric", "_frombuffer"): _frombuffer,
+    ("numpy._core.numeric", "_frombuffer"): _frombuffer,
+    ("numpy", "ndarray"): NDARRAY,
+    ("numpy", "dtype"): _dtype,
+    ("_codecs", "encode"): _encode,
+}
+
 class SafeUnpickler(pickle.Unpickler):
     def find_class(self, module, name):
-        if (module, name) in ALLOWED:
-            return super().find_class(module, name)
-        raise RefusedGlobal(f"{module}.{name}")
+        found = ALLOWED.get((module, name))
+        if found is None:
+            raise RefusedGlobal(f"{module}.{name}")
+        return found
 
     def persistent_load(self, pid):
         raise pickle.UnpicklingError("persistent ids are refused")
 
-def plain(obj, where):
-    if isinstance(obj, np.ndarray):
-        if obj.dtype.kind not in "fiub":
-            raise TypeError(f"{where}: array of dtype {obj.dtype} refused (only numeric arrays may be loaded)")
-        data = np.ascontiguousarray(obj, dtype="<f8").tobytes()
-        return ("array", (obj.dtype.str, list(obj.shape), data))
-    if isinstance(obj, dict):
-        items = []
-        for k, v in obj.items():
-            if not isinstance(k, str):
-                raise TypeError(f"{where}: dict key {k!r} is not a string")
-            items.append((k, plain(v, f"{where}[{k!r}]")))
-        return ("dict", items)
-    if isinstance(obj, (list, tuple)):
-        return ("list", [plain(v, f"{where}[{i}]") for i, v in enumerate(obj)])
-    if obj is None:
-        return ("none", None)
-    if isinstance(obj, (bool, np.bool_)):
-        return ("bool", bool(obj))
-    if isinstance(obj, (int, np.integer)):
-        return ("int", int(obj))
-    if isinstance(obj, (float, np.floating)):
-        return ("float", float(obj))
-    if isinstance(obj, str):
-        return ("str", obj)
-    raise TypeError(f"{where}: value of type {type(obj).__name__} refused")
+def limits(file_bytes):
+    """(elements, nodes) a file of this size may produce: the absolute limits, and no more
+    than MAX_EXPANSION times the file's own size (real files hold their data; only shared
+    references can make a small file big)."""
+    budget = MAX_EXPANSION * file_bytes + (1 << 24)
+    return min(MAX_ELEMENTS, budget // 8), min(MAX_NODES, budget // 64)
+
+def convert(root, where, file_bytes):
+    """Plain nodes for a loaded object: (root index, table). Each object is converted once
+    and referred to by index after; sizes count every reference, and the limits stop a file
+    as soon as it passes one (a "billion laughs" of shared lists stops in microseconds)."""
+    table, sizes, index, keep = [], [], {}, []
+    max_elements, max_nodes = limits(file_bytes)
+
+    def short(at):
+        return at if len(at) <= 80 else at[:40] + "..." + at[-37:]
+
+    def add(node, elements, nodes, at):
+        at = short(at)
+        if elements > max_elements:
+            raise Refused(f"{at}: holds more than {max_elements} array elements (counting every reference), the limit for a file of {file_bytes} bytes")
+        if nodes > max_nodes:
+            raise Refused(f"{at}: holds more than {max_nodes} values (counting every reference), the limit for a file of {file_bytes} bytes")
+        table.append(node)
+        sizes.append((elements, nodes))
+        return len(table) - 1
+
+    def visit(obj, at, depth):
+        key = id(obj)
+        if key in index:
+            i = index[key]
+            if i is None:
+                raise Refused(f"{short(at)}: refers to itself")
+            return i
+        if depth > MAX_DEPTH:
+            raise Refused(f"{short(at)}: nested deeper than {MAX_DEPTH} levels")
+        index[key] = None
+        keep.append(obj)  # keeps ids unique while the table is built
+        if isinstance(obj, np.ndarray):
+            d = obj.dtype
+            if not simple_dtype(d):
+                raise Refused(f"{short(at)}: array of dtype {d} refused (only plain numeric arrays may be loaded)")
+            if obj.size > max_elements:
+                raise Refused(f"{short(at)}: array of shape {obj.shape} has {obj.size} elements, more than the limit of {max_elements} for a file of {file_bytes} bytes")
+            data = np.ascontiguousarray(obj, dtype="<f8").tobytes()
+            i = add(("array", (d.str, list(obj.shape), data)), obj.size, 1, at)
+        elif isinstance(obj, dict):
+            items, elements, nodes = [], 0, 1
+            for k, v in obj.items():
+                if not isinstance(k, str):
+                    raise Refused(f"{short(at)}: dict key {k!r} is not a string")
+                j = visit(v, f"{at}[{k!r}]", depth + 1)
+                items.append((k, j))
+                elements += sizes[j][0]
+                nodes += sizes[j][1]
+                if elements > max_elements or nodes > max_nodes:
+                    break
+            i = add(("dict", items), elements, nodes, at)
+        elif isinstance(obj, (list, tuple)):
+            items, elements, nodes = [], 0, 1
+            for n, v in enumerate(obj):
+                j = visit(v, f"{at}[{n}]", depth + 1)
+                items.append(j)
+                elements += sizes[j][0]
+                nodes += sizes[j][1]
+                if elements > max_elements or nodes > max_nodes:
+                    break
+            i = add(("list", items), elements, nodes, at)
+        elif obj is None:
+            i = add(("none", None), 0, 1, at)
+        elif isinstance(obj, (bool, np.bool_)):
+            i = add(("bool", bool(obj)), 0, 1, at)
+        elif isinstance(obj, (int, np.integer)):
+            v = int(obj)
+            if not -(1 << 63) <= v < (1 << 63):
+                raise Refused(f"{short(at)}: integer with {v.bit_length()} bits does not fit 64 bits")
+            i = add(("int", v), 0, 1, at)
+        elif isinstance(obj, (float, np.floating)):
+            i = add(("float", float(obj)), 0, 1, at)
+        elif isinstance(obj, str):
+            i = add(("str", obj), 0, 1, at)
+        else:
+            raise Refused(f"{short(at)}: value of type {type(obj).__name__} refused")
+        index[key] = i
+        return i
+
+    return (visit(root, where, 0), table)
+
+def check_size(path):
+    size = os.path.getsize(path)
+    if size > MAX_FILE_BYTES:
+        raise Refused(f"file is {size} bytes, more than the limit of {MAX_FILE_BYTES}")
+    return size
 
 def load_pickle(path):
-    with open(path, "rb") as f:
-        raw = f.read()
     try:
-        obj = SafeUnpickler(io.BytesIO(raw)).load()
-    except RefusedGlobal as e:
-        return ("refused_global", str(e))
-    except Exception as e:
-        return ("unpickle_error", f"not a readable pickle ({type(e).__name__}: {e})")
-    try:
-        return ("ok", plain(obj, "pickle"))
-    except TypeError as e:
+        size = check_size(path)
+        with open(path, "rb") as f:
+            raw = f.read()
+        try:
+            obj = SafeUnpickler(io.BytesIO(raw)).load()
+        except RefusedGlobal as e:
+            return ("refused_global", str(e))
+        except Refused as e:
+            return ("refused", str(e))
+        except RecursionError:
+            return ("refused", f"nested too deeply to load")
+        except Exception as e:
+            return ("unpickle_error", f"not a readable pickle ({type(e).__name__}: {e})")
+        return ("ok", convert(obj, "pickle", size))
+    except Refused as e:
         return ("refused", str(e))
+    except RecursionError:
+        return ("refused", "nested too deeply to load")
+    except MemoryError:
+        return ("refused", "ran out of memory while loading")
+
+def read_npy(f, declared, what):
+    """One array from an open .npy stream whose content is `declared` bytes long: the header
+    is checked before anything is allocated, and no more than the header promises is read."""
+    version = np.lib.format.read_magic(f)
+    if version == (1, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
+    elif version in ((2, 0), (3, 0)):
+        shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
+    else:
+        raise Refused(f"{what}: .npy format version {version} is not supported")
+    _checked_dtype(dtype, what)
+    count = 1
+    for n in shape:
+        count *= n
+    if count > MAX_ELEMENTS:
+        raise Refused(f"{what}: array of shape {shape} has {count} elements, more than the limit of {MAX_ELEMENTS}")
+    nbytes = count * dtype.itemsize
+    if nbytes > declared:
+        raise Refused(f"{what}: header claims {nbytes} bytes of data, the entry holds {declared}")
+    data = f.read(nbytes)
+    if len(data) != nbytes:
+        raise Refused(f"{what}: truncated: {len(data)} of {nbytes} bytes")
+    return np.frombuffer(data, dtype=dtype).reshape(shape, order="F" if fortran else "C")
+
+def array_node(a, what):
+    return convert(a, what, a.nbytes)[1][0]
+
+def load_npz(path):
+    size = check_size(path)
+    most = min(MAX_ELEMENTS * 8, MAX_NPZ_EXPANSION * size + (1 << 24))
+    out, total = [], 0
+    with zipfile.ZipFile(path) as z:
+        infos = z.infolist()
+        if len(infos) > MAX_NPZ_MEMBERS:
+            raise Refused(f"holds {len(infos)} entries, more than the limit of {MAX_NPZ_MEMBERS}")
+        for info in infos:
+            key = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
+            # The sizes the zip declares bound what is decompressed (zipfile stops there), so
+            # they are checked before a byte is inflated.
+            total += info.file_size
+            if total > most:
+                raise Refused(f"entries expand to more than {most} bytes, the limit for a file of {size} bytes")
+            with z.open(info) as f:
+                out.append((key, array_node(read_npy(f, info.file_size, key), key)))
+    return out
+
+def load_npy(path):
+    check_size(path)
+    with open(path, "rb") as f:
+        return array_node(read_npy(f, os.path.getsize(path), os.path.basename(path)), "array")
 
 def build(node):
     tag, payload = node
@@ -145,19 +346,13 @@ def build(node):
         return [build(v) for v in payload]
     return payload
 
-def save_pickle(path, node):
-    with open(path, "wb") as f:
-        pickle.dump(build(node), f, protocol=4)
+def dump_pickle(node):
+    return pickle.dumps(build(node), protocol=4)
 
-def load_npz(path):
-    with np.load(path, allow_pickle=False) as z:
-        return [(k, plain(z[k], k)) for k in z.files]
-
-def load_npy(path):
-    return plain(np.load(path, allow_pickle=False), path)
-
-def save_npz(path, items):
-    np.savez(path, **{k: build(v) for k, v in items})
+def dump_npz(items):
+    buf = io.BytesIO()
+    np.savez(buf, **{k: build(v) for k, v in items})
+    return buf.getvalue()
 
 def versions():
     import importlib.metadata as md
@@ -211,10 +406,64 @@ pub(crate) fn py_err(py: Python<'_>, e: PyErr) -> BridgeError {
 // thread blocking on a plain OnceLock while holding the GIL would deadlock.
 static HELPER_MODULE: PyOnceLock<Result<Py<PyModule>, String>> = PyOnceLock::new();
 
+static INTERPRETER: OnceLock<Result<(), String>> = OnceLock::new();
+
+/// Starts the embedded interpreter once, isolated from the environment: `PYTHONPATH`,
+/// `PYTHONHOME`, `PYTHONWARNINGS` and the other `PYTHON*` settings, the user's site folder and
+/// the working folder are ignored, so nothing outside `.venv` can plant a module into it. The
+/// standard library comes from the Python the build was made with. Inside a Python process
+/// (the interpreter is already running) this does nothing.
+pub fn initialize() -> Result<(), BridgeError> {
+    let started = INTERPRETER.get_or_init(|| {
+        // SAFETY: plain query, valid before initialization.
+        if unsafe { pyo3::ffi::Py_IsInitialized() } != 0 {
+            return Ok(());
+        }
+        let home = CString::new(env!("MJIL_BUILD_PYTHON_HOME")).map_err(|e| e.to_string())?;
+        let mut config = std::mem::MaybeUninit::<pyo3::ffi::PyConfig>::uninit();
+        // SAFETY: PyConfig_InitIsolatedConfig fully initializes the struct it is given; the
+        // strings set on it are copied by Python; PyConfig_Clear frees them once the
+        // interpreter has read them; Py_InitializeFromConfig runs once (the OnceLock).
+        unsafe {
+            pyo3::ffi::PyConfig_InitIsolatedConfig(config.as_mut_ptr());
+            let config = config.assume_init_mut();
+            let status =
+                pyo3::ffi::PyConfig_SetBytesString(config, &mut config.home, home.as_ptr());
+            if pyo3::ffi::PyStatus_Exception(status) != 0 {
+                pyo3::ffi::PyConfig_Clear(config);
+                return Err(status_message(&status));
+            }
+            let status = pyo3::ffi::Py_InitializeFromConfig(config);
+            pyo3::ffi::PyConfig_Clear(config);
+            if pyo3::ffi::PyStatus_Exception(status) != 0 {
+                return Err(status_message(&status));
+            }
+            // Initialization leaves this thread holding the GIL; release it so that any thread
+            // can attach (pyo3's own start-up does the same).
+            pyo3::ffi::PyEval_SaveThread();
+        }
+        Ok(())
+    });
+    started.clone().map_err(|message| BridgeError::Init {
+        message: format!("{message} (Python home {})", env!("MJIL_BUILD_PYTHON_HOME")),
+    })
+}
+
+fn status_message(status: &pyo3::ffi::PyStatus) -> String {
+    if status.err_msg.is_null() {
+        return "Python failed to start".into();
+    }
+    // SAFETY: a PyStatus error message is a static NUL-terminated string.
+    unsafe { std::ffi::CStr::from_ptr(status.err_msg) }
+        .to_string_lossy()
+        .into_owned()
+}
+
 /// Runs `f` with the helper module, starting the interpreter once per process.
 pub(crate) fn with_helper<R>(
     f: impl for<'py> FnOnce(Python<'py>, &Bound<'py, PyModule>) -> Result<R, BridgeError>,
 ) -> Result<R, BridgeError> {
+    initialize()?;
     Python::attach(|py| {
         let module = HELPER_MODULE.get_or_init(py, || {
             let venv = venv_dir();
@@ -242,50 +491,70 @@ pub(crate) fn with_helper<R>(
     })
 }
 
-fn to_data(node: &Bound<'_, PyAny>) -> PyResult<PyData> {
-    let tuple = node.cast::<PyTuple>()?;
-    let tag: String = tuple.get_item(0)?.extract()?;
-    let payload = tuple.get_item(1)?;
-    Ok(match tag.as_str() {
-        "array" => {
-            let parts = payload.cast::<PyTuple>()?;
-            let dtype: String = parts.get_item(0)?.extract()?;
-            let shape: Vec<usize> = parts.get_item(1)?.extract()?;
-            let bytes = parts.get_item(2)?;
-            let bytes = bytes.cast::<PyBytes>()?.as_bytes();
-            let data = bytes
-                .chunks_exact(8)
-                .map(|c| f64::from_le_bytes(c.try_into().expect("8-byte chunk")))
-                .collect();
-            PyData::Array(NdArray { dtype, shape, data })
-        }
-        "dict" => {
-            let mut items = Vec::new();
-            for item in payload.cast::<PyList>()?.iter() {
-                let pair = item.cast::<PyTuple>()?;
-                let key: String = pair.get_item(0)?.extract()?;
-                items.push((key, to_data(&pair.get_item(1)?)?));
+/// An array node `(dtype, shape, float64 bytes)` as an `NdArray`.
+fn array_from(payload: &Bound<'_, PyAny>) -> PyResult<NdArray> {
+    let parts = payload.cast::<PyTuple>()?;
+    let dtype: String = parts.get_item(0)?.extract()?;
+    let shape: Vec<usize> = parts.get_item(1)?.extract()?;
+    let bytes = parts.get_item(2)?;
+    let bytes = bytes.cast::<PyBytes>()?.as_bytes();
+    let data: Vec<f64> = bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8-byte chunk")))
+        .collect();
+    if shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d)) != Some(data.len()) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "array of shape {shape:?} came with {} values",
+            data.len()
+        )));
+    }
+    Ok(NdArray { dtype, shape, data })
+}
+
+/// The helper's `(root, table)`: nodes refer to earlier nodes by index, so each is built once
+/// and arrays are shared between the places that refer to them, never copied.
+fn from_table(converted: &Bound<'_, PyAny>) -> PyResult<PyData> {
+    let (root, table): (usize, Bound<'_, PyList>) = converted.extract()?;
+    let mut built: Vec<PyData> = Vec::with_capacity(table.len());
+    let earlier = |built: &Vec<PyData>, j: usize| -> PyResult<PyData> {
+        built.get(j).cloned().ok_or_else(|| {
+            pyo3::exceptions::PyValueError::new_err(format!("node refers to later node {j}"))
+        })
+    };
+    for node in table.iter() {
+        let (tag, payload): (String, Bound<'_, PyAny>) = node.extract()?;
+        let data = match tag.as_str() {
+            "array" => PyData::Array(Arc::new(array_from(&payload)?)),
+            "dict" => {
+                let items: Vec<(String, usize)> = payload.extract()?;
+                let mut out = Vec::with_capacity(items.len());
+                for (k, j) in items {
+                    out.push((k, earlier(&built, j)?));
+                }
+                PyData::Dict(out)
             }
-            PyData::Dict(items)
-        }
-        "list" => {
-            let mut items = Vec::new();
-            for item in payload.cast::<PyList>()?.iter() {
-                items.push(to_data(&item)?);
+            "list" => {
+                let items: Vec<usize> = payload.extract()?;
+                let mut out = Vec::with_capacity(items.len());
+                for j in items {
+                    out.push(earlier(&built, j)?);
+                }
+                PyData::List(out)
             }
-            PyData::List(items)
-        }
-        "none" => PyData::None,
-        "bool" => PyData::Bool(payload.extract()?),
-        "int" => PyData::Int(payload.extract()?),
-        "float" => PyData::Float(payload.extract()?),
-        "str" => PyData::Str(payload.extract()?),
-        other => {
-            return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                "unknown node tag {other}"
-            )));
-        }
-    })
+            "none" => PyData::None,
+            "bool" => PyData::Bool(payload.extract()?),
+            "int" => PyData::Int(payload.extract()?),
+            "float" => PyData::Float(payload.extract()?),
+            "str" => PyData::Str(payload.extract()?),
+            other => {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "unknown node tag {other}"
+                )));
+            }
+        };
+        built.push(data);
+    }
+    earlier(&built, root)
 }
 
 fn to_node<'py>(py: Python<'py>, data: &PyData) -> PyResult<Bound<'py, PyAny>> {
@@ -328,108 +597,150 @@ fn check_exists(path: &Path) -> Result<(), BridgeError> {
 }
 
 /// Unpickles `path` with the restricted unpickler: a global outside the allow-list stops the
-/// load before anything it names runs, and non-numeric arrays are refused.
+/// load before anything it names runs; the allowed numpy helpers are replaced by checked
+/// stand-ins; non-numeric arrays are refused; sizes are bounded (see the helper's limits).
 pub fn load_pickle(path: &Path) -> Result<PyData, BridgeError> {
     check_exists(path)?;
     with_helper(|py, m| {
+        let on_file = |e: PyErr| BridgeError::Unpickle {
+            path: path.to_path_buf(),
+            message: escape_text(&py_err(py, e).to_string()),
+        };
         let out = m
             .call_method1("load_pickle", (path.to_string_lossy().to_string(),))
-            .map_err(|e| BridgeError::Io {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })?;
-        let (status, payload): (String, Bound<'_, PyAny>) =
-            out.extract().map_err(|e| py_err(py, e))?;
+            .map_err(on_file)?;
+        let (status, payload): (String, Bound<'_, PyAny>) = out.extract().map_err(on_file)?;
+        let text = |p: &Bound<'_, PyAny>| -> Result<String, BridgeError> {
+            Ok(escape_text(&p.extract::<String>().map_err(on_file)?))
+        };
         match status.as_str() {
-            "ok" => to_data(&payload).map_err(|e| py_err(py, e)),
+            "ok" => from_table(&payload).map_err(on_file),
             "refused_global" => Err(BridgeError::RefusedGlobal {
                 path: path.to_path_buf(),
-                global: payload.extract().map_err(|e| py_err(py, e))?,
+                global: text(&payload)?,
             }),
             "refused" => Err(BridgeError::Refused {
                 path: path.to_path_buf(),
-                message: payload.extract().map_err(|e| py_err(py, e))?,
+                message: text(&payload)?,
             }),
             _ => Err(BridgeError::Unpickle {
                 path: path.to_path_buf(),
-                message: payload.extract().map_err(|e| py_err(py, e))?,
+                message: text(&payload)?,
             }),
         }
     })
 }
 
-/// Pickles plain data (dicts, lists, numpy arrays of each array's `dtype`) to `path`, so that a
-/// bare `pickle.load` in Python reads it back.
-pub fn save_pickle(path: &Path, data: &PyData) -> Result<(), BridgeError> {
+/// Text that came from a file, safe to print: control characters (ESC, BEL, CR...) are shown
+/// as escapes, so a crafted name cannot drive the terminal.
+pub fn escape_text(s: &str) -> String {
+    s.chars()
+        .flat_map(|c| {
+            let keep = !c.is_control() || c == '\n' || c == '\t';
+            let out: Vec<char> = if keep {
+                vec![c]
+            } else {
+                c.escape_unicode().collect()
+            };
+            out
+        })
+        .collect()
+}
+
+/// A helper call on a file, with any Python error (a refusal included) naming the file.
+fn call_on_file<'py>(
+    py: Python<'py>,
+    m: &Bound<'py, PyModule>,
+    func: &str,
+    path: &Path,
+) -> Result<Bound<'py, PyAny>, BridgeError> {
+    m.call_method1(func, (path.to_string_lossy().to_string(),))
+        .map_err(|e| {
+            let refused = e
+                .get_type(py)
+                .name()
+                .is_ok_and(|n| n.to_string_lossy() == "Refused");
+            let message = if refused {
+                e.value(py).to_string()
+            } else {
+                e.to_string()
+            };
+            let message = escape_text(&message);
+            if refused {
+                BridgeError::Refused {
+                    path: path.to_path_buf(),
+                    message,
+                }
+            } else {
+                BridgeError::Io {
+                    path: path.to_path_buf(),
+                    message,
+                }
+            }
+        })
+}
+
+/// The pickle of plain data (dicts, lists, numpy arrays of each array's `dtype`), which a bare
+/// `pickle.load` in Python reads back. The caller writes the bytes (atomically).
+pub fn pickle_bytes(data: &PyData) -> Result<Vec<u8>, BridgeError> {
     with_helper(|py, m| {
         let node = to_node(py, data).map_err(|e| py_err(py, e))?;
-        m.call_method1("save_pickle", (path.to_string_lossy().to_string(), node))
-            .map_err(|e| BridgeError::Io {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })?;
-        Ok(())
+        let out = m
+            .call_method1("dump_pickle", (node,))
+            .map_err(|e| py_err(py, e))?;
+        let bytes = out.cast::<PyBytes>().map_err(|e| py_err(py, e.into()))?;
+        Ok(bytes.as_bytes().to_vec())
     })
 }
 
-/// Reads every array of an `.npz` file (`allow_pickle=False`).
+/// Reads every array of an `.npz` file: headers and the zip's declared sizes are checked
+/// before anything is inflated, and only plain numeric arrays are accepted.
 pub fn load_npz(path: &Path) -> Result<Vec<(String, NdArray)>, BridgeError> {
     check_exists(path)?;
     with_helper(|py, m| {
-        let out = m
-            .call_method1("load_npz", (path.to_string_lossy().to_string(),))
-            .map_err(|e| BridgeError::Io {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })?;
-        let items: Vec<(String, Bound<'_, PyAny>)> = out.extract().map_err(|e| py_err(py, e))?;
+        let on_file = |e: PyErr| BridgeError::Io {
+            path: path.to_path_buf(),
+            message: escape_text(&e.to_string()),
+        };
+        let out = call_on_file(py, m, "load_npz", path)?;
+        let items: Vec<(String, Bound<'_, PyAny>)> = out.extract().map_err(on_file)?;
         items
             .into_iter()
-            .map(|(k, v)| match to_data(&v).map_err(|e| py_err(py, e))? {
-                PyData::Array(a) => Ok((k, a)),
-                other => Err(BridgeError::Refused {
-                    path: path.to_path_buf(),
-                    message: format!("entry {k} is a {}, not an array", other.kind()),
-                }),
+            .map(|(k, v)| {
+                let (_, payload): (String, Bound<'_, PyAny>) = v.extract().map_err(on_file)?;
+                Ok((k, array_from(&payload).map_err(on_file)?))
             })
             .collect()
     })
 }
 
-/// Reads one `.npy` array (`allow_pickle=False`).
+/// Reads one `.npy` array, checked as `load_npz` checks each entry.
 pub fn load_npy(path: &Path) -> Result<NdArray, BridgeError> {
     check_exists(path)?;
     with_helper(|py, m| {
-        let out = m
-            .call_method1("load_npy", (path.to_string_lossy().to_string(),))
-            .map_err(|e| BridgeError::Io {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })?;
-        match to_data(&out).map_err(|e| py_err(py, e))? {
-            PyData::Array(a) => Ok(a),
-            other => Err(BridgeError::Refused {
-                path: path.to_path_buf(),
-                message: format!("holds a {}, not an array", other.kind()),
-            }),
-        }
+        let on_file = |e: PyErr| BridgeError::Io {
+            path: path.to_path_buf(),
+            message: escape_text(&e.to_string()),
+        };
+        let out = call_on_file(py, m, "load_npy", path)?;
+        let (_, payload): (String, Bound<'_, PyAny>) = out.extract().map_err(on_file)?;
+        array_from(&payload).map_err(on_file)
     })
 }
 
-/// Writes arrays to an `.npz` file (numpy's `savez`).
-pub fn save_npz(path: &Path, arrays: &[(String, NdArray)]) -> Result<(), BridgeError> {
+/// The bytes of an `.npz` file (numpy's `savez`) holding `arrays`; the caller writes them.
+pub fn npz_bytes(arrays: &[(String, NdArray)]) -> Result<Vec<u8>, BridgeError> {
     with_helper(|py, m| {
         let list = PyList::empty(py);
         for (k, a) in arrays {
-            let node = to_node(py, &PyData::Array(a.clone())).map_err(|e| py_err(py, e))?;
+            let node = to_node(py, &PyData::Array(a.clone().into())).map_err(|e| py_err(py, e))?;
             list.append((k.as_str(), node)).map_err(|e| py_err(py, e))?;
         }
-        m.call_method1("save_npz", (path.to_string_lossy().to_string(), list))
-            .map_err(|e| BridgeError::Io {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })?;
-        Ok(())
+        let out = m
+            .call_method1("dump_npz", (list,))
+            .map_err(|e| py_err(py, e))?;
+        let bytes = out.cast::<PyBytes>().map_err(|e| py_err(py, e.into()))?;
+        Ok(bytes.as_bytes().to_vec())
     })
 }
 

@@ -53,7 +53,10 @@ def main():
     env_id = sys.argv[1]
     width, height, shadowsize, frame_skip = map(int, sys.argv[2:6])
     kwargs = dict(a.split("=", 1) for a in sys.argv[6:])
-    import gymnasium
+    import gymnasium, mujoco
+    # The parent process has loaded this model and reported its MuJoCo warnings; here they
+    # would only go to MUJOCO_LOG.TXT in the user's working folder.
+    mujoco.set_mju_user_warning(lambda message: None)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         env = gymnasium.make(env_id, render_mode="rgb_array", width=width, height=height,
@@ -106,6 +109,7 @@ fn python_exe() -> PathBuf {
 pub fn probe_backend(name: &str) -> Result<(), String> {
     let out = Command::new(python_exe())
         .process_group(0)
+        .arg("-I")
         .arg("-c")
         .arg(PROBE)
         .arg(name)
@@ -202,7 +206,10 @@ impl Renderer {
         if cpu_threads > 0 && std::env::var_os("LP_NUM_THREADS").is_none() {
             cmd.env("LP_NUM_THREADS", cpu_threads.to_string());
         }
+        // -I: isolated like the embedded interpreter (PYTHON* variables, the user's site folder
+        // and the working folder are ignored).
         let mut child = cmd
+            .arg("-I")
             .arg("-c")
             .arg(WORKER)
             .arg(env_id)
@@ -321,10 +328,22 @@ fn child_wait_message(stderr: &Mutex<String>) -> String {
     lines[lines.len().saturating_sub(3)..].join(" | ")
 }
 
+/// How long a render worker gets to free its GL context and exit after its stdin closes.
+const WORKER_EXIT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(5);
+
 impl Drop for Renderer {
-    /// Closes the child's stdin (it frees its GL context and exits) and reaps it.
+    /// Closes the child's stdin (it frees its GL context and exits) and reaps it; a worker
+    /// that has not exited within `WORKER_EXIT_TIMEOUT` (hung in a GL driver) is killed.
     fn drop(&mut self) {
         drop(self.stdin.take());
+        let deadline = std::time::Instant::now() + WORKER_EXIT_TIMEOUT;
+        while matches!(self.child.try_wait(), Ok(None)) {
+            if std::time::Instant::now() >= deadline {
+                let _ = self.child.kill();
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
         let _ = self.child.wait();
     }
 }

@@ -83,15 +83,15 @@ fn envs(steps: usize, json: bool) -> Result<()> {
             let t = Instant::now();
             for (i, a) in actions.chunks(spec.act_dim).enumerate() {
                 if let Some((_, qpos, qvel)) = next_reset.next_if(|r| r.0 == i) {
-                    data.reset();
+                    data.reset()?;
                     data.qpos_mut().copy_from_slice(qpos);
                     data.qvel_mut().copy_from_slice(qvel);
-                    data.forward();
+                    data.forward()?;
                 }
                 data.ctrl_mut().copy_from_slice(a);
-                data.step(spec.frame_skip);
+                data.step(spec.frame_skip)?;
                 if spec.runs_rne_post_constraint {
-                    data.rne_post_constraint();
+                    data.rne_post_constraint()?;
                 }
             }
             floor = floor.max(steps as f64 / t.elapsed().as_secs_f64());

@@ -1,13 +1,12 @@
 //! `run_hw1`: CS285 hw1's `run_hw1.py` command line (same flags, short aliases and defaults),
 //! plus mjil's documented extensions; sets up the log folder, params.json and Ctrl-C.
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result};
 use clap::Parser;
 
-use crate::il::{TrainConfig, VideoSettings, logdir_in, run_training_loop};
+use super::signals::Signals;
+use crate::il::{Inputs, TrainConfig, VideoSettings, logdir_name, run_training_loop};
 use crate::nn::Loss;
 
 #[derive(Debug, Clone, Parser, serde::Serialize)]
@@ -31,26 +30,30 @@ pub struct Hw1Args {
     #[arg(long = "do_dagger")]
     pub do_dagger: bool,
     /// Episode length limit (default: the env's max_episode_steps, 1000).
-    #[arg(long = "ep_len")]
+    #[arg(long = "ep_len", value_parser = count, allow_hyphen_values = true)]
     pub ep_len: Option<usize>,
-    #[arg(long = "num_agent_train_steps_per_iter", default_value_t = 1000)]
+    #[arg(long = "num_agent_train_steps_per_iter", default_value_t = 1000, value_parser = count, allow_hyphen_values = true)]
     pub num_agent_train_steps_per_iter: usize,
-    #[arg(long = "n_iter", short = 'n', default_value_t = 1)]
+    #[arg(long = "n_iter", short = 'n', default_value_t = 1, value_parser = count, allow_hyphen_values = true)]
     pub n_iter: usize,
     /// Env steps collected per DAgger iteration.
-    #[arg(long = "batch_size", default_value_t = 1000)]
+    #[arg(long = "batch_size", default_value_t = 1000, value_parser = count, allow_hyphen_values = true)]
     pub batch_size: usize,
     /// Env steps of evaluation per logged iteration.
-    #[arg(long = "eval_batch_size", default_value_t = 1000)]
+    #[arg(long = "eval_batch_size", default_value_t = 1000, value_parser = count, allow_hyphen_values = true)]
     pub eval_batch_size: usize,
-    #[arg(long = "train_batch_size", default_value_t = 100)]
+    #[arg(long = "train_batch_size", default_value_t = 100, value_parser = count, allow_hyphen_values = true)]
     pub train_batch_size: usize,
-    #[arg(long = "n_layers", default_value_t = 2)]
+    #[arg(long = "n_layers", default_value_t = 2, value_parser = count, allow_hyphen_values = true)]
     pub n_layers: usize,
-    #[arg(long = "size", default_value_t = 64)]
+    #[arg(long = "size", default_value_t = 64, value_parser = count, allow_hyphen_values = true)]
     pub size: usize,
     /// Adam's learning rate (alias -lr).
-    #[arg(long = "learning_rate", default_value_t = 5e-3)]
+    #[arg(
+        long = "learning_rate",
+        default_value_t = 5e-3,
+        allow_hyphen_values = true
+    )]
     pub learning_rate: f64,
     /// Record MAX_NVIDEO = 2 eval rollouts as videos every N iterations (-1: never).
     #[arg(
@@ -71,7 +74,7 @@ pub struct Hw1Args {
     /// Accepted for CS285 compatibility; unused.
     #[arg(long = "which_gpu", default_value_t = 0)]
     pub which_gpu: i64,
-    #[arg(long = "max_replay_buffer_size", default_value_t = 1_000_000)]
+    #[arg(long = "max_replay_buffer_size", default_value_t = 1_000_000, value_parser = count, allow_hyphen_values = true)]
     pub max_replay_buffer_size: usize,
     /// Save the policy after every iteration (policy_itr_<N>.safetensors).
     #[arg(long = "save_params")]
@@ -83,12 +86,20 @@ pub struct Hw1Args {
     pub loss: Loss,
     /// mjil: DAgger's β — the expert executes each step with probability β·decay^(itr−1); the
     /// expert's action is always the label. 0 is CS285's pure DAgger.
-    #[arg(long = "dagger_beta", default_value_t = 0.0)]
+    #[arg(
+        long = "dagger_beta",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
     pub dagger_beta: f64,
-    #[arg(long = "dagger_beta_decay", default_value_t = 1.0)]
+    #[arg(
+        long = "dagger_beta_decay",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
     pub dagger_beta_decay: f64,
     /// mjil: threads for rollouts (default: all cores). Results do not depend on it.
-    #[arg(long = "num_threads", default_value_t = super::expert::default_threads())]
+    #[arg(long = "num_threads", default_value_t = super::expert::default_threads(), value_parser = count, allow_hyphen_values = true)]
     pub num_threads: usize,
     /// mjil: shadow-map size of video frames; 0 keeps the model's own 4096 (twice the cost).
     #[arg(long = "video_shadowsize", default_value_t = VideoSettings::default().shadowsize)]
@@ -100,6 +111,16 @@ pub struct Hw1Args {
     /// mjil: where log folders go.
     #[arg(long = "output_dir", default_value = "data")]
     pub output_dir: PathBuf,
+}
+
+/// A count flag: a whole number; a negative one gets the same "must be positive" message as 0
+/// (clap alone would call "-5" an unknown flag).
+pub fn count(s: &str) -> std::result::Result<usize, String> {
+    match s.trim().parse::<i128>() {
+        Ok(v) if v < 0 => Err(format!("must be positive (got {v})")),
+        Ok(v) => usize::try_from(v).map_err(|_| format!("{v} is too large")),
+        Err(_) => Err(format!("'{s}' is not a whole number")),
+    }
 }
 
 /// CS285's single-dash multi-letter aliases, rewritten for clap.
@@ -175,13 +196,33 @@ pub fn train_config(args: &Hw1Args, logdir: PathBuf, verbose: bool) -> TrainConf
     }
 }
 
-/// Creates `logdir` and writes `params.json`: every flag, the versions, the git commit.
+/// Writes `params.json` into the run's folder (atomically): every flag, the versions, the
+/// git commit.
 pub fn write_params(args: &Hw1Args, logdir: &Path) -> Result<()> {
-    std::fs::create_dir_all(logdir).with_context(|| format!("creating {}", logdir.display()))?;
     let params = serde_json::json!({ "args": args, "logdir": logdir, "versions": versions() });
     let params_path = logdir.join("params.json");
-    std::fs::write(&params_path, serde_json::to_string_pretty(&params)? + "\n")
-        .with_context(|| format!("writing {}", params_path.display()))
+    crate::outputs::write_atomic(
+        &params_path,
+        (serde_json::to_string_pretty(&params)? + "\n").as_bytes(),
+    )
+    .with_context(|| format!("writing {}", params_path.display()))
+}
+
+/// `--exp_name` becomes part of a folder name: one plain component, nothing that escapes
+/// `--output_dir`.
+pub fn check_exp_name(name: &str) -> Result<()> {
+    if name.is_empty()
+        || name.contains('/')
+        || name.contains('\\')
+        || name.contains("..")
+        || name.contains('\0')
+    {
+        anyhow::bail!(
+            "invalid setting exp_name: {name:?} must be a plain name (no '/', '\\' or '..'), \
+             as it becomes part of the log folder's name"
+        );
+    }
+    Ok(())
 }
 
 /// User + system CPU seconds of this process so far (Linux `/proc/self/stat`, 100 ticks/s).
@@ -200,24 +241,22 @@ pub fn run(args: Hw1Args) -> Result<i32> {
             "note: --no_gpu/--which_gpu are accepted for CS285 compatibility; mjil runs on the CPU"
         );
     }
-    let logdir = logdir_in(
-        &args.output_dir,
-        args.do_dagger,
-        &args.exp_name,
-        &args.env_name,
-    );
-    let cfg = train_config(&args, logdir.clone(), true);
-    cfg.validate()?;
+    check_exp_name(&args.exp_name)?;
+    let signals = Signals::install()?;
+    // Everything is read and checked before the log folder exists: bad input leaves nothing
+    // behind, and a signal meanwhile ends the process at once.
+    let mut cfg = train_config(&args, PathBuf::new(), true);
+    let inputs = Inputs::load(&cfg)?;
+    let name = logdir_name(args.do_dagger, &args.exp_name, &args.env_name);
+    let logdir = crate::outputs::create_dir_exclusive(&args.output_dir, &name)?;
+    signals.outputs_started();
+    cfg.logdir = logdir.clone();
     write_params(&args, &logdir)?;
     println!(
         "########################\nlogging outputs to  {}\n########################",
         logdir.display()
     );
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    // A second Ctrl-C is not needed: the loop checks the flag every env and train step.
-    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
-    let summary = run_training_loop(&cfg, &stop)?;
+    let summary = run_training_loop(&cfg, inputs, &signals.stop)?;
     if let Some(cpu) = process_cpu_seconds() {
         let share = summary.physics_seconds / cpu;
         println!(
@@ -239,11 +278,12 @@ pub fn run(args: Hw1Args) -> Result<i32> {
     }
     if summary.interrupted {
         eprintln!(
-            "interrupted after {} complete iteration(s); metrics.csv and params.json in {} are valid",
+            "stopped by {} after {} complete iteration(s); every file in {} is valid",
+            signals.name(),
             summary.iterations_done,
             logdir.display()
         );
-        return Ok(130);
+        return Ok(signals.exit_code());
     }
     Ok(0)
 }

@@ -7,4 +7,5 @@ pub mod hw1;
 pub mod plot;
 pub mod render;
 pub mod replay;
+pub mod signals;
 pub mod sweep;

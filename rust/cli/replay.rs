@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use mjil_bindings::python::{NdArray, load_npy, load_npz, save_npz};
+use mjil_bindings::python::{NdArray, load_npy, load_npz, npz_bytes};
 
 use crate::env::{EnvOptions, make};
 
@@ -139,7 +139,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     for (k, col) in info {
         out.push((k.to_string(), NdArray::new("<f8", vec![col.len()], col)));
     }
-    save_npz(&args.out, &out)?;
+    crate::outputs::write_atomic(&args.out, &npz_bytes(&out)?)?;
     eprintln!(
         "replay: {} steps of {} written to {}",
         t,

@@ -2,17 +2,17 @@
 //! single-threaded, so results match a lone run), resumable; writes sweep.csv, sweep.png and
 //! sweep.svg.
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use super::hw1::{Hw1Args, expand_aliases, train_config, write_params};
-use crate::il::run_training_loop;
+use super::hw1::{Hw1Args, check_exp_name, expand_aliases, train_config, write_params};
+use super::signals::Signals;
+use crate::il::{Inputs, run_training_loop};
 use crate::log::{COLUMNS, Curve, Figure, draw, read_metrics_csv};
+use crate::outputs::{create_dir_exclusive, write_atomic};
 
 /// The numeric run_hw1 flags a sweep may vary, and whether each takes whole numbers.
 pub const PARAMS: [(&str, bool); 12] = [
@@ -36,7 +36,12 @@ pub struct SweepArgs {
     #[arg(long)]
     pub param: String,
     /// Comma-separated values.
-    #[arg(long, value_delimiter = ',', required = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        required = true,
+        allow_hyphen_values = true
+    )]
     pub values: Vec<String>,
     /// Comma-separated seeds.
     #[arg(long, value_delimiter = ',', default_value = "1")]
@@ -93,6 +98,68 @@ fn stddev(v: &[f64]) -> f64 {
     (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
 }
 
+/// Rejects a value or seed given twice: the runs would share a folder and sweep.csv would
+/// count one run twice.
+fn check_unique(xs: &[f64], values: &[String], seeds: &[u64]) -> Result<()> {
+    for (i, x) in xs.iter().enumerate() {
+        if let Some(j) = xs[..i].iter().position(|y| y == x) {
+            bail!(
+                "--values: '{}' and '{}' are the same value; give each value once",
+                values[j].trim(),
+                values[i].trim()
+            );
+        }
+    }
+    for (i, s) in seeds.iter().enumerate() {
+        if seeds[..i].contains(s) {
+            bail!("--seeds: {s} is given twice; give each seed once");
+        }
+    }
+    Ok(())
+}
+
+/// A handle on the folder `dir` to lock it with (flock on the folder itself: no lock file
+/// is left in `data/`); the lock is held until the handle is dropped.
+fn lock_handle(dir: &Path) -> Result<std::fs::File> {
+    std::fs::File::open(dir).with_context(|| format!("opening {} to lock it", dir.display()))
+}
+
+/// The sweep folder for this spec: the one an earlier identical sweep made (to resume it), or
+/// a new one made exclusively. Chosen under a lock on `output_dir`, so two identical sweeps
+/// started together find the same folder instead of making two.
+fn sweep_dir(output_dir: &Path, prefix: &str, spec: &serde_json::Value) -> Result<PathBuf> {
+    std::fs::create_dir_all(output_dir)
+        .with_context(|| format!("creating {}", output_dir.display()))?;
+    let guard = lock_handle(output_dir)?;
+    guard
+        .lock()
+        .with_context(|| format!("locking {}", output_dir.display()))?;
+    let existing = std::fs::read_dir(output_dir).ok().and_then(|rd| {
+        rd.flatten().map(|e| e.path()).find(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with(prefix))
+                && std::fs::read_to_string(p.join("sweep.json"))
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                    .as_ref()
+                    == Some(spec)
+        })
+    });
+    if let Some(dir) = existing {
+        return Ok(dir);
+    }
+    let name = format!(
+        "{prefix}{}",
+        chrono::Local::now().format("%d-%m-%Y_%H-%M-%S")
+    );
+    let dir = create_dir_exclusive(output_dir, &name)?;
+    write_atomic(
+        &dir.join("sweep.json"),
+        (serde_json::to_string_pretty(spec)? + "\n").as_bytes(),
+    )?;
+    Ok(dir)
+}
+
 pub fn run(args: &SweepArgs) -> Result<()> {
     let Some(&(param, integer)) = PARAMS.iter().find(|(p, _)| *p == args.param) else {
         bail!(
@@ -106,11 +173,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .iter()
         .map(|v| parse_value(param, integer, v))
         .collect::<Result<Vec<f64>>>()?;
+    check_unique(&xs, &args.values, &args.seeds)?;
     let flags = expand_aliases(args.flags.iter().cloned());
     let base = without(&flags, &[param, "seed", "num_threads"]);
     let probe =
         Hw1Args::try_parse_from(std::iter::once("run_hw1".to_string()).chain(base.iter().cloned()))
             .map_err(|e| anyhow::anyhow!("run_hw1 flags after --: {e}"))?;
+    check_exp_name(&probe.exp_name)?;
     if probe.video_log_freq != -1 {
         eprintln!(
             "note: video logging is on (--video_log_freq {}): every run renders two rollouts per \
@@ -118,31 +187,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             probe.video_log_freq
         );
     }
-    // The sweep folder: an earlier one with the same spec is resumed.
-    let spec = serde_json::json!({ "param": param, "values": args.values, "seeds": args.seeds, "flags": base });
-    let prefix = format!("sweep_{param}_{}_", probe.env_name);
-    let existing = std::fs::read_dir(&probe.output_dir).ok().and_then(|rd| {
-        rd.flatten().map(|e| e.path()).find(|p| {
-            p.file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with(&prefix))
-                && std::fs::read_to_string(p.join("sweep.json"))
-                    .ok()
-                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                    == Some(spec.clone())
-        })
-    });
-    let dir = existing.unwrap_or_else(|| {
-        probe.output_dir.join(format!(
-            "{prefix}{}",
-            chrono::Local::now().format("%d-%m-%Y_%H-%M-%S")
-        ))
-    });
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    std::fs::write(
-        dir.join("sweep.json"),
-        serde_json::to_string_pretty(&spec)? + "\n",
-    )?;
 
+    // Every run's flags are checked before any folder is made.
     let mut jobs = Vec::new();
     for value in &args.values {
         for &seed in &args.seeds {
@@ -157,6 +203,9 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             argv.extend(["--num_threads".into(), "1".into()]);
             let hw1 = Hw1Args::try_parse_from(&argv)
                 .map_err(|e| anyhow::anyhow!("--{param} {value}: {e}"))?;
+            train_config(&hw1, PathBuf::new(), false)
+                .validate()
+                .with_context(|| format!("--{param} {}", value.trim()))?;
             let prefix = if hw1.do_dagger { "q2_" } else { "q1_" };
             let name = format!(
                 "{prefix}{}_{}_{param}{}_seed{seed}",
@@ -167,10 +216,34 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             jobs.push(Job {
                 value: value.trim().to_string(),
                 seed,
-                logdir: dir.join(name),
+                logdir: PathBuf::from(name),
                 args: hw1,
             });
         }
+    }
+
+    let signals = Signals::install()?;
+    // The sweep folder: an earlier one with the same spec is resumed.
+    let spec = serde_json::json!({ "param": param, "values": args.values, "seeds": args.seeds, "flags": base });
+    let dir = sweep_dir(
+        &probe.output_dir,
+        &format!("sweep_{param}_{}_", probe.env_name),
+        &spec,
+    )?;
+    // One sweep at a time in a folder: a second identical one waits, then finds the first's
+    // runs done and does not redo them.
+    let lock = lock_handle(&dir)?;
+    if lock.try_lock().is_err() {
+        println!(
+            "another sweep is running in {}; waiting for it to finish (Ctrl-C to leave it)",
+            dir.display()
+        );
+        lock.lock()
+            .with_context(|| format!("locking {}", dir.display()))?;
+    }
+    signals.outputs_started();
+    for job in &mut jobs {
+        job.logdir = dir.join(&job.logdir);
     }
     let todo: Vec<&Job> = jobs
         .iter()
@@ -183,15 +256,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         jobs.len() - todo.len(),
         todo.len()
     );
-    for job in &todo {
-        let cfg = train_config(&job.args, job.logdir.clone(), false);
-        cfg.validate()
-            .with_context(|| format!("--{param} {}", job.value))?;
-    }
 
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     let threads = args
         .jobs
         .unwrap_or_else(super::expert::default_threads)
@@ -205,15 +270,24 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             .expect("template")
             .progress_chars("=> "),
     );
+    let stop = &signals.stop;
     let results: Vec<Result<bool>> = pool.install(|| {
         todo.par_iter()
             .map(|job| {
-                let _ = std::fs::remove_dir_all(&job.logdir);
-                write_params(&job.args, &job.logdir)?;
                 let cfg = train_config(&job.args, job.logdir.clone(), false);
-                let summary = run_training_loop(&cfg, &stop)?;
+                let inputs = Inputs::load(&cfg)?;
+                // A folder without `done` is what an interrupted run left: start it afresh.
+                // The sweep lock makes sure no other sweep is writing into it.
+                if job.logdir.exists() {
+                    std::fs::remove_dir_all(&job.logdir)
+                        .with_context(|| format!("removing {}", job.logdir.display()))?;
+                }
+                std::fs::create_dir(&job.logdir)
+                    .with_context(|| format!("creating {}", job.logdir.display()))?;
+                write_params(&job.args, &job.logdir)?;
+                let summary = run_training_loop(&cfg, inputs, stop)?;
                 if !summary.interrupted {
-                    std::fs::write(job.logdir.join("done"), "")?;
+                    write_atomic(&job.logdir.join("done"), b"")?;
                 }
                 pb.inc(1);
                 Ok(!summary.interrupted)
@@ -227,9 +301,10 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     }
     if interrupted {
         eprintln!(
-            "sweep interrupted; rerun the same command to finish it (finished runs are kept)"
+            "sweep stopped by {}; rerun the same command to finish it (finished runs are kept)",
+            signals.name()
         );
-        std::process::exit(130);
+        std::process::exit(signals.exit_code());
     }
     write_outputs(&dir, param, &jobs, &xs)
 }
@@ -260,7 +335,7 @@ fn write_outputs(dir: &Path, param: &str, jobs: &[Job], xs: &[f64]) -> Result<()
             get("Initial_DataCollection_AverageReturn"),
         ));
     }
-    std::fs::write(dir.join("sweep.csv"), csv)?;
+    write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
     let mut points = Vec::new();
     let mut uniq: Vec<f64> = xs.to_vec();
     uniq.dedup();

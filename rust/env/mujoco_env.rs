@@ -145,13 +145,16 @@ impl<T: Task> MujocoEnv<T> {
         Ok(env)
     }
 
-    fn write_state(&mut self, qpos_from_scratch: bool) {
+    /// Writes the scratch state and runs `mj_forward`. A MuJoCo error here is kept by the
+    /// `Data`, which returns it from the next step (`reset` has no error to return).
+    fn write_state(&mut self, qpos_from_scratch: bool) -> Result<()> {
         if qpos_from_scratch {
             self.sim.data.qpos_mut().copy_from_slice(&self.scratch_qpos);
             self.sim.data.qvel_mut().copy_from_slice(&self.scratch_qvel);
         }
-        self.sim.data.forward();
+        let result = self.sim.data.forward();
         self.task.observe(&self.sim, &mut self.obs);
+        Ok(result?)
     }
 }
 
@@ -164,7 +167,8 @@ impl<T: Task> Env for MujocoEnv<T> {
         if let Some(seed) = seed {
             self.rng = ResetRng::from_seed(seed);
         }
-        self.sim.data.reset();
+        // An error is kept by the Data and comes out of the next step.
+        let _ = self.sim.data.reset();
         self.scratch_qpos.copy_from_slice(&self.sim.init_qpos);
         self.scratch_qvel.copy_from_slice(&self.sim.init_qvel);
         self.task.reset_noise(
@@ -172,7 +176,7 @@ impl<T: Task> Env for MujocoEnv<T> {
             &mut self.scratch_qpos,
             &mut self.scratch_qvel,
         );
-        self.write_state(true);
+        let _ = self.write_state(true);
         self.elapsed = 0;
         self.reset_info.clear();
         self.task.reset_info(&self.sim, &mut self.reset_info);
@@ -203,9 +207,9 @@ impl<T: Task> Env for MujocoEnv<T> {
         // frame_skip mj_steps, then one mj_rnePostConstraint for cfrc_ext (when read).
         self.sim.data.ctrl_mut().copy_from_slice(action);
         let t = std::time::Instant::now();
-        self.sim.data.step(self.sim.frame_skip);
+        self.sim.data.step(self.sim.frame_skip)?;
         if self.spec.runs_rne_post_constraint {
-            self.sim.data.rne_post_constraint();
+            self.sim.data.rne_post_constraint()?;
         }
         self.physics += t.elapsed();
         let after = self.task.position(&self.sim);
@@ -253,8 +257,7 @@ impl<T: Task> Env for MujocoEnv<T> {
         }
         self.scratch_qpos.copy_from_slice(qpos);
         self.scratch_qvel.copy_from_slice(qvel);
-        self.write_state(true);
-        Ok(())
+        self.write_state(true)
     }
 
     fn elapsed_steps(&self) -> usize {

@@ -112,6 +112,16 @@ fn affine(path: &Path, node: &PyData, at: &str) -> Result<Affine> {
             format!("expected 2 dimensions, found shape {:?}", w.shape),
         ));
     };
+    if rows == 0 || cols == 0 {
+        return Err(bad(
+            path,
+            &format!("{at}.W"),
+            format!(
+                "has shape {:?}; a layer needs a width of at least 1",
+                w.shape
+            ),
+        ));
+    }
     let b = row(path, child(path, layer, &at, "b")?, &format!("{at}.b"))?;
     if b.len() != cols {
         return Err(bad(
@@ -123,9 +133,30 @@ fn affine(path: &Path, node: &PyData, at: &str) -> Result<Affine> {
     Ok(Affine {
         rows,
         cols,
-        w: w.data.iter().map(|&x| x as f32).collect(),
-        b: b.iter().map(|&x| x as f32).collect(),
+        w: to_f32(path, &format!("{at}.W"), &w.data)?,
+        b: to_f32(path, &format!("{at}.b"), &b)?,
     })
+}
+
+/// The f32 copy the layers run in; a value finite in f64 but not in f32 (1e300) is refused
+/// here rather than turning into an infinity inside the network.
+fn to_f32(path: &Path, field: &str, values: &[f64]) -> Result<Vec<f32>> {
+    values
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            let y = x as f32;
+            if y.is_finite() {
+                Ok(y)
+            } else {
+                Err(bad(
+                    path,
+                    field,
+                    format!("element {i} is {x:e}, beyond float32's range (±3.4e38)"),
+                ))
+            }
+        })
+        .collect()
 }
 
 impl ExpertPolicy {
@@ -174,6 +205,8 @@ impl ExpertPolicy {
                 format!("has {} entries, mean_1_D has {}", meansq.len(), mean.len()),
             ));
         }
+        to_f32(path, &format!("{sat}.mean_1_D"), &mean)?;
+        to_f32(path, &format!("{sat}.meansq_1_D"), &meansq)?;
         // The course loader: std = sqrt(max(0, E[x²] − E[x]²)).
         let obs_std = mean
             .iter()

@@ -15,7 +15,8 @@ pub use rollout::{
     sample_trajectory_states,
 };
 pub use trainer::{
-    RunSummary, TrainConfig, logdir_in, logdir_name, progress_bar, run_training_loop,
+    Inputs, MAX_THREADS, RunSummary, TrainConfig, check_memory, logdir_name, progress_bar,
+    run_training_loop,
 };
 pub use video::{
     MAX_NVIDEO, StateEpisode, VIDEO_TAG, VideoRecorder, VideoSettings, log_eval_videos,

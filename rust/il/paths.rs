@@ -2,10 +2,11 @@
 //! `action`, `reward`, `next_observation`, `terminal`), read and written as `.pkl` or `.npz`.
 use std::path::Path;
 
-use mjil_bindings::python::{NdArray, PyData, load_npz, load_pickle, save_npz, save_pickle};
+use mjil_bindings::python::{NdArray, PyData, load_npz, load_pickle, npz_bytes, pickle_bytes};
 
 use crate::env::EnvSpec;
 use crate::error::{Error, Result};
+use crate::outputs::write_atomic;
 
 /// The five arrays of a path, in the order CS285's `Path` builds them.
 pub const FIELDS: [&str; 5] = [
@@ -102,6 +103,13 @@ impl Trajectory {
         let [o, a, r, no, term] = FIELDS.map(field);
         let (o, a, r, no, term) = (o?, a?, r?, no?, term?);
         let t = r.data.len();
+        if t == 0 {
+            return Err(Error::BadFile {
+                path: file.to_path_buf(),
+                field: format!("{at}.reward"),
+                message: "the path has 0 steps; every path needs at least one".into(),
+            });
+        }
         let width = |x: &NdArray, name: &str| -> Result<usize> {
             match x.shape[..] {
                 [rows, w] if rows == t => Ok(w),
@@ -126,6 +134,15 @@ impl Trajectory {
             });
         }
         width(&term, "terminal")?;
+        for (name, w) in [("observation", ob_dim), ("action", ac_dim)] {
+            if w == 0 {
+                return Err(Error::BadFile {
+                    path: file.to_path_buf(),
+                    field: format!("{at}.{name}"),
+                    message: "has width 0".into(),
+                });
+            }
+        }
         Ok(Trajectory {
             ob_dim,
             ac_dim,
@@ -139,8 +156,21 @@ impl Trajectory {
     }
 }
 
-/// Reads CS285 paths from a `.pkl` (restricted unpickler) or an `.npz` written by `save_paths`.
+/// Reads CS285 paths from a `.pkl` (restricted unpickler) or an `.npz` written by `save_paths`;
+/// a file without paths, or with an empty one, is an error.
 pub fn load_paths(path: &Path) -> Result<Vec<Trajectory>> {
+    let paths = read_paths(path)?;
+    if paths.is_empty() {
+        return Err(Error::BadFile {
+            path: path.to_path_buf(),
+            field: "(top level)".into(),
+            message: "holds 0 paths; expert data needs at least one".into(),
+        });
+    }
+    Ok(paths)
+}
+
+fn read_paths(path: &Path) -> Result<Vec<Trajectory>> {
     if path.extension().is_some_and(|e| e == "npz") {
         let arrays = load_npz(path)?;
         let mut out = Vec::new();
@@ -181,7 +211,7 @@ pub fn load_paths(path: &Path) -> Result<Vec<Trajectory>> {
                 });
             }
             let get = |name: &str| match item.get(name) {
-                Some(PyData::Array(a)) => Some(a.clone()),
+                Some(PyData::Array(a)) => Some(NdArray::clone(a)),
                 _ => None,
             };
             Trajectory::from_arrays(path, &at, get)
@@ -190,7 +220,8 @@ pub fn load_paths(path: &Path) -> Result<Vec<Trajectory>> {
 }
 
 /// Writes paths as a pickle (a list of dicts of plain numpy arrays, loadable with a bare
-/// `pickle.load`) or, when the name ends in `.npz`, as `path<i>_<field>` arrays.
+/// `pickle.load`) or, when the name ends in `.npz`, as `path<i>_<field>` arrays. The file is
+/// replaced atomically: a stop mid-write leaves the previous copy.
 pub fn save_paths(path: &Path, paths: &[Trajectory]) -> Result<()> {
     if path.extension().is_some_and(|e| e == "npz") {
         let mut arrays = Vec::new();
@@ -199,7 +230,7 @@ pub fn save_paths(path: &Path, paths: &[Trajectory]) -> Result<()> {
                 arrays.push((format!("path{i}_{name}"), a));
             }
         }
-        return Ok(save_npz(path, &arrays)?);
+        return write_atomic(path, &npz_bytes(&arrays)?);
     }
     let list = paths
         .iter()
@@ -208,12 +239,12 @@ pub fn save_paths(path: &Path, paths: &[Trajectory]) -> Result<()> {
                 FIELDS
                     .iter()
                     .zip(p.arrays())
-                    .map(|(name, a)| (name.to_string(), PyData::Array(a)))
+                    .map(|(name, a)| (name.to_string(), PyData::Array(a.into())))
                     .collect(),
             )
         })
         .collect();
-    Ok(save_pickle(path, &PyData::List(list))?)
+    write_atomic(path, &pickle_bytes(&PyData::List(list))?)
 }
 
 /// Checks that expert data fits the env: observation and action widths, naming both.

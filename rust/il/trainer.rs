@@ -1,7 +1,7 @@
 //! The BC/DAgger loop of CS285 hw1 (`run_training_loop`), top to bottom: load expert data,
 //! then per iteration collect (DAgger), relabel with the expert, train on minibatches from
 //! the replay buffer, evaluate, log.
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -112,6 +112,27 @@ impl TrainConfig {
                 return bad(name, "must be positive (got 0)".into());
             }
         }
+        if !crate::env::ENV_IDS.contains(&self.env_name.as_str()) {
+            return Err(Error::UnknownEnv {
+                id: self.env_name.clone(),
+                known: crate::env::ENV_IDS.join(", "),
+            });
+        }
+        if self.num_threads > MAX_THREADS {
+            return bad(
+                "num_threads",
+                format!(
+                    "must be at most {MAX_THREADS} (got {}); each thread steps its own env",
+                    self.num_threads
+                ),
+            );
+        }
+        if self.scalar_log_freq <= 0 {
+            return bad(
+                "scalar_log_freq",
+                format!("must be positive (got {})", self.scalar_log_freq),
+            );
+        }
         if self.video_log_freq == 0 || self.video_log_freq < -1 {
             return bad(
                 "video_log_freq",
@@ -145,6 +166,141 @@ impl TrainConfig {
     }
 }
 
+/// The most rollout threads a run may ask for: more than any machine here has cores, and far
+/// below what would exhaust memory (each thread holds an env).
+pub const MAX_THREADS: usize = 256;
+
+/// What a run reads before it writes anything — the env, the expert and the expert data, all
+/// checked against each other — so that bad input fails before a log folder exists.
+pub struct Inputs {
+    roller: Roller,
+    expert: ExpertPolicy,
+    expert_paths: Vec<Trajectory>,
+}
+
+impl Inputs {
+    pub fn load(cfg: &TrainConfig) -> Result<Inputs> {
+        cfg.validate()?;
+        let spec = crate::env::make(&cfg.env_name, &EnvOptions::default())?
+            .spec()
+            .clone();
+        check_memory(cfg, spec.obs_dim, spec.act_dim)?;
+        let options = EnvOptions::with_max_episode_steps(cfg.ep_len);
+        let roller = Roller::new(&cfg.env_name, &options, cfg.num_threads)?;
+        let expert = ExpertPolicy::load(&cfg.expert_policy_file)?;
+        if expert.act_dim() != spec.act_dim {
+            return Err(Error::WidthMismatch {
+                path: cfg.expert_policy_file.clone(),
+                what: "action",
+                env: spec.id.clone(),
+                expected: spec.act_dim,
+                actual: expert.act_dim(),
+                hint: " (the expert was trained for another env)".into(),
+            });
+        }
+        let expert_paths = load_paths(&cfg.expert_data)?;
+        check_widths(&cfg.expert_data, &expert_paths, &spec)?;
+        Ok(Inputs {
+            roller,
+            expert,
+            expert_paths,
+        })
+    }
+}
+
+/// Refuses a run whose policy, optimizer, buffers and rollouts would not fit in the memory
+/// this machine has free, before any of it is allocated (`--size 100000` would otherwise
+/// abort the process on a failed 40 GB allocation).
+pub fn check_memory(cfg: &TrainConfig, obs_dim: usize, act_dim: usize) -> Result<()> {
+    let need = estimate_bytes(cfg, obs_dim, act_dim);
+    let available = available_memory();
+    match (need, available) {
+        (Some(n), Some(a)) if n <= a as u128 => Ok(()),
+        (Some(_), None) => Ok(()),
+        (n, a) => Err(Error::Config {
+            name: "n_layers/size/batch sizes".into(),
+            message: format!(
+                "the run would need {} of memory (n_layers {}, size {}, train_batch_size {}, \
+                 batch_size {}, eval_batch_size {}, ep_len {:?}, max_replay_buffer_size {}); \
+                 this machine has {} available",
+                n.map_or_else(|| "more than 2^128 bytes".into(), human_bytes),
+                cfg.n_layers,
+                cfg.size,
+                cfg.train_batch_size,
+                cfg.batch_size,
+                cfg.eval_batch_size,
+                cfg.ep_len,
+                cfg.max_replay_buffer_size,
+                a.map_or_else(|| "unknown".into(), |a| human_bytes(a as u128)),
+            ),
+        }),
+    }
+}
+
+fn human_bytes(n: u128) -> String {
+    let gib = n as f64 / (1u64 << 30) as f64;
+    if gib >= 1.0 {
+        format!("{gib:.1} GiB")
+    } else {
+        format!("{:.1} MiB", n as f64 / (1u64 << 20) as f64)
+    }
+}
+
+/// An upper estimate of a run's memory, in checked arithmetic (`None`: beyond u128).
+fn estimate_bytes(cfg: &TrainConfig, obs_dim: usize, act_dim: usize) -> Option<u128> {
+    let u = |x: usize| x as u128;
+    let (n_layers, size) = (u(cfg.n_layers), u(cfg.size));
+    let (obs, act) = (u(obs_dim), u(act_dim));
+    // Parameters: first layer, n_layers − 1 hidden ones, the output layer.
+    let params = if n_layers == 0 {
+        obs.checked_mul(act)?.checked_add(act)?
+    } else {
+        let hidden = size.checked_mul(size)?.checked_add(size)?;
+        obs.checked_mul(size)?
+            .checked_add(size)?
+            .checked_add(hidden.checked_mul(n_layers - 1)?)?
+            .checked_add(size.checked_mul(act)?)?
+            .checked_add(act)?
+    };
+    // f32 weights, gradients and Adam's two moments.
+    let learner = params.checked_mul(16)?;
+    // Activations and their gradients per layer, for one minibatch.
+    let widest = size.max(obs).max(act);
+    let activations = u(cfg.train_batch_size)
+        .checked_mul(widest)?
+        .checked_mul(n_layers + 1)?
+        .checked_mul(16)?;
+    // Rollouts: whole episodes until a batch is full, so up to one episode more; each step
+    // keeps two observations, an action, a reward and a terminal flag as f64.
+    let step_bytes = obs
+        .checked_mul(2)?
+        .checked_add(act)?
+        .checked_add(2)?
+        .checked_mul(8)?;
+    let ep_len = u(cfg.ep_len.unwrap_or(crate::env::MAX_EPISODE_STEPS));
+    let per_iter = u(cfg.batch_size)
+        .checked_add(u(cfg.eval_batch_size))?
+        .checked_add(ep_len.checked_mul(2)?)?;
+    // DAgger keeps every iteration's paths for dagger_data.pkl.
+    let kept = per_iter.checked_mul(u(cfg.n_iter))?;
+    let rollouts = per_iter.checked_add(kept)?.checked_mul(step_bytes)?;
+    // The replay buffer holds at most max_replay_buffer_size f32 rows.
+    let buffer_rows = u(cfg.max_replay_buffer_size).min(kept.checked_add(1_000_000)?);
+    let buffer = buffer_rows.checked_mul(obs.checked_add(act)?.checked_mul(4)?)?;
+    learner
+        .checked_add(activations)?
+        .checked_add(rollouts)?
+        .checked_add(buffer)
+}
+
+/// `MemAvailable` of `/proc/meminfo`, in bytes.
+fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kb.checked_mul(1024)
+}
+
 /// The progress bar of a run's phases (`what`: train, collect, eval, render); hidden unless
 /// `verbose`, and indicatif draws nothing when stderr is not a terminal.
 pub fn progress_bar(verbose: bool, len: u64, what: &str) -> ProgressBar {
@@ -169,9 +325,14 @@ fn interrupted(stop: &AtomicBool) -> Result<()> {
     }
 }
 
-/// Runs BC (n_iter = 1) or DAgger; writes metrics.csv, TensorBoard events, policies and the
-/// DAgger dataset into `cfg.logdir`. `stop` (set by Ctrl-C) ends the run after the current step.
-pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSummary> {
+/// Runs BC (n_iter = 1) or DAgger on loaded `inputs`; writes metrics.csv, TensorBoard events,
+/// policies and the DAgger dataset into `cfg.logdir`, a folder the caller made for this run.
+/// `stop` (set by Ctrl-C or SIGTERM) ends the run after the current step.
+pub fn run_training_loop(
+    cfg: &TrainConfig,
+    inputs: Inputs,
+    stop: &AtomicBool,
+) -> Result<RunSummary> {
     cfg.validate()?;
     let say = |s: String| {
         if cfg.verbose {
@@ -179,21 +340,15 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
         }
     };
     let options = EnvOptions::with_max_episode_steps(cfg.ep_len);
-    let mut roller = Roller::new(&cfg.env_name, &options, cfg.num_threads)?;
+    let Inputs {
+        mut roller,
+        expert,
+        expert_paths,
+    } = inputs;
+    let mut expert_paths = Some(expert_paths);
     let spec = roller.env().spec().clone();
     let ep_len = spec.max_episode_steps;
 
-    let expert = ExpertPolicy::load(&cfg.expert_policy_file)?;
-    if expert.act_dim() != spec.act_dim {
-        return Err(Error::WidthMismatch {
-            path: cfg.expert_policy_file.clone(),
-            what: "action",
-            env: spec.id.clone(),
-            expected: spec.act_dim,
-            actual: expert.act_dim(),
-            hint: " (the expert was trained for another env)".into(),
-        });
-    }
     // Made before any work, so a machine without GL fails at once with what to install.
     let video_start = Instant::now();
     let mut recorder = if cfg.video_log_freq > 0 {
@@ -216,7 +371,6 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
     let mut ws = Workspace::default();
     let mut buffer = ReplayBuffer::new(spec.obs_dim, spec.act_dim, cfg.max_replay_buffer_size);
 
-    std::fs::create_dir_all(&cfg.logdir).map_err(|e| Error::io(&cfg.logdir, e))?;
     let mut csv = MetricsCsv::create(&cfg.logdir.join("metrics.csv"))?;
     let mut events = EventWriter::create(&cfg.logdir)?;
     let mut all_paths: Vec<Trajectory> = Vec::new();
@@ -242,9 +396,7 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
             // 1. Data: the expert's paths at iteration 0, then the current policy's (DAgger).
             let (mut paths, envsteps) = if itr == 0 {
                 say("\nLoading expert data...".into());
-                let paths = load_paths(&cfg.expert_data)?;
-                check_widths(&cfg.expert_data, &paths, &spec)?;
-                (paths, 0)
+                (expert_paths.take().unwrap_or_default(), 0)
             } else {
                 say("\nCollecting data to be used for training...".into());
                 let paths = match collected_early.take() {
@@ -448,10 +600,24 @@ pub fn run_training_loop(cfg: &TrainConfig, stop: &AtomicBool) -> Result<RunSumm
         }
     }
     events.flush()?;
+    write_mujoco_warnings(&cfg.logdir)?;
     summary.physics_seconds = roller.physics_seconds();
     summary.video_seconds = video_time.as_secs_f64();
     summary.video_frames = video_frames;
     Ok(summary)
+}
+
+/// `mujoco_warnings.txt` in the log folder: each distinct warning MuJoCo gave and how often.
+fn write_mujoco_warnings(logdir: &std::path::Path) -> Result<()> {
+    let warnings = mjil_bindings::mujoco::warnings();
+    if warnings.is_empty() {
+        return Ok(());
+    }
+    let text: String = warnings
+        .iter()
+        .map(|w| format!("{} (x{})\n", w.message, w.count))
+        .collect();
+    crate::outputs::write_atomic(&logdir.join("mujoco_warnings.txt"), text.as_bytes())
 }
 
 /// CS285's log folder name: `q1_` (BC) or `q2_` (DAgger), exp name, env, timestamp.
@@ -459,9 +625,4 @@ pub fn logdir_name(do_dagger: bool, exp_name: &str, env_name: &str) -> String {
     let prefix = if do_dagger { "q2_" } else { "q1_" };
     let stamp = chrono::Local::now().format("%d-%m-%Y_%H-%M-%S");
     format!("{prefix}{exp_name}_{env_name}_{stamp}")
-}
-
-/// The folder a run writes into: `<output_dir>/<logdir_name>`.
-pub fn logdir_in(output_dir: &Path, do_dagger: bool, exp_name: &str, env_name: &str) -> PathBuf {
-    output_dir.join(logdir_name(do_dagger, exp_name, env_name))
 }

@@ -1,11 +1,10 @@
 //! CS285's metrics (`compute_metrics` plus the loop's own) and their CSV log: a fixed header,
 //! one row per iteration, flushed after each so an interrupted run leaves a valid file.
-use std::fs::File;
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::il::{Trajectory, return_stats};
+use crate::outputs::AppendLog;
 
 /// The CSV columns, CS285's names verbatim, in the order CS285 prints them.
 pub const COLUMNS: [&str; 14] = [
@@ -49,24 +48,23 @@ pub fn compute_metrics(
     ]
 }
 
+/// The CSV log; every line is appended whole and synced, so a stop or a full disk leaves the
+/// file ending at a complete row.
 pub struct MetricsCsv {
-    path: PathBuf,
-    out: BufWriter<File>,
+    out: AppendLog,
 }
 
 impl MetricsCsv {
+    /// Creates a new `metrics.csv` (never an existing file, never through a symlink).
     pub fn create(path: &Path) -> Result<MetricsCsv> {
-        let file = File::create(path).map_err(|e| Error::io(path, e))?;
         let mut csv = MetricsCsv {
-            path: path.to_path_buf(),
-            out: BufWriter::new(file),
+            out: AppendLog::create(path)?,
         };
         let header = std::iter::once("itr")
             .chain(COLUMNS)
             .collect::<Vec<_>>()
             .join(",");
-        writeln!(csv.out, "{header}").map_err(|e| Error::io(path, e))?;
-        csv.out.flush().map_err(|e| Error::io(path, e))?;
+        csv.out.append(format!("{header}\n").as_bytes())?;
         Ok(csv)
     }
 
@@ -79,8 +77,8 @@ impl MetricsCsv {
                 line.push_str(&format!("{v:?}"));
             }
         }
-        writeln!(self.out, "{line}").map_err(|e| Error::io(&self.path, e))?;
-        self.out.flush().map_err(|e| Error::io(&self.path, e))
+        line.push('\n');
+        self.out.append(line.as_bytes())
     }
 }
 

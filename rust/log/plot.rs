@@ -34,8 +34,15 @@ fn draw_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::io(path, format!("drawing failed: {e}"))
 }
 
-/// Writes `fig` to `path` (`.png` or `.svg`).
+/// Writes `fig` to `path` (`.png` or `.svg`), replacing any earlier figure atomically.
 pub fn draw(fig: &Figure, path: &Path) -> Result<()> {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("svg" | "png") => crate::outputs::write_atomic_with(path, |tmp| draw_to(fig, tmp)),
+        _ => draw_to(fig, path),
+    }
+}
+
+fn draw_to(fig: &Figure, path: &Path) -> Result<()> {
     match path.extension().and_then(|e| e.to_str()) {
         Some("svg") => {
             let root = SVGBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();

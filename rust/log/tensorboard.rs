@@ -1,14 +1,15 @@
 //! A TensorBoard event-file writer for scalars and images: TFRecord framing (masked CRC-32C) around
 //! hand-encoded `Event` protos, which is all `tensorboard --logdir` needs to plot them.
-use std::fs::File;
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
+use crate::outputs::AppendLog;
 
+/// Records are gathered in memory and appended together at `flush`, whole, so the file never
+/// ends inside a record (TensorBoard would stop reading there).
 pub struct EventWriter {
-    path: PathBuf,
-    out: BufWriter<File>,
+    out: AppendLog,
+    pending: Vec<u8>,
 }
 
 fn masked_crc(data: &[u8]) -> u32 {
@@ -54,30 +55,28 @@ impl EventWriter {
             .map(|h| h.trim().to_string())
             .unwrap_or_else(|_| "localhost".into());
         let path = dir.join(format!("events.out.tfevents.{}.{host}", now() as u64));
-        let file = File::create(&path).map_err(|e| Error::io(&path, e))?;
         let mut w = EventWriter {
-            path,
-            out: BufWriter::new(file),
+            out: AppendLog::create(&path)?,
+            pending: Vec::new(),
         };
         let first = event(now(), 0, |e| field_bytes(3, b"brain.Event:2", e));
         w.record(&first)?;
+        w.flush()?;
         Ok(w)
     }
 
     pub fn path(&self) -> &Path {
-        &self.path
+        self.out.path()
     }
 
     fn record(&mut self, data: &[u8]) -> Result<()> {
         let len = (data.len() as u64).to_le_bytes();
-        let mut buf = Vec::with_capacity(data.len() + 16);
+        let buf = &mut self.pending;
         buf.extend_from_slice(&len);
         buf.extend_from_slice(&masked_crc(&len).to_le_bytes());
         buf.extend_from_slice(data);
         buf.extend_from_slice(&masked_crc(data).to_le_bytes());
-        self.out
-            .write_all(&buf)
-            .map_err(|e| Error::io(&self.path, e))
+        Ok(())
     }
 
     /// `Summary { value = 1: Value { tag = 1, simple_value = 2 } }` at `step`.
@@ -117,7 +116,13 @@ impl EventWriter {
         self.record(&e)
     }
 
+    /// Appends the records gathered since the last flush, as one whole write.
     pub fn flush(&mut self) -> Result<()> {
-        self.out.flush().map_err(|e| Error::io(&self.path, e))
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let result = self.out.append(&self.pending);
+        self.pending.clear();
+        result
     }
 }

@@ -18,9 +18,12 @@ fn video_err(path: &Path, action: &'static str, message: impl std::fmt::Display)
     }
 }
 
-/// An MP4 being written: RGB frames go down a pipe to an ffmpeg child.
+/// An MP4 being written: RGB frames go down a pipe to an ffmpeg child, which writes a
+/// temporary file that `finish` renames onto the path; dropped unfinished (an error, a stop),
+/// the child is killed and reaped and the temporary file removed.
 pub struct Mp4Writer {
     path: PathBuf,
+    tmp: PathBuf,
     child: Child,
     stdin: Option<ChildStdin>,
     frame_bytes: usize,
@@ -42,6 +45,7 @@ impl Mp4Writer {
         } else {
             "yuv444p"
         };
+        let tmp = crate::outputs::temp_beside(path);
         // Its own process group (as every ffmpeg here): Ctrl-C stops the run, which then
         // closes the pipe so ffmpeg finishes a valid file, rather than killing it mid-write.
         let mut child = Command::new(ffmpeg)
@@ -51,7 +55,7 @@ impl Mp4Writer {
             .args(["-s", &format!("{width}x{height}"), "-r", &fps.to_string()])
             .args(["-i", "-", "-an", "-c:v", "libx264", "-preset", "fast"])
             .args(["-pix_fmt", pix_fmt, "-movflags", "+faststart"])
-            .arg(path)
+            .arg(&tmp)
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
@@ -60,6 +64,7 @@ impl Mp4Writer {
         let stdin = child.stdin.take();
         Ok(Mp4Writer {
             path: path.to_path_buf(),
+            tmp,
             child,
             stdin,
             frame_bytes: width * height * 3,
@@ -97,7 +102,8 @@ impl Mp4Writer {
         s.trim().to_string()
     }
 
-    /// Closes the pipe and waits for ffmpeg; returns the number of frames written.
+    /// Closes the pipe, waits for ffmpeg and puts the file in place; returns the number of
+    /// frames written.
     pub fn finish(mut self) -> Result<usize> {
         drop(self.stdin.take());
         let status = self
@@ -112,7 +118,23 @@ impl Mp4Writer {
                 format!("{status}: {detail}"),
             ));
         }
+        let tmp = self.tmp.clone();
+        crate::outputs::write_atomic_with(&self.path, |written| {
+            std::fs::rename(&tmp, written).map_err(|e| crate::outputs::io_error(&self.path, &e))
+        })?;
         Ok(self.frames)
+    }
+}
+
+impl Drop for Mp4Writer {
+    fn drop(&mut self) {
+        // After a successful finish the child has been waited on and this is a no-op.
+        drop(self.stdin.take());
+        if matches!(self.child.try_wait(), Ok(None)) {
+            let _ = self.child.kill();
+        }
+        let _ = self.child.wait();
+        let _ = std::fs::remove_file(&self.tmp);
     }
 }
 

@@ -57,7 +57,8 @@ pub fn save_policy(path: &Path, mlp: &Mlp, loss: Loss) -> Result<()> {
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
     .collect();
-    safetensors::serialize_to_file(views, Some(meta), path).map_err(|e| Error::io(path, e))
+    let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| Error::io(path, e))?;
+    crate::outputs::write_atomic(path, &bytes)
 }
 
 /// Loads a policy file; `expect` (ob_dim, ac_dim, env id) makes a mismatch an error naming both.

@@ -26,6 +26,12 @@ pub fn run_python(args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
+/// Writes test inputs as an `.npz` (numpy's `savez`, through the bridge).
+pub fn save_npz(path: &Path, arrays: &[(String, mjil_bindings::python::NdArray)]) {
+    let bytes = mjil_bindings::python::npz_bytes(arrays).expect("npz bytes");
+    std::fs::write(path, bytes).expect("write npz");
+}
+
 pub fn tempdir() -> tempfile::TempDir {
     tempfile::tempdir().expect("temp dir")
 }

@@ -3,8 +3,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use crate::common::save_npz;
 use mjil::env::{ENV_IDS, Env, EnvOptions, make};
-use mjil_bindings::python::{NdArray, load_npz, save_npz};
+use mjil_bindings::python::{NdArray, load_npz};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
@@ -106,7 +107,7 @@ fn check_against_gymnasium(id: &str, episodes: &[Episode], dir: &Path) {
     }
     let inp = dir.join(format!("{id}_in.npz"));
     let out = dir.join(format!("{id}_out.npz"));
-    save_npz(&inp, &input).unwrap();
+    save_npz(&inp, &input);
     let script = crate::common::root().join("tests/gym_replay.py");
     run_python(&[
         script.to_str().unwrap(),

@@ -113,7 +113,7 @@ fn crafted_pickles_are_refused_and_never_run() {
         ("os_system.pkl", "refused global 'posix.system'"),
         ("builtins_eval.pkl", "refused global 'builtins.eval'"),
         ("popen.pkl", "refused global 'subprocess.Popen'"),
-        ("object_array.pkl", "dtype object refused"),
+        ("object_array.pkl", "numpy.dtype('O8') refused"),
         ("truncated.pkl", "not a readable pickle"),
         ("not_a_pickle.pkl", "not a readable pickle"),
         ("missing_obsnorm.pkl", "GaussianPolicy.obsnorm"),

@@ -226,7 +226,7 @@ fn ctrl_c_stops_with_valid_logs() {
     let o = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{stderr}");
-    assert!(stderr.contains("interrupted after"), "{stderr}");
+    assert!(stderr.contains("stopped by Ctrl-C after"), "{stderr}");
     let (header, rows) = read_metrics_csv(&csv).unwrap();
     assert!(!rows.is_empty() && rows.len() < 1000);
     assert!(rows.iter().all(|r| r.len() == header.len()));

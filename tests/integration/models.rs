@@ -24,7 +24,7 @@ fn gymnasium_xmls_load_and_step_with_python_sizes() {
         let path = assets.join(xml);
         let model = Model::from_xml(&path).expect("load");
         let mut data = Data::new(model.clone()).expect("data");
-        data.step(1000);
+        data.step(1000).expect("step");
         assert!((data.time() - 1000.0 * model.timestep()).abs() < 1e-9);
         assert!(data.qpos().iter().all(|q| q.is_finite()));
         let py = run_python(&[
@@ -85,4 +85,76 @@ fn doctor_reports_versions_and_how_to_fix_a_missing_venv() {
         text.contains("venv         MISSING — /nonexistent-venv not found; run ./scripts/setup"),
         "{text}"
     );
+}
+
+/// Gymnasium's hopper.xml with an arena too small for its contacts: it compiles, and the
+/// first mj_forward raises MuJoCo's "mj_stackAlloc: out of memory" through mju_error, which
+/// without a handler ends the process (exit 1, MUJOCO_LOG.TXT in the working folder).
+#[test]
+fn a_mujoco_error_is_a_rust_error_and_the_data_refuses_further_use() {
+    let src = std::fs::read_to_string(assets_dir().unwrap().join("hopper.xml")).unwrap();
+    let dir = crate::common::tempdir();
+    let xml = dir.path().join("hopper_small_arena.xml");
+    std::fs::write(
+        &xml,
+        src.replacen("<option", "<size memory=\"8K\"/><option", 1),
+    )
+    .unwrap();
+    let model = Model::from_xml(&xml).expect("compiles");
+    let mut data = Data::new(model).expect("data");
+    let err = data.forward().expect_err("the arena overflows").to_string();
+    assert!(
+        err.starts_with("MuJoCo error: mj_stackAlloc: out of memory"),
+        "{err}"
+    );
+    let again = data
+        .step(1)
+        .expect_err("unusable after the error")
+        .to_string();
+    assert!(again.contains("unusable"), "{again}");
+    // Through the CLI: exit 2 with MuJoCo's text, nothing written to the working folder.
+    let actions = dir.path().join("a.npy");
+    crate::common::run_python(&[
+        "-c",
+        &format!(
+            "import numpy as np; np.save({:?}, np.zeros((5, 3)))",
+            actions.display().to_string()
+        ),
+    ]);
+    let out = std::process::Command::new(crate::common::mjil_bin())
+        .current_dir(dir.path())
+        .args(["replay", "--env", "Hopper-v5", "--env_arg"])
+        .arg(format!("xml_file={}", xml.display()))
+        .arg("--actions")
+        .arg(&actions)
+        .arg("--out")
+        .arg(dir.path().join("r.npz"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("MuJoCo error: mj_stackAlloc"), "{stderr}");
+    assert!(!dir.path().join("MUJOCO_LOG.TXT").exists());
+    assert!(!dir.path().join("r.npz").exists());
+}
+
+/// A NaN state makes MuJoCo warn (and reset the data); the warning is kept once, with its
+/// count, and nothing goes to MUJOCO_LOG.TXT.
+#[test]
+fn mujoco_warnings_are_kept_once_and_not_logged_to_the_working_folder() {
+    let model = Model::from_xml(&assets_dir().unwrap().join("hopper.xml")).unwrap();
+    // MuJoCo warns once per mjData: three of them, three warnings of one kind.
+    for _ in 0..3 {
+        let mut data = Data::new(model.clone()).unwrap();
+        data.qpos_mut()[2] = f64::NAN;
+        data.step(1).unwrap();
+    }
+    let warnings = mjil_bindings::mujoco::warnings();
+    let nan: Vec<_> = warnings
+        .iter()
+        .filter(|w| w.message.contains("QPOS"))
+        .collect();
+    assert_eq!(nan.len(), 1, "{warnings:?}");
+    assert!(nan[0].count >= 3, "{warnings:?}");
+    assert!(!crate::common::root().join("MUJOCO_LOG.TXT").exists());
 }

@@ -86,7 +86,7 @@ fn resets_equal_gymnasiums_seed_for_seed() {
 
 #[test]
 fn replay_starts_where_gymnasium_resets_and_checks_its_input() {
-    use mjil_bindings::python::save_npz;
+    use crate::common::save_npz;
     let dir = tempdir();
     let actions = dir.path().join("a.npy");
     // 30 steps of a fixed action pattern, written as float64 [T, 3].
@@ -150,8 +150,7 @@ fn replay_starts_where_gymnasium_resets_and_checks_its_input() {
             ("qpos".into(), NdArray::new("<f8", vec![5], vec![0.0; 5])),
             ("qvel".into(), NdArray::new("<f8", vec![6], vec![0.0; 6])),
         ],
-    )
-    .unwrap();
+    );
     let o = std::process::Command::new(crate::common::mjil_bin())
         .args(["replay", "--env", "Hopper-v5", "--init"])
         .arg(&init)

@@ -253,8 +253,9 @@ fn frames_equal_gymnasiums_own_loop_rendering_its_own_states() {
     if !gl() {
         return;
     }
+    use crate::common::save_npz;
     use mjil::env::{EnvOptions, make};
-    use mjil_bindings::python::{NdArray, load_npz, save_npz};
+    use mjil_bindings::python::{NdArray, load_npz};
     use rand::RngExt;
     let dir = tempdir();
     let (w, h, steps, seed) = (64usize, 48usize, 30usize, 5u64);
@@ -300,8 +301,7 @@ fn frames_equal_gymnasiums_own_loop_rendering_its_own_states() {
         save_npz(
             &act_path,
             &[("a".into(), NdArray::new("<f8", shape, actions))],
-        )
-        .unwrap();
+        );
         let out = dir.path().join(format!("{id}_frames.npz"));
         let backend = mjil_bindings::render::gl_backend().unwrap();
         let o = Command::new(crate::common::python())
@@ -365,7 +365,16 @@ fn ctrl_c_while_rendering_stops_with_valid_logs() {
             .and_then(|mut d| d.next())
             .and_then(|e| e.ok())
             .map(|e| e.path());
-        if let Some(run) = run.filter(|r| r.join("eval_rollouts_itr0_0.mp4").exists()) {
+        // Videos are encoded into a temporary file that is renamed when complete.
+        let encoding = |r: &std::path::PathBuf| {
+            std::fs::read_dir(r).is_ok_and(|d| {
+                d.flatten().any(|e| {
+                    let n = e.file_name().to_string_lossy().into_owned();
+                    n.starts_with(".eval_rollouts_itr0_0.tmp") && n.ends_with(".mp4")
+                })
+            })
+        };
+        if let Some(run) = run.filter(encoding) {
             break run;
         }
         assert!(
@@ -383,10 +392,24 @@ fn ctrl_c_while_rendering_stops_with_valid_logs() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{stderr}");
     assert!(
-        stderr.contains("interrupted after 0 complete iteration"),
+        stderr.contains("stopped by Ctrl-C after 0 complete iteration"),
         "{stderr}"
     );
     let (header, rows) = read_metrics_csv(&dir.join("metrics.csv")).unwrap();
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0].len(), header.len());
+    // The half-made video is gone, not left as a truncated file.
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        !names.iter().any(|n| n.contains(".tmp")),
+        "temporary files left: {names:?}"
+    );
+    assert!(
+        !names.iter().any(|n| n == "eval_rollouts_itr0_0.mp4"),
+        "{names:?}"
+    );
 }

@@ -7,6 +7,25 @@ use std::sync::Arc;
 use mujoco_rs::mujoco_c as ffi;
 
 use crate::error::MujocoError;
+use handlers::guarded;
+pub use handlers::{Warning, warnings};
+
+mod handlers;
+
+/// The entry points that can raise `mju_error`, declared C-unwind so the error handler's
+/// unwinding through them is defined behaviour (MuJoCo's own Python bindings throw through
+/// the same frames). Same symbols as mujoco-rs's declarations, other ABI string.
+#[allow(clashing_extern_declarations)]
+mod unwinding {
+    use mujoco_rs::mujoco_c::{mjData, mjModel};
+    unsafe extern "C-unwind" {
+        pub fn mj_makeData(m: *const mjModel) -> *mut mjData;
+        pub fn mj_step(m: *const mjModel, d: *mut mjData);
+        pub fn mj_forward(m: *const mjModel, d: *mut mjData);
+        pub fn mj_rnePostConstraint(m: *const mjModel, d: *mut mjData);
+        pub fn mj_resetData(m: *const mjModel, d: *mut mjData);
+    }
+}
 
 /// The MuJoCo version these bindings were generated for (`mjVERSION_HEADER`).
 pub const HEADER_VERSION: i32 = ffi::mjVERSION_HEADER as i32;
@@ -26,8 +45,10 @@ pub fn library_version_string() -> String {
 }
 
 /// Stops with an error when the loaded libmujoco is not the one the bindings were built for:
-/// the struct layouts the bindings assume would then be wrong.
+/// the struct layouts the bindings assume would then be wrong. Installs MuJoCo's error and
+/// warning handlers (see `handlers`) the first time.
 pub fn check_version() -> Result<(), MujocoError> {
+    handlers::install();
     let found = library_version();
     if found != HEADER_VERSION {
         return Err(MujocoError::VersionMismatch {
@@ -159,6 +180,8 @@ impl Drop for Model {
 pub struct Data {
     ptr: NonNull<ffi::mjData>,
     model: Arc<Model>,
+    /// MuJoCo's message once an error stopped a call half-way: the state is not trusted after.
+    failed: Option<String>,
 }
 
 // SAFETY: an mjData is touched only through &mut self (or &self for reads), so moving it to
@@ -185,12 +208,17 @@ macro_rules! state_view {
 impl Data {
     /// `mj_makeData`: a fresh state at `qpos0`.
     pub fn new(model: Arc<Model>) -> Result<Data, MujocoError> {
-        // SAFETY: model is a live mjModel.
-        let raw = unsafe { ffi::mj_makeData(model.ptr.as_ptr()) };
+        let m = model.ptr.as_ptr();
+        // SAFETY: model is a live mjModel; an mju_error unwinds to `guarded`.
+        let raw = guarded(|| unsafe { unwinding::mj_makeData(m) })?;
         let ptr = NonNull::new(raw).ok_or_else(|| MujocoError::MakeData {
             path: model.path.clone(),
         })?;
-        Ok(Data { ptr, model })
+        Ok(Data {
+            ptr,
+            model,
+            failed: None,
+        })
     }
 
     fn raw(&self) -> &ffi::mjData {
@@ -257,30 +285,47 @@ impl Data {
         self.raw().time
     }
 
-    /// `mj_step`, `nstep` times (as the Python bindings' `mj_step(m, d, nstep)`).
-    pub fn step(&mut self, nstep: usize) {
+    /// `mj_step`, `nstep` times (as the Python bindings' `mj_step(m, d, nstep)`). A MuJoCo
+    /// error (an arena overflow, say) is returned, and this `Data` refuses further use.
+    pub fn step(&mut self, nstep: usize) -> Result<(), MujocoError> {
         for _ in 0..nstep {
-            // SAFETY: model and data are live and belong together; &mut self is exclusive.
-            unsafe { ffi::mj_step(self.model.ptr.as_ptr(), self.ptr.as_ptr()) }
+            self.call(unwinding::mj_step)?;
         }
+        Ok(())
     }
 
     /// `mj_forward`.
-    pub fn forward(&mut self) {
-        // SAFETY: as in step.
-        unsafe { ffi::mj_forward(self.model.ptr.as_ptr(), self.ptr.as_ptr()) }
+    pub fn forward(&mut self) -> Result<(), MujocoError> {
+        self.call(unwinding::mj_forward)
     }
 
     /// `mj_rnePostConstraint`: fills `cfrc_ext` and the other post-constraint quantities.
-    pub fn rne_post_constraint(&mut self) {
-        // SAFETY: as in step.
-        unsafe { ffi::mj_rnePostConstraint(self.model.ptr.as_ptr(), self.ptr.as_ptr()) }
+    pub fn rne_post_constraint(&mut self) -> Result<(), MujocoError> {
+        self.call(unwinding::mj_rnePostConstraint)
     }
 
     /// `mj_resetData`: back to `qpos0`, zero velocity, time 0, warm start cleared.
-    pub fn reset(&mut self) {
-        // SAFETY: as in step.
-        unsafe { ffi::mj_resetData(self.model.ptr.as_ptr(), self.ptr.as_ptr()) }
+    pub fn reset(&mut self) -> Result<(), MujocoError> {
+        self.call(unwinding::mj_resetData)
+    }
+
+    fn call(
+        &mut self,
+        f: unsafe extern "C-unwind" fn(*const ffi::mjModel, *mut ffi::mjData),
+    ) -> Result<(), MujocoError> {
+        if let Some(message) = &self.failed {
+            return Err(MujocoError::Engine {
+                message: format!("{message} (this state is unusable after that error)"),
+            });
+        }
+        let (m, d) = (self.model.ptr.as_ptr(), self.ptr.as_ptr());
+        // SAFETY: model and data are live and belong together; &mut self is exclusive. An
+        // mju_error inside unwinds out through `f` (declared C-unwind) to `guarded`.
+        guarded(|| unsafe { f(m, d) }).inspect_err(|e| {
+            if let MujocoError::Engine { message } = e {
+                self.failed = Some(message.clone());
+            }
+        })
     }
 }
 

@@ -1,0 +1,188 @@
+//! Output files that survive any stop: atomic replacement (temp file, fsync, rename), folders
+//! created exclusively, files created without following symlinks, appends of whole records.
+use std::fs::{File, OpenOptions};
+use std::io::{ErrorKind, Write};
+use std::os::unix::fs::OpenOptionsExt;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::error::{Error, Result};
+
+/// How many numbered suffixes (`_1`, `_2`, ...) an exclusive folder name tries before giving up.
+const MAX_SUFFIX: usize = 1000;
+
+/// An I/O error on `path`, with a full disk said plainly (the usual cause, and what to fix).
+pub fn io_error(path: &Path, e: &std::io::Error) -> Error {
+    let message = match e.raw_os_error() {
+        Some(28) => "no space left on device (earlier copies of this file are intact)".to_string(),
+        Some(122) => "disk quota exceeded (earlier copies of this file are intact)".to_string(),
+        _ => e.to_string(),
+    };
+    Error::Io {
+        path: path.to_path_buf(),
+        message,
+    }
+}
+
+/// Opens a new file for writing: fails if anything, a symlink included, is already at `path`.
+pub fn create_new(path: &Path) -> Result<File> {
+    OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .custom_flags(O_NOFOLLOW | O_CLOEXEC)
+        .open(path)
+        .map_err(|e| io_error(path, &e))
+}
+
+// Linux's values (asm-generic): std exposes no constants and the libc crate is not a dependency.
+const O_NOFOLLOW: i32 = 0o400000;
+const O_CLOEXEC: i32 = 0o2000000;
+
+/// A temporary name beside `path` that keeps its extension (plotters and ffmpeg choose the
+/// format by it) and is unique to this process and call.
+pub fn temp_beside(path: &Path) -> PathBuf {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let (stem, ext) = match name.rsplit_once('.') {
+        Some((s, e)) if !s.is_empty() => (s.to_string(), format!(".{e}")),
+        _ => (name.clone(), String::new()),
+    };
+    path.with_file_name(format!(".{stem}.tmp{}_{n}{ext}", std::process::id()))
+}
+
+fn sync_dir(dir: &Path) {
+    // Makes the rename itself durable; a folder that cannot be opened (odd file systems) only
+    // loses that guarantee against power loss, never the file's contents.
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+}
+
+fn parent_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// Replaces `path` with `bytes` atomically: a stop at any moment leaves the old file or the
+/// new one, never a truncated mix. A symlink at `path` is replaced, not followed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path, |tmp| {
+        let mut f = create_new(tmp)?;
+        f.write_all(bytes).map_err(|e| io_error(path, &e))
+    })
+}
+
+/// As `write_atomic`, for writers that want a path (plotters, ffmpeg): `write` fills the
+/// temporary file it is given, which is then fsynced and renamed onto `path`.
+pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let tmp = temp_beside(path);
+    let result = write(&tmp).and_then(|()| {
+        let f = File::open(&tmp).map_err(|e| io_error(path, &e))?;
+        f.sync_all().map_err(|e| io_error(path, &e))?;
+        std::fs::rename(&tmp, path).map_err(|e| io_error(path, &e))
+    });
+    match result {
+        Ok(()) => {
+            sync_dir(parent_of(path));
+            Ok(())
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+/// Creates `<parent>/<name>` as a new folder, never one that exists: when `name` is taken it
+/// tries `<name>_1`, `<name>_2`, ... Returns the folder made.
+pub fn create_dir_exclusive(parent: &Path, name: &str) -> Result<PathBuf> {
+    if name.is_empty() || name.contains('/') || name == "." || name == ".." {
+        return Err(Error::Config {
+            name: "logdir".into(),
+            message: format!("folder name {name:?} must be one plain path component"),
+        });
+    }
+    std::fs::create_dir_all(parent).map_err(|e| io_error(parent, &e))?;
+    for i in 0..MAX_SUFFIX {
+        let candidate = if i == 0 {
+            parent.join(name)
+        } else {
+            parent.join(format!("{name}_{i}"))
+        };
+        match std::fs::create_dir(&candidate) {
+            Ok(()) => return Ok(candidate),
+            Err(e) if e.kind() == ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(io_error(&candidate, &e)),
+        }
+    }
+    Err(Error::Io {
+        path: parent.join(name),
+        message: format!("{MAX_SUFFIX} folders of this name exist already"),
+    })
+}
+
+/// A file that only grows by whole records: each `append` either lands completely or, on a
+/// write error such as a full disk, is cut back so the file ends at the previous record.
+pub struct AppendLog {
+    path: PathBuf,
+    file: File,
+    len: u64,
+}
+
+impl AppendLog {
+    /// Creates a new log file (never an existing one, never through a symlink).
+    pub fn create(path: &Path) -> Result<AppendLog> {
+        Ok(AppendLog {
+            path: path.to_path_buf(),
+            file: create_new(path)?,
+            len: 0,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Appends one record and syncs it to disk.
+    pub fn append(&mut self, record: &[u8]) -> Result<()> {
+        let written = self
+            .file
+            .write_all(record)
+            .and_then(|()| self.file.sync_data());
+        match written {
+            Ok(()) => {
+                self.len += record.len() as u64;
+                Ok(())
+            }
+            Err(e) => {
+                let _ = self.file.set_len(self.len);
+                Err(io_error(&self.path, &e))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn temp_names_keep_the_extension_and_differ() {
+        let a = temp_beside(Path::new("/x/sweep.png"));
+        let b = temp_beside(Path::new("/x/sweep.png"));
+        assert_ne!(a, b);
+        assert_eq!(a.extension().unwrap(), "png");
+        assert_eq!(a.parent().unwrap(), Path::new("/x"));
+        assert!(
+            a.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with(".sweep.tmp")
+        );
+    }
+}
