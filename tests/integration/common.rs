@@ -11,11 +11,18 @@ pub fn python() -> PathBuf {
     mjil_bindings::python::venv_dir().join("bin").join("python")
 }
 
-/// Runs `.venv/bin/python ARGS`, panicking with its stderr when it fails.
+/// The working folder of the reference Pythons: Python's mujoco writes its warnings to
+/// MUJOCO_LOG.TXT in the working folder, which must not be the checkout.
+pub fn python_cwd() -> &'static Path {
+    static DIR: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    DIR.get_or_init(tempdir).path()
+}
+
+/// Runs `.venv/bin/python ARGS` (in `python_cwd()`), panicking with its stderr when it fails.
 pub fn run_python(args: &[&str]) -> String {
     let out = Command::new(python())
         .args(args)
-        .current_dir(root())
+        .current_dir(python_cwd())
         .output()
         .expect("start .venv/bin/python");
     assert!(

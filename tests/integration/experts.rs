@@ -96,58 +96,6 @@ fn ant_v4_observations_are_zero_padded_to_the_experts_width() {
 }
 
 #[test]
-fn crafted_pickles_are_refused_and_never_run() {
-    let Some(reference) = expert("Hopper.pkl") else {
-        return;
-    };
-    let dir = tempdir();
-    let marker = dir.path().join("PWNED");
-    let script = crate::common::root().join("tests/make_bad_pickles.py");
-    run_python(&[
-        script.to_str().unwrap(),
-        dir.path().to_str().unwrap(),
-        marker.to_str().unwrap(),
-        reference.to_str().unwrap(),
-    ]);
-    let cases = [
-        ("os_system.pkl", "refused global 'posix.system'"),
-        ("builtins_eval.pkl", "refused global 'builtins.eval'"),
-        ("popen.pkl", "refused global 'subprocess.Popen'"),
-        ("object_array.pkl", "numpy.dtype('O8') refused"),
-        ("truncated.pkl", "not a readable pickle"),
-        ("not_a_pickle.pkl", "not a readable pickle"),
-        ("missing_obsnorm.pkl", "GaussianPolicy.obsnorm"),
-        ("unchained.pkl", "layer_2.AffineLayer.W"),
-    ];
-    for (file, needle) in cases {
-        let path = dir.path().join(file);
-        let out = Command::new(mjil_bin())
-            .args([
-                "expert",
-                "--env",
-                "Hopper-v4",
-                "--episodes",
-                "1",
-                "--expert_policy_file",
-            ])
-            .arg(&path)
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{file}: exit code; stderr: {stderr}"
-        );
-        assert!(
-            stderr.contains(needle) && stderr.contains(file),
-            "{file}: expected '{needle}' and the file name in: {stderr}"
-        );
-        assert!(!marker.exists(), "{file}: the payload ran");
-    }
-}
-
-#[test]
 fn expert_data_round_trips_exactly_and_loads_in_plain_python() {
     let Some(file) = expert("expert_data_Hopper-v4.pkl") else {
         return;

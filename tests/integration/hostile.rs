@@ -1,0 +1,189 @@
+//! The attack on the loaders kept as tests: crafted pickles and npz files (code payloads,
+//! memory and time bombs, broken data) are refused with exit 2 in well under a second, within
+//! a 2 GB address-space limit, naming the file, never running code and never leaving a half
+//! log folder; the embedded interpreter ignores PYTHONPATH, PYTHONHOME and PYTHONWARNINGS.
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+use crate::common::{expert, mjil_bin, run_hw1_bin, run_python, tempdir};
+
+/// Runs `bin args` under `ulimit -v` (2 GB of address space: a loader that balloons fails
+/// instead of swapping) and a 60 s timeout; returns the output and the wall time.
+fn bounded(bin: &Path, args: &[&str], dir: &Path) -> (Output, Duration) {
+    let t = Instant::now();
+    let out = Command::new("bash")
+        .arg("-c")
+        .arg("ulimit -v 2000000; exec timeout 60 \"$@\"")
+        .arg("bounded")
+        .arg(bin)
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("start bash");
+    (out, t.elapsed())
+}
+
+fn check_refused(file: &str, needle: &str, out: &Output, took: Duration, marker: &Path) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{file}: exit code; stderr: {stderr}"
+    );
+    assert!(
+        stderr.contains(needle) && stderr.contains(file),
+        "{file}: expected '{needle}' and the file name in: {stderr}"
+    );
+    assert!(
+        !out.stderr.contains(&0x1b) && !out.stderr.contains(&0x07),
+        "{file}: control characters reached the terminal: {stderr:?}"
+    );
+    assert!(took < Duration::from_secs(10), "{file}: took {took:?}");
+    assert!(!marker.exists(), "{file}: the payload ran");
+}
+
+#[test]
+fn crafted_inputs_are_refused_quickly_within_bounded_memory() {
+    let Some((policy, data)) = expert("Hopper.pkl").zip(expert("expert_data_Hopper-v4.pkl")) else {
+        return;
+    };
+    let dir = tempdir();
+    let marker = dir.path().join("PWNED");
+    let script = crate::common::root().join("tests/make_bad_pickles.py");
+    run_python(&[
+        script.to_str().unwrap(),
+        dir.path().to_str().unwrap(),
+        marker.to_str().unwrap(),
+        policy.to_str().unwrap(),
+        data.to_str().unwrap(),
+    ]);
+    // Policies, through `mjil expert`.
+    let policies = [
+        ("os_system.pkl", "refused global 'posix.system'"),
+        ("builtins_eval.pkl", "refused global '__builtin__.eval'"),
+        ("popen.pkl", "refused global"),
+        ("object_array.pkl", "numpy.dtype('O8') refused"),
+        ("structured_array.pkl", "refused: only plain numeric dtypes"),
+        ("truncated.pkl", "not a readable pickle"),
+        ("not_a_pickle.pkl", "not a readable pickle"),
+        ("missing_obsnorm.pkl", "GaussianPolicy.obsnorm"),
+        ("unchained.pkl", "layer_2.AffineLayer.W"),
+        (
+            "zero_width_layer.pkl",
+            "a layer needs a width of at least 1",
+        ),
+        ("f32_overflow.pkl", "1e300, beyond float32's range"),
+        (
+            "billion_laughs.pkl",
+            "values (counting every reference), the limit",
+        ),
+        (
+            "codecs_bomb.pkl",
+            "_codecs.encode of a bytes as 'hex' refused",
+        ),
+        ("stride0.pkl", "not callable"),
+        ("reconstruct_alloc.pkl", "not numpy's own form"),
+        ("deep.pkl", "nested deeper than 64 levels"),
+        ("cycle.pkl", "refers to itself"),
+        ("huge_int.pkl", "does not fit 64 bits"),
+        (
+            "escape_global.pkl",
+            "refused global 'os.\\u{1b}]0;pwned\\u{7}",
+        ),
+    ];
+    for (file, needle) in policies {
+        let path = dir.path().join(file);
+        let (out, took) = bounded(
+            mjil_bin(),
+            &[
+                "expert",
+                "--env",
+                "Hopper-v4",
+                "--episodes",
+                "1",
+                "--expert_policy_file",
+                path.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        check_refused(file, needle, &out, took, &marker);
+    }
+    // Expert data, through run_hw1: refused before any log folder is made.
+    let datasets = [
+        (
+            "shared_paths.pkl",
+            "array elements (counting every reference), the limit",
+        ),
+        ("zero_paths.pkl", "holds 0 paths"),
+        ("zero_step_path.pkl", "the path has 0 steps"),
+        ("bomb.npz", "entries expand to more than"),
+        ("lying_header.npz", "header claims 800000000 bytes of data"),
+    ];
+    for (file, needle) in datasets {
+        let path = dir.path().join(file);
+        let logs = dir.path().join(format!("logs_{file}"));
+        let (out, took) = bounded(
+            run_hw1_bin(),
+            &[
+                "--expert_policy_file",
+                policy.to_str().unwrap(),
+                "--expert_data",
+                path.to_str().unwrap(),
+                "--env_name",
+                "Hopper-v4",
+                "--exp_name",
+                "hostile",
+                "--video_log_freq",
+                "-1",
+                "--output_dir",
+                logs.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        check_refused(file, needle, &out, took, &marker);
+        let left = std::fs::read_dir(&logs).map_or(0, |d| d.count());
+        assert_eq!(left, 0, "{file}: a log folder was made for a refused input");
+    }
+}
+
+#[test]
+fn the_environment_cannot_plant_modules_in_the_embedded_python() {
+    let Some(policy) = expert("Hopper.pkl") else {
+        return;
+    };
+    let dir = tempdir();
+    let marker = dir.path().join("PLANTED");
+    // A numpy.py (and a sitecustomize.py) that would run if PYTHONPATH were honoured.
+    let payload = format!(
+        "open({:?}, 'w').write('ran')\n",
+        marker.display().to_string()
+    );
+    std::fs::write(dir.path().join("numpy.py"), &payload).unwrap();
+    std::fs::write(dir.path().join("sitecustomize.py"), &payload).unwrap();
+    let out = Command::new(mjil_bin())
+        .current_dir(dir.path())
+        .env("PYTHONPATH", dir.path())
+        .env("PYTHONHOME", "/nonexistent")
+        .env("PYTHONWARNINGS", "error")
+        .env("PYTHONSTARTUP", dir.path().join("numpy.py"))
+        .args([
+            "expert",
+            "--env",
+            "Hopper-v4",
+            "--episodes",
+            "1",
+            "--expert_policy_file",
+        ])
+        .arg(&policy)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("return mean 37"), "{stdout}");
+    assert!(!marker.exists(), "a planted module ran");
+}
