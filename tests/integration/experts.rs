@@ -1,12 +1,11 @@
 //! The expert bridge: CS285's experts load and perform, their inference matches numpy
 //! (tests/expert_numpy.py), crafted pickles are refused without running, data round-trips.
-use std::process::Command;
 
 use mjil::env::{EnvOptions, make};
 use mjil::il::{Actor, ExpertPolicy, Roller, check_widths, load_paths, return_stats, save_paths};
 use mjil_bindings::python::load_npz;
 
-use crate::common::{expert, mjil_bin, run_python, tempdir};
+use crate::common::{expert, run_python, tempdir};
 
 const ENVS: [(&str, f64); 4] = [
     ("Ant", 4700.0),
