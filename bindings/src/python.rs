@@ -103,24 +103,61 @@ SIMPLE_DTYPES = {"b1", "?", "bool", "f2", "f4", "f8", "float16", "float32", "flo
 def simple_dtype(d):
     return d.kind in "biuf" and d.fields is None and d.subdtype is None and d.itemsize in (1, 2, 4, 8)
 
+# numpy's own __setstate__ of dtypes and arrays is never called with a file's state (a
+# 97-byte pickle found by scripts/fuzz_loaders.py crashes numpy's dtype.__setstate__): the
+# stand-ins below take BUILD's state themselves, check it against the exact form numpy
+# writes, and build arrays with np.frombuffer from the file's bytes.
+class DtypeSpec:
+    """numpy.dtype(name, align, copy) as a pickle builds it; BUILD may only set byte order."""
+    __slots__ = ("dtype",)
+
+    def __init__(self, name):
+        self.dtype = np.dtype(name)
+
+    def __setstate__(self, state):
+        if (not isinstance(state, tuple) or len(state) != 8 or state[0] != 3
+                or state[1] not in ("<", ">", "|", "=") or state[2:] != (None, None, None, -1, -1, 0)):
+            raise Refused(f"dtype state {state!r} refused: not numpy's form for a plain dtype")
+        if state[1] != "|":
+            self.dtype = self.dtype.newbyteorder(state[1])
+
+class ArraySpec:
+    """_reconstruct(ndarray, (0,), b'b') as a pickle builds it; BUILD gives its contents."""
+    __slots__ = ("array",)
+
+    def __init__(self):
+        self.array = None
+
+    def __setstate__(self, state):
+        if not isinstance(state, tuple) or len(state) != 5 or state[0] != 1:
+            raise Refused(f"array state of type {type(state).__name__} refused: not numpy's form")
+        _, shape, dtype, fortran, raw = state
+        if not isinstance(dtype, DtypeSpec):
+            raise Refused(f"array state: dtype {dtype!r} refused")
+        if not isinstance(fortran, bool):
+            raise Refused(f"array state: is_fortran {fortran!r} refused")
+        self.array = _frombuffer(raw, dtype, tuple(shape) if isinstance(shape, tuple) else shape,
+                                 "F" if fortran else "C")
+
 def _dtype(obj, align=False, copy=False):
     name = obj.lstrip("<>|=") if isinstance(obj, str) else None
     if name not in SIMPLE_DTYPES:
         raise Refused(f"numpy.dtype({obj!r}) refused: only plain numeric dtypes may be loaded")
-    # A copy, so a BUILD on it cannot alter numpy's shared dtype objects.
-    return np.dtype(obj, bool(align), True)
+    return DtypeSpec(obj)
 
 def _checked_dtype(d, what):
+    if isinstance(d, DtypeSpec):
+        d = d.dtype
     if not isinstance(d, np.dtype) or not simple_dtype(d):
         raise Refused(f"{what}: dtype {d!r} refused: only plain numeric dtypes may be loaded")
     return d
 
 def _reconstruct(cls, shape, typecode):
     # numpy's pickles always call _reconstruct(ndarray, (0,), b'b') and fill the array with
-    # __setstate__ from the file's own bytes; any other shape would allocate from a number.
+    # BUILD from the file's own bytes; any other shape would allocate from a number.
     if cls is not NDARRAY or tuple(shape) != (0,) or typecode != b"b":
         raise Refused(f"_reconstruct{(cls, shape, typecode)!r} refused: not numpy's own form")
-    return np.ndarray.__new__(np.ndarray, (0,), np.uint8)
+    return ArraySpec()
 
 def _frombuffer(buf, dtype, shape, order):
     if not isinstance(buf, (bytes, bytearray)):
@@ -135,7 +172,8 @@ def _frombuffer(buf, dtype, shape, order):
         raise Refused(f"_frombuffer: shape {shape} of {d} needs {count * d.itemsize} bytes, the file holds {len(buf)}")
     if order not in ("C", "F"):
         raise Refused(f"_frombuffer: order {order!r} refused")
-    return np.frombuffer(buf, dtype=d).reshape(shape, order=order)
+    # A copy of the bytes: the array must not keep a view into the unpickler's buffers.
+    return np.frombuffer(bytes(buf), dtype=d).reshape(shape, order=order)
 
 def _encode(obj, encoding="utf-8", errors="strict"):
     # numpy stores raw array bytes as latin-1 text in protocol 2 pickles; nothing else may be
@@ -205,6 +243,10 @@ def convert(root, where, file_bytes):
             raise Refused(f"{short(at)}: nested deeper than {MAX_DEPTH} levels")
         index[key] = None
         keep.append(obj)  # keeps ids unique while the table is built
+        if isinstance(obj, ArraySpec):
+            if obj.array is None:
+                raise Refused(f"{short(at)}: an array without contents (no BUILD)")
+            obj = obj.array
         if isinstance(obj, np.ndarray):
             d = obj.dtype
             if not simple_dtype(d):

@@ -187,3 +187,57 @@ fn the_environment_cannot_plant_modules_in_the_embedded_python() {
     assert!(stdout.contains("return mean 37"), "{stdout}");
     assert!(!marker.exists(), "a planted module ran");
 }
+
+/// What scripts/fuzz_loaders.py found, minimized: each file loads or is refused (exit 0 or
+/// 2), never crashes, hangs or balloons. The first was a 97-byte pickle whose dtype state
+/// crashed numpy's dtype.__setstate__ (a segfault of mjil before the stand-ins).
+#[test]
+fn fuzzer_findings_stay_fixed() {
+    let dir = tempdir();
+    let cases = crate::common::root().join("tests/fuzz_cases");
+    let mut files: Vec<_> = std::fs::read_dir(&cases)
+        .expect("tests/fuzz_cases")
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    files.sort();
+    assert!(!files.is_empty());
+    let actions = dir.path().join("a.npy");
+    run_python(&[
+        "-c",
+        &format!(
+            "import numpy as np; np.save({:?}, np.zeros((2, 3)))",
+            actions.display().to_string()
+        ),
+    ]);
+    for case in files {
+        let path = case.to_str().unwrap();
+        let args: Vec<&str> = if path.ends_with(".npz") {
+            vec!["replay", "--env", "Hopper-v4", "--init", path, "--actions"]
+        } else {
+            vec![
+                "expert",
+                "--env",
+                "Hopper-v4",
+                "--episodes",
+                "1",
+                "--expert_policy_file",
+                path,
+            ]
+        };
+        let mut args = args;
+        let out_file = dir.path().join("r.npz");
+        let (a, o) = (actions.to_str().unwrap(), out_file.to_str().unwrap());
+        if path.ends_with(".npz") {
+            args.extend([a, "--out", o]);
+        }
+        let (out, took) = bounded(mjil_bin(), &args, dir.path());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            matches!(out.status.code(), Some(0 | 2)),
+            "{path}: {:?} {stderr}",
+            out.status
+        );
+        assert!(took < Duration::from_secs(10), "{path}: took {took:?}");
+    }
+}
