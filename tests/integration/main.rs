@@ -8,5 +8,6 @@ mod hw1;
 mod models;
 mod nn;
 mod rng;
+mod stops;
 mod sweep;
 mod video;

@@ -1,0 +1,303 @@
+//! Stops and collisions: SIGTERM and kill -9 in the middle of a DAgger run (timed on the
+//! dataset's rewrite), a full disk, runs started in the same second, a symlink planted where
+//! the next log folder will be, and sweeps started together.
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use mjil::il::load_paths;
+use mjil::log::read_metrics_csv;
+
+use crate::common::{expert, mjil_bin, run_hw1_bin, tempdir};
+
+fn hopper() -> Option<(PathBuf, PathBuf)> {
+    expert("Hopper.pkl").zip(expert("expert_data_Hopper-v4.pkl"))
+}
+
+fn hw1(epf: &Path, ed: &Path, out: &Path, exp: &str, extra: &[&str]) -> Command {
+    let mut c = Command::new(run_hw1_bin());
+    c.args(["--expert_policy_file", epf.to_str().unwrap()])
+        .args(["--expert_data", ed.to_str().unwrap()])
+        .args(["--env_name", "Hopper-v4", "--exp_name", exp])
+        .args(["--video_log_freq", "-1", "--num_threads", "1"])
+        .args(["--output_dir", out.to_str().unwrap()])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    c
+}
+
+fn dagger(n_iter: &'static str, eval_batch_size: &'static str) -> Vec<&'static str> {
+    vec![
+        "--do_dagger",
+        "--n_iter",
+        n_iter,
+        "--num_agent_train_steps_per_iter",
+        "300",
+        "--eval_batch_size",
+        eval_batch_size,
+    ]
+}
+
+fn only_dir(out: &Path) -> Option<PathBuf> {
+    std::fs::read_dir(out)
+        .ok()?
+        .flatten()
+        .map(|e| e.path())
+        .next()
+}
+
+fn wait_until(what: &str, mut f: impl FnMut() -> bool) {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !f() {
+        assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+/// Every file of a stopped run is valid: metrics.csv rows complete, the dataset loads, no
+/// output file truncated (a leftover temporary file from kill -9 is hidden and ignored).
+fn check_valid(dir: &Path) -> usize {
+    let (header, rows) = read_metrics_csv(&dir.join("metrics.csv")).unwrap();
+    assert!(rows.iter().all(|r| r.len() == header.len()), "{rows:?}");
+    let data = dir.join("dagger_data.pkl");
+    if data.exists() {
+        let paths = load_paths(&data).expect("dagger_data.pkl loads");
+        assert!(!paths.is_empty());
+    }
+    let params = std::fs::read_to_string(dir.join("params.json")).unwrap();
+    serde_json::from_str::<serde_json::Value>(&params).unwrap();
+    rows.len()
+}
+
+fn signal(child: &Child, sig: &str) {
+    Command::new("kill")
+        .args([sig, &child.id().to_string()])
+        .status()
+        .unwrap();
+}
+
+#[test]
+fn sigterm_stops_a_dagger_run_like_ctrl_c() {
+    let Some((epf, ed)) = hopper() else { return };
+    let out = tempdir();
+    let child = hw1(&epf, &ed, out.path(), "term", &dagger("8", "1000"))
+        .spawn()
+        .unwrap();
+    wait_until("two metrics rows", || {
+        only_dir(out.path()).is_some_and(|d| {
+            std::fs::read_to_string(d.join("metrics.csv")).is_ok_and(|t| t.lines().count() >= 3)
+        })
+    });
+    signal(&child, "-TERM");
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(143), "{stderr}");
+    assert!(stderr.contains("stopped by SIGTERM"), "{stderr}");
+    let rows = check_valid(&only_dir(out.path()).unwrap());
+    assert!((2..8).contains(&rows), "{rows} rows");
+}
+
+#[test]
+fn kill_9_while_the_dataset_is_rewritten_keeps_the_previous_copy() {
+    let Some((epf, ed)) = hopper() else { return };
+    let out = tempdir();
+    let mut child = hw1(&epf, &ed, out.path(), "kill", &dagger("8", "1000"))
+        .spawn()
+        .unwrap();
+    // Kill while a rewrite of dagger_data.pkl after the first is in flight (its temporary
+    // file exists; seen 3 of 3 times here), or, if it is never seen, at the fourth row.
+    let mut caught = false;
+    wait_until("the dataset's rewrite", || {
+        let Some(d) = only_dir(out.path()) else {
+            return false;
+        };
+        let names: Vec<String> = std::fs::read_dir(&d)
+            .map(|r| {
+                r.flatten()
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default();
+        let rows = std::fs::read_to_string(d.join("metrics.csv")).map_or(0, |t| t.lines().count());
+        caught = rows >= 3 && names.iter().any(|n| n.starts_with(".dagger_data.tmp"));
+        caught || rows >= 5
+    });
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let dir = only_dir(out.path()).unwrap();
+    assert!(
+        dir.join("dagger_data.pkl").exists(),
+        "the previous copy is gone"
+    );
+    check_valid(&dir);
+    eprintln!(
+        "kill -9 {} the rewrite",
+        if caught { "during" } else { "after" }
+    );
+}
+
+#[test]
+fn runs_in_the_same_second_get_their_own_folders_and_a_planted_symlink_is_not_followed() {
+    let Some((epf, ed)) = hopper() else { return };
+    let out = tempdir();
+    // A symlink planted in the folders the next seconds' runs would use.
+    let target = out.path().join("precious.txt");
+    std::fs::write(&target, "keep me").unwrap();
+    let logs = out.path().join("logs");
+    let now = chrono::Local::now();
+    for s in 0..5 {
+        let t = now + chrono::Duration::seconds(s);
+        let d = logs.join(format!(
+            "q1_same_Hopper-v4_{}",
+            t.format("%d-%m-%Y_%H-%M-%S")
+        ));
+        std::fs::create_dir_all(&d).unwrap();
+        std::os::unix::fs::symlink(&target, d.join("metrics.csv")).unwrap();
+    }
+    let quick = [
+        "--num_agent_train_steps_per_iter",
+        "50",
+        "--eval_batch_size",
+        "200",
+    ];
+    let a = hw1(&epf, &ed, &logs, "same", &quick).spawn().unwrap();
+    let b = hw1(&epf, &ed, &logs, "same", &quick).spawn().unwrap();
+    for c in [a, b] {
+        let o = c.wait_with_output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), "keep me");
+    let made: Vec<PathBuf> = std::fs::read_dir(&logs)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.join("params.json").exists())
+        .collect();
+    assert_eq!(made.len(), 2, "{made:?}");
+    for d in made {
+        assert!(!d.join("metrics.csv").is_symlink());
+        assert_eq!(check_valid(&d), 1);
+    }
+}
+
+#[test]
+fn a_full_disk_is_exit_2_naming_the_file_with_the_previous_dataset_intact() {
+    let Some((epf, ed)) = hopper() else { return };
+    let out = tempdir();
+    let mnt = out.path().join("small");
+    std::fs::create_dir(&mnt).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=1200k", "tmpfs"])
+        .arg(&mnt)
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        if std::env::var_os("MJIL_REQUIRE_TMPFS").is_some() {
+            panic!("mounting a tmpfs is required (MJIL_REQUIRE_TMPFS) but failed");
+        }
+        eprintln!(
+            "SKIPPED: cannot mount a tmpfs here (needs root); the full-disk test did not run"
+        );
+        return;
+    }
+    struct Unmount(PathBuf);
+    impl Drop for Unmount {
+        fn drop(&mut self) {
+            let _ = Command::new("umount").arg(&self.0).status();
+        }
+    }
+    let _guard = Unmount(mnt.clone());
+    // The dataset grows by about 200 kB an iteration and is replaced whole (old and new
+    // copies side by side), so 1200 kB fills up at the third iteration.
+    let o = hw1(&epf, &ed, &mnt, "full", &dagger("20", "200"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("no space left on device"), "{stderr}");
+    let dir = only_dir(&mnt).unwrap();
+    assert!(stderr.contains(dir.to_str().unwrap()), "{stderr}");
+    assert!(dir.join("dagger_data.pkl").exists(), "{stderr}");
+    check_valid(&dir);
+}
+
+fn sweep(out: &Path, epf: &Path, ed: &Path, values: &str) -> Command {
+    let mut c = Command::new(mjil_bin());
+    c.args([
+        "sweep",
+        "--param",
+        "learning_rate",
+        "--values",
+        values,
+        "--jobs",
+        "1",
+        "--",
+    ])
+    .args(["--expert_policy_file", epf.to_str().unwrap()])
+    .args(["--expert_data", ed.to_str().unwrap()])
+    .args(["--env_name", "Hopper-v4", "--exp_name", "sw"])
+    .args([
+        "--num_agent_train_steps_per_iter",
+        "50",
+        "--eval_batch_size",
+        "200",
+    ])
+    .args([
+        "--video_log_freq",
+        "-1",
+        "--output_dir",
+        out.to_str().unwrap(),
+    ])
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped());
+    c
+}
+
+#[test]
+fn sweeps_started_together_share_nothing_or_wait() {
+    let Some((epf, ed)) = hopper() else { return };
+    let out = tempdir();
+    // Two identical sweeps and a different one, all at once.
+    let a = sweep(out.path(), &epf, &ed, "1e-3,2e-3").spawn().unwrap();
+    let b = sweep(out.path(), &epf, &ed, "1e-3,2e-3").spawn().unwrap();
+    let c = sweep(out.path(), &epf, &ed, "3e-3").spawn().unwrap();
+    let mut said = String::new();
+    for child in [a, b, c] {
+        let o = child.wait_with_output().unwrap();
+        said += &String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(out.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    dirs.sort();
+    assert_eq!(dirs.len(), 2, "{dirs:?}");
+    // The identical sweeps ran each run once: the one that waited found them done.
+    assert!(said.contains("2 already done, 0 to run"), "{said}");
+    for d in dirs {
+        let csv = std::fs::read_to_string(d.join("sweep.csv")).unwrap();
+        let runs = csv.lines().count() - 1;
+        let folders = std::fs::read_dir(&d)
+            .unwrap()
+            .flatten()
+            .filter(|e| e.path().join("done").exists())
+            .count();
+        assert_eq!(runs, folders, "{csv}");
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            if e.path().join("done").exists() {
+                assert_eq!(check_valid(&e.path()), 1);
+            }
+        }
+    }
+    // A value or seed given twice is refused before anything is made.
+    let dup = sweep(&out.path().join("dup"), &epf, &ed, "1e-3,0.001")
+        .output()
+        .unwrap();
+    assert_eq!(dup.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&dup.stderr).contains("are the same value"));
+    assert!(!out.path().join("dup").exists());
+}
