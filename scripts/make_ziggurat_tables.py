@@ -1,60 +1,58 @@
 """Writes rust/env/ziggurat_tables.rs: numpy's 256-layer ziggurat tables for the standard
-normal (ki, wi, fi).
+normal (ki_double, wi_double, fi_double) and its tail constants, exactly as numpy ships them.
 
-1. Compute them as numpy's table script does, in float64: the layer edges x by the recurrence
-   from the tail cut r, ki = round(x[i-1]/x[i] * 2^52), wi = x / 2^52, fi = exp(-x^2/2), layer
-   0 the base strip of area Vr.
-2. Check against numpy: replay numpy's ziggurat (random_standard_normal) on PCG64's raw stream
-   with these tables and compare with Generator.standard_normal. numpy's shipped wi differ from
-   the float64 recurrence in the last bits, so each wi[i] is then set to the double w for which
-   fl(rabs * w) equals numpy's output for every draw seen in layer i (hundreds per layer), and
-   the check is repeated until every draw agrees bit for bit.
+The tables are numpy's published constants (numpy/random/src/distributions/
+ziggurat_constants.h), read out of the installed numpy's compiled `_generator` module, where
+each lies once as 256 little-endian 64-bit values; each is found by its first entries, which
+are checked against the header's text below, and no value is computed or fitted here. Then,
+as a check, numpy's ziggurat (random_standard_normal) is replayed on PCG64's raw stream with
+these tables and compared with Generator.standard_normal draw for draw.
 
 Run: .venv/bin/python scripts/make_ziggurat_tables.py
-tests/integration/rng.rs checks the result against numpy's draws again (goldens of
-scripts/make_golden_rng.py, tail draws included).
+tests/integration/rng.rs compares the Rust tables with the installed numpy's entry by entry.
 """
+import glob
 import os
+import struct
 
 import numpy as np
 
 C = 256
-R = 3.6541528853610087963519472518  # the tail cut
-VR = 0.0049286732339746519  # the area of each layer
-
-
-def pdf(x):
-    return np.exp(-0.5 * x * x)
-
-
-def inverse_pdf(p):
-    return np.sqrt(-2 * np.log(p))
-
-
-x = np.zeros(C)
-x[0] = R
-for i in range(1, C - 1):
-    x[i] = inverse_pdf(pdf(x[i - 1]) + VR / x[i - 1])
-x = x[::-1]
-
-scale = 2.0**52
-ki = np.zeros(C, np.uint64)
-ki[1:] = np.round(x[:-1] / x[1:] * scale).astype(np.uint64)
-ki[0] = np.uint64(np.round((x.max() * pdf(x.max())) / VR * scale))
-wi = x / scale
-wi[0] = VR / pdf(x.max()) / scale
-fi = pdf(x)
-
-R_DOUBLE = float(R)
+# numpy's ziggurat_nor_r and ziggurat_nor_inv_r, as the header writes them.
+R = 3.6541528853610087963519472518
 INV_R = 0.27366123732975827203338247596
+# The first entries of each table, as numpy's header writes them (ki_double[2] is the one a
+# fitted table got wrong: 0x000c08be98fbc769).
+HEAD = {
+    "ki": ("<3Q", (0x000EF33D8025EF6A, 0x0000000000000000, 0x000C08BE98FBC6A8)),
+    "wi": ("<2d", (8.68362706080130616677e-16, 4.77933017572773682428e-17)),
+    "fi": ("<2d", (1.00000000000000000000e00, 9.77101701267671596263e-01)),
+}
+
+
+def numpy_tables():
+    """(ki, wi, fi) read out of numpy's compiled generator."""
+    lib = glob.glob(os.path.join(os.path.dirname(np.__file__), "random", "_generator*.so"))
+    if len(lib) != 1:
+        raise SystemExit(f"expected one numpy/random/_generator*.so, found {lib}")
+    blob = open(lib[0], "rb").read()
+    out = {}
+    for name, (fmt, head) in HEAD.items():
+        pattern = struct.pack(fmt, *head)
+        at = blob.find(pattern)
+        if at < 0 or blob.find(pattern, at + 1) >= 0:
+            raise SystemExit(f"{name}: numpy's table not found exactly once in {lib[0]}")
+        kind = "Q" if name == "ki" else "d"
+        out[name] = struct.unpack(f"<{C}{kind}", blob[at:at + 8 * C])
+    return out["ki"], out["wi"], out["fi"]
 
 
 def u01(raw):
     return (int(next(raw)) >> 11) * (1.0 / 9007199254740992.0)
 
 
-def replay(raw, ki, wi, fi, seen):
-    """numpy's random_standard_normal on the raw stream; records (layer, rabs, sign) of returns."""
+def replay(raw, ki, wi, fi):
+    """numpy's random_standard_normal on the raw stream."""
     while True:
         r = int(next(raw))
         idx = r & 0xFF
@@ -64,78 +62,59 @@ def replay(raw, ki, wi, fi, seen):
         x = float(np.float64(rabs) * wi[idx])
         if sign:
             x = -x
-        if rabs < int(ki[idx]):
-            seen.append((idx, rabs))
+        if rabs < ki[idx]:
             return x
         if idx == 0:
             while True:
                 xx = -INV_R * np.log1p(-u01(raw))
                 yy = -np.log1p(-u01(raw))
                 if yy + yy > xx * xx:
-                    seen.append((-1, 0))
-                    return -(R_DOUBLE + xx) if (rabs >> 8) & 1 else R_DOUBLE + xx
+                    return -(R + xx) if (rabs >> 8) & 1 else R + xx
         elif (fi[idx - 1] - fi[idx]) * u01(raw) + fi[idx] < np.exp(-0.5 * x * x):
-            seen.append((idx, rabs))
             return x
 
 
-def check(seeds, n):
-    """Draws where the replay differs from numpy, and numpy's values by layer."""
-    bad, by_layer = 0, {}
-    for seed in seeds:
-        want = np.random.Generator(np.random.PCG64(seed)).standard_normal(n)
-        raw = iter(np.random.PCG64(seed).random_raw(4 * n))
+def main():
+    ki, wi, fi = numpy_tables()
+    bad, total = 0, 0
+    for seed in range(8):
+        want = np.random.Generator(np.random.PCG64(seed)).standard_normal(50_000)
+        raw = iter(np.random.PCG64(seed).random_raw(4 * len(want)))
         for w in want:
-            seen = []
-            got = replay(raw, ki, wi, fi, seen)
-            bad += got != w
-            idx, rabs = seen[-1]
-            if idx >= 1 or (idx == 0 and rabs > 0):
-                by_layer.setdefault(idx, []).append((rabs, abs(float(w))))
-    return bad, by_layer
+            bad += replay(raw, ki, wi, fi) != w
+            total += 1
+    print(f"replay with numpy's tables: {bad} of {total} draws differ from numpy")
+    if bad:
+        raise SystemExit("numpy's draws are not reproduced")
+
+    def bits(v):
+        return struct.unpack("<Q", struct.pack("<d", v))[0]
+
+    lines = [
+        "//! numpy's ziggurat tables for the standard normal (256 layers, 52-bit), as numpy ships",
+        "//! them; generated by scripts/make_ziggurat_tables.py, do not edit by hand.",
+        "",
+        f"pub const ZIGGURAT_NOR_R: f64 = {R!r};",
+        f"pub const ZIGGURAT_NOR_INV_R: f64 = {INV_R!r};",
+        "",
+        "pub const KI: [u64; 256] = [",
+        *[f"    {v:#018x}," for v in ki],
+        "];",
+        "",
+        "pub const WI: [f64; 256] = [",
+        *[f"    f64::from_bits({bits(v):#018x}), // {v!r}" for v in wi],
+        "];",
+        "",
+        "pub const FI: [f64; 256] = [",
+        *[f"    f64::from_bits({bits(v):#018x}), // {v!r}" for v in fi],
+        "];",
+        "",
+    ]
+    path = os.path.join(os.path.dirname(__file__), "..", "rust", "env", "ziggurat_tables.rs")
+    with open(path, "w") as f:
+        f.write("\n".join(lines))
+    print(f"wrote {os.path.normpath(path)}")
 
 
-seeds, n = range(8), 50000
-for attempt in range(4):
-    bad, by_layer = check(seeds, n)
-    print(f"check {attempt}: {bad} of {len(seeds) * n} draws differ from numpy")
-    if bad == 0:
-        break
-    for idx, pairs in by_layer.items():
-        w = np.float64(pairs[0][1] / pairs[0][0])
-        for _ in range(64):
-            prods = [np.float64(rabs) * w for rabs, _ in pairs]
-            if all(p == x for p, (_, x) in zip(prods, pairs)):
-                break
-            # Nudge w one ulp towards the side most products miss on.
-            low = sum(p < x for p, (_, x) in zip(prods, pairs))
-            high = sum(p > x for p, (_, x) in zip(prods, pairs))
-            w = np.nextafter(w, np.inf if low > high else -np.inf)
-        wi[idx] = w
-else:
-    raise SystemExit("could not reproduce numpy's draws")
-
-lines = [
-    "//! numpy's ziggurat tables for the standard normal (256 layers, 52-bit), generated by",
-    "//! scripts/make_ziggurat_tables.py; do not edit by hand.",
-    "",
-    f"pub const ZIGGURAT_NOR_R: f64 = {float(R)!r};",
-    f"pub const ZIGGURAT_NOR_INV_R: f64 = {float(1.0 / R)!r};",
-    "",
-    "pub const KI: [u64; 256] = [",
-    *[f"    {int(v):#018x}," for v in ki],
-    "];",
-    "",
-    "pub const WI: [f64; 256] = [",
-    *[f"    f64::from_bits({np.float64(v).view(np.uint64):#018x}), // {float(v)!r}" for v in wi],
-    "];",
-    "",
-    "pub const FI: [f64; 256] = [",
-    *[f"    f64::from_bits({np.float64(v).view(np.uint64):#018x}), // {float(v)!r}" for v in fi],
-    "];",
-    "",
-]
-path = os.path.join(os.path.dirname(__file__), "..", "rust", "env", "ziggurat_tables.rs")
-with open(path, "w") as f:
-    f.write("\n".join(lines))
-print(f"wrote {os.path.normpath(path)}")
+if __name__ == "__main__":
+    main()

@@ -7,7 +7,7 @@ mod registry;
 mod rng;
 pub mod vec_env;
 mod walker;
-mod ziggurat_tables;
+pub mod ziggurat_tables;
 
 pub use ant::Ant;
 pub use core::{Env, EnvSpec, Info, Step};

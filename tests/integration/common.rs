@@ -39,6 +39,27 @@ pub fn save_npz(path: &Path, arrays: &[(String, mjil_bindings::python::NdArray)]
     std::fs::write(path, bytes).expect("write npz");
 }
 
+/// Records that (part of) the running test was skipped: said on stderr and, when
+/// `MJIL_SKIP_LOG` names a file (./scripts/test sets it), appended there with the test's name,
+/// so the suite's closing line counts and names the skips instead of calling them passes.
+pub fn skipped(why: &str) {
+    let test = std::thread::current()
+        .name()
+        .unwrap_or("unknown test")
+        .to_string();
+    eprintln!("SKIPPED ({test}): {why}");
+    if let Some(log) = std::env::var_os("MJIL_SKIP_LOG") {
+        use std::io::Write;
+        if let Ok(mut f) = std::fs::OpenOptions::new()
+            .append(true)
+            .create(true)
+            .open(log)
+        {
+            let _ = writeln!(f, "{test}\t{why}");
+        }
+    }
+}
+
 pub fn tempdir() -> tempfile::TempDir {
     tempfile::tempdir().expect("temp dir")
 }
@@ -52,7 +73,9 @@ pub fn expert(name: &str) -> Option<PathBuf> {
             if std::env::var_os("MJIL_REQUIRE_EXPERTS").is_some() {
                 panic!("expert file {name} is required (MJIL_REQUIRE_EXPERTS) but: {why}");
             }
-            eprintln!("SKIPPED: expert file {name} not found ({why}); set MJIL_EXPERTS");
+            skipped(&format!(
+                "expert file {name} not found ({why}); set MJIL_EXPERTS"
+            ));
             None
         }
     }
@@ -76,7 +99,7 @@ pub fn gl() -> bool {
             if std::env::var_os("MJIL_REQUIRE_GL").is_some() {
                 panic!("a GL backend is required (MJIL_REQUIRE_GL) but: {why}");
             }
-            eprintln!("SKIPPED: no GL backend ({why})");
+            skipped(&format!("no GL backend ({why})"));
             false
         }
     }

@@ -203,7 +203,7 @@ fn expert_actions_match_gymnasium_for_all_eight_ids() {
     for id in ENV_IDS {
         let name = id.split('-').next().unwrap();
         let Some(file) = crate::common::expert(&format!("{name}.pkl")) else {
-            return;
+            continue; // this env is skipped (recorded); the others still run
         };
         let expert = mjil::il::ExpertPolicy::load(&file).unwrap();
         let episodes = expert_episodes(id, &expert);

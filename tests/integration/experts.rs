@@ -18,7 +18,7 @@ const ENVS: [(&str, f64); 4] = [
 fn experts_reach_the_reference_returns_on_v4() {
     for (name, reference) in ENVS {
         let Some(file) = expert(&format!("{name}.pkl")) else {
-            return;
+            continue; // this env is skipped (recorded); the others still run
         };
         let policy = ExpertPolicy::load(&file).unwrap();
         let mut roller = Roller::new(&format!("{name}-v4"), &EnvOptions::default(), 2).unwrap();
@@ -51,7 +51,7 @@ fn expert_actions_match_numpy_on_the_expert_data() {
             expert(&format!("{name}.pkl")),
             expert(&format!("expert_data_{name}-v4.pkl")),
         ) else {
-            return;
+            continue; // this env is skipped (recorded); the others still run
         };
         let out = dir.path().join(format!("{name}.npz"));
         let script = crate::common::root().join("tests/expert_numpy.py");

@@ -133,8 +133,9 @@ fn adam_training_matches_pytorch_for_l1_mse_and_nll() {
             let got = mlp.train_step(loss, &obs, &act, &mut ws, &mut adam) as f64;
             let rel = ((got - expected) / expected).abs();
             worst = worst.max(rel);
+            // The README's claim: within 2e-7 relative, under two float32 ulps (1.6e-7 measured).
             assert!(
-                rel < 1e-4,
+                rel < 2e-7,
                 "{name} step {t}: loss {got} vs torch {expected} (rel {rel:e})"
             );
         }
@@ -142,7 +143,7 @@ fn adam_training_matches_pytorch_for_l1_mse_and_nll() {
         let logstd: Vec<f64> = mlp.logstd.iter().map(|&x| x as f64).collect();
         for (a, b) in logstd.iter().zip(&g[&format!("final_logstd_{name}")].data) {
             assert!(
-                (a - b).abs() < 1e-4,
+                (a - b).abs() <= 2e-7 * b.abs().max(1.0),
                 "{name}: final logstd {a} vs torch {b}"
             );
         }

@@ -167,3 +167,43 @@ fn replay_starts_where_gymnasium_resets_and_checks_its_input() {
         "{err}"
     );
 }
+
+/// The ziggurat tables are numpy's own, entry by entry: the installed numpy's compiled
+/// constants (as scripts/make_ziggurat_tables.py reads them), and spot values written here
+/// from numpy's ziggurat_constants.h.
+#[test]
+// The literals are numpy's header text, digit for digit.
+#[allow(clippy::excessive_precision)]
+fn ziggurat_tables_are_numpys_entry_by_entry() {
+    use mjil::env::ziggurat_tables::{FI, KI, WI, ZIGGURAT_NOR_INV_R, ZIGGURAT_NOR_R};
+    let script = crate::common::root().join("scripts");
+    let out = run_python(&[
+        "-c",
+        &format!(
+            "import sys, struct; sys.path.insert(0, {:?}); import make_ziggurat_tables as z\n\
+             ki, wi, fi = z.numpy_tables()\n\
+             b = lambda v: struct.unpack('<Q', struct.pack('<d', v))[0]\n\
+             print(' '.join(str(v) for v in ki)); print(' '.join(str(b(v)) for v in wi)); \
+             print(' '.join(str(b(v)) for v in fi))",
+            script.display().to_string()
+        ),
+    ]);
+    let rows: Vec<Vec<u64>> = out
+        .lines()
+        .map(|l| l.split(' ').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 3);
+    for i in 0..256 {
+        assert_eq!(KI[i], rows[0][i], "KI[{i}]");
+        assert_eq!(WI[i].to_bits(), rows[1][i], "WI[{i}]");
+        assert_eq!(FI[i].to_bits(), rows[2][i], "FI[{i}]");
+    }
+    // From the header's text.
+    assert_eq!(KI[2], 0x000C08BE98FBC6A8);
+    assert_eq!(KI[255], 0x000F1A5A4B331C4A);
+    assert_eq!(WI[255], 8.11384933765648418565e-16);
+    assert_eq!(FI[1], 9.77101701267671596263e-01);
+    assert_eq!(FI[255], 1.26028593049859797236e-03);
+    assert_eq!(ZIGGURAT_NOR_R, 3.6541528853610087963519472518);
+    assert_eq!(ZIGGURAT_NOR_INV_R, 0.27366123732975827203338247596);
+}
