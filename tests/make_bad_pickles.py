@@ -135,6 +135,10 @@ write("cycle.pkl", PROTO2 + b"]q\x00h\x00a.")  # x = []; x.append(x)
 write("huge_int.pkl", PROTO2 + b"}" + unicode("n") + b"\x8b" + struct.pack("<i", 500) + b"\x01" * 500 + b"s.")
 # A global whose name is terminal control text (sets the window title, rings the bell).
 write("escape_global.pkl", PROTO2 + glob("os", "\x1b]0;pwned\x07\x1b[31msystem") + b".")
+# Expert data with an observation float32 cannot hold.
+overflow = {k: v.copy() for k, v in data[0].items()}
+overflow["observation"][3, 2] = 1e300
+dump("f32_overflow_data.pkl", [overflow])
 # Expert data without paths, and with a path of zero steps.
 dump("zero_paths.pkl", [])
 empty = {k: v[:0] for k, v in data[0].items()}

@@ -98,6 +98,23 @@ impl Trajectory {
                     message: format!("element {i} is {}, not finite", a.data[i]),
                 });
             }
+            // Observations and actions are trained on as float32: refuse what it cannot hold
+            // here, rather than as an infinity inside the replay buffer.
+            let trained = name != "reward" && name != "terminal";
+            if let Some(i) = a
+                .data
+                .iter()
+                .position(|x| trained && x.abs() > f32::MAX as f64)
+            {
+                return Err(Error::BadFile {
+                    path: file.to_path_buf(),
+                    field: format!("{at}.{name}"),
+                    message: format!(
+                        "element {i} is {:e}, beyond float32's range (±3.4e38)",
+                        a.data[i]
+                    ),
+                });
+            }
             Ok(a)
         };
         let [o, a, r, no, term] = FIELDS.map(field);

@@ -116,6 +116,10 @@ fn crafted_inputs_are_refused_quickly_within_bounded_memory() {
             "array elements (counting every reference), the limit",
         ),
         ("zero_paths.pkl", "holds 0 paths"),
+        (
+            "f32_overflow_data.pkl",
+            "[0].observation': element 35 is 1e300, beyond float32",
+        ),
         ("zero_step_path.pkl", "the path has 0 steps"),
         ("bomb.npz", "entries expand to more than"),
         ("lying_header.npz", "header claims 800000000 bytes of data"),
@@ -239,5 +243,69 @@ fn fuzzer_findings_stay_fixed() {
             out.status
         );
         assert!(took < Duration::from_secs(10), "{path}: took {took:?}");
+    }
+}
+
+/// Absurd flags are refused with exit 2 and their "must be" message before anything is
+/// read or made: no 40 GB allocation (exit 134 before), no 10,000 envs, no header-only CSV,
+/// no folder outside --output_dir.
+#[test]
+fn absurd_flags_are_refused_before_anything_is_made() {
+    let dir = tempdir();
+    let out = dir.path().join("data");
+    let cases: [(&[&str], &str); 11] = [
+        (&["--size", "100000"], "the run would need 149."),
+        (
+            &["--n_layers", "1000000000000"],
+            "GiB of memory (n_layers 1000000000000",
+        ),
+        (
+            &["--num_threads", "10000"],
+            "num_threads: must be at most 256 (got 10000)",
+        ),
+        (
+            &["--scalar_log_freq", "0"],
+            "scalar_log_freq: must be positive (got 0)",
+        ),
+        (
+            &["--scalar_log_freq", "-3"],
+            "scalar_log_freq: must be positive (got -3)",
+        ),
+        (&["--batch_size", "-5"], "must be positive (got -5)"),
+        (
+            &["--learning_rate", "-5e-3"],
+            "learning_rate: must be a positive number (got -0.005)",
+        ),
+        (&["--ep_len", "-1"], "must be positive (got -1)"),
+        (&["--exp_name", "../escape"], "must be a plain name"),
+        (&["--exp_name", "a/b"], "must be a plain name"),
+        (&["--env_name", "Nope-v4"], "unknown env id 'Nope-v4'"),
+    ];
+    for (flags, needle) in cases {
+        let mut args = vec![
+            "-epf",
+            "missing.pkl",
+            "-ed",
+            "missing_data.pkl",
+            "--output_dir",
+        ];
+        args.push(out.to_str().unwrap());
+        if !flags.contains(&"--env_name") {
+            args.extend(["--env_name", "Hopper-v4"]);
+        }
+        if !flags.contains(&"--exp_name") {
+            args.extend(["--exp_name", "absurd"]);
+        }
+        args.extend(flags);
+        let (o, took) = bounded(run_hw1_bin(), &args, dir.path());
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{flags:?}: {stderr}");
+        assert!(
+            stderr.contains(needle),
+            "{flags:?}: expected {needle:?} in {stderr}"
+        );
+        assert!(took < Duration::from_secs(10), "{flags:?}: took {took:?}");
+        assert!(!out.exists(), "{flags:?}: made {}", out.display());
+        assert!(!dir.path().join("escape").exists());
     }
 }
