@@ -630,7 +630,9 @@ fn to_node<'py>(py: Python<'py>, data: &PyData) -> PyResult<Bound<'py, PyAny>> {
 }
 
 fn check_exists(path: &Path) -> Result<(), BridgeError> {
-    if !path.is_file() {
+    // Not `is_file`: a named pipe or a device is read like a file (and a read that blocks is
+    // what Ctrl-C must be able to interrupt).
+    if !path.exists() || path.is_dir() {
         return Err(BridgeError::MissingFile {
             path: path.to_path_buf(),
         });

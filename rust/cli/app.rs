@@ -52,6 +52,11 @@ pub fn run(cli: Cli) -> i32 {
 /// Prints the error chain (`{:#}`). Every failure here comes from input the user can fix (a
 /// file, a flag, an env id), so it exits 2, as CS285's argparse does for bad flags.
 pub fn report(e: &anyhow::Error) -> i32 {
-    eprintln!("error: {e:#}");
+    // Messages can quote text from input files (keys, names): control characters are shown
+    // as escapes so a crafted file cannot drive the terminal.
+    eprintln!(
+        "error: {}",
+        mjil_bindings::python::escape_text(&format!("{e:#}"))
+    );
     2
 }

@@ -301,3 +301,40 @@ fn sweeps_started_together_share_nothing_or_wait() {
     assert!(String::from_utf8_lossy(&dup.stderr).contains("are the same value"));
     assert!(!out.path().join("dup").exists());
 }
+
+/// A load that blocks (here a named pipe nobody writes, as a stalled network file system
+/// would) is interrupted by the first Ctrl-C or SIGTERM: nothing is written yet, so the run
+/// exits at once, leaving no log folder.
+#[test]
+fn a_signal_interrupts_a_blocked_load_at_once() {
+    let Some((_, ed)) = hopper() else { return };
+    for (sig, code) in [("-INT", 130), ("-TERM", 143)] {
+        let out = tempdir();
+        let fifo = out.path().join("Hopper.pkl");
+        assert!(
+            Command::new("mkfifo")
+                .arg(&fifo)
+                .status()
+                .unwrap()
+                .success()
+        );
+        let logs = out.path().join("logs");
+        let child = hw1(&fifo, &ed, &logs, "blocked", &[]).spawn().unwrap();
+        std::thread::sleep(Duration::from_millis(1500));
+        let t = Instant::now();
+        signal(&child, sig);
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(code),
+            "{sig}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            t.elapsed() < Duration::from_secs(2),
+            "{sig}: {:?}",
+            t.elapsed()
+        );
+        assert!(!logs.exists(), "{sig}: a log folder was made");
+    }
+}
