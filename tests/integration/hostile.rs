@@ -24,6 +24,14 @@ fn bounded(bin: &Path, args: &[&str], dir: &Path) -> (Output, Duration) {
     (out, t.elapsed())
 }
 
+/// `mjil expert` rolling the policy file out once on Hopper-v4.
+fn expert_args(policy: &str) -> Vec<&str> {
+    let head = ["expert", "--env", "Hopper-v4", "--episodes", "1"];
+    head.into_iter()
+        .chain(["--expert_policy_file", policy])
+        .collect()
+}
+
 fn check_refused(file: &str, needle: &str, out: &Output, took: Duration, marker: &Path) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(
@@ -94,19 +102,7 @@ fn crafted_inputs_are_refused_quickly_within_bounded_memory() {
     ];
     for (file, needle) in policies {
         let path = dir.path().join(file);
-        let (out, took) = bounded(
-            mjil_bin(),
-            &[
-                "expert",
-                "--env",
-                "Hopper-v4",
-                "--episodes",
-                "1",
-                "--expert_policy_file",
-                path.to_str().unwrap(),
-            ],
-            dir.path(),
-        );
+        let (out, took) = bounded(mjil_bin(), &expert_args(path.to_str().unwrap()), dir.path());
         check_refused(file, needle, &out, took, &marker);
     }
     // Expert data, through run_hw1: refused before any log folder is made.
@@ -216,25 +212,16 @@ fn fuzzer_findings_stay_fixed() {
     ]);
     for case in files {
         let path = case.to_str().unwrap();
-        let args: Vec<&str> = if path.ends_with(".npz") {
-            vec!["replay", "--env", "Hopper-v4", "--init", path, "--actions"]
-        } else {
-            vec![
-                "expert",
-                "--env",
-                "Hopper-v4",
-                "--episodes",
-                "1",
-                "--expert_policy_file",
-                path,
-            ]
-        };
-        let mut args = args;
         let out_file = dir.path().join("r.npz");
         let (a, o) = (actions.to_str().unwrap(), out_file.to_str().unwrap());
-        if path.ends_with(".npz") {
-            args.extend([a, "--out", o]);
-        }
+        let args = if path.ends_with(".npz") {
+            let init = ["replay", "--env", "Hopper-v4", "--init", path];
+            init.into_iter()
+                .chain(["--actions", a, "--out", o])
+                .collect()
+        } else {
+            expert_args(path)
+        };
         let (out, took) = bounded(mjil_bin(), &args, dir.path());
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(
