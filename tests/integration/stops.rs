@@ -137,6 +137,42 @@ fn kill_9_while_the_dataset_is_rewritten_keeps_the_previous_copy() {
     );
 }
 
+/// kill -9 at spread-out moments of a DAgger run (start-up, training, evaluation, the
+/// dataset's rewrites): whatever exists afterwards is valid, nothing is truncated.
+#[test]
+fn kill_9_at_any_moment_leaves_every_file_valid_or_absent() {
+    let Some((epf, ed)) = hopper() else { return };
+    for (k, delay_ms) in [150u64, 400, 700, 1100, 1600, 2300].into_iter().enumerate() {
+        let out = tempdir();
+        let mut child = hw1(&epf, &ed, out.path(), "rand", &dagger("8", "1000"))
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let Some(dir) = only_dir(out.path()) else {
+            continue; // killed before the folder was made
+        };
+        let csv = dir.join("metrics.csv");
+        if csv.exists() {
+            let (header, rows) = read_metrics_csv(&csv).unwrap();
+            assert!(
+                rows.iter().all(|r| r.len() == header.len()),
+                "kill {k}: {rows:?}"
+            );
+        }
+        let data = dir.join("dagger_data.pkl");
+        if data.exists() {
+            load_paths(&data).unwrap_or_else(|e| panic!("kill {k} at {delay_ms} ms: {e}"));
+        }
+        let params = dir.join("params.json");
+        if params.exists() {
+            let text = std::fs::read_to_string(&params).unwrap();
+            serde_json::from_str::<serde_json::Value>(&text).unwrap();
+        }
+    }
+}
+
 #[test]
 fn runs_in_the_same_second_get_their_own_folders_and_a_planted_symlink_is_not_followed() {
     let Some((epf, ed)) = hopper() else { return };
