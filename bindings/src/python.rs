@@ -388,8 +388,25 @@ def build(node):
         return [build(v) for v in payload]
     return payload
 
+class CompatPickler(pickle._Pickler):
+    """Writes numpy's helpers under numpy 1's module names (numpy.core.multiarray), which
+    numpy 2 still resolves: a file numpy 2 writes as-is names numpy._core, which numpy 1.x
+    (CS285's own environment) cannot import."""
+
+    def save_global(self, obj, name=None):
+        module = getattr(obj, "__module__", None) or ""
+        if self.proto >= 4 and module.startswith("numpy._core"):
+            self.save(module.replace("numpy._core", "numpy.core", 1))
+            self.save(name or obj.__qualname__)
+            self.write(pickle.STACK_GLOBAL)
+            self.memoize(obj)
+            return
+        super().save_global(obj, name)
+
 def dump_pickle(node):
-    return pickle.dumps(build(node), protocol=4)
+    buf = io.BytesIO()
+    CompatPickler(buf, protocol=4).dump(build(node))
+    return buf.getvalue()
 
 def dump_npz(items):
     buf = io.BytesIO()

@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 
 use super::signals::Signals;
+use crate::log::console;
 use crate::il::{Inputs, TrainConfig, VideoSettings, logdir_name, run_training_loop};
 use crate::nn::Loss;
 
@@ -225,16 +226,6 @@ pub fn check_exp_name(name: &str) -> Result<()> {
     Ok(())
 }
 
-/// User + system CPU seconds of this process so far (Linux `/proc/self/stat`, 100 ticks/s).
-fn process_cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
-    let rest = stat.rsplit_once(')')?.1;
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
-}
-
 pub fn run(args: Hw1Args) -> Result<i32> {
     if args.no_gpu || args.which_gpu != 0 {
         eprintln!(
@@ -252,29 +243,36 @@ pub fn run(args: Hw1Args) -> Result<i32> {
     signals.outputs_started();
     cfg.logdir = logdir.clone();
     write_params(&args, &logdir)?;
-    println!(
+    console::line(&format!(
         "########################\nlogging outputs to  {}\n########################",
         logdir.display()
-    );
+    ));
     let summary = run_training_loop(&cfg, inputs, &signals.stop)?;
-    if let Some(cpu) = process_cpu_seconds() {
+    {
+        // Both are CPU time (the stepping threads' and the process's), so the share is <= 100%.
+        let cpu = cpu_time::ProcessTime::now().as_duration().as_secs_f64();
         let share = summary.physics_seconds / cpu;
-        println!(
+        console::line(&format!(
             "MuJoCo stepping: {:.2} s of {:.2} s process CPU time ({:.1}%); outside it: {:.1}%",
             summary.physics_seconds,
             cpu,
             100.0 * share,
             100.0 * (1.0 - share)
-        );
+        ));
+    }
+    if console::closed() {
+        // `run_hw1 ... | head`: the reader is gone; stop as a closed pipe stops a Unix tool
+        // (128 + SIGPIPE), quietly, with every file valid.
+        return Ok(141);
     }
     if summary.video_frames > 0 {
-        println!(
+        console::line(&format!(
             "video logging: {} frames in {:.1} s wall ({:.1} frames/s, GL probe included; the \
              render workers' CPU time is not in the process time above)",
             summary.video_frames,
             summary.video_seconds,
             summary.video_frames as f64 / summary.video_seconds
-        );
+        ));
     }
     if summary.interrupted {
         eprintln!(

@@ -77,7 +77,7 @@ pub trait Env: Send {
     fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()>;
     /// Steps taken since the last reset (Gymnasium's `TimeLimit._elapsed_steps`).
     fn elapsed_steps(&self) -> usize;
-    /// Seconds spent inside MuJoCo's stepping (`mj_step`, and `mj_rnePostConstraint` where run) over this
-    /// env's life: the physics share of a run's time.
+    /// CPU seconds (of the thread stepping it) inside MuJoCo's stepping (`mj_step`, and
+    /// `mj_rnePostConstraint` where run) over this env's life: the physics share of a run.
     fn physics_seconds(&self) -> f64;
 }

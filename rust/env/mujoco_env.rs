@@ -206,7 +206,9 @@ impl<T: Task> Env for MujocoEnv<T> {
         // Gymnasium's _step_mujoco_simulation: ctrl unclipped (MuJoCo clamps to ctrlrange),
         // frame_skip mj_steps, then one mj_rnePostConstraint for cfrc_ext (when read).
         self.sim.data.ctrl_mut().copy_from_slice(action);
-        let t = std::time::Instant::now();
+        // Thread CPU time, not wall time: summed over threads it compares with the process's
+        // CPU time (wall time under load would count time spent waiting for a core).
+        let t = cpu_time::ThreadTime::now();
         self.sim.data.step(self.sim.frame_skip)?;
         if self.spec.runs_rne_post_constraint {
             self.sim.data.rne_post_constraint()?;

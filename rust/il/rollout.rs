@@ -156,7 +156,9 @@ impl Roller {
                 let path = path?;
                 totals[b] += path.len();
                 next[b] += 1;
-                self.progress.inc(path.len() as u64);
+                // Whole episodes overshoot the batch; the bar stops at its total.
+                let left = self.progress.length().unwrap_or(u64::MAX) - self.progress.position();
+                self.progress.inc((path.len() as u64).min(left));
                 out[b].push(path);
             }
         }

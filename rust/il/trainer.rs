@@ -317,8 +317,9 @@ pub fn progress_bar(verbose: bool, len: u64, what: &str) -> ProgressBar {
     pb
 }
 
+/// A stop was asked for: a signal, or stdout closed under a verbose run (`| head`).
 fn interrupted(stop: &AtomicBool) -> Result<()> {
-    if stop.load(Ordering::Relaxed) {
+    if stop.load(Ordering::Relaxed) || crate::log::console::closed() {
         Err(Error::Interrupted)
     } else {
         Ok(())
@@ -336,7 +337,7 @@ pub fn run_training_loop(
     cfg.validate()?;
     let say = |s: String| {
         if cfg.verbose {
-            println!("{s}");
+            crate::log::console::line(&s);
         }
     };
     let options = EnvOptions::with_max_episode_steps(cfg.ep_len);

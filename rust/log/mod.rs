@@ -1,4 +1,5 @@
 //! Run logs: the metrics CSV, TensorBoard event files (written and read), figures and videos.
+pub mod console;
 pub mod events_reader;
 pub mod metrics;
 pub mod plot;

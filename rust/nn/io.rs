@@ -58,7 +58,30 @@ pub fn save_policy(path: &Path, mlp: &Mlp, loss: Loss) -> Result<()> {
     .map(|(k, v)| (k.to_string(), v))
     .collect();
     let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| Error::io(path, e))?;
-    crate::outputs::write_atomic(path, &bytes)
+    crate::outputs::write_atomic(path, &sorted_header(&bytes).map_err(|e| Error::io(path, e))?)
+}
+
+/// The file with its JSON header's keys sorted: safetensors writes the metadata map in hash
+/// order, so identical tensors would give files that differ from run to run.
+fn sorted_header(bytes: &[u8]) -> std::result::Result<Vec<u8>, String> {
+    let len = bytes
+        .get(..8)
+        .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize)
+        .ok_or("file shorter than its header length")?;
+    let header = bytes.get(8..8 + len).ok_or("header runs past the end")?;
+    // serde_json's map is a BTreeMap: parsing and printing sorts every object's keys.
+    let value: serde_json::Value = serde_json::from_slice(header).map_err(|e| e.to_string())?;
+    let mut sorted = serde_json::to_vec(&value).map_err(|e| e.to_string())?;
+    // The same keys and values in another order: never longer; pad as safetensors pads.
+    if sorted.len() > len {
+        return Err("sorted header is longer than the original".into());
+    }
+    sorted.resize(len, b' ');
+    let mut out = Vec::with_capacity(bytes.len());
+    out.extend_from_slice(&bytes[..8]);
+    out.extend_from_slice(&sorted);
+    out.extend_from_slice(&bytes[8 + len..]);
+    Ok(out)
 }
 
 /// Loads a policy file; `expect` (ob_dim, ac_dim, env id) makes a mismatch an error naming both.

@@ -11,6 +11,31 @@ pub fn python() -> PathBuf {
     mjil_bindings::python::venv_dir().join("bin").join("python")
 }
 
+/// A Python with numpy 1.26.4 (CS285's environment pins numpy 1.x), in `target/venv-numpy1`,
+/// made on first use from the registry.
+pub fn numpy1_python() -> PathBuf {
+    static MADE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = MADE.lock().unwrap_or_else(|e| e.into_inner());
+    let venv = root().join("target").join("venv-numpy1");
+    let py = venv.join("bin").join("python");
+    let stamp = venv.join("numpy-1.26.4");
+    if !stamp.exists() {
+        let ok = Command::new(python())
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .status()
+            .is_ok_and(|s| s.success())
+            && Command::new(&py)
+                .args(["-m", "pip", "install", "-q", "--disable-pip-version-check"])
+                .arg("numpy==1.26.4")
+                .status()
+                .is_ok_and(|s| s.success());
+        assert!(ok, "could not make {} with numpy 1.26.4", venv.display());
+        std::fs::write(&stamp, "").unwrap();
+    }
+    py
+}
+
 /// The working folder of the reference Pythons: Python's mujoco writes its warnings to
 /// MUJOCO_LOG.TXT in the working folder, which must not be the checkout.
 pub fn python_cwd() -> &'static Path {

@@ -120,6 +120,31 @@ fn expert_data_round_trips_exactly_and_loads_in_plain_python() {
         dir.path().join("again.pkl").display().to_string()
     );
     assert_eq!(run_python(&["-c", &check]).trim(), "same");
+    // CS285's own environment pins numpy 1.x, which has no numpy._core: the file names
+    // numpy.core, which both resolve.
+    let np1 = crate::common::numpy1_python();
+    let check1 = format!(
+        "import pickle, numpy as np\na = pickle.load(open({:?}, 'rb'))\n\
+         print(np.__version__, len(a), a[0]['observation'].shape, a[0]['action'].dtype, \
+         float(a[1]['reward'][-1]))",
+        dir.path().join("again.pkl").display().to_string()
+    );
+    let out = std::process::Command::new(&np1)
+        .args(["-c", &check1])
+        .current_dir(crate::common::python_cwd())
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "numpy 1.x: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let want = format!(
+        "1.26.4 2 (1000, 11) float32 {:?}",
+        paths[1].reward[999]
+    );
+    assert_eq!(said.trim(), want);
 }
 
 #[test]

@@ -215,6 +215,18 @@ fn saved_policies_load_and_predict_identically() {
         err.contains("observation width is 11") && err.contains("Ant-v4 expects 27"),
         "{err}"
     );
+    // Identical tensors, identical bytes (the metadata's keys are sorted), and the file mode
+    // of the other outputs (the umask's).
+    let first = std::fs::read(&path).unwrap();
+    for _ in 0..8 {
+        save_policy(&path, &mlp, Loss::Nll).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), first);
+    }
+    let other = dir.path().join("params.json");
+    mjil::outputs::write_atomic(&other, b"{}").unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    let mode = |p: &std::path::Path| std::fs::metadata(p).unwrap().permissions().mode();
+    assert_eq!(mode(&path), mode(&other));
     std::fs::write(dir.path().join("junk.safetensors"), b"junk").unwrap();
     let err = load_policy(&dir.path().join("junk.safetensors"), None)
         .unwrap_err()
