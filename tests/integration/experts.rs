@@ -124,7 +124,10 @@ fn expert_data_round_trips_exactly_and_loads_in_plain_python() {
     // numpy.core, which both resolve.
     let np1 = crate::common::numpy1_python();
     let check1 = format!(
-        "import pickle, numpy as np\na = pickle.load(open({:?}, 'rb'))\n\
+        "import pickle, pickletools, numpy as np\nraw = open({0:?}, 'rb').read()\n\
+         mods = [a for op, a, _ in pickletools.genops(raw) if isinstance(a, str) and 'numpy' in a]\n\
+         assert 'numpy.core.multiarray' in mods and not any('numpy._core' in m for m in mods), mods\n\
+         a = pickle.loads(raw)\n\
          print(np.__version__, len(a), a[0]['observation'].shape, a[0]['action'].dtype, \
          float(a[1]['reward'][-1]))",
         dir.path().join("again.pkl").display().to_string()
