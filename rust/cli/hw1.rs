@@ -238,6 +238,16 @@ pub fn run(args: Hw1Args) -> Result<i32> {
     // behind, and a signal meanwhile ends the process at once.
     let mut cfg = train_config(&args, PathBuf::new(), true);
     let inputs = Inputs::load(&cfg)?;
+    let ep_len = args.ep_len.unwrap_or(crate::env::MAX_EPISODE_STEPS);
+    if args.eval_batch_size <= ep_len {
+        eprintln!(
+            "warning: --eval_batch_size {} <= ep_len {ep_len}: each evaluation may be a single \
+             rollout (Eval_StdReturn 0.0; Eval_NumRollouts says how many); use --eval_batch_size \
+             {} for at least 5",
+            args.eval_batch_size,
+            5 * ep_len
+        );
+    }
     let name = logdir_name(args.do_dagger, &args.exp_name, &args.env_name);
     let logdir = crate::outputs::create_dir_exclusive(&args.output_dir, &name)?;
     signals.outputs_started();

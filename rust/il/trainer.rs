@@ -533,6 +533,7 @@ pub fn run_training_loop(
                 logs.push(("Train_EnvstepsSoFar", total_envsteps as f64));
                 logs.push(("TimeSinceStart", start.elapsed().as_secs_f64()));
                 logs.push(("Initial_DataCollection_AverageReturn", initial_return));
+                logs.push(("Eval_NumRollouts", eval_paths.len() as f64));
                 for (k, v) in &logs {
                     say(format!("{k} : {v:?}"));
                     events.scalar(k, *v, itr as i64)?;

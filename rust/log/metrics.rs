@@ -6,8 +6,9 @@ use crate::error::{Error, Result};
 use crate::il::{Trajectory, return_stats};
 use crate::outputs::AppendLog;
 
-/// The CSV columns, CS285's names verbatim, in the order CS285 prints them.
-pub const COLUMNS: [&str; 14] = [
+/// The CSV columns, CS285's names verbatim, in the order CS285 prints them, then mjil's own:
+/// `Eval_NumRollouts`, the number of eval episodes behind `Eval_StdReturn`.
+pub const COLUMNS: [&str; 15] = [
     "Eval_AverageReturn",
     "Eval_StdReturn",
     "Eval_MaxReturn",
@@ -22,6 +23,7 @@ pub const COLUMNS: [&str; 14] = [
     "Train_EnvstepsSoFar",
     "TimeSinceStart",
     "Initial_DataCollection_AverageReturn",
+    "Eval_NumRollouts",
 ];
 
 /// Columns that measure time and so differ between otherwise identical runs.

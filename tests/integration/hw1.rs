@@ -88,7 +88,17 @@ fn dagger_run_writes_cs285s_logs() {
     assert!(rows[2][col("Train_EnvstepsSoFar")] >= 1000.0);
     for r in &rows {
         assert!(r[col("Eval_AverageReturn")].is_finite() && r[col("Training Loss")] > 0.0);
+        // Whole episodes until 600 steps: at least one, and one per at most 600 steps.
+        let n = r[col("Eval_NumRollouts")];
+        let len = r[col("Eval_AverageEpLen")];
+        assert!(n >= 1.0 && n * len >= 600.0 && (n - 1.0) * len < 600.0 + len, "{n} x {len}");
     }
+    // eval_batch_size 600 <= ep_len 1000: said at the start.
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("warning: --eval_batch_size 600 <= ep_len 1000"),
+        "{stderr}"
+    );
     for i in 0..3 {
         assert!(logdir.join(format!("policy_itr_{i}.safetensors")).is_file());
     }
