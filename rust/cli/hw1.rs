@@ -6,8 +6,8 @@ use anyhow::{Context, Result};
 use clap::Parser;
 
 use super::signals::Signals;
-use crate::log::console;
 use crate::il::{Inputs, TrainConfig, VideoSettings, logdir_name, run_training_loop};
+use crate::log::console;
 use crate::nn::Loss;
 
 #[derive(Debug, Clone, Parser, serde::Serialize)]
@@ -99,6 +99,10 @@ pub struct Hw1Args {
         allow_hyphen_values = true
     )]
     pub dagger_beta_decay: f64,
+    /// mjil: use the expert data even when its transitions do not follow the env's physics
+    /// (checked by replaying them; another env's data of the same widths is refused).
+    #[arg(long = "allow_env_mismatch")]
+    pub allow_env_mismatch: bool,
     /// mjil: threads for rollouts (default: all cores). Results do not depend on it.
     #[arg(long = "num_threads", default_value_t = super::expert::default_threads(), value_parser = count, allow_hyphen_values = true)]
     pub num_threads: usize,
@@ -191,6 +195,7 @@ pub fn train_config(args: &Hw1Args, logdir: PathBuf, verbose: bool) -> TrainConf
         loss: args.loss,
         dagger_beta: args.dagger_beta,
         dagger_beta_decay: args.dagger_beta_decay,
+        allow_env_mismatch: args.allow_env_mismatch,
         num_threads: args.num_threads,
         logdir,
         verbose,
@@ -238,6 +243,9 @@ pub fn run(args: Hw1Args) -> Result<i32> {
     // behind, and a signal meanwhile ends the process at once.
     let mut cfg = train_config(&args, PathBuf::new(), true);
     let inputs = Inputs::load(&cfg)?;
+    for w in &inputs.warnings {
+        eprintln!("{w}");
+    }
     let ep_len = args.ep_len.unwrap_or(crate::env::MAX_EPISODE_STEPS);
     if args.eval_batch_size <= ep_len {
         eprintln!(

@@ -1,6 +1,7 @@
 //! Imitation learning: experts, expert data, buffers, rollouts, the BC/DAgger loop and its
 //! videos.
 pub mod buffer;
+pub mod data_check;
 pub mod expert;
 pub mod paths;
 pub mod rollout;

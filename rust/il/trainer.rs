@@ -25,6 +25,7 @@ const STREAM_MINIBATCH: u64 = 2;
 const STREAM_COLLECT: u64 = 100;
 const STREAM_EVAL: u64 = 1000;
 const STREAM_VIDEO: u64 = 10_000;
+const STREAM_EXPERT_CHECK: u64 = 20_000;
 
 /// Everything a run needs, with CS285's names.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -52,6 +53,8 @@ pub struct TrainConfig {
     pub loss: Loss,
     pub dagger_beta: f64,
     pub dagger_beta_decay: f64,
+    /// Use expert data even when its transitions do not follow this env's physics.
+    pub allow_env_mismatch: bool,
     pub num_threads: usize,
     pub logdir: PathBuf,
     /// Print CS285's per-iteration log to stdout and show progress bars.
@@ -176,6 +179,8 @@ pub struct Inputs {
     roller: Roller,
     expert: ExpertPolicy,
     expert_paths: Vec<Trajectory>,
+    /// What the checks found worth saying but not refusing (the caller prints them).
+    pub warnings: Vec<String>,
 }
 
 impl Inputs {
@@ -200,12 +205,56 @@ impl Inputs {
         }
         let expert_paths = load_paths(&cfg.expert_data)?;
         check_widths(&cfg.expert_data, &expert_paths, &spec)?;
+        if !cfg.allow_env_mismatch {
+            super::data_check::check_physics(&cfg.expert_data, &expert_paths, &spec.id)?;
+        }
+        let mut roller = roller;
+        let warnings = expert_below_data(cfg, &mut roller, &expert, &expert_paths)?
+            .into_iter()
+            .collect();
         Ok(Inputs {
             roller,
             expert,
             expert_paths,
+            warnings,
         })
     }
+}
+
+/// One rollout of the expert (its own seed stream, so the run's numbers do not change): a
+/// warning when it returns far less than the expert data, which usually means a policy and
+/// data of different envs or versions.
+fn expert_below_data(
+    cfg: &TrainConfig,
+    roller: &mut Roller,
+    expert: &ExpertPolicy,
+    paths: &[Trajectory],
+) -> Result<Option<String>> {
+    let data = super::rollout::return_stats(paths).mean;
+    if data <= 0.0 {
+        return Ok(None);
+    }
+    let actor = Actor {
+        learner: expert,
+        expert: None,
+        beta: 0.0,
+        stop: None,
+    };
+    let ep_len = roller.env().spec().max_episode_steps;
+    let seed = derive_seed(cfg.seed, STREAM_EXPERT_CHECK, 0);
+    let path = super::rollout::sample_trajectory(roller.env_mut(), &actor, ep_len, seed)?;
+    let got = path.total_reward();
+    Ok((got < 0.5 * data).then(|| {
+        format!(
+            "warning: {}'s first rollout on {} returns {got:.1} in {} steps, far below the \
+             expert data's average return {data:.1} ({}): are the policy and the data of the \
+             same env?",
+            cfg.expert_policy_file.display(),
+            cfg.env_name,
+            path.len(),
+            cfg.expert_data.display()
+        )
+    }))
 }
 
 /// Refuses a run whose policy, optimizer, buffers and rollouts would not fit in the memory
@@ -345,6 +394,7 @@ pub fn run_training_loop(
         mut roller,
         expert,
         expert_paths,
+        ..
     } = inputs;
     let mut expert_paths = Some(expert_paths);
     let spec = roller.env().spec().clone();

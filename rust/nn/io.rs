@@ -58,7 +58,10 @@ pub fn save_policy(path: &Path, mlp: &Mlp, loss: Loss) -> Result<()> {
     .map(|(k, v)| (k.to_string(), v))
     .collect();
     let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| Error::io(path, e))?;
-    crate::outputs::write_atomic(path, &sorted_header(&bytes).map_err(|e| Error::io(path, e))?)
+    crate::outputs::write_atomic(
+        path,
+        &sorted_header(&bytes).map_err(|e| Error::io(path, e))?,
+    )
 }
 
 /// The file with its JSON header's keys sorted: safetensors writes the metadata map in hash

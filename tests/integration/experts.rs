@@ -143,10 +143,7 @@ fn expert_data_round_trips_exactly_and_loads_in_plain_python() {
         "numpy 1.x: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let want = format!(
-        "1.26.4 2 (1000, 11) float32 {:?}",
-        paths[1].reward[999]
-    );
+    let want = format!("1.26.4 2 (1000, 11) float32 {:?}", paths[1].reward[999]);
     assert_eq!(said.trim(), want);
 }
 
@@ -165,5 +162,82 @@ fn expert_data_of_another_env_names_both_widths() {
             && err.contains("Ant-v4 expects 27")
             && err.contains("Hopper"),
         "{err}"
+    );
+}
+
+/// Each v4 data file follows its own env's physics and no other's: HalfCheetah's 17/6 data
+/// restored into Walker2d-v4 (the same widths) lands far from its recorded next observations.
+#[test]
+fn expert_data_follows_its_own_envs_physics_only() {
+    use mjil::il::data_check::{MISMATCH, physics_mismatch};
+    for (name, _) in ENVS {
+        let Some(file) = expert(&format!("expert_data_{name}-v4.pkl")) else {
+            continue; // this env is skipped (recorded); the others still run
+        };
+        let paths = load_paths(&file).unwrap();
+        for (other, _) in ENVS {
+            let id = format!("{other}-v4");
+            let spec = make(&id, &EnvOptions::default()).unwrap().spec().clone();
+            if (spec.obs_dim, spec.act_dim) != (paths[0].ob_dim, paths[0].ac_dim) {
+                continue;
+            }
+            let m = physics_mismatch(&id, &paths).unwrap().expect("restorable");
+            eprintln!("{name} data on {id}: {m:.4}");
+            if other == name {
+                assert!(m < MISMATCH, "{name} data on its own env: {m}");
+            } else {
+                assert!(m >= MISMATCH, "{name} data on {id}: {m}");
+            }
+        }
+    }
+}
+
+/// run_hw1 refuses HalfCheetah's data on Walker2d-v4 (same widths) with exit 2 naming both
+/// envs and no log folder; --allow_env_mismatch overrules. A Walker2d expert on HalfCheetah-v4
+/// (same widths again) is said to fall far below the data's return.
+#[test]
+fn run_hw1_refuses_another_envs_data_of_the_same_widths() {
+    let files = ["Walker2d.pkl", "expert_data_HalfCheetah-v4.pkl"].map(expert);
+    let [Some(walker), Some(cheetah_data)] = files else {
+        return;
+    };
+    let dir = tempdir();
+    let run = |env: &str, out: &str, extra: &[&str]| {
+        std::process::Command::new(crate::common::run_hw1_bin())
+            .args(["-epf", walker.to_str().unwrap(), "-ed"])
+            .arg(&cheetah_data)
+            .args(["-env", env, "-exp", "mismatch", "--video_log_freq", "-1"])
+            .args([
+                "--num_agent_train_steps_per_iter",
+                "10",
+                "--eval_batch_size",
+                "100",
+            ])
+            .arg("--output_dir")
+            .arg(dir.path().join(out))
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = run("Walker2d-v4", "refused", &[]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("expert_data_HalfCheetah-v4.pkl")
+            && stderr.contains("does not follow Walker2d-v4's physics")
+            && stderr.contains("it does follow HalfCheetah-v4's")
+            && stderr.contains("--allow_env_mismatch"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("refused").exists());
+    let o = run("Walker2d-v4", "allowed", &["--allow_env_mismatch"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run("HalfCheetah-v4", "warned", &[]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("Walker2d.pkl's first rollout on HalfCheetah-v4 returns")
+            && stderr.contains("far below the expert data's average return 40"),
+        "{stderr}"
     );
 }

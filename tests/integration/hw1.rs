@@ -91,7 +91,10 @@ fn dagger_run_writes_cs285s_logs() {
         // Whole episodes until 600 steps: at least one, and one per at most 600 steps.
         let n = r[col("Eval_NumRollouts")];
         let len = r[col("Eval_AverageEpLen")];
-        assert!(n >= 1.0 && n * len >= 600.0 && (n - 1.0) * len < 600.0 + len, "{n} x {len}");
+        assert!(
+            n >= 1.0 && n * len >= 600.0 && (n - 1.0) * len < 600.0 + len,
+            "{n} x {len}"
+        );
     }
     // eval_batch_size 600 <= ep_len 1000: said at the start.
     let stderr = String::from_utf8_lossy(&o.stderr);
