@@ -9,4 +9,4 @@ pub mod nn;
 pub mod outputs;
 
 pub use error::{Error, Result};
-pub use locate::{expert_file, experts_dir};
+pub use locate::{expert_file, experts_dir, resolve_expert_path};

@@ -1,5 +1,6 @@
-//! Where the expert files are: `MJIL_EXPERTS`, else `experts/`, else `../shared/experts`.
-use std::path::PathBuf;
+//! Where the expert files are: `MJIL_EXPERTS`, else `experts/`, else `../shared/experts`;
+//! and the course's paths (`cs285/policies/experts/Ant.pkl`) resolved through them.
+use std::path::{Path, PathBuf};
 
 /// The first expert folder that exists; on failure, the places tried.
 pub fn experts_dir() -> Result<PathBuf, String> {
@@ -41,4 +42,40 @@ pub fn expert_file(name: &str) -> Result<PathBuf, String> {
     } else {
         Err(format!("{} does not exist", path.display()))
     }
+}
+
+/// An expert file as given on a command line: the path itself when it exists, else its file
+/// name in the expert folders (so the homework's `cs285/policies/experts/Ant.pkl` or a bare
+/// `Ant.pkl` work from anywhere). A miss says every place it looked.
+pub fn resolve_expert_path(given: &Path) -> Result<PathBuf, String> {
+    if given.exists() {
+        return Ok(given.to_path_buf());
+    }
+    let Some(name) = given.file_name().and_then(|n| n.to_str()) else {
+        return Err(format!("{}: no such file", given.display()));
+    };
+    let mut tried = vec![given.display().to_string()];
+    if let Some(dir) = std::env::var_os("MJIL_EXPERTS") {
+        tried.push(PathBuf::from(dir).join(name).display().to_string());
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    for dir in [
+        PathBuf::from("experts"),
+        root.join("experts"),
+        root.join("../shared/experts"),
+    ] {
+        tried.push(dir.join(name).display().to_string());
+    }
+    if let Ok(dir) = experts_dir() {
+        let candidate = dir.join(name);
+        if candidate.is_file() {
+            return Ok(candidate);
+        }
+    }
+    tried.dedup();
+    Err(format!(
+        "{}: no such file; looked for {name} in: {} (set MJIL_EXPERTS to the folder that holds it)",
+        given.display(),
+        tried.join(", ")
+    ))
 }

@@ -33,7 +33,8 @@ pub fn default_threads() -> usize {
 }
 
 pub fn run(args: &ExpertArgs) -> Result<()> {
-    let expert = ExpertPolicy::load(&args.expert_policy_file)?;
+    let file = crate::resolve_expert_path(&args.expert_policy_file).map_err(anyhow::Error::msg)?;
+    let expert = ExpertPolicy::load(&file)?;
     let mut roller = Roller::new(
         &args.env,
         &EnvOptions::with_max_episode_steps(args.ep_len),

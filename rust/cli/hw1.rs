@@ -231,13 +231,23 @@ pub fn check_exp_name(name: &str) -> Result<()> {
     Ok(())
 }
 
-pub fn run(args: Hw1Args) -> Result<i32> {
+/// The homework's expert paths (`cs285/policies/experts/Ant.pkl`) resolved through the
+/// expert folders when they do not exist as given.
+pub fn resolve_expert_files(args: &mut Hw1Args) -> Result<()> {
+    for path in [&mut args.expert_policy_file, &mut args.expert_data] {
+        *path = crate::resolve_expert_path(path).map_err(anyhow::Error::msg)?;
+    }
+    Ok(())
+}
+
+pub fn run(mut args: Hw1Args) -> Result<i32> {
     if args.no_gpu || args.which_gpu != 0 {
         eprintln!(
             "note: --no_gpu/--which_gpu are accepted for CS285 compatibility; mjil runs on the CPU"
         );
     }
     check_exp_name(&args.exp_name)?;
+    resolve_expert_files(&mut args)?;
     let signals = Signals::install()?;
     // Everything is read and checked before the log folder exists: bad input leaves nothing
     // behind, and a signal meanwhile ends the process at once.

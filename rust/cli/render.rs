@@ -55,7 +55,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let policy: Box<dyn Policy> = match (&args.policy, &args.expert_policy_file) {
         (Some(p), _) => Box::new(load_policy(p, Some((obs_dim, act_dim, &spec.id)))?.mlp),
         (None, Some(p)) => {
-            let expert = ExpertPolicy::load(p)?;
+            let p = crate::resolve_expert_path(p).map_err(anyhow::Error::msg)?;
+            let expert = ExpertPolicy::load(&p)?;
             // As in run_hw1: observations are zero-padded to the expert's input (CS285's Ant
             // expert reads 111 values, Ant-v4 gives 27), but the actions must fit.
             if expert.act_dim() != act_dim {

@@ -8,7 +8,9 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use super::hw1::{Hw1Args, check_exp_name, expand_aliases, train_config, write_params};
+use super::hw1::{
+    Hw1Args, check_exp_name, expand_aliases, resolve_expert_files, train_config, write_params,
+};
 use super::signals::Signals;
 use crate::il::{Inputs, run_training_loop};
 use crate::log::{COLUMNS, Curve, Figure, draw, read_metrics_csv};
@@ -201,8 +203,9 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 seed.to_string(),
             ]);
             argv.extend(["--num_threads".into(), "1".into()]);
-            let hw1 = Hw1Args::try_parse_from(&argv)
+            let mut hw1 = Hw1Args::try_parse_from(&argv)
                 .map_err(|e| anyhow::anyhow!("--{param} {value}: {e}"))?;
+            resolve_expert_files(&mut hw1)?;
             train_config(&hw1, PathBuf::new(), false)
                 .validate()
                 .with_context(|| format!("--{param} {}", value.trim()))?;

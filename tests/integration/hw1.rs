@@ -330,3 +330,60 @@ fn bad_input_exits_2_with_a_clear_message() {
         assert!(stderr.contains(needle), "expected '{needle}' in: {stderr}");
     }
 }
+
+/// The homework's paths (`cs285/policies/experts/Hopper.pkl`) and bare names resolve through
+/// the expert folders; a miss lists where it looked.
+#[test]
+fn course_paths_and_bare_names_find_the_expert_files() {
+    if hopper_files().is_none() {
+        return;
+    }
+    let experts = mjil::experts_dir().unwrap();
+    let dir = tempdir();
+    let run = |epf: &str, ed: &str| {
+        Command::new(run_hw1_bin())
+            .current_dir(dir.path())
+            .env("MJIL_EXPERTS", &experts)
+            .args([
+                "-epf",
+                epf,
+                "-ed",
+                ed,
+                "-env",
+                "Hopper-v4",
+                "-exp",
+                "course",
+            ])
+            .args([
+                "--num_agent_train_steps_per_iter",
+                "10",
+                "--eval_batch_size",
+                "100",
+            ])
+            .args(["--video_log_freq", "-1", "--output_dir", "data"])
+            .output()
+            .unwrap()
+    };
+    let o = run(
+        "cs285/policies/experts/Hopper.pkl",
+        "expert_data_Hopper-v4.pkl",
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let logdir = only_logdir(&dir.path().join("data"));
+    let params = std::fs::read_to_string(logdir.join("params.json")).unwrap();
+    assert!(
+        params.contains(&experts.join("Hopper.pkl").display().to_string()),
+        "{params}"
+    );
+    let o = run(
+        "cs285/policies/experts/Nope.pkl",
+        "expert_data_Hopper-v4.pkl",
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("looked for Nope.pkl in:")
+            && stderr.contains(&experts.join("Nope.pkl").display().to_string()),
+        "{stderr}"
+    );
+}
