@@ -2,6 +2,7 @@
 use clap::Parser;
 
 fn main() {
-    let code = mjil::cli::app::run(mjil::cli::app::Cli::parse());
+    let args = mjil::cli::plot::expand_aliases(std::env::args().collect());
+    let code = mjil::cli::app::run(mjil::cli::app::Cli::parse_from(args));
     std::process::exit(code);
 }

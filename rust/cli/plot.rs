@@ -1,145 +1,334 @@
-//! `mjil plot`: CS285's `parse_tensorboard.py` in Rust — learning curves from run folders
-//! (metrics.csv, or the TensorBoard event file when there is none) as PNG or SVG.
-use std::path::{Path, PathBuf};
+//! `mjil plot`: CS285's `parse_tensorboard.py` in Rust, with its flags and short forms —
+//! learning curves of run folders (metrics.csv, or the TensorBoard event file) or event files,
+//! one expert line per env, BC as lines beside DAgger; a sweep folder is redrawn from its
+//! sweep.csv. PNG, SVG or PDF.
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
+use plotters::style::RGBColor;
 
-use crate::log::{Curve, Figure, draw, read_metrics_csv, read_scalars};
+use super::runs::{Run, read_run, run_names};
+use crate::log::{Curve, Figure, PALETTE, RefLine, Spread, check_format, draw};
 
 #[derive(Debug, clap::Args)]
 pub struct PlotArgs {
-    /// Run folders (as run_hw1 writes them).
-    #[arg(required = true)]
+    /// Run folders, sweep folders or event files (or after -i).
     pub logdirs: Vec<PathBuf>,
-    #[arg(long = "data_key", default_value = "Eval_AverageReturn")]
-    pub data_key: String,
-    #[arg(long)]
+    /// Run folders or event files, as parse_tensorboard.py takes them.
+    #[arg(long = "input_log_files", short = 'i', num_args = 1..)]
+    pub input_log_files: Vec<PathBuf>,
+    /// Legend names, one per input (one with --plot_mean_std).
+    #[arg(long = "human_readable_names", short = 'n', num_args = 1..)]
+    pub human_readable_names: Vec<String>,
+    /// Colours, one per curve: matplotlib's names (C0..C9, tab:blue, r, k), CSS names, #rrggbb.
+    #[arg(long = "colors", short = 'c', num_args = 1..)]
+    pub colors: Vec<String>,
+    /// Metrics to draw (one or more).
+    #[arg(long = "data_key", short = 'd', num_args = 1.., default_value = "Eval_AverageReturn")]
+    pub data_key: Vec<String>,
+    /// One curve of the mean over the inputs with a ± std band, as parse_tensorboard.py
+    /// computes it (100 points, population std). Alias -std.
+    #[arg(long = "plot_mean_std")]
+    pub plot_mean_std: bool,
+    #[arg(long, short = 't')]
     pub title: Option<String>,
-    #[arg(long = "x_label_name", default_value = "Iteration")]
-    pub x_label_name: String,
-    #[arg(long = "y_label_name")]
+    #[arg(long = "x_label_name", short = 'x')]
+    pub x_label_name: Option<String>,
+    #[arg(long = "y_label_name", short = 'y')]
     pub y_label_name: Option<String>,
-    /// .png or .svg
-    #[arg(long = "output_file", default_value = "out.png")]
+    /// .png, .svg or .pdf
+    #[arg(long = "output_file", short = 'o', default_value = "output_plot.png")]
     pub output_file: PathBuf,
 }
 
-/// One run's metrics by name: (step, value) pairs in step order.
-pub struct RunMetrics {
-    pub series: Vec<(String, Vec<(f64, f64)>)>,
+/// parse_tensorboard.py's one multi-letter short flag, rewritten for clap.
+pub fn expand_aliases(args: Vec<String>) -> Vec<String> {
+    if args.get(1).map(String::as_str) != Some("plot") {
+        return args;
+    }
+    args.into_iter()
+        .map(|a| {
+            if a == "-std" {
+                "--plot_mean_std".into()
+            } else {
+                a
+            }
+        })
+        .collect()
 }
 
-impl RunMetrics {
-    pub fn get(&self, key: &str) -> Option<&[(f64, f64)]> {
-        self.series
-            .iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| v.as_slice())
-    }
-}
-
-/// Reads `metrics.csv`, or else the folder's TensorBoard event file.
-pub fn read_run(dir: &Path) -> Result<RunMetrics> {
-    let csv = dir.join("metrics.csv");
-    if csv.is_file() {
-        let (header, rows) = read_metrics_csv(&csv)?;
-        let series = header
-            .iter()
-            .enumerate()
-            .skip(1)
-            .map(|(i, name)| {
-                let pts = rows
-                    .iter()
-                    .filter(|r| r[i].is_finite())
-                    .map(|r| (r[0], r[i]))
-                    .collect();
-                (name.clone(), pts)
-            })
-            .collect();
-        return Ok(RunMetrics { series });
-    }
-    let events = std::fs::read_dir(dir)
-        .with_context(|| format!("{}: cannot read the folder", dir.display()))?
-        .flatten()
-        .map(|e| e.path())
-        .find(|p| {
-            p.file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with("events.out.tfevents"))
-        });
-    let Some(events) = events else {
-        bail!(
-            "{}: no metrics.csv and no TensorBoard event file (events.out.tfevents.*)",
-            dir.display()
-        );
+/// A colour by matplotlib's or CSS's name, or `#rrggbb`.
+pub fn parse_color(name: &str) -> Result<RGBColor> {
+    let hex = |h: &str| -> Option<RGBColor> {
+        let v = u32::from_str_radix(h, 16).ok()?;
+        (h.len() == 6).then_some(RGBColor((v >> 16) as u8, (v >> 8) as u8, v as u8))
     };
-    let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-    for (tag, step, value) in read_scalars(&events)? {
-        match series.iter_mut().find(|(k, _)| *k == tag) {
-            Some((_, pts)) => pts.push((step as f64, value)),
-            None => series.push((tag, vec![(step as f64, value)])),
+    let named = [
+        ("b", "1f77b4"),
+        ("g", "2ca02c"),
+        ("r", "d62728"),
+        ("c", "17becf"),
+        ("m", "e377c2"),
+        ("y", "bcbd22"),
+        ("k", "000000"),
+        ("w", "ffffff"),
+        ("blue", "1f77b4"),
+        ("orange", "ff7f0e"),
+        ("green", "2ca02c"),
+        ("red", "d62728"),
+        ("purple", "9467bd"),
+        ("brown", "8c564b"),
+        ("pink", "e377c2"),
+        ("gray", "7f7f7f"),
+        ("grey", "7f7f7f"),
+        ("olive", "bcbd22"),
+        ("cyan", "17becf"),
+        ("black", "000000"),
+        ("magenta", "ff00ff"),
+        ("yellow", "ffff00"),
+        ("navy", "000080"),
+        ("teal", "008080"),
+    ];
+    let lower = name.trim().to_ascii_lowercase();
+    let key = lower.strip_prefix("tab:").unwrap_or(&lower);
+    if let Some(h) = lower.strip_prefix('#') {
+        if let Some(c) = hex(h) {
+            return Ok(c);
         }
+    } else if let Some(i) = key.strip_prefix('c').and_then(|d| d.parse::<usize>().ok()) {
+        if i < PALETTE.len() {
+            return Ok(PALETTE[i]);
+        }
+    } else if let Some((_, h)) = named.iter().find(|(n, _)| *n == key) {
+        return Ok(hex(h).expect("valid table"));
     }
-    Ok(RunMetrics { series })
+    bail!(
+        "--colors: '{name}' is not a colour; use #rrggbb, C0..C9, tab:<name>, or one of {}",
+        named.iter().map(|n| n.0).collect::<Vec<_>>().join(", ")
+    )
 }
 
-fn is_bc(dir: &Path) -> bool {
-    dir.file_name()
-        .is_some_and(|n| n.to_string_lossy().starts_with("q1_"))
+/// parse_tensorboard.py's compute_mean_std: every run interpolated at 100 steps from the
+/// first to the last step seen (NaN outside a run's own steps), then mean and population std.
+pub fn mean_std(series: &[&[(f64, f64)]]) -> Vec<(f64, f64, f64)> {
+    let (lo, hi) = series
+        .iter()
+        .flat_map(|s| s.iter().map(|p| p.0))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    if !lo.is_finite() {
+        return vec![];
+    }
+    let interp = |s: &[(f64, f64)], x: f64| -> f64 {
+        match s.iter().position(|p| p.0 >= x) {
+            Some(0) if s[0].0 == x => s[0].1,
+            Some(0) | None => f64::NAN,
+            Some(j) => {
+                let (a, b) = (s[j - 1], s[j]);
+                a.1 + (b.1 - a.1) * (x - a.0) / (b.0 - a.0)
+            }
+        }
+    };
+    (0..100)
+        .map(|k| {
+            let x = if hi > lo {
+                lo + (hi - lo) * k as f64 / 99.0
+            } else {
+                lo
+            };
+            let ys: Vec<f64> = series.iter().map(|s| interp(s, x)).collect();
+            let n = ys.len() as f64;
+            let mean = ys.iter().sum::<f64>() / n;
+            let var = ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / n;
+            (x, mean, var.sqrt())
+        })
+        .filter(|p| p.1.is_finite())
+        .collect()
 }
 
 pub fn run(args: &PlotArgs) -> Result<()> {
-    let runs: Vec<(PathBuf, RunMetrics)> = args
+    check_format(&args.output_file)?;
+    let inputs: Vec<PathBuf> = args
         .logdirs
         .iter()
-        .map(|d| read_run(d).map(|m| (d.clone(), m)))
-        .collect::<Result<_>>()?;
-    let with_std = args.data_key == "Eval_AverageReturn";
-    let only_bc = runs.iter().all(|(d, _)| is_bc(d));
-    let mut fig = Figure {
-        title: args.title.clone().unwrap_or_else(|| args.data_key.clone()),
-        x_label: args.x_label_name.clone(),
-        y_label: args
-            .y_label_name
-            .clone()
-            .unwrap_or_else(|| args.data_key.clone()),
-        curves: vec![],
-        lines: vec![],
-        log_x: false,
-    };
-    for (dir, m) in &runs {
-        let name = dir.file_name().map_or_else(
-            || dir.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        );
-        let pts = m
-            .get(&args.data_key)
-            .with_context(|| format!("{}: no metric '{}'", dir.display(), args.data_key))?;
-        let std = if with_std {
-            m.get("Eval_StdReturn").unwrap_or(&[])
-        } else {
-            &[]
+        .chain(&args.input_log_files)
+        .cloned()
+        .collect();
+    if inputs.is_empty() {
+        bail!("no inputs: give run folders, sweep folders or event files (or -i ...)");
+    }
+    if let [one] = inputs.as_slice()
+        && one.join("sweep.csv").is_file()
+    {
+        let opts = super::sweep::FigureOptions {
+            title: args.title.clone(),
+            x_label_name: args.x_label_name.clone(),
+            y_label_name: args.y_label_name.clone(),
         };
-        let points: Vec<(f64, f64, f64)> = pts
-            .iter()
-            .map(|&(x, y)| (x, y, std.iter().find(|s| s.0 == x).map_or(0.0, |s| s.1)))
-            .collect();
-        if is_bc(dir) && !only_bc {
-            let last = points.last().map_or(f64::NAN, |p| p.1);
-            fig.lines.push((format!("BC ({name})"), last));
-        } else {
-            fig.curves.push(Curve { name, points });
+        return super::sweep::redraw(one, &opts, &args.output_file);
+    }
+    let runs: Vec<Run> = inputs
+        .iter()
+        .map(|d| read_run(d).with_context(|| format!("reading {}", d.display())))
+        .collect::<Result<_>>()?;
+    for run in &runs {
+        for key in &args.data_key {
+            if run.metrics.get(key).is_none() {
+                bail!(
+                    "{}: no metric '{key}'; it has: {}",
+                    run.dir.display(),
+                    run.metrics.keys().join(", ")
+                );
+            }
         }
     }
-    if with_std
-        && let Some(expert) = runs.iter().find_map(|(_, m)| {
-            m.get("Initial_DataCollection_AverageReturn")?
-                .first()
-                .map(|p| p.1)
-        })
-    {
-        fig.lines.insert(0, ("expert".into(), expert));
+    let want_names = if args.plot_mean_std { 1 } else { runs.len() };
+    if !args.human_readable_names.is_empty() && args.human_readable_names.len() != want_names {
+        bail!(
+            "--human_readable_names: {} names for {want_names} {}",
+            args.human_readable_names.len(),
+            if args.plot_mean_std {
+                "mean curve (--plot_mean_std draws one)"
+            } else {
+                "inputs"
+            }
+        );
     }
+    let colors = args
+        .colors
+        .iter()
+        .map(|c| parse_color(c))
+        .collect::<Result<Vec<_>>>()?;
+    let fig = figure(args, &runs, &colors)?;
     draw(&fig, &args.output_file)?;
     eprintln!("plot: wrote {}", args.output_file.display());
     Ok(())
+}
+
+fn figure(args: &PlotArgs, runs: &[Run], colors: &[RGBColor]) -> Result<Figure> {
+    let returns = args.data_key.iter().any(|k| k == "Eval_AverageReturn");
+    let key_label = args.data_key.join(", ");
+    let mut fig = Figure::new(
+        args.title.as_deref().unwrap_or(&key_label),
+        args.x_label_name.as_deref().unwrap_or("Iteration"),
+        args.y_label_name.as_deref().unwrap_or(&key_label),
+    );
+    let several_keys = args.data_key.len() > 1;
+    let name_for = |base: &str, key: &str| {
+        if several_keys {
+            format!("{base}: {key}")
+        } else {
+            base.to_string()
+        }
+    };
+    // BC beside DAgger: BC's final return as a line per env (the homework's DAgger figure).
+    let mixed = runs.iter().any(|r| r.dagger) && runs.iter().any(|r| !r.dagger);
+    if args.plot_mean_std {
+        let base = args
+            .human_readable_names
+            .first()
+            .cloned()
+            .unwrap_or_else(|| run_names(&[&runs[0]])[0].clone());
+        for key in &args.data_key {
+            let series: Vec<&[(f64, f64)]> =
+                runs.iter().filter_map(|r| r.metrics.get(key)).collect();
+            fig.curves.push(Curve {
+                name: name_for(&base, key),
+                points: mean_std(&series),
+                color: colors.get(fig.curves.len()).copied(),
+                spread: Spread::Band,
+            });
+        }
+        fig.note = Some(format!("band: mean ± std over {} runs", runs.len()));
+    } else {
+        let refs: Vec<&Run> = runs.iter().collect();
+        let names = if args.human_readable_names.is_empty() {
+            run_names(&refs)
+        } else {
+            args.human_readable_names.clone()
+        };
+        for (run, name) in runs.iter().zip(&names) {
+            for key in &args.data_key {
+                let pts = run.metrics.get(key).unwrap_or(&[]);
+                let bars = key == "Eval_AverageReturn";
+                let std = if bars {
+                    run.metrics.get("Eval_StdReturn").unwrap_or(&[])
+                } else {
+                    &[]
+                };
+                let points: Vec<(f64, f64, f64)> = pts
+                    .iter()
+                    .map(|&(x, y)| (x, y, std.iter().find(|s| s.0 == x).map_or(0.0, |s| s.1)))
+                    .collect();
+                if mixed && !run.dagger && bars {
+                    fig.lines.push(RefLine {
+                        name: name.clone(),
+                        y: points.last().map_or(f64::NAN, |p| p.1),
+                    });
+                } else {
+                    fig.curves.push(Curve {
+                        name: name_for(name, key),
+                        points,
+                        color: colors.get(fig.curves.len()).copied(),
+                        spread: if bars { Spread::Bars } else { Spread::None },
+                    });
+                }
+            }
+        }
+        if returns {
+            fig.note = Some("error bars: std over each evaluation's rollouts".into());
+        }
+    }
+    if returns {
+        // One expert line per env: the expert data's return.
+        let mut envs: Vec<&str> = Vec::new();
+        for run in runs {
+            if !envs.contains(&run.env.as_str()) {
+                envs.push(&run.env);
+            }
+        }
+        for (i, env) in envs.iter().enumerate() {
+            let expert = runs
+                .iter()
+                .filter(|r| r.env == *env)
+                .find_map(|r| {
+                    r.metrics
+                        .get("Initial_DataCollection_AverageReturn")?
+                        .first()
+                })
+                .map(|p| p.1);
+            if let Some(y) = expert {
+                let name = if env.is_empty() {
+                    "Expert".to_string()
+                } else {
+                    format!("Expert ({env})")
+                };
+                fig.lines.insert(i, RefLine { name, y });
+            }
+        }
+    }
+    // Iterations are whole numbers: label each when there are few, never at 0.5.
+    let mut xs: Vec<f64> = fig
+        .curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.0))
+        .collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    if !xs.is_empty()
+        && xs.len() <= 15
+        && xs.iter().all(|x| x.fract() == 0.0)
+        && !args.plot_mean_std
+    {
+        fig.x_ticks = Some(xs);
+    }
+    if !colors.is_empty() && colors.len() != fig.curves.len() {
+        bail!(
+            "--colors: {} colours for {} curves",
+            colors.len(),
+            fig.curves.len()
+        );
+    }
+    Ok(fig)
 }

@@ -12,25 +12,49 @@ use super::hw1::{
     Hw1Args, check_exp_name, expand_aliases, resolve_expert_files, train_config, write_params,
 };
 use super::signals::Signals;
+pub use super::sweep_figure::{FigureOptions, redraw};
 use crate::il::{Inputs, run_training_loop};
-use crate::log::{COLUMNS, Curve, Figure, draw, read_metrics_csv};
+use crate::log::{COLUMNS, read_metrics_csv};
 use crate::outputs::{create_dir_exclusive, write_atomic};
 
-/// The numeric run_hw1 flags a sweep may vary, and whether each takes whole numbers.
-pub const PARAMS: [(&str, bool); 12] = [
-    ("learning_rate", false),
-    ("num_agent_train_steps_per_iter", true),
-    ("n_iter", true),
-    ("batch_size", true),
-    ("eval_batch_size", true),
-    ("train_batch_size", true),
-    ("n_layers", true),
-    ("size", true),
-    ("max_replay_buffer_size", true),
-    ("ep_len", true),
-    ("dagger_beta", false),
-    ("dagger_beta_decay", false),
+/// What values a swept flag takes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kind {
+    Float,
+    Int,
+    /// One of these names (drawn as categories).
+    Choice(&'static [&'static str]),
+}
+
+/// The run_hw1 flags a sweep may vary.
+pub const PARAMS: [(&str, Kind); 13] = [
+    ("learning_rate", Kind::Float),
+    ("num_agent_train_steps_per_iter", Kind::Int),
+    ("n_iter", Kind::Int),
+    ("batch_size", Kind::Int),
+    ("eval_batch_size", Kind::Int),
+    ("train_batch_size", Kind::Int),
+    ("n_layers", Kind::Int),
+    ("size", Kind::Int),
+    ("max_replay_buffer_size", Kind::Int),
+    ("ep_len", Kind::Int),
+    ("dagger_beta", Kind::Float),
+    ("dagger_beta_decay", Kind::Float),
+    ("loss", Kind::Choice(&["l1", "mse", "nll"])),
 ];
+
+/// run_hw1's short names of sweepable flags (`-lr`, `-n`).
+const PARAM_ALIASES: [(&str, &str); 2] = [("lr", "learning_rate"), ("n", "n_iter")];
+
+/// The flag a `--param` names, by its name or run_hw1's short alias.
+pub fn param_kind(name: &str) -> Option<(&'static str, Kind)> {
+    let name = name.trim_start_matches('-');
+    let name = PARAM_ALIASES
+        .iter()
+        .find(|(a, _)| *a == name)
+        .map_or(name, |(_, full)| full);
+    PARAMS.iter().find(|(p, _)| *p == name).copied()
+}
 
 #[derive(Debug, clap::Args)]
 pub struct SweepArgs {
@@ -51,6 +75,13 @@ pub struct SweepArgs {
     /// Runs at once (default: the cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// The figure's title (default: what was swept, on which env, by which method).
+    #[arg(long)]
+    pub title: Option<String>,
+    #[arg(long = "x_label_name")]
+    pub x_label_name: Option<String>,
+    #[arg(long = "y_label_name")]
+    pub y_label_name: Option<String>,
     /// run_hw1's flags, after `--`.
     #[arg(last = true, required = true)]
     pub flags: Vec<String>,
@@ -84,20 +115,28 @@ struct Job {
     logdir: PathBuf,
 }
 
-fn parse_value(param: &str, integer: bool, v: &str) -> Result<f64> {
+/// A value's position on the figure's x axis: the number, or a choice's index.
+pub fn parse_value(param: &str, kind: Kind, v: &str) -> Result<f64> {
+    if let Kind::Choice(names) = kind {
+        return names
+            .iter()
+            .position(|n| *n == v.trim())
+            .map(|i| i as f64)
+            .with_context(|| {
+                format!(
+                    "--values: '{v}' is not one of {} (for --{param})",
+                    names.join(", ")
+                )
+            });
+    }
     let x: f64 = v
         .trim()
         .parse()
         .with_context(|| format!("--values: '{v}' is not a number (for --{param})"))?;
-    if integer && x.fract() != 0.0 {
+    if kind == Kind::Int && x.fract() != 0.0 {
         bail!("--values: '{v}' is not a whole number, which --{param} needs");
     }
     Ok(x)
-}
-
-fn stddev(v: &[f64]) -> f64 {
-    let m = v.iter().sum::<f64>() / v.len() as f64;
-    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
 }
 
 /// Rejects a value or seed given twice: the runs would share a folder and sweep.csv would
@@ -163,9 +202,9 @@ fn sweep_dir(output_dir: &Path, prefix: &str, spec: &serde_json::Value) -> Resul
 }
 
 pub fn run(args: &SweepArgs) -> Result<()> {
-    let Some(&(param, integer)) = PARAMS.iter().find(|(p, _)| *p == args.param) else {
+    let Some((param, kind)) = param_kind(&args.param) else {
         bail!(
-            "unknown sweep parameter '{}'; numeric run_hw1 flags: {}",
+            "unknown sweep parameter '{}'; run_hw1 flags a sweep can vary: {} (aliases lr, n)",
             args.param,
             PARAMS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
         );
@@ -173,11 +212,18 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let xs = args
         .values
         .iter()
-        .map(|v| parse_value(param, integer, v))
+        .map(|v| parse_value(param, kind, v))
         .collect::<Result<Vec<f64>>>()?;
     check_unique(&xs, &args.values, &args.seeds)?;
     let flags = expand_aliases(args.flags.iter().cloned());
-    let base = without(&flags, &[param, "seed", "num_threads"]);
+    let aliases: Vec<&str> = PARAM_ALIASES
+        .iter()
+        .filter(|(_, full)| *full == param)
+        .map(|(a, _)| *a)
+        .collect();
+    let mut dropped = vec![param, "seed", "num_threads"];
+    dropped.extend(aliases);
+    let base = without(&flags, &dropped);
     let probe =
         Hw1Args::try_parse_from(std::iter::once("run_hw1".to_string()).chain(base.iter().cloned()))
             .map_err(|e| anyhow::anyhow!("run_hw1 flags after --: {e}"))?;
@@ -309,13 +355,12 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         );
         std::process::exit(signals.exit_code());
     }
-    write_outputs(&dir, param, &jobs, &xs)
+    write_outputs(&dir, param, &jobs, args)
 }
 
 /// sweep.csv (value, seed, the last row of each run's metrics) and the sweep figures.
-fn write_outputs(dir: &Path, param: &str, jobs: &[Job], xs: &[f64]) -> Result<()> {
+fn write_outputs(dir: &Path, param: &str, jobs: &[Job], args: &SweepArgs) -> Result<()> {
     let mut csv = format!("{param},seed,{}\n", COLUMNS.join(","));
-    let mut finals: Vec<(f64, f64, f64)> = Vec::new(); // (x, Eval_AverageReturn, expert)
     for job in jobs {
         let (header, rows) = read_metrics_csv(&job.logdir.join("metrics.csv"))?;
         let last = rows
@@ -332,50 +377,16 @@ fn write_outputs(dir: &Path, param: &str, jobs: &[Job], xs: &[f64]) -> Result<()
             csv.push_str(&format!(",{:?}", get(c)));
         }
         csv.push('\n');
-        finals.push((
-            job.value.parse()?,
-            get("Eval_AverageReturn"),
-            get("Initial_DataCollection_AverageReturn"),
-        ));
     }
     write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
-    let mut points = Vec::new();
-    let mut uniq: Vec<f64> = xs.to_vec();
-    uniq.dedup();
-    for &x in &uniq {
-        let ys: Vec<f64> = finals.iter().filter(|f| f.0 == x).map(|f| f.1).collect();
-        points.push((x, ys.iter().sum::<f64>() / ys.len() as f64, stddev(&ys)));
-    }
-    let experts: Vec<f64> = finals
-        .iter()
-        .map(|f| f.2)
-        .filter(|e| e.is_finite())
-        .collect();
-    let (lo, hi) = xs
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-            (a.min(x), b.max(x))
-        });
-    let fig = Figure {
-        title: format!("final Eval_AverageReturn vs {param}"),
-        x_label: param.to_string(),
-        y_label: "Eval_AverageReturn".into(),
-        curves: vec![Curve {
-            name: "mjil (mean ± std over seeds)".into(),
-            points,
-        }],
-        lines: if experts.is_empty() {
-            vec![]
-        } else {
-            vec![(
-                "expert".into(),
-                experts.iter().sum::<f64>() / experts.len() as f64,
-            )]
-        },
-        log_x: lo > 0.0 && hi / lo > 10.0,
+    let opts = FigureOptions {
+        title: args.title.clone(),
+        x_label_name: args.x_label_name.clone(),
+        y_label_name: args.y_label_name.clone(),
     };
-    draw(&fig, &dir.join("sweep.png"))?;
-    draw(&fig, &dir.join("sweep.svg"))?;
+    for name in ["sweep.png", "sweep.svg"] {
+        redraw(dir, &opts, &dir.join(name))?;
+    }
     println!("wrote {}/sweep.csv, sweep.png, sweep.svg", dir.display());
     Ok(())
 }

@@ -3,6 +3,7 @@ mod alloc;
 mod common;
 mod env_parity;
 mod experts;
+mod figures;
 mod hostile;
 mod hw1;
 mod models;

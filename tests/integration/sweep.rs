@@ -118,7 +118,20 @@ fn a_sweep_writes_its_csv_and_figures_and_resumes() {
     assert_eq!((w, h), (mjil::log::plot::WIDTH, mjil::log::plot::HEIGHT));
     assert!(var > 100.0, "the PNG looks blank (grey variance {var})");
     let svg = std::fs::read_to_string(dir.join("sweep.svg")).unwrap();
-    assert!(svg.contains("final Eval_AverageReturn vs learning_rate"));
+    assert!(svg.contains("BC on Hopper-v4: final Eval_AverageReturn vs learning_rate"));
+    // The swept values label the log axis; the default (5e-3) is outside [1e-3, 1e-2] here,
+    // so not marked; two seeds: sample std, n stated.
+    let texts = crate::figures::svg_texts(&svg);
+    assert!(
+        texts.iter().any(|t| t == "1e-3") && texts.iter().any(|t| t == "1e-2"),
+        "swept values as ticks: {texts:?}"
+    );
+    assert!(
+        texts.iter().any(|t| t == "error bars: sample std"),
+        "{texts:?}"
+    );
+    assert!(texts.iter().any(|t| t == "over n=2 seeds"), "{texts:?}");
+    crate::figures::assert_legend_clear_of_data(&svg);
     // The rerun finds the same sweep and runs nothing.
     let before = std::fs::metadata(dir.join("q1_sw_Hopper-v4_learning_rate1e-3_seed1/metrics.csv"))
         .unwrap()
@@ -160,23 +173,50 @@ fn a_sweep_writes_its_csv_and_figures_and_resumes() {
     }
     let svg = std::fs::read_to_string(out.path().join("curves.svg")).unwrap();
     assert!(svg.contains("Hopper BC"));
-    // One drawn line (and legend swatch) per run: blue and red, the first two series colours.
-    for colour in ["#0000FF", "#FF0000"] {
+    // One drawn line per run, in matplotlib's first two colours (C0, C1).
+    for colour in ["#1F77B4", "#FF7F0E"] {
         let lines = svg
             .matches(&format!(
                 "<polyline fill=\"none\" opacity=\"1\" stroke=\"{colour}\""
             ))
             .count();
-        assert!(lines >= 2, "{colour}: {lines} polylines");
+        assert!(lines >= 1, "{colour}: {lines} polylines");
     }
+    // Readable legend names, never the raw folder names; the same method and env twice gets
+    // the exp name, then a number.
     for r in &runs {
         assert!(
-            svg.contains(r.file_name().unwrap().to_str().unwrap()),
-            "legend entry for {r:?}"
+            !svg.contains(r.file_name().unwrap().to_str().unwrap()),
+            "raw folder name in the legend for {r:?}"
         );
     }
+    assert!(svg.contains("BC sw (Hopper-v4) #1") && svg.contains("BC sw (Hopper-v4) #2"));
+    assert!(svg.contains("Expert (Hopper-v4)"));
+    crate::figures::assert_legend_clear_of_data(&svg);
     let (w, h, var) = png_stats(&out.path().join("curves.png"));
     assert_eq!((w, h), (800, 600));
+    // The sweep redrawn from its folder, with the homework's options, as a PDF.
+    let pdf = out.path().join("sweep.pdf");
+    let o = Command::new(mjil_bin())
+        .arg("plot")
+        .arg(&dir)
+        .args([
+            "-t",
+            "Hopper BC: learning rate",
+            "-x",
+            "learning rate",
+            "-o",
+        ])
+        .arg(&pdf)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&pdf).unwrap();
+    assert!(
+        bytes.starts_with(b"%PDF-") && bytes.len() > 2000,
+        "{} bytes",
+        bytes.len()
+    );
     assert!(var > 100.0);
     // Without metrics.csv, plot reads the TensorBoard event file.
     std::fs::remove_file(runs[0].join("metrics.csv")).unwrap();
@@ -241,4 +281,13 @@ fn bad_sweep_and_plot_input_are_clear_errors() {
     let (code, err) = run(&["plot", dir.path().to_str().unwrap()]);
     assert_eq!(code, Some(2));
     assert!(err.contains("no metrics.csv"), "{err}");
+    let (code, err) = run(&["plot", dir.path().to_str().unwrap(), "-o", "figure.jpg"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("'jpg' is not one of png, svg, pdf"), "{err}");
+    let (code, err) = run(&["plot", "-i", "x", "-c", "chartreuse-ish"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("is not a colour") || err.contains("reading x"),
+        "{err}"
+    );
 }

@@ -1,0 +1,231 @@
+//! The sweep's figure, from the sweep folder's sweep.json and sweep.csv alone (so `mjil plot
+//! SWEEPDIR` redraws it): final Eval_AverageReturn against the swept value, mean ± sample std
+//! over seeds (none claimed with one seed), the expert's return, the flag's default marked.
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use clap::CommandFactory;
+
+use super::hw1::Hw1Args;
+use super::sweep::{Kind, param_kind, parse_value};
+use crate::log::{Curve, Figure, RefLine, Spread, XAxis, draw, value_label};
+
+/// The figure's texts, as run_hw1's homework scripts name them.
+#[derive(Debug, Clone, Default)]
+pub struct FigureOptions {
+    pub title: Option<String>,
+    pub x_label_name: Option<String>,
+    pub y_label_name: Option<String>,
+}
+
+/// run_hw1's default of a flag (what CS285's parser would use), as written in its help.
+fn default_of(param: &str) -> Option<String> {
+    if param == "ep_len" {
+        return Some(crate::env::MAX_EPISODE_STEPS.to_string());
+    }
+    let cmd = Hw1Args::command();
+    let arg = cmd.get_arguments().find(|a| a.get_id() == param)?;
+    arg.get_default_values()
+        .first()
+        .map(|v| v.to_string_lossy().into_owned())
+}
+
+/// The value after `--name` in a flag list (`--name v` or `--name=v`).
+fn flag<'a>(flags: &'a [String], name: &str) -> Option<&'a str> {
+    let long = format!("--{name}");
+    flags.iter().enumerate().find_map(|(i, f)| {
+        if *f == long {
+            flags.get(i + 1).map(String::as_str)
+        } else {
+            f.strip_prefix(&format!("{long}="))
+        }
+    })
+}
+
+/// Sample standard deviation (n − 1), as a report states it over seeds.
+fn sample_std(v: &[f64]) -> f64 {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+}
+
+/// Draws the sweep in `dir` into `out` (.png, .svg or .pdf).
+pub fn redraw(dir: &Path, opts: &FigureOptions, out: &Path) -> Result<()> {
+    let spec: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("sweep.json"))
+            .with_context(|| format!("{}: no sweep.json", dir.display()))?,
+    )
+    .with_context(|| format!("{}/sweep.json is not JSON", dir.display()))?;
+    let param = spec["param"].as_str().unwrap_or_default().to_string();
+    let Some((param, kind)) = param_kind(&param) else {
+        bail!("{}/sweep.json: unknown param '{param}'", dir.display());
+    };
+    let values: Vec<String> = spec["values"]
+        .as_array()
+        .map(|v| {
+            v.iter()
+                .filter_map(|x| x.as_str().map(|s| s.trim().to_string()))
+                .collect()
+        })
+        .unwrap_or_default();
+    let flags: Vec<String> = spec["flags"]
+        .as_array()
+        .map(|v| {
+            v.iter()
+                .filter_map(|x| x.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    let method = if flags.iter().any(|f| f == "--do_dagger") {
+        "DAgger"
+    } else {
+        "BC"
+    };
+    let env = flag(&flags, "env_name")
+        .or_else(|| flag(&flags, "env"))
+        .unwrap_or("")
+        .to_string();
+    let (header, rows) = read_metrics_csv_like(&dir.join("sweep.csv"))?;
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let (Some(ret), Some(expert_col)) = (
+        col("Eval_AverageReturn"),
+        col("Initial_DataCollection_AverageReturn"),
+    ) else {
+        bail!("{}/sweep.csv lacks Eval_AverageReturn", dir.display());
+    };
+    let mut points = Vec::new();
+    let mut seeds = 0;
+    for v in &values {
+        let x = parse_value(param, kind, v)?;
+        let ys: Vec<f64> = rows
+            .iter()
+            .filter(|(value, _)| value == v)
+            .map(|(_, r)| r[ret])
+            .collect();
+        if ys.is_empty() {
+            continue;
+        }
+        seeds = seeds.max(ys.len());
+        let mean = ys.iter().sum::<f64>() / ys.len() as f64;
+        let spread = if ys.len() > 1 { sample_std(&ys) } else { 0.0 };
+        points.push((x, mean, spread));
+    }
+    let experts: Vec<f64> = rows
+        .iter()
+        .map(|(_, r)| r[expert_col])
+        .filter(|e| e.is_finite())
+        .collect();
+    let name = if env.is_empty() {
+        method.to_string()
+    } else {
+        format!("{method} ({env})")
+    };
+    let title = opts
+        .title
+        .clone()
+        .unwrap_or_else(|| format!("{method} on {env}: final Eval_AverageReturn vs {param}"));
+    let mut fig = Figure::new(
+        &title,
+        opts.x_label_name.as_deref().unwrap_or(param),
+        opts.y_label_name
+            .as_deref()
+            .unwrap_or("final Eval_AverageReturn"),
+    );
+    fig.note = Some(if seeds > 1 {
+        format!("error bars: sample std over n={seeds} seeds")
+    } else {
+        "one seed: no error bars".to_string()
+    });
+    let xs: Vec<f64> = points.iter().map(|p| p.0).collect();
+    fig.curves.push(Curve {
+        name,
+        points,
+        color: None,
+        spread: if seeds > 1 {
+            Spread::Bars
+        } else {
+            Spread::None
+        },
+    });
+    if !experts.is_empty() {
+        fig.lines.push(RefLine {
+            name: if env.is_empty() {
+                "Expert".into()
+            } else {
+                format!("Expert ({env})")
+            },
+            y: experts.iter().sum::<f64>() / experts.len() as f64,
+        });
+    }
+    let default = default_of(param);
+    match kind {
+        Kind::Choice(names) => {
+            fig.x_axis = XAxis::Categories(names.iter().map(|s| s.to_string()).collect());
+            if let Some(d) = &default
+                && let Some(i) = names.iter().position(|n| n == d)
+            {
+                fig.marker = Some((i as f64, format!("default --{param} {d}")));
+            }
+        }
+        Kind::Float | Kind::Int => {
+            let (lo, hi) = xs
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            if lo > 0.0 && hi / lo > 10.0 {
+                fig.x_axis = XAxis::Log;
+            }
+            fig.x_ticks = Some(xs.clone());
+            if let Some(d) = default.as_deref().and_then(|d| d.parse::<f64>().ok()) {
+                // Marked when it lies within the swept range.
+                if d >= lo && d <= hi {
+                    fig.marker = Some((d, format!("default --{param} {}", value_label(d))));
+                }
+            }
+        }
+    }
+    draw(&fig, out)?;
+    Ok(())
+}
+
+/// sweep.csv's rows: the value (a string, as given) and the row's numbers.
+type SweepRows = Vec<(String, Vec<f64>)>;
+
+/// sweep.csv: its header and its rows.
+fn read_metrics_csv_like(path: &Path) -> Result<(Vec<String>, SweepRows)> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .with_context(|| format!("{}: empty", path.display()))?
+        .split(',')
+        .map(String::from)
+        .collect();
+    let mut rows = Vec::new();
+    for (i, line) in lines.enumerate() {
+        let cells: Vec<&str> = line.split(',').collect();
+        let nums = cells
+            .iter()
+            .map(|c| {
+                if c.is_empty() {
+                    Ok(f64::NAN)
+                } else {
+                    c.parse::<f64>()
+                }
+            })
+            .collect::<std::result::Result<Vec<f64>, _>>();
+        // The first cell may be a name (--loss l1); the others are numbers.
+        let mut nums = match nums {
+            Ok(n) => n,
+            Err(_) => std::iter::once(Ok(f64::NAN))
+                .chain(cells[1..].iter().map(|c| c.parse::<f64>()))
+                .collect::<std::result::Result<Vec<f64>, _>>()
+                .with_context(|| format!("{}: row {} is not numbers", path.display(), i + 1))?,
+        };
+        nums.resize(header.len(), f64::NAN);
+        rows.push((cells[0].to_string(), nums));
+    }
+    Ok((header, rows))
+}
