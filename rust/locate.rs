@@ -44,14 +44,17 @@ pub fn expert_file(name: &str) -> Result<PathBuf, String> {
     }
 }
 
-/// An expert file as given on a command line: the path itself when it exists, else its file
-/// name in the expert folders (so the homework's `cs285/policies/experts/Ant.pkl` or a bare
+/// An expert file as given on a command line: the path itself when it exists, else (for a
+/// relative path) its file name in the expert folders (so the homework's `cs285/policies/experts/Ant.pkl` or a bare
 /// `Ant.pkl` work from anywhere). A miss says every place it looked.
 pub fn resolve_expert_path(given: &Path) -> Result<PathBuf, String> {
     if given.exists() {
         return Ok(given.to_path_buf());
     }
-    let Some(name) = given.file_name().and_then(|n| n.to_str()) else {
+    // Only relative paths (the course's `cs285/...`, a bare name) are looked for elsewhere:
+    // an absolute path that does not exist is a mistake to report, not to work around.
+    let name = given.file_name().and_then(|n| n.to_str());
+    let Some(name) = name.filter(|_| given.is_relative()) else {
         return Err(format!("{}: no such file", given.display()));
     };
     let mut tried = vec![given.display().to_string()];

@@ -1,7 +1,7 @@
 //! The `mjil` command line: subcommands and the exit-code rule (2 for any error).
 use clap::{Parser, Subcommand};
 
-use super::{bench, doctor, expert, plot, render, replay, sweep};
+use super::{bench, doctor, expert, plot, render, replay, report, sweep};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -28,8 +28,10 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// One episode of a policy or expert as an MP4, with Gymnasium's camera.
     Render(render::RenderArgs),
-    /// Learning curves of run folders (CS285's parse_tensorboard.py), PNG or SVG.
+    /// Learning curves of run folders (CS285's parse_tensorboard.py), PNG, SVG or PDF.
     Plot(plot::PlotArgs),
+    /// The homework's table from run or sweep folders (Markdown, LaTeX, CSV); --submission.
+    Report(report::ReportArgs),
 }
 
 /// Runs a parsed command line; returns the process exit code.
@@ -41,6 +43,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Bench(args) => bench::run(&args).map(|_| 0),
         Command::Sweep(args) => sweep::run(&args).map(|_| 0),
         Command::Plot(args) => plot::run(&args).map(|_| 0),
+        Command::Report(args) => report::run(&args).map(|_| 0),
         Command::Render(args) => render::run(&args).map(|_| 0),
     };
     match result {

@@ -113,6 +113,17 @@ pub struct Hw1Args {
     /// 1.x's default camera stays put, so a walking robot leaves the picture).
     #[arg(long = "video_track")]
     pub video_track: bool,
+    /// mjil: videos through Gymnasium 1.x's own default camera, a free camera that stays
+    /// where the first frame was (the robot walks out of the picture); default: `track`.
+    #[arg(long = "video_free_camera", conflicts_with = "video_track")]
+    pub video_free_camera: bool,
+    /// mjil: no rollout GIF in the TensorBoard event file (the MP4s are still written).
+    #[arg(long = "no_tb_video")]
+    pub no_tb_video: bool,
+    /// mjil: write the aggregated DAgger dataset (dagger_data.pkl) every iteration; off by
+    /// default, as it is most of a submission's size.
+    #[arg(long = "save_dagger_data")]
+    pub save_dagger_data: bool,
     /// mjil: where log folders go.
     #[arg(long = "output_dir", default_value = "data")]
     pub output_dir: PathBuf,
@@ -186,11 +197,14 @@ pub fn train_config(args: &Hw1Args, logdir: PathBuf, verbose: bool) -> TrainConf
         video_log_freq: args.video_log_freq,
         video: VideoSettings {
             shadowsize: args.video_shadowsize,
-            track: args.video_track,
+            // The robot in view by default; Gymnasium's free camera one flag away.
+            track: !args.video_free_camera,
+            tb_gif: !args.no_tb_video,
             ..VideoSettings::default()
         },
         max_replay_buffer_size: args.max_replay_buffer_size,
         save_params: args.save_params,
+        save_dagger_data: args.save_dagger_data,
         seed: args.seed,
         loss: args.loss,
         dagger_beta: args.dagger_beta,
@@ -257,6 +271,19 @@ pub fn run(mut args: Hw1Args) -> Result<i32> {
         eprintln!("{w}");
     }
     let ep_len = args.ep_len.unwrap_or(crate::env::MAX_EPISODE_STEPS);
+    if args.video_log_freq > 0 {
+        let iterations = (0..args.n_iter as i64)
+            .filter(|i| i % args.video_log_freq == 0)
+            .count();
+        // Up to two rollouts of ep_len frames each, at about 85 frames/s on one core
+        // (docs/benchmarks.md, `./scripts/bench render`).
+        let frames = iterations * crate::il::MAX_NVIDEO * ep_len;
+        eprintln!(
+            "videos: {iterations} video iteration(s), up to {frames} frames, about {:.0} s on \
+             a CPU; --video_log_freq -1 turns them off",
+            frames as f64 / 85.0
+        );
+    }
     if args.eval_batch_size <= ep_len {
         eprintln!(
             "warning: --eval_batch_size {} <= ep_len {ep_len}: each evaluation may be a single \

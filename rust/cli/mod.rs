@@ -7,6 +7,7 @@ pub mod hw1;
 pub mod plot;
 pub mod render;
 pub mod replay;
+pub mod report;
 pub mod runs;
 pub mod signals;
 pub mod sweep;

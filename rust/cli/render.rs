@@ -76,6 +76,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         height: args.height,
         shadowsize: args.shadowsize,
         track: args.track,
+        tb_gif: false,
     };
     let mut recorder = VideoRecorder::new(&spec, &options, settings, 1)?;
     let actor = Actor {

@@ -49,6 +49,8 @@ pub struct TrainConfig {
     pub video: VideoSettings,
     pub max_replay_buffer_size: usize,
     pub save_params: bool,
+    /// Write dagger_data.pkl (the aggregated DAgger dataset) after every iteration.
+    pub save_dagger_data: bool,
     pub seed: u64,
     pub loss: Loss,
     pub dagger_beta: f64,
@@ -631,7 +633,7 @@ pub fn run_training_loop(
                     cfg.loss,
                 )?;
             }
-            if cfg.do_dagger {
+            if cfg.do_dagger && cfg.save_dagger_data {
                 all_paths.extend(paths);
                 save_paths(&cfg.logdir.join("dagger_data.pkl"), &all_paths)?;
             }

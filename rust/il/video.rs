@@ -10,6 +10,7 @@ use mjil_bindings::render::{Renderer, ffmpeg_exe};
 use super::rollout::{Actor, StateLog, derive_seed, sample_trajectory_states};
 use crate::env::{Env, EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
+use crate::log::video::GIF_SCALE;
 use crate::log::{EventWriter, Mp4Writer, gif_side_by_side};
 
 /// CS285's `MAX_NVIDEO`: rollouts recorded per video iteration.
@@ -30,6 +31,8 @@ pub struct VideoSettings {
     /// videos) instead of Gymnasium 1.x's default free camera, which stays where the first
     /// frame was.
     pub track: bool,
+    /// Also log the side-by-side thumbnail GIF into TensorBoard (`--no_tb_video` turns it off).
+    pub tb_gif: bool,
 }
 
 impl Default for VideoSettings {
@@ -41,6 +44,7 @@ impl Default for VideoSettings {
             height: 250,
             shadowsize: 1024,
             track: false,
+            tb_gif: true,
         }
     }
 }
@@ -293,9 +297,14 @@ pub fn log_eval_videos(
     let counts = recorder.write_mp4s(&episodes, &paths, &pb, actor.stop)?;
     pb.finish_and_clear();
     let enc = &recorder.encoder;
-    let gif = gif_side_by_side(&enc.ffmpeg, &paths, enc.fps)?;
-    let size = (enc.settings.width * paths.len(), enc.settings.height);
-    events.image(VIDEO_TAG, size, &gif, step as i64)?;
-    events.flush()?;
+    if enc.settings.tb_gif {
+        let gif = gif_side_by_side(&enc.ffmpeg, &paths, enc.fps)?;
+        let size = (
+            enc.settings.width * paths.len() / GIF_SCALE,
+            enc.settings.height / GIF_SCALE,
+        );
+        events.image(VIDEO_TAG, size, &gif, step as i64)?;
+        events.flush()?;
+    }
     Ok(paths.into_iter().zip(counts).collect())
 }

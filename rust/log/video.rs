@@ -7,8 +7,10 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 
 use crate::error::{Error, Result};
 
-/// Browsers show GIF frame delays under 2/100 s as 1/10 s, so GIFs are capped at 50 fps.
-pub const GIF_MAX_FPS: u32 = 50;
+/// TensorBoard's rollout GIFs are thumbnails, so a homework's `data/` stays small: half the
+/// videos' size, at most 20 frames a second (whole episodes, at their real speed).
+pub const GIF_MAX_FPS: u32 = 20;
+pub const GIF_SCALE: usize = 2;
 
 fn video_err(path: &Path, action: &'static str, message: impl std::fmt::Display) -> Error {
     Error::Video {
@@ -186,7 +188,8 @@ pub fn gif_side_by_side(ffmpeg: &Path, videos: &[PathBuf], fps: u32) -> Result<V
     } else {
         String::new()
     };
-    let graph = format!("{stack}{rate}split[a][b];[a]palettegen[p];[b][p]paletteuse");
+    let scale = format!("scale=iw/{GIF_SCALE}:-2,");
+    let graph = format!("{stack}{rate}{scale}split[a][b];[a]palettegen[p];[b][p]paletteuse");
     cmd.args(["-filter_complex", &graph, "-loop", "0", "-f", "gif", "-"]);
     run_ffmpeg(ffmpeg, first, "GIF", &mut cmd)
 }

@@ -60,7 +60,16 @@ fn dagger_run_writes_cs285s_logs() {
         return;
     }
     let out = tempdir();
-    let o = run(out.path(), &["--do_dagger", "-n", "3", "--save_params"]);
+    let o = run(
+        out.path(),
+        &[
+            "--do_dagger",
+            "-n",
+            "3",
+            "--save_params",
+            "--save_dagger_data",
+        ],
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(

@@ -8,6 +8,7 @@ mod hostile;
 mod hw1;
 mod models;
 mod nn;
+mod report;
 mod rng;
 mod stops;
 mod sweep;

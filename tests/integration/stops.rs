@@ -30,6 +30,7 @@ fn hw1(epf: &Path, ed: &Path, out: &Path, exp: &str, extra: &[&str]) -> Command 
 fn dagger(n_iter: &'static str, eval_batch_size: &'static str) -> Vec<&'static str> {
     vec![
         "--do_dagger",
+        "--save_dagger_data",
         "--n_iter",
         n_iter,
         "--num_agent_train_steps_per_iter",

@@ -164,7 +164,7 @@ fn hw1_logs_eval_videos_and_a_tensorboard_gif_without_changing_its_numbers() {
         .unwrap_or_else(|| panic!("no eval_rollouts image summary in\n{tb}"));
     assert_eq!(
         line,
-        "image:eval_rollouts\t0:500x250:GIF89a,1:500x250:GIF89a"
+        "image:eval_rollouts\t0:250x125:GIF89a,1:250x125:GIF89a"
     );
 
     // The same run without videos: the same numbers.

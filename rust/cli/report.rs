@@ -1,0 +1,402 @@
+//! `mjil report`: the homework's table from run or sweep folders — env, method, final eval
+//! return mean ± std, eval rollouts, expert return, % of expert — with a caption of what a
+//! report must state; Markdown, LaTeX or CSV. `--submission data/` sizes the zip to hand in.
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+
+use super::runs::{Run, read_run};
+use crate::log::value_label;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    Markdown,
+    Latex,
+    Csv,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ReportArgs {
+    /// Run folders and sweep folders.
+    pub logdirs: Vec<PathBuf>,
+    #[arg(long, value_enum, default_value = "markdown")]
+    pub format: Format,
+    /// Size the zip of this folder (the course's rule: under 15 MB without videos) and say
+    /// what to drop.
+    #[arg(long)]
+    pub submission: Option<PathBuf>,
+}
+
+/// The flags a report states, by run_hw1's names.
+const STATED: [&str; 9] = [
+    "n_layers",
+    "size",
+    "num_agent_train_steps_per_iter",
+    "learning_rate",
+    "train_batch_size",
+    "eval_batch_size",
+    "ep_len",
+    "loss",
+    "seed",
+];
+
+/// The course's limit on the zipped `data/` folder, videos excluded.
+pub const SUBMISSION_LIMIT: u64 = 15 * 1000 * 1000;
+
+struct Row {
+    cells: Vec<String>,
+}
+
+fn pm(mean: f64, std: f64) -> (String, String) {
+    (format!("{mean:.1}"), format!("{std:.1}"))
+}
+
+/// The flag a run states, as written on the command line (`5e-3`, `l1`, `1000`).
+fn stated(run: &Run, name: &str) -> String {
+    if name == "ep_len" && run.args.get("ep_len").is_none_or(|v| v.is_null()) {
+        return crate::env::MAX_EPISODE_STEPS.to_string();
+    }
+    match run.arg_f64(name) {
+        Some(x) if name == "learning_rate" => value_label(x),
+        Some(x) => value_label(x),
+        None => run.arg_str(name).unwrap_or_else(|| "?".into()),
+    }
+}
+
+/// Transitions in a run's expert data file (the size a report states), when it can be read.
+fn expert_data_size(run: &Run) -> Option<usize> {
+    let file = run.arg_str("expert_data")?;
+    let paths = crate::il::load_paths(Path::new(&file)).ok()?;
+    Some(paths.iter().map(|p| p.len()).sum())
+}
+
+pub fn run(args: &ReportArgs) -> Result<()> {
+    if let Some(dir) = &args.submission {
+        return submission(dir);
+    }
+    if args.logdirs.is_empty() {
+        bail!("no folders: give run folders or sweep folders (or --submission data/)");
+    }
+    let mut runs: Vec<(Option<(String, String)>, Run)> = Vec::new();
+    for dir in &args.logdirs {
+        if dir.join("sweep.csv").is_file() {
+            let spec: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(dir.join("sweep.json"))
+                    .with_context(|| format!("{}: no sweep.json", dir.display()))?,
+            )?;
+            let param = spec["param"].as_str().unwrap_or("value").to_string();
+            let values: Vec<String> = spec["values"]
+                .as_array()
+                .map(|v| {
+                    v.iter()
+                        .filter_map(|x| x.as_str().map(|s| s.trim().to_string()))
+                        .collect()
+                })
+                .unwrap_or_default();
+            // Members in the sweep's own order: by value as given, then seed.
+            let mut members: Vec<(usize, String, PathBuf)> = Vec::new();
+            for e in std::fs::read_dir(dir)?.flatten() {
+                let p = e.path();
+                if !p.join("done").is_file() {
+                    continue;
+                }
+                let name = e.file_name().to_string_lossy().into_owned();
+                let value = name
+                    .split_once(&format!("_{param}"))
+                    .and_then(|(_, rest)| rest.rsplit_once("_seed"))
+                    .map(|(v, _)| v.to_string())
+                    .unwrap_or_default();
+                let at = values
+                    .iter()
+                    .position(|v| *v == value)
+                    .unwrap_or(usize::MAX);
+                members.push((at, name, p));
+            }
+            members.sort();
+            for (at, _, m) in members {
+                let value = values.get(at).cloned().unwrap_or_default();
+                runs.push((Some((param.clone(), value)), read_run(&m)?));
+            }
+        } else {
+            runs.push((None, read_run(dir)?));
+        }
+    }
+    let (header, rows, caption) = table(&runs);
+    print!("{}", render(args.format, &header, &rows, &caption));
+    Ok(())
+}
+
+/// The table: one row per run, or per swept value (mean ± sample std over its seeds).
+fn table(runs: &[(Option<(String, String)>, Run)]) -> (Vec<String>, Vec<Row>, String) {
+    // Flags that differ between runs get a column; the rest go in the caption.
+    let value_of = |(swept, run): &(Option<(String, String)>, Run), f: &str| match swept {
+        Some((p, v)) if p == f => v.clone(),
+        _ => stated(run, f),
+    };
+    let varying: Vec<&str> = STATED
+        .iter()
+        .copied()
+        .filter(|f| {
+            let first = value_of(&runs[0], f);
+            runs.iter().any(|r| value_of(r, f) != first)
+        })
+        .collect();
+    let swept = runs.iter().find_map(|(p, _)| p.clone());
+    let mut header: Vec<String> = ["env", "method"].map(String::from).to_vec();
+    header.extend(varying.iter().map(|f| f.to_string()));
+    header.extend(
+        [
+            "Eval return",
+            "± std",
+            "eval rollouts",
+            "expert return",
+            "% of expert",
+        ]
+        .map(String::from),
+    );
+    // Group the runs of one sweep value (its seeds) into one row.
+    let mut groups: Vec<(String, Vec<&(Option<(String, String)>, Run)>)> = Vec::new();
+    for entry in runs {
+        let (param, run) = entry;
+        let key = match param {
+            Some((p, _)) => {
+                let others: Vec<String> = varying
+                    .iter()
+                    .filter(|f| **f != "seed")
+                    .map(|f| value_of(entry, f))
+                    .collect();
+                format!("{}|{}|{p}|{}", run.env, run.method(), others.join("|"))
+            }
+            None => run.dir.display().to_string(),
+        };
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, g)) => g.push(entry),
+            None => groups.push((key, vec![entry])),
+        }
+    }
+    let rows = groups
+        .iter()
+        .map(|(_, entries)| {
+            let g: Vec<&Run> = entries.iter().map(|e| &e.1).collect();
+            let first = g[0];
+            let mut cells = vec![first.env.clone(), first.method().to_string()];
+            for f in &varying {
+                if *f == "seed" && g.len() > 1 {
+                    let seeds: Vec<String> = g.iter().map(|r| stated(r, "seed")).collect();
+                    cells.push(seeds.join(","));
+                } else {
+                    cells.push(value_of(entries[0], f));
+                }
+            }
+            let rets: Vec<f64> = g
+                .iter()
+                .map(|r| r.metrics.last("Eval_AverageReturn"))
+                .collect();
+            let (mean, std) = if g.len() > 1 {
+                let n = rets.len() as f64;
+                let m = rets.iter().sum::<f64>() / n;
+                let s = (rets.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+                (m, s)
+            } else {
+                (rets[0], first.metrics.last("Eval_StdReturn"))
+            };
+            let (m, s) = pm(mean, std);
+            cells.push(m);
+            cells.push(s);
+            let rollouts: f64 = g.iter().map(|r| r.metrics.last("Eval_NumRollouts")).sum();
+            cells.push(if rollouts.is_finite() {
+                format!("{rollouts:.0}")
+            } else {
+                "?".into()
+            });
+            let expert = first.metrics.last("Initial_DataCollection_AverageReturn");
+            cells.push(format!("{expert:.1}"));
+            cells.push(format!("{:.1}", 100.0 * mean / expert));
+            Row { cells }
+        })
+        .collect();
+    let first = &runs[0].1;
+    let fixed: Vec<String> = STATED
+        .iter()
+        .filter(|f| !varying.contains(f))
+        .map(|f| format!("{f} {}", stated(first, f)))
+        .collect();
+    let data = expert_data_size(first).map_or_else(
+        || "expert data: size unknown".into(),
+        |n| format!("expert data {n} transitions"),
+    );
+    let spread = if swept.is_some() && runs.len() > 1 {
+        "± is the sample std over seeds where a row has several, else over the final evaluation's rollouts"
+    } else {
+        "± is the std over the final evaluation's rollouts"
+    };
+    let caption = format!(
+        "Final iteration's Eval_AverageReturn. MLP policy (tanh); {}; {data}; {spread}.",
+        fixed.join(", ")
+    );
+    (header, rows, caption)
+}
+
+fn render(format: Format, header: &[String], rows: &[Row], caption: &str) -> String {
+    let mut out = String::new();
+    match format {
+        Format::Markdown => {
+            out += &format!("| {} |\n", header.join(" | "));
+            out += &format!(
+                "| {} |\n",
+                header
+                    .iter()
+                    .enumerate()
+                    .map(|(i, _)| if i < 2 { "---" } else { "---:" })
+                    .collect::<Vec<_>>()
+                    .join(" | ")
+            );
+            for r in rows {
+                out += &format!("| {} |\n", r.cells.join(" | "));
+            }
+            out += &format!("\n{caption}\n");
+        }
+        Format::Latex => {
+            let esc = |s: &str| {
+                s.replace('_', "\\_")
+                    .replace('%', "\\%")
+                    .replace('±', "$\\pm$")
+            };
+            out += "\\begin{table}[t]\n\\centering\n";
+            out += &format!(
+                "\\begin{{tabular}}{{ll{}}}\n\\toprule\n",
+                "r".repeat(header.len() - 2)
+            );
+            out += &format!(
+                "{} \\\\\n\\midrule\n",
+                header
+                    .iter()
+                    .map(|h| esc(h))
+                    .collect::<Vec<_>>()
+                    .join(" & ")
+            );
+            for r in rows {
+                out += &format!(
+                    "{} \\\\\n",
+                    r.cells
+                        .iter()
+                        .map(|c| esc(c))
+                        .collect::<Vec<_>>()
+                        .join(" & ")
+                );
+            }
+            out += "\\bottomrule\n\\end{tabular}\n";
+            out += &format!("\\caption{{{}}}\n\\end{{table}}\n", esc(caption));
+        }
+        Format::Csv => {
+            let quote = |s: &str| {
+                if s.contains([',', '"']) {
+                    format!("\"{}\"", s.replace('"', "\"\""))
+                } else {
+                    s.to_string()
+                }
+            };
+            out += &format!(
+                "{}\n",
+                header
+                    .iter()
+                    .map(|h| quote(h))
+                    .collect::<Vec<_>>()
+                    .join(",")
+            );
+            for r in rows {
+                out += &format!(
+                    "{}\n",
+                    r.cells
+                        .iter()
+                        .map(|c| quote(c))
+                        .collect::<Vec<_>>()
+                        .join(",")
+                );
+            }
+        }
+    }
+    out
+}
+
+/// Every file under `dir` with its size.
+fn files(dir: &Path, out: &mut Vec<(PathBuf, u64)>) -> Result<()> {
+    for e in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        let e = e?;
+        let meta = e.metadata()?;
+        if meta.is_dir() {
+            files(&e.path(), out)?;
+        } else if meta.is_file() {
+            out.push((e.path(), meta.len()));
+        }
+    }
+    Ok(())
+}
+
+/// The deflated size of a file, as a zip would store it.
+fn deflated(path: &Path) -> Result<u64> {
+    use std::io::Write;
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut enc = flate2::write::DeflateEncoder::new(Vec::new(), flate2::Compression::default());
+    enc.write_all(&bytes)?;
+    Ok(enc.finish()?.len() as u64)
+}
+
+/// What the zip of `dir` would weigh without videos, and what to drop when over the limit.
+fn submission(dir: &Path) -> Result<()> {
+    let mut all = Vec::new();
+    files(dir, &mut all)?;
+    let is_video = |p: &Path| p.extension().is_some_and(|e| e == "mp4");
+    let mut kinds: Vec<(&'static str, u64, usize)> = Vec::new();
+    let mut total = 0u64;
+    let mut videos = 0u64;
+    for (path, len) in &all {
+        if is_video(path) {
+            videos += len;
+            continue;
+        }
+        let z = deflated(path)? + 100; // + the zip's per-file headers
+        total += z;
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let kind = if name == "dagger_data.pkl" {
+            "dagger_data.pkl (rerun with --save_dagger_data only where needed)"
+        } else if name.starts_with("events.out.tfevents") {
+            "TensorBoard event files (rollout GIFs: --no_tb_video)"
+        } else if name.ends_with(".safetensors") {
+            "policy_itr_*.safetensors (--save_params)"
+        } else {
+            "metrics, params and figures"
+        };
+        match kinds.iter_mut().find(|k| k.0 == kind) {
+            Some(k) => {
+                k.1 += z;
+                k.2 += 1;
+            }
+            None => kinds.push((kind, z, 1)),
+        }
+    }
+    kinds.sort_by(|a, b| b.1.cmp(&a.1));
+    let mb = |b: u64| b as f64 / 1e6;
+    println!(
+        "{}: the zip without videos would be about {:.2} MB (limit {:.0} MB); {:.1} MB of MP4s left out",
+        dir.display(),
+        mb(total),
+        mb(SUBMISSION_LIMIT),
+        mb(videos)
+    );
+    for (kind, z, n) in &kinds {
+        println!("  {:>8.2} MB  {n:>4} files  {kind}", mb(*z));
+    }
+    if total > SUBMISSION_LIMIT {
+        println!(
+            "over the limit by {:.2} MB: drop the largest kinds above first",
+            mb(total - SUBMISSION_LIMIT)
+        );
+        std::process::exit(1);
+    }
+    println!("within the limit");
+    Ok(())
+}

@@ -1,0 +1,184 @@
+//! `mjil report`: the homework's table in Markdown, LaTeX and CSV from run and sweep folders,
+//! its caption; the submission's size; and the defaults that keep `data/` small (no DAgger
+//! dataset unless asked for).
+use std::path::Path;
+use std::process::Command;
+
+use crate::common::{expert, mjil_bin, run_hw1_bin, tempdir};
+
+fn report(args: &[&str]) -> (Option<i32>, String, String) {
+    let o = Command::new(mjil_bin())
+        .arg("report")
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn hw1(out: &Path, exp: &str, extra: &[&str]) {
+    let (epf, ed) = (
+        expert("Hopper.pkl").unwrap(),
+        expert("expert_data_Hopper-v4.pkl").unwrap(),
+    );
+    let o = Command::new(run_hw1_bin())
+        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
+        .args(["-env", "Hopper-v4", "-exp", exp, "--video_log_freq", "-1"])
+        .args([
+            "--num_agent_train_steps_per_iter",
+            "100",
+            "--eval_batch_size",
+            "400",
+        ])
+        .args(["--batch_size", "300", "--output_dir", out.to_str().unwrap()])
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn the_report_table_in_three_formats_with_its_caption() {
+    if expert("Hopper.pkl").is_none() {
+        return;
+    }
+    let dir = tempdir();
+    let data = dir.path().join("data");
+    hw1(&data, "bc", &[]);
+    hw1(&data, "dagger", &["--do_dagger", "-n", "2"]);
+    let mut runs: Vec<String> = std::fs::read_dir(&data)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path().display().to_string())
+        .collect();
+    runs.sort();
+    // By default the DAgger run keeps no dataset: it is most of a submission's size.
+    assert!(
+        runs.iter()
+            .all(|r| !Path::new(r).join("dagger_data.pkl").exists()),
+        "dagger_data.pkl written without --save_dagger_data"
+    );
+    let refs: Vec<&str> = runs.iter().map(String::as_str).collect();
+    let (code, md, err) = report(&refs);
+    assert_eq!(code, Some(0), "{err}");
+    let lines: Vec<&str> = md.lines().collect();
+    assert_eq!(
+        lines[0],
+        "| env | method | Eval return | ± std | eval rollouts | expert return | % of expert |"
+    );
+    assert!(lines[2].starts_with("| Hopper-v4 | BC | "), "{md}");
+    assert!(lines[3].starts_with("| Hopper-v4 | DAgger | "), "{md}");
+    // % of expert is the return over the expert data's return.
+    let cells: Vec<&str> = lines[2].split(" | ").collect();
+    let (ret, expert_ret, pct): (f64, f64, f64) = (
+        cells[2].parse().unwrap(),
+        cells[5].parse().unwrap(),
+        cells[6].trim_end_matches(" |").parse().unwrap(),
+    );
+    assert!((pct - 100.0 * ret / expert_ret).abs() < 0.06, "{md}");
+    assert!((expert_ret - 3717.5).abs() < 1.0, "{md}");
+    for stated in [
+        "n_layers 2",
+        "size 64",
+        "num_agent_train_steps_per_iter 100",
+        "learning_rate 5e-3",
+        "expert data 2000 transitions",
+        "eval_batch_size 400",
+        "ep_len 1000",
+        "loss l1",
+        "seed 1",
+    ] {
+        assert!(md.contains(stated), "caption lacks {stated}: {md}");
+    }
+    let (_, tex, _) = report(&[refs[0], refs[1], "--format", "latex"]);
+    assert!(
+        tex.contains("\\begin{tabular}{llrrrrr}") && tex.contains("\\caption{"),
+        "{tex}"
+    );
+    assert!(
+        tex.contains("n\\_layers 2") && tex.contains("$\\pm$ std"),
+        "{tex}"
+    );
+    let (_, csv, _) = report(&[refs[0], refs[1], "--format", "csv"]);
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    assert!(rows[1].starts_with("Hopper-v4,BC,"), "{csv}");
+
+    // The submission: a size estimate against the 15 MB rule, videos left out.
+    let (code, said, err) = report(&["--submission", data.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        said.contains("the zip without videos would be about") && said.contains("within the limit"),
+        "{said}"
+    );
+}
+
+#[test]
+fn a_sweep_report_has_a_row_per_value_with_the_sample_std_over_seeds() {
+    let Some((epf, ed)) = expert("Hopper.pkl").zip(expert("expert_data_Hopper-v4.pkl")) else {
+        return;
+    };
+    let dir = tempdir();
+    let o = Command::new(mjil_bin())
+        .args([
+            "sweep",
+            "--param",
+            "lr",
+            "--values",
+            "2e-3,1e-2",
+            "--seeds",
+            "1,2",
+            "--",
+        ])
+        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
+        .args(["-env", "Hopper-v4", "-exp", "rep", "--video_log_freq", "-1"])
+        .args([
+            "--num_agent_train_steps_per_iter",
+            "50",
+            "--eval_batch_size",
+            "200",
+        ])
+        .arg("--output_dir")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sweep = std::fs::read_dir(dir.path())
+        .unwrap()
+        .flatten()
+        .next()
+        .unwrap()
+        .path();
+    let (code, md, err) = report(&[sweep.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let lines: Vec<&str> = md.lines().collect();
+    assert!(
+        lines[0].starts_with("| env | method | learning_rate | seed | Eval return"),
+        "{md}"
+    );
+    assert!(
+        lines[2].starts_with("| Hopper-v4 | BC | 2e-3 | 1,2 | "),
+        "{md}"
+    );
+    assert!(
+        lines[3].starts_with("| Hopper-v4 | BC | 1e-2 | 1,2 | "),
+        "{md}"
+    );
+    // The row's mean and sample std equal those of its two runs' final returns.
+    let csv = std::fs::read_to_string(sweep.join("sweep.csv")).unwrap();
+    let rets: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .filter(|l| l.starts_with("2e-3,"))
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    let mean = (rets[0] + rets[1]) / 2.0;
+    let sd = ((rets[0] - mean).powi(2) + (rets[1] - mean).powi(2)).sqrt();
+    let cells: Vec<&str> = lines[2].split(" | ").collect();
+    assert_eq!(cells[4], format!("{mean:.1}"), "{md}");
+    assert_eq!(cells[5], format!("{sd:.1}"), "{md}");
+    assert!(md.contains("sample std over seeds"), "{md}");
+}
