@@ -47,6 +47,9 @@ struct Row {
     cells: Vec<String>,
 }
 
+/// A run, with the swept flag and its value as the sweep wrote it (None for a lone run).
+type Entry = (Option<(String, String)>, Run);
+
 fn pm(mean: f64, std: f64) -> (String, String) {
     (format!("{mean:.1}"), format!("{std:.1}"))
 }
@@ -77,7 +80,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     if args.logdirs.is_empty() {
         bail!("no folders: give run folders or sweep folders (or --submission data/)");
     }
-    let mut runs: Vec<(Option<(String, String)>, Run)> = Vec::new();
+    let mut runs: Vec<Entry> = Vec::new();
     for dir in &args.logdirs {
         if dir.join("sweep.csv").is_file() {
             let spec: serde_json::Value = serde_json::from_str(
@@ -127,9 +130,9 @@ pub fn run(args: &ReportArgs) -> Result<()> {
 }
 
 /// The table: one row per run, or per swept value (mean ± sample std over its seeds).
-fn table(runs: &[(Option<(String, String)>, Run)]) -> (Vec<String>, Vec<Row>, String) {
+fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
     // Flags that differ between runs get a column; the rest go in the caption.
-    let value_of = |(swept, run): &(Option<(String, String)>, Run), f: &str| match swept {
+    let value_of = |(swept, run): &Entry, f: &str| match swept {
         Some((p, v)) if p == f => v.clone(),
         _ => stated(run, f),
     };
@@ -155,7 +158,7 @@ fn table(runs: &[(Option<(String, String)>, Run)]) -> (Vec<String>, Vec<Row>, St
         .map(String::from),
     );
     // Group the runs of one sweep value (its seeds) into one row.
-    let mut groups: Vec<(String, Vec<&(Option<(String, String)>, Run)>)> = Vec::new();
+    let mut groups: Vec<(String, Vec<&Entry>)> = Vec::new();
     for entry in runs {
         let (param, run) = entry;
         let key = match param {
@@ -378,7 +381,7 @@ fn submission(dir: &Path) -> Result<()> {
             None => kinds.push((kind, z, 1)),
         }
     }
-    kinds.sort_by(|a, b| b.1.cmp(&a.1));
+    kinds.sort_by_key(|k| std::cmp::Reverse(k.1));
     let mb = |b: u64| b as f64 / 1e6;
     println!(
         "{}: the zip without videos would be about {:.2} MB (limit {:.0} MB); {:.1} MB of MP4s left out",
