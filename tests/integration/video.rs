@@ -156,6 +156,12 @@ fn hw1_logs_eval_videos_and_a_tensorboard_gif_without_changing_its_numbers() {
             );
         }
     }
+    assert!(
+        String::from_utf8_lossy(&o.stderr)
+            .contains("videos: 2 video iteration(s), up to 160 frames"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let script = crate::common::root().join("tests/read_events.py");
     let tb = run_python(&[script.to_str().unwrap(), dir.to_str().unwrap()]);
     let line = tb
@@ -223,6 +229,7 @@ fn a_sweep_with_videos_renders_every_run() {
         .args([
             "--video_log_freq",
             "1",
+            "--no_tb_video",
             "--output_dir",
             out.path().to_str().unwrap(),
         ])
@@ -230,6 +237,14 @@ fn a_sweep_with_videos_renders_every_run() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let sweep = logdir(out.path());
+    // --no_tb_video: the MP4s below, but no GIF in the event files.
+    let script = crate::common::root().join("tests/read_events.py");
+    for run in std::fs::read_dir(&sweep).unwrap().flatten() {
+        if run.path().is_dir() {
+            let tb = run_python(&[script.to_str().unwrap(), run.path().to_str().unwrap()]);
+            assert!(!tb.contains("image:"), "{tb}");
+        }
+    }
     let ffmpeg = mjil_bindings::render::ffmpeg_exe().unwrap();
     let mut runs = 0;
     for run in std::fs::read_dir(&sweep).unwrap().flatten() {
