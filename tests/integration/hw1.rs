@@ -176,6 +176,16 @@ fn same_seed_same_metrics_with_one_or_two_threads() {
             ],
         );
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        // MuJoCo's share compares thread CPU time with process CPU time: never over 100%.
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        let share: f64 = stdout
+            .lines()
+            .find_map(|l| l.strip_prefix("MuJoCo stepping: "))
+            .and_then(|l| l.split('(').nth(1))
+            .and_then(|p| p.split('%').next())
+            .and_then(|p| p.parse().ok())
+            .unwrap_or_else(|| panic!("no MuJoCo share in {stdout}"));
+        assert!((0.0..=100.0).contains(&share), "{share}%");
         let (header, rows) =
             read_metrics_csv(&only_logdir(out.path()).join("metrics.csv")).unwrap();
         let keep: Vec<usize> = (0..header.len())
@@ -395,4 +405,74 @@ fn course_paths_and_bare_names_find_the_expert_files() {
             && stderr.contains(&experts.join("Nope.pkl").display().to_string()),
         "{stderr}"
     );
+}
+
+/// `run_hw1 ... | head`: the reader goes away; run_hw1 stops quietly (141, as a closed pipe
+/// stops a Unix tool), no panic, its files valid.
+#[test]
+fn a_closed_stdout_stops_quietly() {
+    let Some((epf, ed)) = hopper_files() else {
+        return;
+    };
+    use std::io::{BufRead, BufReader};
+    let out = tempdir();
+    let mut child = Command::new(run_hw1_bin())
+        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
+        .args([
+            "-env",
+            "Hopper-v4",
+            "-exp",
+            "pipe",
+            "--do_dagger",
+            "-n",
+            "50",
+        ])
+        .args([
+            "--video_log_freq",
+            "-1",
+            "--output_dir",
+            out.path().to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let first = lines.next().unwrap().unwrap();
+    assert_eq!(first, "########################");
+    drop(lines); // as `head -1` does
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(141), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let (header, rows) = read_metrics_csv(&only_logdir(out.path()).join("metrics.csv")).unwrap();
+    assert!(rows.len() < 50 && rows.iter().all(|r| r.len() == header.len()));
+}
+
+/// Progress bars stop at their totals although whole episodes overshoot a batch.
+#[test]
+fn progress_bars_end_at_their_totals() {
+    let Some((epf, _)) = hopper_files() else {
+        return;
+    };
+    let expert = mjil::il::ExpertPolicy::load(&epf).unwrap();
+    let mut roller =
+        mjil::il::Roller::new("Hopper-v4", &mjil::env::EnvOptions::default(), 2).unwrap();
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(1500),
+        indicatif::ProgressDrawTarget::hidden(),
+    );
+    roller.set_progress(bar.clone());
+    let actor = mjil::il::Actor {
+        learner: &expert,
+        expert: None,
+        beta: 0.0,
+        stop: None,
+    };
+    let paths = roller
+        .sample_trajectories(&actor, 1500, 1000, 1, 5)
+        .unwrap();
+    let steps: usize = paths.iter().map(|p| p.len()).sum();
+    assert!(steps > 1500, "the episodes overshoot: {steps}");
+    assert_eq!(bar.position(), 1500);
 }
