@@ -249,9 +249,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 seed.to_string(),
             ]);
             argv.extend(["--num_threads".into(), "1".into()]);
-            let mut hw1 = Hw1Args::try_parse_from(&argv)
+            let hw1 = Hw1Args::try_parse_from(&argv)
                 .map_err(|e| anyhow::anyhow!("--{param} {value}: {e}"))?;
-            resolve_expert_files(&mut hw1)?;
             train_config(&hw1, PathBuf::new(), false)
                 .validate()
                 .with_context(|| format!("--{param} {}", value.trim()))?;
@@ -271,6 +270,10 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         }
     }
 
+    // Every value is checked before the expert files are looked for.
+    for job in &mut jobs {
+        resolve_expert_files(&mut job.args)?;
+    }
     let signals = Signals::install()?;
     // The sweep folder: an earlier one with the same spec is resumed.
     let spec = serde_json::json!({ "param": param, "values": args.values, "seeds": args.seeds, "flags": base });

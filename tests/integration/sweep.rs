@@ -278,6 +278,28 @@ fn bad_sweep_and_plot_input_are_clear_errors() {
     ]);
     assert_eq!(code, Some(2));
     assert!(err.contains("whole number"), "{err}");
+    // A negative value parses as a value and reaches run_hw1's own check.
+    let (code, err) = run(&[
+        "sweep",
+        "--param",
+        "learning_rate",
+        "--values",
+        "1e-3,-1",
+        "--",
+        "-epf",
+        "x.pkl",
+        "-ed",
+        "y.pkl",
+        "-exp",
+        "neg",
+        "-env",
+        "Hopper-v4",
+    ]);
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("--learning_rate -1") && err.contains("must be a positive number (got -1)"),
+        "{err}"
+    );
     let (code, err) = run(&["plot", dir.path().to_str().unwrap()]);
     assert_eq!(code, Some(2));
     assert!(err.contains("no metrics.csv"), "{err}");
