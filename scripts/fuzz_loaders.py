@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Fuzzes mjil's restricted unpickler and npz reader: the exact helper code the Rust bridge
-embeds (read out of bindings/src/python.rs), fed mutations of synthetic files in CS285's
+embeds (bindings/src/bridge.py), fed mutations of synthetic files in CS285's
 formats (a GaussianPolicy dict and expert paths, pickled with protocols 2, 4 and 5, and
 .npz files saved plain and compressed).
 
@@ -17,7 +17,6 @@ import io
 import os
 import pickle
 import random
-import re
 import subprocess
 import sys
 import tempfile
@@ -31,8 +30,7 @@ CASES = os.path.join(ROOT, "tests", "fuzz_cases")
 
 
 def helper_source():
-    text = open(os.path.join(ROOT, "bindings", "src", "python.rs")).read()
-    return re.search(r'const HELPER: &str = r#"(.*?)"#;', text, re.S).group(1)
+    return open(os.path.join(ROOT, "bindings", "src", "bridge.py")).read()
 
 
 def seeds(rng):

@@ -83,19 +83,8 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     let mut runs: Vec<Entry> = Vec::new();
     for dir in &args.logdirs {
         if dir.join("sweep.csv").is_file() {
-            let spec: serde_json::Value = serde_json::from_str(
-                &std::fs::read_to_string(dir.join("sweep.json"))
-                    .with_context(|| format!("{}: no sweep.json", dir.display()))?,
-            )?;
-            let param = spec["param"].as_str().unwrap_or("value").to_string();
-            let values: Vec<String> = spec["values"]
-                .as_array()
-                .map(|v| {
-                    v.iter()
-                        .filter_map(|x| x.as_str().map(|s| s.trim().to_string()))
-                        .collect()
-                })
-                .unwrap_or_default();
+            let spec = super::sweep_figure::SweepSpec::read(dir)?;
+            let (param, values) = (spec.param, spec.values);
             // Members in the sweep's own order: by value as given, then seed.
             let mut members: Vec<(usize, String, PathBuf)> = Vec::new();
             for e in std::fs::read_dir(dir)?.flatten() {

@@ -18,6 +18,38 @@ pub struct FigureOptions {
     pub y_label_name: Option<String>,
 }
 
+/// A sweep folder's sweep.json: the swept flag, its values as given, run_hw1's other flags.
+pub struct SweepSpec {
+    pub param: String,
+    pub values: Vec<String>,
+    pub flags: Vec<String>,
+}
+
+impl SweepSpec {
+    pub fn read(dir: &Path) -> Result<SweepSpec> {
+        let spec: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("sweep.json"))
+                .with_context(|| format!("{}: no sweep.json", dir.display()))?,
+        )
+        .with_context(|| format!("{}/sweep.json is not JSON", dir.display()))?;
+        let strings = |key: &str| -> Vec<String> {
+            spec[key]
+                .as_array()
+                .map(|v| {
+                    v.iter()
+                        .filter_map(|x| x.as_str().map(|s| s.trim().to_string()))
+                        .collect()
+                })
+                .unwrap_or_default()
+        };
+        Ok(SweepSpec {
+            param: spec["param"].as_str().unwrap_or_default().to_string(),
+            values: strings("values"),
+            flags: strings("flags"),
+        })
+    }
+}
+
 /// run_hw1's default of a flag (what CS285's parser would use), as written in its help.
 fn default_of(param: &str) -> Option<String> {
     if param == "ep_len" {
@@ -51,31 +83,15 @@ fn sample_std(v: &[f64]) -> f64 {
 
 /// Draws the sweep in `dir` into `out` (.png, .svg or .pdf).
 pub fn redraw(dir: &Path, opts: &FigureOptions, out: &Path) -> Result<()> {
-    let spec: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("sweep.json"))
-            .with_context(|| format!("{}: no sweep.json", dir.display()))?,
-    )
-    .with_context(|| format!("{}/sweep.json is not JSON", dir.display()))?;
-    let param = spec["param"].as_str().unwrap_or_default().to_string();
-    let Some((param, kind)) = param_kind(&param) else {
-        bail!("{}/sweep.json: unknown param '{param}'", dir.display());
+    let spec = SweepSpec::read(dir)?;
+    let Some((param, kind)) = param_kind(&spec.param) else {
+        bail!(
+            "{}/sweep.json: unknown param '{}'",
+            dir.display(),
+            spec.param
+        );
     };
-    let values: Vec<String> = spec["values"]
-        .as_array()
-        .map(|v| {
-            v.iter()
-                .filter_map(|x| x.as_str().map(|s| s.trim().to_string()))
-                .collect()
-        })
-        .unwrap_or_default();
-    let flags: Vec<String> = spec["flags"]
-        .as_array()
-        .map(|v| {
-            v.iter()
-                .filter_map(|x| x.as_str().map(String::from))
-                .collect()
-        })
-        .unwrap_or_default();
+    let (values, flags) = (spec.values, spec.flags);
     let method = if flags.iter().any(|f| f == "--do_dagger") {
         "DAgger"
     } else {
