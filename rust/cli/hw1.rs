@@ -261,6 +261,8 @@ pub fn run(mut args: Hw1Args) -> Result<i32> {
         );
     }
     check_exp_name(&args.exp_name)?;
+    // Flags first (cheap, and what a typo most often is), then the files.
+    Inputs::check_config(&train_config(&args, PathBuf::new(), false))?;
     resolve_expert_files(&mut args)?;
     let signals = Signals::install()?;
     // Everything is read and checked before the log folder exists: bad input leaves nothing

@@ -186,12 +186,18 @@ pub struct Inputs {
 }
 
 impl Inputs {
-    pub fn load(cfg: &TrainConfig) -> Result<Inputs> {
+    /// The checks that need no file: the flags, the env id, the memory the run will need.
+    pub fn check_config(cfg: &TrainConfig) -> Result<crate::env::EnvSpec> {
         cfg.validate()?;
         let spec = crate::env::make(&cfg.env_name, &EnvOptions::default())?
             .spec()
             .clone();
         check_memory(cfg, spec.obs_dim, spec.act_dim)?;
+        Ok(spec)
+    }
+
+    pub fn load(cfg: &TrainConfig) -> Result<Inputs> {
+        let spec = Inputs::check_config(cfg)?;
         let options = EnvOptions::with_max_episode_steps(cfg.ep_len);
         let roller = Roller::new(&cfg.env_name, &options, cfg.num_threads)?;
         let expert = ExpertPolicy::load(&cfg.expert_policy_file)?;
