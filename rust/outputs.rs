@@ -135,11 +135,18 @@ pub struct AppendLog {
 }
 
 impl AppendLog {
-    /// Creates a new log file (never an existing one, never through a symlink).
+    /// Creates a new log file (never an existing one, never through a symlink), opened for
+    /// appending: after a cut-back the next record lands at the new end, not after a hole.
     pub fn create(path: &Path) -> Result<AppendLog> {
+        let file = OpenOptions::new()
+            .append(true)
+            .create_new(true)
+            .custom_flags(O_NOFOLLOW | O_CLOEXEC)
+            .open(path)
+            .map_err(|e| io_error(path, &e))?;
         Ok(AppendLog {
             path: path.to_path_buf(),
-            file: create_new(path)?,
+            file,
             len: 0,
         })
     }
@@ -170,6 +177,27 @@ impl AppendLog {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cut_back_append_leaves_no_hole() {
+        let dir = std::env::temp_dir().join(format!("mjil-append-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("log.csv");
+        let mut log = AppendLog::create(&path).unwrap();
+        log.append(b"a,b\n").unwrap();
+        // As a failed write leaves it: a partial record, then the cut back to the last whole one.
+        use std::io::Write;
+        log.file.write_all(b"1,").unwrap();
+        log.file.set_len(log.len).unwrap();
+        log.append(b"2,3\n").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"a,b\n2,3\n");
+        assert!(
+            AppendLog::create(&path).is_err(),
+            "an existing file is never reused"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn temp_names_keep_the_extension_and_differ() {
