@@ -229,16 +229,21 @@ impl Inputs {
     }
 }
 
-/// One rollout of the expert (its own seed stream, so the run's numbers do not change): a
-/// warning when it returns far less than the expert data, which usually means a policy and
-/// data of different envs or versions.
+/// Steps of the expert's check rollout: enough to tell a working expert from one in the
+/// wrong env (it falls or stalls at once), at a fraction of a full episode's cost.
+const EXPERT_CHECK_STEPS: usize = 200;
+
+/// A short rollout of the expert (its own seed stream, so the run's numbers do not change):
+/// a warning when it earns far less per step than the expert data, which usually means a
+/// policy and data of different envs or versions.
 fn expert_below_data(
     cfg: &TrainConfig,
     roller: &mut Roller,
     expert: &ExpertPolicy,
     paths: &[Trajectory],
 ) -> Result<Option<String>> {
-    let data = super::rollout::return_stats(paths).mean;
+    let steps: usize = paths.iter().map(|p| p.len()).sum();
+    let data = paths.iter().map(|p| p.total_reward()).sum::<f64>() / steps.max(1) as f64;
     if data <= 0.0 {
         return Ok(None);
     }
@@ -248,15 +253,18 @@ fn expert_below_data(
         beta: 0.0,
         stop: None,
     };
-    let ep_len = roller.env().spec().max_episode_steps;
+    let ep_len = roller
+        .env()
+        .spec()
+        .max_episode_steps
+        .min(EXPERT_CHECK_STEPS);
     let seed = derive_seed(cfg.seed, STREAM_EXPERT_CHECK, 0);
     let path = super::rollout::sample_trajectory(roller.env_mut(), &actor, ep_len, seed)?;
-    let got = path.total_reward();
+    let got = path.total_reward() / path.len().max(1) as f64;
     Ok((got < 0.5 * data).then(|| {
         format!(
-            "warning: {}'s first rollout on {} returns {got:.1} in {} steps, far below the \
-             expert data's average return {data:.1} ({}): are the policy and the data of the \
-             same env?",
+            "warning: {}'s rollout on {} earns {got:.2} per step over {} steps, far below the \
+             expert data's {data:.2} per step ({}): are the policy and the data of the same env?",
             cfg.expert_policy_file.display(),
             cfg.env_name,
             path.len(),

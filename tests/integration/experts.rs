@@ -236,8 +236,8 @@ fn run_hw1_refuses_another_envs_data_of_the_same_widths() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
     assert!(
-        stderr.contains("Walker2d.pkl's first rollout on HalfCheetah-v4 returns")
-            && stderr.contains("far below the expert data's average return 40"),
+        stderr.contains("Walker2d.pkl's rollout on HalfCheetah-v4 earns")
+            && stderr.contains("far below the expert data's 4.03 per step"),
         "{stderr}"
     );
 }
