@@ -109,8 +109,8 @@ pub struct Hw1Args {
     /// mjil: shadow-map size of video frames; 0 keeps the model's own 4096 (twice the cost).
     #[arg(long = "video_shadowsize", default_value_t = VideoSettings::default().shadowsize)]
     pub video_shadowsize: usize,
-    /// mjil: videos through the model's `track` camera, which follows the body (Gymnasium
-    /// 1.x's default camera stays put, so a walking robot leaves the picture).
+    /// mjil: videos through the model's `track` camera, which follows the body: the default
+    /// now; the flag stays for earlier command lines.
     #[arg(long = "video_track")]
     pub video_track: bool,
     /// mjil: videos through Gymnasium 1.x's own default camera, a free camera that stays
