@@ -1,0 +1,204 @@
+//! What a run reads and checks before it writes anything: the env, the expert and the expert
+//! data (checked against each other and against the env's physics), and whether the run fits
+//! in memory; bad input fails here, before a log folder exists.
+use super::expert::ExpertPolicy;
+use super::paths::{Trajectory, check_widths, load_paths};
+use super::rollout::{Actor, Roller, derive_seed};
+use super::trainer::{STREAM_EXPERT_CHECK, TrainConfig};
+use crate::env::EnvOptions;
+use crate::error::{Error, Result};
+
+/// The most rollout threads a run may ask for: more than any machine here has cores, and far
+/// below what would exhaust memory (each thread holds an env).
+pub const MAX_THREADS: usize = 256;
+
+/// What a run reads before it writes anything — the env, the expert and the expert data, all
+/// checked against each other — so that bad input fails before a log folder exists.
+pub struct Inputs {
+    pub(crate) roller: Roller,
+    pub(crate) expert: ExpertPolicy,
+    pub(crate) expert_paths: Vec<Trajectory>,
+    /// What the checks found worth saying but not refusing (the caller prints them).
+    pub warnings: Vec<String>,
+}
+
+impl Inputs {
+    /// The checks that need no file: the flags, the env id, the memory the run will need.
+    pub fn check_config(cfg: &TrainConfig) -> Result<crate::env::EnvSpec> {
+        cfg.validate()?;
+        let spec = crate::env::make(&cfg.env_name, &EnvOptions::default())?
+            .spec()
+            .clone();
+        check_memory(cfg, spec.obs_dim, spec.act_dim)?;
+        Ok(spec)
+    }
+
+    pub fn load(cfg: &TrainConfig) -> Result<Inputs> {
+        let spec = Inputs::check_config(cfg)?;
+        let options = EnvOptions::with_max_episode_steps(cfg.ep_len);
+        let roller = Roller::new(&cfg.env_name, &options, cfg.num_threads)?;
+        let expert = ExpertPolicy::load(&cfg.expert_policy_file)?;
+        if expert.act_dim() != spec.act_dim {
+            return Err(Error::WidthMismatch {
+                path: cfg.expert_policy_file.clone(),
+                what: "action",
+                env: spec.id.clone(),
+                expected: spec.act_dim,
+                actual: expert.act_dim(),
+                hint: " (the expert was trained for another env)".into(),
+            });
+        }
+        let expert_paths = load_paths(&cfg.expert_data)?;
+        check_widths(&cfg.expert_data, &expert_paths, &spec)?;
+        if !cfg.allow_env_mismatch {
+            super::data_check::check_physics(&cfg.expert_data, &expert_paths, &spec.id)?;
+        }
+        let mut roller = roller;
+        let warnings = expert_below_data(cfg, &mut roller, &expert, &expert_paths)?
+            .into_iter()
+            .collect();
+        Ok(Inputs {
+            roller,
+            expert,
+            expert_paths,
+            warnings,
+        })
+    }
+}
+
+/// Steps of the expert's check rollout: enough to tell a working expert from one in the
+/// wrong env (it falls or stalls at once), at a fraction of a full episode's cost.
+const EXPERT_CHECK_STEPS: usize = 200;
+
+/// A short rollout of the expert (its own seed stream, so the run's numbers do not change):
+/// a warning when it earns far less per step than the expert data, which usually means a
+/// policy and data of different envs or versions.
+fn expert_below_data(
+    cfg: &TrainConfig,
+    roller: &mut Roller,
+    expert: &ExpertPolicy,
+    paths: &[Trajectory],
+) -> Result<Option<String>> {
+    let steps: usize = paths.iter().map(|p| p.len()).sum();
+    let data = paths.iter().map(|p| p.total_reward()).sum::<f64>() / steps.max(1) as f64;
+    if data <= 0.0 {
+        return Ok(None);
+    }
+    let actor = Actor {
+        learner: expert,
+        expert: None,
+        beta: 0.0,
+        stop: None,
+    };
+    let ep_len = roller
+        .env()
+        .spec()
+        .max_episode_steps
+        .min(EXPERT_CHECK_STEPS);
+    let seed = derive_seed(cfg.seed, STREAM_EXPERT_CHECK, 0);
+    let path = super::rollout::sample_trajectory(roller.env_mut(), &actor, ep_len, seed)?;
+    let got = path.total_reward() / path.len().max(1) as f64;
+    Ok((got < 0.5 * data).then(|| {
+        format!(
+            "warning: {}'s rollout on {} earns {got:.2} per step over {} steps, far below the \
+             expert data's {data:.2} per step ({}): are the policy and the data of the same env?",
+            cfg.expert_policy_file.display(),
+            cfg.env_name,
+            path.len(),
+            cfg.expert_data.display()
+        )
+    }))
+}
+
+/// Refuses a run whose policy, optimizer, buffers and rollouts would not fit in the memory
+/// this machine has free, before any of it is allocated (`--size 100000` would otherwise
+/// abort the process on a failed 40 GB allocation).
+pub fn check_memory(cfg: &TrainConfig, obs_dim: usize, act_dim: usize) -> Result<()> {
+    let need = estimate_bytes(cfg, obs_dim, act_dim);
+    let available = available_memory();
+    match (need, available) {
+        (Some(n), Some(a)) if n <= a as u128 => Ok(()),
+        (Some(_), None) => Ok(()),
+        (n, a) => Err(Error::Config {
+            name: "n_layers/size/batch sizes".into(),
+            message: format!(
+                "the run would need {} of memory (n_layers {}, size {}, train_batch_size {}, \
+                 batch_size {}, eval_batch_size {}, ep_len {:?}, max_replay_buffer_size {}); \
+                 this machine has {} available",
+                n.map_or_else(|| "more than 2^128 bytes".into(), human_bytes),
+                cfg.n_layers,
+                cfg.size,
+                cfg.train_batch_size,
+                cfg.batch_size,
+                cfg.eval_batch_size,
+                cfg.ep_len,
+                cfg.max_replay_buffer_size,
+                a.map_or_else(|| "unknown".into(), |a| human_bytes(a as u128)),
+            ),
+        }),
+    }
+}
+
+fn human_bytes(n: u128) -> String {
+    let gib = n as f64 / (1u64 << 30) as f64;
+    if gib >= 1.0 {
+        format!("{gib:.1} GiB")
+    } else {
+        format!("{:.1} MiB", n as f64 / (1u64 << 20) as f64)
+    }
+}
+
+/// An upper estimate of a run's memory, in checked arithmetic (`None`: beyond u128).
+fn estimate_bytes(cfg: &TrainConfig, obs_dim: usize, act_dim: usize) -> Option<u128> {
+    let u = |x: usize| x as u128;
+    let (n_layers, size) = (u(cfg.n_layers), u(cfg.size));
+    let (obs, act) = (u(obs_dim), u(act_dim));
+    // Parameters: first layer, n_layers − 1 hidden ones, the output layer.
+    let params = if n_layers == 0 {
+        obs.checked_mul(act)?.checked_add(act)?
+    } else {
+        let hidden = size.checked_mul(size)?.checked_add(size)?;
+        obs.checked_mul(size)?
+            .checked_add(size)?
+            .checked_add(hidden.checked_mul(n_layers - 1)?)?
+            .checked_add(size.checked_mul(act)?)?
+            .checked_add(act)?
+    };
+    // f32 weights, gradients and Adam's two moments.
+    let learner = params.checked_mul(16)?;
+    // Activations and their gradients per layer, for one minibatch.
+    let widest = size.max(obs).max(act);
+    let activations = u(cfg.train_batch_size)
+        .checked_mul(widest)?
+        .checked_mul(n_layers + 1)?
+        .checked_mul(16)?;
+    // Rollouts: whole episodes until a batch is full, so up to one episode more; each step
+    // keeps two observations, an action, a reward and a terminal flag as f64.
+    let step_bytes = obs
+        .checked_mul(2)?
+        .checked_add(act)?
+        .checked_add(2)?
+        .checked_mul(8)?;
+    let ep_len = u(cfg.ep_len.unwrap_or(crate::env::MAX_EPISODE_STEPS));
+    let per_iter = u(cfg.batch_size)
+        .checked_add(u(cfg.eval_batch_size))?
+        .checked_add(ep_len.checked_mul(2)?)?;
+    // DAgger keeps every iteration's paths for dagger_data.pkl.
+    let kept = per_iter.checked_mul(u(cfg.n_iter))?;
+    let rollouts = per_iter.checked_add(kept)?.checked_mul(step_bytes)?;
+    // The replay buffer holds at most max_replay_buffer_size f32 rows.
+    let buffer_rows = u(cfg.max_replay_buffer_size).min(kept.checked_add(1_000_000)?);
+    let buffer = buffer_rows.checked_mul(obs.checked_add(act)?.checked_mul(4)?)?;
+    learner
+        .checked_add(activations)?
+        .checked_add(rollouts)?
+        .checked_add(buffer)
+}
+
+/// `MemAvailable` of `/proc/meminfo`, in bytes.
+fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kb.checked_mul(1024)
+}
