@@ -213,7 +213,9 @@ def main():
                     seen.add(key)
                     small = minimize(runner, kind, case, verdict)
                     found += 1
-                    name = os.path.join(CASES, f"{verdict.split(':')[0]}_{found}.{kind}")
+                    # .pickle, not .pkl: course .pkl files are kept out of git by name.
+                    ext = "pickle" if kind == "pkl" else kind
+                    name = os.path.join(CASES, f"{verdict.split(':')[0]}_{found}.{ext}")
                     with open(name, "wb") as f:
                         f.write(small)
                     print(f"finding {found}: {verdict} ({len(case)} -> {len(small)} bytes) -> {name}", flush=True)

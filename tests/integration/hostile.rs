@@ -188,8 +188,8 @@ fn the_environment_cannot_plant_modules_in_the_embedded_python() {
     assert!(!marker.exists(), "a planted module ran");
 }
 
-/// What scripts/fuzz_loaders.py found, minimized: each file loads or is refused (exit 0 or
-/// 2), never crashes, hangs or balloons. The first was a 97-byte pickle whose dtype state
+/// What scripts/fuzz_loaders.py found, minimized (tests/fuzz_cases/README.md): each file loads
+/// or is refused (exit 0 or 2), never crashes, hangs or balloons. The first was a 97-byte pickle whose dtype state
 /// crashed numpy's dtype.__setstate__ (a segfault of mjil before the stand-ins).
 #[test]
 fn fuzzer_findings_stay_fixed() {
@@ -199,9 +199,15 @@ fn fuzzer_findings_stay_fixed() {
         .expect("tests/fuzz_cases")
         .flatten()
         .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "pickle" || e == "npz"))
         .collect();
     files.sort();
-    assert!(!files.is_empty());
+    assert!(
+        files
+            .iter()
+            .any(|f| f.ends_with("dtype_setstate_segfault.pickle")),
+        "{files:?}"
+    );
     let actions = dir.path().join("a.npy");
     run_python(&[
         "-c",
