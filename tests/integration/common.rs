@@ -106,6 +106,38 @@ pub fn expert(name: &str) -> Option<PathBuf> {
     }
 }
 
+/// Runs a small Hopper-v4 sweep (`mjil sweep --param P --values V --seeds S`, 50 train steps,
+/// 200 eval steps, no videos) into `out` and returns the sweep folder.
+pub fn hopper_sweep(out: &Path, param: &str, values: &str, seeds: &str, exp: &str) -> PathBuf {
+    let (epf, ed) = (
+        expert("Hopper.pkl").expect("Hopper.pkl"),
+        expert("expert_data_Hopper-v4.pkl").expect("Hopper data"),
+    );
+    let o = Command::new(mjil_bin())
+        .args([
+            "sweep", "--param", param, "--values", values, "--seeds", seeds, "--",
+        ])
+        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
+        .args(["-env", "Hopper-v4", "-exp", exp, "--video_log_freq", "-1"])
+        .args([
+            "--num_agent_train_steps_per_iter",
+            "50",
+            "--eval_batch_size",
+            "200",
+        ])
+        .arg("--output_dir")
+        .arg(out)
+        .output()
+        .expect("start mjil sweep");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::read_dir(out)
+        .expect("the output folder")
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.join("sweep.json").is_file())
+        .expect("a sweep folder")
+}
+
 /// The mjil binary cargo built for these tests.
 pub fn mjil_bin() -> &'static Path {
     Path::new(env!("CARGO_BIN_EXE_mjil"))

@@ -230,38 +230,11 @@ fn the_dagger_figure_of_two_envs_names_every_line() {
 
 #[test]
 fn a_sweep_of_the_loss_draws_categories_with_the_default_marked() {
-    let Some((epf, ed)) = expert("Hopper.pkl").zip(expert("expert_data_Hopper-v4.pkl")) else {
+    if expert("Hopper.pkl").is_none() {
         return;
-    };
+    }
     let dir = tempdir();
-    let o = Command::new(mjil_bin())
-        .args(["sweep", "--param", "loss", "--values", "l1,mse,nll", "--"])
-        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
-        .args([
-            "-env",
-            "Hopper-v4",
-            "-exp",
-            "loss",
-            "--video_log_freq",
-            "-1",
-        ])
-        .args([
-            "--num_agent_train_steps_per_iter",
-            "50",
-            "--eval_batch_size",
-            "200",
-        ])
-        .arg("--output_dir")
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let sweep = std::fs::read_dir(dir.path())
-        .unwrap()
-        .flatten()
-        .next()
-        .unwrap()
-        .path();
+    let sweep = crate::common::hopper_sweep(dir.path(), "loss", "l1,mse,nll", "1", "loss");
     let svg = std::fs::read_to_string(sweep.join("sweep.svg")).unwrap();
     let texts = svg_texts(&svg);
     for label in [

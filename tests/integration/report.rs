@@ -118,40 +118,11 @@ fn the_report_table_in_three_formats_with_its_caption() {
 
 #[test]
 fn a_sweep_report_has_a_row_per_value_with_the_sample_std_over_seeds() {
-    let Some((epf, ed)) = expert("Hopper.pkl").zip(expert("expert_data_Hopper-v4.pkl")) else {
+    if expert("Hopper.pkl").is_none() {
         return;
-    };
+    }
     let dir = tempdir();
-    let o = Command::new(mjil_bin())
-        .args([
-            "sweep",
-            "--param",
-            "lr",
-            "--values",
-            "2e-3,1e-2",
-            "--seeds",
-            "1,2",
-            "--",
-        ])
-        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
-        .args(["-env", "Hopper-v4", "-exp", "rep", "--video_log_freq", "-1"])
-        .args([
-            "--num_agent_train_steps_per_iter",
-            "50",
-            "--eval_batch_size",
-            "200",
-        ])
-        .arg("--output_dir")
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let sweep = std::fs::read_dir(dir.path())
-        .unwrap()
-        .flatten()
-        .next()
-        .unwrap()
-        .path();
+    let sweep = crate::common::hopper_sweep(dir.path(), "lr", "2e-3,1e-2", "1,2", "rep");
     let (code, md, err) = report(&[sweep.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{err}");
     let lines: Vec<&str> = md.lines().collect();
