@@ -81,21 +81,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// temporary file it is given, which is then fsynced and renamed onto `path`.
 pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let tmp = temp_beside(path);
-    let result = write(&tmp).and_then(|()| {
-        let f = File::open(&tmp).map_err(|e| io_error(path, &e))?;
-        f.sync_all().map_err(|e| io_error(path, &e))?;
-        std::fs::rename(&tmp, path).map_err(|e| io_error(path, &e))
-    });
-    match result {
-        Ok(()) => {
-            sync_dir(parent_of(path));
-            Ok(())
-        }
-        Err(e) => {
+    write(&tmp)
+        .and_then(|()| commit(&tmp, path))
+        .inspect_err(|_| {
             let _ = std::fs::remove_file(&tmp);
-            Err(e)
-        }
-    }
+        })
+}
+
+/// Puts a complete temporary file (from `temp_beside(path)`) in place: fsync, rename over
+/// `path`, fsync the folder.
+pub fn commit(tmp: &Path, path: &Path) -> Result<()> {
+    let f = File::open(tmp).map_err(|e| io_error(path, &e))?;
+    f.sync_all().map_err(|e| io_error(path, &e))?;
+    std::fs::rename(tmp, path).map_err(|e| io_error(path, &e))?;
+    sync_dir(parent_of(path));
+    Ok(())
 }
 
 /// Creates `<parent>/<name>` as a new folder, never one that exists: when `name` is taken it

@@ -60,7 +60,6 @@ fn stated(run: &Run, name: &str) -> String {
         return crate::env::MAX_EPISODE_STEPS.to_string();
     }
     match run.arg_f64(name) {
-        Some(x) if name == "learning_rate" => value_label(x),
         Some(x) => value_label(x),
         None => run.arg_str(name).unwrap_or_else(|| "?".into()),
     }

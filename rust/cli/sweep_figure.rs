@@ -101,7 +101,7 @@ pub fn redraw(dir: &Path, opts: &FigureOptions, out: &Path) -> Result<()> {
         .or_else(|| flag(&flags, "env"))
         .unwrap_or("")
         .to_string();
-    let (header, rows) = read_metrics_csv_like(&dir.join("sweep.csv"))?;
+    let (header, rows) = read_sweep_csv(&dir.join("sweep.csv"))?;
     let col = |name: &str| header.iter().position(|h| h == name);
     let (Some(ret), Some(expert_col)) = (
         col("Eval_AverageReturn"),
@@ -209,7 +209,7 @@ pub fn redraw(dir: &Path, opts: &FigureOptions, out: &Path) -> Result<()> {
 type SweepRows = Vec<(String, Vec<f64>)>;
 
 /// sweep.csv: its header and its rows.
-fn read_metrics_csv_like(path: &Path) -> Result<(Vec<String>, SweepRows)> {
+fn read_sweep_csv(path: &Path) -> Result<(Vec<String>, SweepRows)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let mut lines = text.lines();

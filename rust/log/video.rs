@@ -120,10 +120,7 @@ impl Mp4Writer {
                 format!("{status}: {detail}"),
             ));
         }
-        let tmp = self.tmp.clone();
-        crate::outputs::write_atomic_with(&self.path, |written| {
-            std::fs::rename(&tmp, written).map_err(|e| crate::outputs::io_error(&self.path, &e))
-        })?;
+        crate::outputs::commit(&self.tmp, &self.path)?;
         Ok(self.frames)
     }
 }
