@@ -21,7 +21,7 @@ fn main() {
     let out = Command::new(&python)
         .args([
             "-c",
-            "import sysconfig, sys; print(sysconfig.get_config_var('LIBDIR')); print(sys.version.split()[0]); print(sys.base_prefix)",
+            "import sysconfig, sys; print(sysconfig.get_config_var('LIBDIR')); print(sys.version.split()[0]); print(sys.base_prefix); print(sysconfig.get_config_var('LDVERSION'))",
         ])
         .output()
         .unwrap_or_else(|e| panic!("cannot run {python}: {e}; run ./scripts/setup"));
@@ -30,6 +30,7 @@ fn main() {
     let py_libdir = lines.next().unwrap_or("").to_string();
     let py_version = lines.next().unwrap_or("").to_string();
     let py_home = lines.next().unwrap_or("").to_string();
+    let py_ldversion = lines.next().unwrap_or("").to_string();
     let venv = std::env::var("MJIL_VENV").unwrap_or_default();
     // A copy of the same library beside the build, searched after .venv's: the binaries then
     // still start when .venv is gone, so `mjil doctor` can say how to get it back.
@@ -42,6 +43,15 @@ fn main() {
     println!("cargo::metadata=rpath={rpath}");
     for dir in rpath.split(':') {
         println!("cargo::rustc-link-arg=-Wl,-rpath,{dir}");
+    }
+    // pyo3 is built as for an extension module (PYO3_BUILD_EXTENSION_MODULE in
+    // .cargo/config.toml), so it never links libpython: the Python package's extension must
+    // not (the host interpreter provides it), while the binaries and tests that embed Python
+    // must. Dependents link it through these, for their executables only.
+    let pylink = format!("-L{py_libdir};-lpython{py_ldversion}");
+    println!("cargo::metadata=pylink={pylink}");
+    for arg in pylink.split(';') {
+        println!("cargo::rustc-link-arg={arg}");
     }
     println!("cargo::rustc-env=MJIL_BUILD_VENV={venv}");
     println!("cargo::rustc-env=MJIL_BUILD_PYTHON_VERSION={py_version}");

@@ -83,6 +83,42 @@ pub fn site_packages() -> Option<PathBuf> {
     venv_site_packages(&venv_dir())
 }
 
+/// gymnasium's MuJoCo asset folder: that of the host's `gymnasium` inside a Python process,
+/// else the one in `.venv`'s site-packages (found without starting the interpreter).
+pub fn gymnasium_assets() -> Result<PathBuf, BridgeError> {
+    let tail = |site: PathBuf| {
+        site.join("gymnasium")
+            .join("envs")
+            .join("mujoco")
+            .join("assets")
+    };
+    if hosted() {
+        return python_info().map(|i| i.gymnasium_assets);
+    }
+    site_packages().map(tail).ok_or_else(|| BridgeError::Init {
+        message: format!(
+            "no site-packages under {}: run ./scripts/setup",
+            venv_dir().join("lib").display()
+        ),
+    })
+}
+
+/// The Python executable for helper processes (the render workers): the host's
+/// `sys.executable` inside a Python process, else `.venv`'s.
+pub fn python_executable() -> Result<PathBuf, BridgeError> {
+    if hosted() {
+        return with_helper(|py, _| {
+            let sys = py.import("sys").map_err(|e| py_err(py, e))?;
+            let exe: String = sys
+                .getattr("executable")
+                .and_then(|e| e.extract())
+                .map_err(|e| py_err(py, e))?;
+            Ok(PathBuf::from(exe))
+        });
+    }
+    Ok(venv_dir().join("bin").join("python"))
+}
+
 fn venv_site_packages(venv: &Path) -> Option<PathBuf> {
     let lib = venv.join("lib");
     std::fs::read_dir(&lib).ok()?.flatten().find_map(|e| {
@@ -104,6 +140,17 @@ static HELPER_MODULE: PyOnceLock<Result<Py<PyModule>, String>> = PyOnceLock::new
 
 static INTERPRETER: OnceLock<Result<(), String>> = OnceLock::new();
 
+/// Whether this library runs inside a Python process (the `mjil` package's extension) rather
+/// than embedding its own interpreter (the binaries). Known after `initialize()`.
+static HOSTED: OnceLock<bool> = OnceLock::new();
+
+/// True inside a Python process: the host's interpreter, `sys.path` and packages are used, and
+/// `.venv` plays no part.
+pub fn hosted() -> bool {
+    // SAFETY: plain query, valid at any time.
+    *HOSTED.get_or_init(|| unsafe { pyo3::ffi::Py_IsInitialized() } != 0)
+}
+
 /// Starts the embedded interpreter once, isolated from the environment: `PYTHONPATH`,
 /// `PYTHONHOME`, `PYTHONWARNINGS` and the other `PYTHON*` settings, the user's site folder and
 /// the working folder are ignored, so nothing outside `.venv` can plant a module into it. The
@@ -111,8 +158,7 @@ static INTERPRETER: OnceLock<Result<(), String>> = OnceLock::new();
 /// (the interpreter is already running) this does nothing.
 pub fn initialize() -> Result<(), BridgeError> {
     let started = INTERPRETER.get_or_init(|| {
-        // SAFETY: plain query, valid before initialization.
-        if unsafe { pyo3::ffi::Py_IsInitialized() } != 0 {
+        if hosted() {
             return Ok(());
         }
         let home = CString::new(env!("MJIL_BUILD_PYTHON_HOME")).map_err(|e| e.to_string())?;
@@ -162,6 +208,12 @@ pub(crate) fn with_helper<R>(
     initialize()?;
     Python::attach(|py| {
         let module = HELPER_MODULE.get_or_init(py, || {
+            if hosted() {
+                let code = CString::new(HELPER).expect("helper has no NUL");
+                return PyModule::from_code(py, &code, c"mjil_bridge.py", c"mjil_bridge")
+                    .map(Bound::unbind)
+                    .map_err(|e| e.to_string());
+            }
             let venv = venv_dir();
             let site = venv_site_packages(&venv).ok_or_else(|| {
                 format!(

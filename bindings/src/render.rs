@@ -49,10 +49,20 @@ const WORKER: &str = r#"
 import struct, sys, warnings
 import numpy as np
 
+def _value(k, v):
+    # mjil's option syntax back to Python values: numbers, "low,high" ranges, true/false.
+    import ast
+    if v.lower() in ("true", "false"):
+        return k, v.lower() == "true"
+    try:
+        return k, ast.literal_eval(v)
+    except (ValueError, SyntaxError):
+        return k, v
+
 def main():
     env_id = sys.argv[1]
     width, height, shadowsize, frame_skip = map(int, sys.argv[2:6])
-    kwargs = dict(a.split("=", 1) for a in sys.argv[6:])
+    kwargs = dict(_value(*a.split("=", 1)) for a in sys.argv[6:])
     import gymnasium, mujoco
     # The parent process has loaded this model and reported its MuJoCo warnings; here they
     # would only go to MUJOCO_LOG.TXT in the user's working folder.
@@ -102,7 +112,7 @@ main()
 static BACKEND: OnceLock<Result<String, BridgeError>> = OnceLock::new();
 
 fn python_exe() -> PathBuf {
-    venv_dir().join("bin").join("python")
+    crate::python::python_executable().unwrap_or_else(|_| venv_dir().join("bin").join("python"))
 }
 
 /// Tries one backend in a child interpreter; `Err` holds the last line it printed.

@@ -1,6 +1,8 @@
 //! `run_hw1`: CS285 hw1's `run_hw1.py` command line (same flags, short aliases and defaults),
 //! plus mjil's documented extensions; sets up the log folder, params.json and Ctrl-C.
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result};
 use clap::Parser;
@@ -254,7 +256,28 @@ pub fn resolve_expert_files(args: &mut Hw1Args) -> Result<()> {
     Ok(())
 }
 
-pub fn run(mut args: Hw1Args) -> Result<i32> {
+/// Where a run's stop request comes from.
+pub enum Interrupts {
+    /// The process's Ctrl-C and SIGTERM (the command line).
+    Signals,
+    /// A flag the caller sets (the Python package, which keeps Python's own signal handling).
+    Flag(Arc<AtomicBool>),
+}
+
+/// How a run ended: the exit code the command line gives, and the log folder once made.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub code: i32,
+    pub logdir: Option<PathBuf>,
+    pub interrupted: bool,
+}
+
+/// The command line's run: Ctrl-C and SIGTERM stop it; returns the exit code.
+pub fn run(args: Hw1Args) -> Result<i32> {
+    run_with(args, Interrupts::Signals).map(|o| o.code)
+}
+
+pub fn run_with(mut args: Hw1Args, interrupts: Interrupts) -> Result<Outcome> {
     if args.no_gpu || args.which_gpu != 0 {
         eprintln!(
             "note: --no_gpu/--which_gpu are accepted for CS285 compatibility; mjil runs on the CPU"
@@ -264,7 +287,14 @@ pub fn run(mut args: Hw1Args) -> Result<i32> {
     // Flags first (cheap, and what a typo most often is), then the files.
     Inputs::check_config(&train_config(&args, PathBuf::new(), false))?;
     resolve_expert_files(&mut args)?;
-    let signals = Signals::install()?;
+    let (signals, stop) = match interrupts {
+        Interrupts::Signals => {
+            let s = Signals::install()?;
+            let stop = s.stop.clone();
+            (Some(s), stop)
+        }
+        Interrupts::Flag(stop) => (None, stop),
+    };
     // Everything is read and checked before the log folder exists: bad input leaves nothing
     // behind, and a signal meanwhile ends the process at once.
     let mut cfg = train_config(&args, PathBuf::new(), true);
@@ -297,14 +327,21 @@ pub fn run(mut args: Hw1Args) -> Result<i32> {
     }
     let name = logdir_name(args.do_dagger, &args.exp_name, &args.env_name);
     let logdir = crate::outputs::create_dir_exclusive(&args.output_dir, &name)?;
-    signals.outputs_started();
+    if let Some(s) = &signals {
+        s.outputs_started();
+    }
     cfg.logdir = logdir.clone();
     write_params(&args, &logdir)?;
     console::line(&format!(
         "########################\nlogging outputs to  {}\n########################",
         logdir.display()
     ));
-    let summary = run_training_loop(&cfg, inputs, &signals.stop)?;
+    let summary = run_training_loop(&cfg, inputs, &stop)?;
+    let outcome = |code: i32| Outcome {
+        code,
+        logdir: Some(logdir.clone()),
+        interrupted: summary.interrupted,
+    };
     {
         // Both are CPU time (the stepping threads' and the process's), so the share is <= 100%.
         let cpu = cpu_time::ProcessTime::now().as_duration().as_secs_f64();
@@ -320,7 +357,7 @@ pub fn run(mut args: Hw1Args) -> Result<i32> {
     if console::closed() {
         // `run_hw1 ... | head`: the reader is gone; stop as a closed pipe stops a Unix tool
         // (128 + SIGPIPE), quietly, with every file valid.
-        return Ok(141);
+        return Ok(outcome(141));
     }
     if summary.video_frames > 0 {
         console::line(&format!(
@@ -334,11 +371,11 @@ pub fn run(mut args: Hw1Args) -> Result<i32> {
     if summary.interrupted {
         eprintln!(
             "stopped by {} after {} complete iteration(s); every file in {} is valid",
-            signals.name(),
+            signals.as_ref().map_or("a stop request", |s| s.name()),
             summary.iterations_done,
             logdir.display()
         );
-        return Ok(signals.exit_code());
+        return Ok(outcome(signals.as_ref().map_or(130, |s| s.exit_code())));
     }
-    Ok(0)
+    Ok(outcome(0))
 }

@@ -128,7 +128,7 @@ impl Task for Ant {
         let y_velocity = (after[1] - before[1]) / sim.dt;
         let is_healthy = self.is_healthy(sim);
         let terminated = !is_healthy && self.terminate_when_unhealthy;
-        let ctrl_cost = self.ctrl_cost_weight * np_sum_squares(action);
+        let ctrl_cost = sim.ctrl_cost(self.ctrl_cost_weight, action);
         let mut contact_cost = || {
             sim.contact_forces_into(self.contact_force_range, &mut self.contact_forces);
             self.contact_cost_weight * np_sum_squares(&self.contact_forces)

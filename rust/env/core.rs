@@ -68,6 +68,11 @@ pub trait Env: Send {
     /// Gymnasium's `reset` info (empty for the v4 envs).
     fn reset_info(&self) -> &Info;
     fn step(&mut self, action: &[f64]) -> Result<Step<'_>>;
+    /// `step` with a float32 action, as Gymnasium's `action_space.sample()` gives: the same
+    /// physics, with the control cost computed in float32 as numpy does for it.
+    fn step_f32(&mut self, action: &[f32]) -> Result<Step<'_>>;
+    /// The info of the last step (as `step` returned it).
+    fn last_info(&self) -> &Info;
     /// The current observation (the last one `reset` or `step` returned).
     fn obs(&self) -> &[f64];
     fn qpos(&self) -> &[f64];

@@ -3,7 +3,7 @@ use mjil_bindings::mujoco::Model;
 
 use super::Version;
 use super::core::Info;
-use super::mujoco_env::{Sim, Task, np_sum_squares};
+use super::mujoco_env::{Sim, Task};
 use super::rng::ResetRng;
 
 /// HalfCheetah's constructor arguments with Gymnasium's defaults.
@@ -60,7 +60,7 @@ impl Task for HalfCheetah {
         info: &mut Info,
     ) -> (f64, bool) {
         let x_velocity = (after[0] - before[0]) / sim.dt;
-        let ctrl_cost = self.ctrl_cost_weight * np_sum_squares(action);
+        let ctrl_cost = sim.ctrl_cost(self.ctrl_cost_weight, action);
         let forward_reward = self.forward_reward_weight * x_velocity;
         let reward = forward_reward - ctrl_cost;
         info.set("x_position", after[0]);

@@ -16,9 +16,24 @@ pub struct Sim {
     pub dt: f64,
     pub init_qpos: Vec<f64>,
     pub init_qvel: Vec<f64>,
+    /// Whether the action of the current step came as float32 (Gymnasium's `action_space`
+    /// dtype): numpy then computes the control cost in float32, from `action32`.
+    pub action_f32: bool,
+    pub action32: Vec<f32>,
 }
 
 impl Sim {
+    /// Gymnasium's `ctrl_cost_weight * np.sum(np.square(action))`, in the precision numpy uses
+    /// for the action's dtype: float64, or float32 for a float32 action (the Python weight is a
+    /// weak scalar under NEP 50, so it is cast to float32 and the product stays float32).
+    pub fn ctrl_cost(&self, weight: f64, action: &[f64]) -> f64 {
+        if self.action_f32 {
+            debug_assert_eq!(self.action32.len(), action.len());
+            (weight as f32 * np_sum_squares_f32(&self.action32)) as f64
+        } else {
+            weight * np_sum_squares(action)
+        }
+    }
     pub fn qpos(&self) -> &[f64] {
         self.data.qpos()
     }
@@ -85,6 +100,9 @@ pub struct MujocoEnv<T: Task> {
     physics: std::time::Duration,
     scratch_qpos: Vec<f64>,
     scratch_qvel: Vec<f64>,
+    scratch_action: Vec<f64>,
+    /// reward, terminated, truncated of the last step.
+    last: (f64, bool, bool),
 }
 
 impl<T: Task> MujocoEnv<T> {
@@ -127,11 +145,15 @@ impl<T: Task> MujocoEnv<T> {
             dt: spec.dt,
             frame_skip,
             data,
+            action_f32: false,
+            action32: Vec::new(),
         };
         let mut env = MujocoEnv {
             task,
             scratch_qpos: vec![0.0; spec.nq],
             scratch_qvel: vec![0.0; spec.nv],
+            scratch_action: Vec::with_capacity(spec.act_dim),
+            last: (0.0, false, false),
             obs: Vec::with_capacity(spec.obs_dim),
             sim,
             spec,
@@ -156,38 +178,9 @@ impl<T: Task> MujocoEnv<T> {
         self.task.observe(&self.sim, &mut self.obs);
         Ok(result?)
     }
-}
 
-impl<T: Task> Env for MujocoEnv<T> {
-    fn spec(&self) -> &EnvSpec {
-        &self.spec
-    }
-
-    fn reset(&mut self, seed: Option<u64>) -> &[f64] {
-        if let Some(seed) = seed {
-            self.rng = ResetRng::from_seed(seed);
-        }
-        // An error is kept by the Data and comes out of the next step.
-        let _ = self.sim.data.reset();
-        self.scratch_qpos.copy_from_slice(&self.sim.init_qpos);
-        self.scratch_qvel.copy_from_slice(&self.sim.init_qvel);
-        self.task.reset_noise(
-            &mut self.rng,
-            &mut self.scratch_qpos,
-            &mut self.scratch_qvel,
-        );
-        let _ = self.write_state(true);
-        self.elapsed = 0;
-        self.reset_info.clear();
-        self.task.reset_info(&self.sim, &mut self.reset_info);
-        &self.obs
-    }
-
-    fn reset_info(&self) -> &Info {
-        &self.reset_info
-    }
-
-    fn step(&mut self, action: &[f64]) -> Result<Step<'_>> {
+    /// One Gymnasium step of `action` (checked first); the result is in `last_step()`.
+    fn step_inner(&mut self, action: &[f64]) -> Result<()> {
         if action.len() != self.spec.act_dim {
             return Err(Error::ActionLength {
                 env: self.spec.id.clone(),
@@ -221,14 +214,76 @@ impl<T: Task> Env for MujocoEnv<T> {
                 .reward(&self.sim, before, after, action, &mut self.info);
         self.task.observe(&self.sim, &mut self.obs);
         self.elapsed += 1;
-        let truncated = self.elapsed >= self.spec.max_episode_steps;
-        Ok(Step {
+        self.last = (
+            reward,
+            terminated,
+            self.elapsed >= self.spec.max_episode_steps,
+        );
+        Ok(())
+    }
+
+    /// The result of the step `step_inner` just took, borrowed from the env's buffers.
+    fn last_step(&self) -> Step<'_> {
+        let (reward, terminated, truncated) = self.last;
+        Step {
             obs: &self.obs,
             reward,
             terminated,
             truncated,
             info: &self.info,
-        })
+        }
+    }
+}
+
+impl<T: Task> Env for MujocoEnv<T> {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> &[f64] {
+        if let Some(seed) = seed {
+            self.rng = ResetRng::from_seed(seed);
+        }
+        // An error is kept by the Data and comes out of the next step.
+        let _ = self.sim.data.reset();
+        self.scratch_qpos.copy_from_slice(&self.sim.init_qpos);
+        self.scratch_qvel.copy_from_slice(&self.sim.init_qvel);
+        self.task.reset_noise(
+            &mut self.rng,
+            &mut self.scratch_qpos,
+            &mut self.scratch_qvel,
+        );
+        let _ = self.write_state(true);
+        self.elapsed = 0;
+        self.reset_info.clear();
+        self.task.reset_info(&self.sim, &mut self.reset_info);
+        &self.obs
+    }
+
+    fn reset_info(&self) -> &Info {
+        &self.reset_info
+    }
+
+    fn step(&mut self, action: &[f64]) -> Result<Step<'_>> {
+        self.step_inner(action)?;
+        Ok(self.last_step())
+    }
+    fn step_f32(&mut self, action: &[f32]) -> Result<Step<'_>> {
+        let mut a = std::mem::take(&mut self.scratch_action);
+        a.clear();
+        a.extend(action.iter().map(|&x| x as f64));
+        self.sim.action32.clear();
+        self.sim.action32.extend_from_slice(action);
+        self.sim.action_f32 = true;
+        let result = self.step_inner(&a);
+        self.sim.action_f32 = false;
+        self.scratch_action = a;
+        result?;
+        Ok(self.last_step())
+    }
+
+    fn last_info(&self) -> &Info {
+        &self.info
     }
 
     fn obs(&self) -> &[f64] {
@@ -282,39 +337,48 @@ pub fn np_clip(x: f64, low: f64, high: f64) -> f64 {
     }
 }
 
-/// `np.sum(np.square(a))` with numpy's summation order (first element, then pairwise blocks
-/// of 8 over the rest), so costs match Gymnasium to the last bit.
+/// `np.sum(np.square(a))` in numpy's summation order (pairwise over the whole array, as
+/// numpy 2.4 sums a contiguous array: checked bit for bit on 3000 random arrays each of 3, 6,
+/// 8, 84 and 105 values), so costs match Gymnasium to the last bit.
 pub fn np_sum_squares(a: &[f64]) -> f64 {
-    fn pairwise(a: &[f64]) -> f64 {
-        let n = a.len();
-        if n < 8 {
-            a.iter().fold(0.0, |acc, &x| acc + x * x)
-        } else if n <= 128 {
-            let mut r = [0.0f64; 8];
-            for (j, r) in r.iter_mut().enumerate() {
-                *r = a[j] * a[j];
-            }
-            let full = n - n % 8;
-            let mut i = 8;
-            while i < full {
-                for (j, r) in r.iter_mut().enumerate() {
-                    *r += a[i + j] * a[i + j];
-                }
-                i += 8;
-            }
-            let mut res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
-            for &x in &a[full..] {
-                res += x * x;
-            }
-            res
-        } else {
-            let mut n2 = n / 2;
-            n2 -= n2 % 8;
-            pairwise(&a[..n2]) + pairwise(&a[n2..])
+    pairwise_squares(a)
+}
+
+/// The same for a float32 array, summed in float32 as numpy does.
+pub fn np_sum_squares_f32(a: &[f32]) -> f32 {
+    pairwise_squares(a)
+}
+
+/// numpy's `pairwise_sum` of the squares: a plain loop under 8 values, 8 accumulators up to
+/// 128, halves above.
+fn pairwise_squares<T>(a: &[T]) -> T
+where
+    T: Copy + Default + std::ops::Add<Output = T> + std::ops::Mul<Output = T> + std::ops::AddAssign,
+{
+    let n = a.len();
+    if n < 8 {
+        a.iter().fold(T::default(), |acc, &x| acc + x * x)
+    } else if n <= 128 {
+        let mut r = [T::default(); 8];
+        for (j, r) in r.iter_mut().enumerate() {
+            *r = a[j] * a[j];
         }
-    }
-    match a.split_first() {
-        None => 0.0,
-        Some((first, rest)) => first * first + pairwise(rest),
+        let full = n - n % 8;
+        let mut i = 8;
+        while i < full {
+            for (j, r) in r.iter_mut().enumerate() {
+                *r += a[i + j] * a[i + j];
+            }
+            i += 8;
+        }
+        let mut res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        for &x in &a[full..] {
+            res += x * x;
+        }
+        res
+    } else {
+        let mut n2 = n / 2;
+        n2 -= n2 % 8;
+        pairwise_squares(&a[..n2]) + pairwise_squares(&a[n2..])
     }
 }

@@ -62,16 +62,11 @@ impl EnvOptions {
     }
 }
 
-/// gymnasium/envs/mujoco/assets inside `.venv`.
+/// gymnasium/envs/mujoco/assets: of `.venv`, or of the host's gymnasium inside Python.
 pub fn assets_dir() -> Result<PathBuf> {
-    let site = mjil_bindings::python::site_packages().ok_or_else(|| Error::MissingAssets {
+    let dir = mjil_bindings::python::gymnasium_assets().map_err(|_| Error::MissingAssets {
         path: mjil_bindings::python::venv_dir().join("lib"),
     })?;
-    let dir = site
-        .join("gymnasium")
-        .join("envs")
-        .join("mujoco")
-        .join("assets");
     if !dir.is_dir() {
         return Err(Error::MissingAssets { path: dir });
     }

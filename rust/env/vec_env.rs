@@ -1,31 +1,174 @@
-//! A vectorized env: N copies of one env stepped in parallel on a rayon pool. Env i is seeded
-//! with `seed + i` (Gymnasium's vector-env convention), so results do not depend on threads.
+//! A vectorized env: N copies of one env stepped in parallel on a rayon pool, with Gymnasium's
+//! `VectorEnv` semantics (per-env seeds, NEXT_STEP and SAME_STEP autoreset, infos as columns
+//! with presence masks). Each env is stepped by itself, so results do not depend on threads.
 use rayon::prelude::*;
 
-use super::core::{Env, EnvSpec};
+use super::core::{Env, EnvSpec, Info};
 use super::registry::{EnvOptions, make};
 use crate::error::{Error, Result};
 
-pub struct VecEnv {
-    envs: Vec<Box<dyn Env>>,
-    /// Which envs ended at the last step (reset before their next one); kept to not allocate.
-    done: Vec<bool>,
-    pool: rayon::ThreadPool,
-    spec: EnvSpec,
+/// Gymnasium's `AutoresetMode` (`gymnasium.vector.AutoresetMode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AutoresetMode {
+    /// An env that ended is reset on the next `step`, which returns its reset observation,
+    /// reward 0 and the reset info (Gymnasium's default).
+    NextStep,
+    /// An env that ends is reset in the same `step`; its last observation and info are in
+    /// `final_obs` / `final_info`.
+    SameStep,
 }
 
-/// Per-env results of one `VecEnv::step`, written into caller-owned buffers.
+impl AutoresetMode {
+    /// Gymnasium's names: `NextStep`/`next_step` and `SameStep`/`same_step`.
+    pub fn parse(s: &str) -> Result<AutoresetMode> {
+        match s.to_ascii_lowercase().replace('_', "").as_str() {
+            "nextstep" => Ok(AutoresetMode::NextStep),
+            "samestep" => Ok(AutoresetMode::SameStep),
+            _ => Err(Error::Config {
+                name: "autoreset_mode".into(),
+                message: format!("expected NextStep or SameStep, got '{s}'"),
+            }),
+        }
+    }
+}
+
+/// A batch of actions (`[n × act_dim]`), in the dtype the caller has: float32 actions (what
+/// Gymnasium's `action_space.sample()` gives) get numpy's float32 control cost.
+#[derive(Debug, Clone, Copy)]
+pub enum Actions<'a> {
+    F64(&'a [f64]),
+    F32(&'a [f32]),
+}
+
+impl Actions<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Actions::F64(a) => a.len(),
+            Actions::F32(a) => a.len(),
+        }
+    }
+    /// The first non-finite value, as `(index, value)`.
+    fn first_non_finite(&self) -> Option<(usize, f64)> {
+        match self {
+            Actions::F64(a) => a.iter().position(|x| !x.is_finite()).map(|i| (i, a[i])),
+            Actions::F32(a) => a
+                .iter()
+                .position(|x| !x.is_finite())
+                .map(|i| (i, a[i] as f64)),
+        }
+    }
+}
+
+/// Where a step or reset writes, one slice per result: rows of `obs` (`[n × obs_dim]`),
+/// `reward`, `terminated`, `truncated` (`[n]`), and `info`/`info_mask` (`[n × K]`, K the
+/// number of `info_keys()`; a mask is false where that env's info lacks the key). SAME_STEP
+/// also fills `final_*` for the envs that ended (`final_mask`). The Python package points these
+/// at numpy arrays, so results are written in place.
+pub struct StepBuffers<'a> {
+    pub obs: &'a mut [f64],
+    pub reward: &'a mut [f64],
+    pub terminated: &'a mut [bool],
+    pub truncated: &'a mut [bool],
+    pub info: &'a mut [f64],
+    pub info_mask: &'a mut [bool],
+    pub final_mask: &'a mut [bool],
+    pub final_obs: &'a mut [f64],
+    pub final_info: &'a mut [f64],
+    pub final_info_mask: &'a mut [bool],
+}
+
+/// Owned buffers for Rust callers; `buffers()` sizes them and lends them out.
 #[derive(Debug, Default, Clone)]
 pub struct VecStep {
-    /// `[n × obs_dim]`, row i the observation of env i.
     pub obs: Vec<f64>,
     pub reward: Vec<f64>,
     pub terminated: Vec<bool>,
     pub truncated: Vec<bool>,
+    pub info: Vec<f64>,
+    pub info_mask: Vec<bool>,
+    pub final_mask: Vec<bool>,
+    pub final_obs: Vec<f64>,
+    pub final_info: Vec<f64>,
+    pub final_info_mask: Vec<bool>,
+}
+
+impl VecStep {
+    pub fn buffers(&mut self, venv: &VecEnv) -> StepBuffers<'_> {
+        let (n, d, k) = (venv.len(), venv.spec.obs_dim, venv.info_keys.len());
+        self.obs.resize(n * d, 0.0);
+        self.reward.resize(n, 0.0);
+        self.terminated.resize(n, false);
+        self.truncated.resize(n, false);
+        self.info.resize(n * k, 0.0);
+        self.info_mask.resize(n * k, false);
+        self.final_mask.resize(n, false);
+        self.final_obs.resize(n * d, 0.0);
+        self.final_info.resize(n * k, 0.0);
+        self.final_info_mask.resize(n * k, false);
+        StepBuffers {
+            obs: &mut self.obs,
+            reward: &mut self.reward,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+            info: &mut self.info,
+            info_mask: &mut self.info_mask,
+            final_mask: &mut self.final_mask,
+            final_obs: &mut self.final_obs,
+            final_info: &mut self.final_info,
+            final_info_mask: &mut self.final_info_mask,
+        }
+    }
+}
+
+/// One env's rows of the buffers.
+struct Row<'a> {
+    env: &'a mut Box<dyn Env>,
+    autoreset: &'a mut bool,
+    obs: &'a mut [f64],
+    reward: &'a mut f64,
+    terminated: &'a mut bool,
+    truncated: &'a mut bool,
+    info: &'a mut [f64],
+    info_mask: &'a mut [bool],
+    final_mask: &'a mut bool,
+    final_obs: &'a mut [f64],
+    final_info: &'a mut [f64],
+    final_info_mask: &'a mut [bool],
+}
+
+pub struct VecEnv {
+    envs: Vec<Box<dyn Env>>,
+    /// Gymnasium's `_autoreset_envs`: which envs ended at the last step (NEXT_STEP).
+    autoreset: Vec<bool>,
+    mode: AutoresetMode,
+    pool: rayon::ThreadPool,
+    spec: EnvSpec,
+    info_keys: Vec<&'static str>,
+}
+
+/// Writes `info` into one env's info row, in the order of `keys`.
+fn write_info(info: &Info, keys: &[&'static str], values: &mut [f64], mask: &mut [bool]) {
+    mask.fill(false);
+    for &(key, value) in info.entries() {
+        if let Some(j) = keys.iter().position(|k| *k == key) {
+            values[j] = value;
+            mask[j] = true;
+        }
+    }
 }
 
 impl VecEnv {
     pub fn new(id: &str, options: &EnvOptions, n: usize, num_threads: usize) -> Result<VecEnv> {
+        VecEnv::with_mode(id, options, n, num_threads, AutoresetMode::NextStep)
+    }
+
+    pub fn with_mode(
+        id: &str,
+        options: &EnvOptions,
+        n: usize,
+        num_threads: usize,
+        mode: AutoresetMode,
+    ) -> Result<VecEnv> {
         if n == 0 {
             return Err(Error::Config {
                 name: "num_envs".into(),
@@ -43,11 +186,25 @@ impl VecEnv {
                 message: e.to_string(),
             })?;
         let spec = envs[0].spec().clone();
+        // The info keys of a reset and of a step: a spare env takes one of each (the envs
+        // themselves stay untouched; each config always fills the same keys).
+        let mut probe = make(id, options)?;
+        let mut info_keys: Vec<&'static str> = Vec::new();
+        probe.reset(Some(0));
+        info_keys.extend(probe.reset_info().entries().iter().map(|e| e.0));
+        let zeros = vec![0.0; spec.act_dim];
+        for &(k, _) in probe.step(&zeros)?.info.entries() {
+            if !info_keys.contains(&k) {
+                info_keys.push(k);
+            }
+        }
         Ok(VecEnv {
-            done: vec![false; envs.len()],
+            autoreset: vec![false; envs.len()],
             envs,
+            mode,
             pool,
             spec,
+            info_keys,
         })
     }
 
@@ -60,25 +217,160 @@ impl VecEnv {
     pub fn is_empty(&self) -> bool {
         self.envs.is_empty()
     }
+    pub fn mode(&self) -> AutoresetMode {
+        self.mode
+    }
+    /// The info keys, in the column order of `info`: reset's first, then step's.
+    pub fn info_keys(&self) -> &[&'static str] {
+        &self.info_keys
+    }
     pub fn envs_mut(&mut self) -> &mut [Box<dyn Env>] {
         &mut self.envs
     }
 
-    /// Resets env i with `seed + i`; returns the stacked observations.
-    pub fn reset(&mut self, seed: u64, out: &mut VecStep) {
-        let d = self.spec.obs_dim;
-        out.obs.resize(self.envs.len() * d, 0.0);
-        self.done.iter_mut().for_each(|d| *d = false);
-        for (i, (env, row)) in self.envs.iter_mut().zip(out.obs.chunks_mut(d)).enumerate() {
-            row.copy_from_slice(env.reset(Some(seed.wrapping_add(i as u64))));
+    fn check_buffers(&self, out: &StepBuffers<'_>) -> Result<()> {
+        let (n, d, k) = (self.len(), self.spec.obs_dim, self.info_keys.len());
+        let sizes = [
+            ("obs", out.obs.len(), n * d),
+            ("reward", out.reward.len(), n),
+            ("terminated", out.terminated.len(), n),
+            ("truncated", out.truncated.len(), n),
+            ("info", out.info.len(), n * k),
+            ("info_mask", out.info_mask.len(), n * k),
+            ("final_mask", out.final_mask.len(), n),
+            ("final_obs", out.final_obs.len(), n * d),
+            ("final_info", out.final_info.len(), n * k),
+            ("final_info_mask", out.final_info_mask.len(), n * k),
+        ];
+        for (name, got, want) in sizes {
+            if got != want {
+                return Err(Error::Config {
+                    name: name.into(),
+                    message: format!("buffer of {got} values, expected {want}"),
+                });
+            }
         }
+        Ok(())
+    }
+}
+
+/// Splits the buffers into one `Row` per env.
+fn rows<'a>(
+    envs: &'a mut [Box<dyn Env>],
+    autoreset: &'a mut [bool],
+    obs_dim: usize,
+    num_keys: usize,
+    out: StepBuffers<'a>,
+) -> Vec<Row<'a>> {
+    {
+        let n = envs.len();
+        let (d, k) = (obs_dim, num_keys.max(1));
+        // chunks_mut(0) panics: with no info keys the info slices are empty and unused.
+        let empty = num_keys == 0;
+        let info_rows = |s: &'a mut [f64]| -> Vec<&'a mut [f64]> {
+            if empty {
+                (0..n).map(|_| Default::default()).collect()
+            } else {
+                s.chunks_mut(k).collect()
+            }
+        };
+        let mask_rows = |s: &'a mut [bool]| -> Vec<&'a mut [bool]> {
+            if empty {
+                (0..n).map(|_| Default::default()).collect()
+            } else {
+                s.chunks_mut(k).collect()
+            }
+        };
+        let mut info = info_rows(out.info).into_iter();
+        let mut info_mask = mask_rows(out.info_mask).into_iter();
+        let mut final_info = info_rows(out.final_info).into_iter();
+        let mut final_info_mask = mask_rows(out.final_info_mask).into_iter();
+        let mut obs = out.obs.chunks_mut(d);
+        let mut final_obs = out.final_obs.chunks_mut(d);
+        let mut reward = out.reward.iter_mut();
+        let mut terminated = out.terminated.iter_mut();
+        let mut truncated = out.truncated.iter_mut();
+        let mut final_mask = out.final_mask.iter_mut();
+        envs.iter_mut()
+            .zip(autoreset.iter_mut())
+            .map(|(env, autoreset)| Row {
+                env,
+                autoreset,
+                obs: obs.next().expect("sized"),
+                reward: reward.next().expect("sized"),
+                terminated: terminated.next().expect("sized"),
+                truncated: truncated.next().expect("sized"),
+                info: info.next().expect("sized"),
+                info_mask: info_mask.next().expect("sized"),
+                final_mask: final_mask.next().expect("sized"),
+                final_obs: final_obs.next().expect("sized"),
+                final_info: final_info.next().expect("sized"),
+                final_info_mask: final_info_mask.next().expect("sized"),
+            })
+            .collect()
+    }
+}
+
+impl VecEnv {
+    /// Gymnasium's `reset(seed=..., options={"reset_mask": ...})`: env i is reset with
+    /// `seeds[i]` (None continues its stream) where `mask` is None or true; the others keep
+    /// their observation and have no info. Rewards and `final_*` are not written.
+    pub fn reset_into(
+        &mut self,
+        seeds: &[Option<u64>],
+        mask: Option<&[bool]>,
+        out: StepBuffers<'_>,
+    ) -> Result<()> {
+        self.check_buffers(&out)?;
+        let n = self.len();
+        for (name, len) in [
+            ("seed", seeds.len()),
+            ("reset_mask", mask.map_or(n, |m| m.len())),
+        ] {
+            if len != n {
+                return Err(Error::Config {
+                    name: name.into(),
+                    message: format!("{len} values for num_envs={n}"),
+                });
+            }
+        }
+        let keys = &self.info_keys;
+        let mut rows = rows(
+            &mut self.envs,
+            &mut self.autoreset,
+            self.spec.obs_dim,
+            keys.len(),
+            out,
+        );
+        for (i, row) in rows.iter_mut().enumerate() {
+            if mask.is_some_and(|m| !m[i]) {
+                row.info_mask.fill(false);
+                continue;
+            }
+            row.obs.copy_from_slice(row.env.reset(seeds[i]));
+            write_info(row.env.reset_info(), keys, row.info, row.info_mask);
+            *row.terminated = false;
+            *row.truncated = false;
+            *row.autoreset = false;
+        }
+        Ok(())
     }
 
-    /// Steps env i with row i of `actions` (`[n × act_dim]`), in parallel. An env that ended
-    /// is reset (unseeded, continuing its stream) before its next step, as Gymnasium's
-    /// next-step autoreset does.
-    pub fn step(&mut self, actions: &[f64], out: &mut VecStep) -> Result<()> {
-        let (n, d, a) = (self.envs.len(), self.spec.obs_dim, self.spec.act_dim);
+    /// Resets env i with `seed + i`, into owned buffers.
+    pub fn reset(&mut self, seed: u64, out: &mut VecStep) {
+        let seeds: Vec<Option<u64>> = (0..self.len())
+            .map(|i| Some(seed.wrapping_add(i as u64)))
+            .collect();
+        let bufs = out.buffers(self);
+        self.reset_into(&seeds, None, bufs)
+            .expect("buffers sized by VecStep::buffers");
+    }
+
+    /// Steps env i with row i of `actions` (`[n × act_dim]`), in parallel, autoresetting as
+    /// the mode says. Actions are checked (length, finite) before any env moves.
+    pub fn step_into(&mut self, actions: Actions<'_>, out: StepBuffers<'_>) -> Result<()> {
+        self.check_buffers(&out)?;
+        let (n, a) = (self.len(), self.spec.act_dim);
         if actions.len() != n * a {
             return Err(Error::ActionLength {
                 env: format!("{} ×{n}", self.spec.id),
@@ -86,41 +378,72 @@ impl VecEnv {
                 actual: actions.len(),
             });
         }
-        out.obs.resize(n * d, 0.0);
-        out.reward.resize(n, 0.0);
-        out.terminated.resize(n, false);
-        out.truncated.resize(n, false);
-        let envs = &mut self.envs;
-        let VecStep {
-            obs,
-            reward,
-            terminated,
-            truncated,
-        } = out;
+        if let Some((index, value)) = actions.first_non_finite() {
+            return Err(Error::NonFiniteAction {
+                env: format!(
+                    "{} ×{n} (env {}, action {})",
+                    self.spec.id,
+                    index / a,
+                    index % a
+                ),
+                index,
+                value,
+            });
+        }
+        let mode = self.mode;
+        let keys = &self.info_keys;
+        let mut rows = rows(
+            &mut self.envs,
+            &mut self.autoreset,
+            self.spec.obs_dim,
+            keys.len(),
+            out,
+        );
+        let step_one = |i: usize, row: &mut Row<'_>| -> Result<()> {
+            *row.final_mask = false;
+            if mode == AutoresetMode::NextStep && *row.autoreset {
+                row.obs.copy_from_slice(row.env.reset(None));
+                *row.reward = 0.0;
+                *row.terminated = false;
+                *row.truncated = false;
+                *row.autoreset = false;
+                write_info(row.env.reset_info(), keys, row.info, row.info_mask);
+                return Ok(());
+            }
+            let step = match actions {
+                Actions::F64(x) => row.env.step(&x[i * a..(i + 1) * a])?,
+                Actions::F32(x) => row.env.step_f32(&x[i * a..(i + 1) * a])?,
+            };
+            row.obs.copy_from_slice(step.obs);
+            *row.reward = step.reward;
+            *row.terminated = step.terminated;
+            *row.truncated = step.truncated;
+            write_info(step.info, keys, row.info, row.info_mask);
+            let done = step.terminated || step.truncated;
+            match mode {
+                AutoresetMode::NextStep => *row.autoreset = done,
+                AutoresetMode::SameStep if done => {
+                    *row.final_mask = true;
+                    row.final_obs.copy_from_slice(row.obs);
+                    row.final_info.copy_from_slice(row.info);
+                    row.final_info_mask.copy_from_slice(row.info_mask);
+                    row.obs.copy_from_slice(row.env.reset(None));
+                    write_info(row.env.reset_info(), keys, row.info, row.info_mask);
+                }
+                AutoresetMode::SameStep => {}
+            }
+            Ok(())
+        };
         self.pool.install(|| {
-            envs.par_iter_mut()
-                .zip(obs.par_chunks_mut(d))
-                .zip(actions.par_chunks(a))
-                .zip(reward.par_iter_mut())
-                .zip(terminated.par_iter_mut().zip(truncated.par_iter_mut()))
-                .zip(self.done.par_iter_mut())
-                .try_for_each(|(((((env, o), act), r), (te, tr)), done)| {
-                    if *done {
-                        *done = false;
-                        o.copy_from_slice(env.reset(None));
-                        *r = 0.0;
-                        *te = false;
-                        *tr = false;
-                        return Ok(());
-                    }
-                    let step = env.step(act)?;
-                    o.copy_from_slice(step.obs);
-                    *r = step.reward;
-                    *te = step.terminated;
-                    *tr = step.truncated;
-                    *done = step.terminated || step.truncated;
-                    Ok(())
-                })
+            rows.par_iter_mut()
+                .enumerate()
+                .try_for_each(|(i, row)| step_one(i, row))
         })
+    }
+
+    /// `step_into` with float64 actions and owned buffers.
+    pub fn step(&mut self, actions: &[f64], out: &mut VecStep) -> Result<()> {
+        let bufs = out.buffers(self);
+        self.step_into(Actions::F64(actions), bufs)
     }
 }

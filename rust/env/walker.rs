@@ -5,7 +5,7 @@ use mjil_bindings::mujoco::Model;
 
 use super::Version;
 use super::core::Info;
-use super::mujoco_env::{Sim, Task, np_clip, np_sum_squares};
+use super::mujoco_env::{Sim, Task, np_clip};
 use super::rng::ResetRng;
 
 /// The constructor arguments with Gymnasium's defaults (`xml_file` and `frame_skip` are
@@ -104,7 +104,7 @@ impl Task for Walker {
         info: &mut Info,
     ) -> (f64, bool) {
         let x_velocity = (after[0] - before[0]) / sim.dt;
-        let ctrl_cost = self.ctrl_cost_weight * np_sum_squares(action);
+        let ctrl_cost = sim.ctrl_cost(self.ctrl_cost_weight, action);
         let forward_reward = self.forward_reward_weight * x_velocity;
         let is_healthy = self.is_healthy(sim);
         let healthy_reward = match self.version {

@@ -56,7 +56,8 @@ impl Trajectory {
         self.reward.iter().sum()
     }
 
-    fn arrays(&self) -> [NdArray; 5] {
+    /// The five arrays in `FIELDS` order, with their dtypes and shapes.
+    pub fn arrays(&self) -> [NdArray; 5] {
         let t = self.len();
         let shapes = [
             vec![t, self.ob_dim],
@@ -80,7 +81,9 @@ impl Trajectory {
         })
     }
 
-    fn from_arrays(
+    /// A trajectory from its five arrays (`get` returns each by field name), checked as a
+    /// file's are; `file` and `at` (e.g. `paths[3]`) name the source in errors.
+    pub fn from_arrays(
         file: &Path,
         at: &str,
         get: impl Fn(&str) -> Option<NdArray>,

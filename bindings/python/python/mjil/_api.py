@@ -1,0 +1,143 @@
+"""The package's functions: envs, experts, policies, expert data and the trainer, each a thin
+layer over the same Rust code the command line runs."""
+
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import gymnasium as gym
+
+from . import _mjil
+
+
+def make(env_id: str, **kwargs: Any) -> gym.Env:
+    """``gymnasium.make("mjil/" + env_id, **kwargs)``: mjil's Rust env with Gymnasium's
+    wrappers, a drop-in for ``gymnasium.make(env_id, **kwargs)``."""
+    if env_id.startswith("mjil/"):
+        env_id = env_id[len("mjil/"):]
+    if env_id not in _mjil.ENV_IDS:
+        raise gym.error.UnregisteredEnv(f"No mjil env {env_id!r}; mjil has {', '.join(_mjil.ENV_IDS)}")
+    return gym.make("mjil/" + env_id, **kwargs)
+
+
+def _batch_call(native, obs) -> np.ndarray:
+    x = np.asarray(obs, dtype=np.float64)
+    if x.ndim == 1:
+        return native.act(np.ascontiguousarray(x[None, :]))[0]
+    if x.ndim != 2:
+        raise ValueError(f"obs has shape {x.shape}; expected (obs_dim,) or (n, obs_dim)")
+    return native.act(np.ascontiguousarray(x))
+
+
+class Expert:
+    """A CS285 expert policy (``Hopper.pkl`` ...), read by mjil's restricted unpickler: only
+    numpy arrays and plain values come out of the file, and no code in it runs. Call it on an
+    observation ``(obs_dim,)`` or a batch ``(n, obs_dim)`` for its mean actions (float64)."""
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self._native = _mjil.Expert(os.fspath(path))
+        self.obs_dim: int = self._native.obs_dim
+        self.act_dim: int = self._native.act_dim
+        self.path = Path(self._native.path)
+
+    def __call__(self, obs) -> np.ndarray:
+        return _batch_call(self._native, obs)
+
+    # CS285's LoadedGaussianPolicy.get_action.
+    get_action = __call__
+
+    def __repr__(self) -> str:
+        return f"Expert({str(self.path)!r}, obs_dim={self.obs_dim}, act_dim={self.act_dim})"
+
+
+def load_expert(path: str | os.PathLike) -> Expert:
+    """Loads a CS285 expert pickle; a refused or broken file raises ``mjil.InputError`` with
+    the command line's message."""
+    return Expert(path)
+
+
+class Policy:
+    """A policy saved by ``run_hw1`` (``policy_itr_<i>.safetensors``); call it on observations
+    for its mean actions (float64)."""
+
+    def __init__(self, native) -> None:
+        self._native = native
+        self.obs_dim: int = native.obs_dim
+        self.act_dim: int = native.act_dim
+        self.loss: str = native.loss
+        self.path = Path(native.path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "Policy":
+        return cls(_mjil.Policy(os.fspath(path)))
+
+    def __call__(self, obs) -> np.ndarray:
+        return _batch_call(self._native, obs)
+
+    get_action = __call__
+
+    def __repr__(self) -> str:
+        return f"Policy({str(self.path)!r}, obs_dim={self.obs_dim}, act_dim={self.act_dim}, loss={self.loss!r})"
+
+
+def load_paths(path: str | os.PathLike) -> list[dict[str, np.ndarray]]:
+    """CS285 expert data (``expert_data_Hopper-v4.pkl``, or mjil's ``.npz``): a list of dicts of
+    ``observation``, ``action``, ``reward``, ``next_observation`` and ``terminal`` arrays."""
+    return _mjil.load_paths(os.fspath(path))
+
+
+def save_paths(path: str | os.PathLike, paths: list[dict[str, Any]]) -> None:
+    """Writes paths in CS285's format (a pickle that a bare ``pickle.load`` reads, or ``.npz``
+    when the name ends so), atomically."""
+    _mjil.save_paths(os.fspath(path), list(paths))
+
+
+class Hw1Result(NamedTuple):
+    """What ``run_hw1`` returns: the log folder and its last row of ``metrics.csv``."""
+
+    logdir: Path
+    metrics: dict[str, Any]
+
+
+def _flag_args(flags: dict[str, Any]) -> list[str]:
+    out: list[str] = []
+    for k, v in flags.items():
+        name = "--" + k
+        if v is True:
+            out.append(name)
+        elif v is False or v is None:
+            continue
+        else:
+            out += [name, str(v)]
+    return out
+
+
+def _last_metrics(logdir: Path) -> dict[str, Any]:
+    rows = list(csv.DictReader(open(logdir / "metrics.csv", newline="")))
+    if not rows:
+        return {}
+    out: dict[str, Any] = {}
+    for k, v in rows[-1].items():
+        try:
+            out[k] = int(v) if v.lstrip("-").isdigit() else float(v)
+        except ValueError:
+            out[k] = v
+    return out
+
+
+def run_hw1(args: list[str] | None = None, **flags: Any) -> Hw1Result:
+    """Runs CS285's ``run_hw1`` in this process, with the GIL released: either a list of
+    command-line arguments (``["-env", "Hopper-v4", ...]``) or the flags by name
+    (``env_name="Hopper-v4", do_dagger=True, n_iter=5``; ``True`` gives a bare flag). Returns
+    the log folder and the last metrics. Ctrl-C stops it at its next step, with every file
+    valid, and raises ``KeyboardInterrupt``; a bad flag raises ``ValueError``."""
+    argv = [str(a) for a in (args or [])] + _flag_args(flags)
+    code, logdir = _mjil.run_hw1(argv)
+    if logdir is None:
+        raise RuntimeError(f"run_hw1 ended with exit code {code} before making a log folder")
+    logdir = Path(logdir)
+    return Hw1Result(logdir, _last_metrics(logdir))

@@ -1,0 +1,159 @@
+"""`MjilEnv`: one of mjil's Rust envs as a `gymnasium.Env`, equal to Gymnasium's own.
+
+Spaces, observation and info values (with their Python and numpy types), seeding and errors
+follow Gymnasium's MuJoCo envs; `gymnasium.make("mjil/Hopper-v4")` adds the same wrappers
+(`TimeLimit`, `OrderEnforcing`, `PassiveEnvChecker`) that `gymnasium.make("Hopper-v4")` does.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+import numpy as np
+import gymnasium as gym
+from gymnasium import error, spaces
+
+from . import _mjil
+
+# Gymnasium's metadata of its MuJoCo envs; render_fps is 1 / dt, set per instance.
+_RENDER_MODES = ["rgb_array"]
+_MAX_SEED = 2**64
+
+
+def option_text(name: str, value: Any) -> str:
+    """A Gymnasium constructor argument in the syntax of mjil's env options."""
+    if isinstance(value, bool) or isinstance(value, np.bool_):
+        return "true" if value else "false"
+    if isinstance(value, (tuple, list, np.ndarray)):
+        return ",".join(repr(float(v)) for v in value)
+    if isinstance(value, (int, float, np.number)):
+        return repr(float(value)) if isinstance(value, float) else str(value)
+    if isinstance(value, str):
+        return value
+    raise TypeError(f"{name}: expected a number, a bool, a (low, high) pair or a str, got {type(value).__name__}")
+
+
+def options(kwargs: dict[str, Any]) -> list[tuple[str, str]]:
+    return [(k, option_text(k, v)) for k, v in kwargs.items()]
+
+
+def check_seed(seed: Any, what: str = "seed") -> int | None:
+    """Gymnasium's seed rule (a non-negative Python int or None), within mjil's 64 bits."""
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise error.Error(f"{what} must be a python integer, actual type: {type(seed)}")
+    seed = int(seed)
+    if not 0 <= seed < _MAX_SEED:
+        raise ValueError(f"{what} must be in [0, 2**64), got {seed}")
+    return seed
+
+
+def info_types(env_id: str) -> dict[str, Any]:
+    """The type Gymnasium's env gives each info value (found by running Gymnasium's envs):
+    float64 scalars, except `reward_survive` (a Python float in Ant-v4 and Hopper-v5) and
+    `reward_ctrl` (float32 when the action is float32; see `_ctrl_type`)."""
+    types: dict[str, Any] = {}
+    if env_id in ("Ant-v4", "Hopper-v5"):
+        types["reward_survive"] = float
+    return types
+
+
+class MjilEnv(gym.Env):
+    """A Gymnasium env backed by mjil's Rust env `env_id` (e.g. ``"Hopper-v4"``).
+
+    Keyword arguments are Gymnasium's constructor arguments for that env, by name
+    (``ctrl_cost_weight=0.1``, ``healthy_z_range=(0.8, 2.0)``, ``xml_file=...``). Like
+    Gymnasium's unwrapped MuJoCo envs it never truncates by itself: ``gymnasium.make`` adds the
+    1000-step ``TimeLimit``.
+    """
+
+    metadata = {"render_modes": _RENDER_MODES, "render_fps": 20}
+
+    def __init__(self, env_id: str, render_mode: str | None = None, width: int = 480,
+                 height: int = 480, **kwargs: Any) -> None:
+        if env_id not in _mjil.ENV_IDS:
+            raise error.UnregisteredEnv(f"No mjil env {env_id!r}; mjil has {', '.join(_mjil.ENV_IDS)}")
+        if render_mode is not None and render_mode not in _RENDER_MODES:
+            raise ValueError(f"render_mode must be one of {_RENDER_MODES} or None, got {render_mode!r}")
+        self._env = _mjil.Env(env_id, options(kwargs), sys.maxsize)
+        spec = self._env.spec()
+        self.env_id = env_id
+        self.frame_skip = spec["frame_skip"]
+        self.dt = spec["dt"]
+        self.metadata = {"render_modes": _RENDER_MODES, "render_fps": int(np.round(1.0 / self.dt))}
+        self.render_mode = render_mode
+        self.width, self.height = width, height
+        self.observation_space = spaces.Box(-np.inf, np.inf, (spec["obs_dim"],), np.float64)
+        self.action_space = spaces.Box(np.array(spec["action_low"], np.float32),
+                                       np.array(spec["action_high"], np.float32), dtype=np.float32)
+        self._act_dim = spec["act_dim"]
+        self._types = info_types(env_id)
+        self._keys: tuple | None = None
+        self._conv: list = []
+        self._conv_f32 = False
+        self._needs_reset = True
+
+    def _info(self, keys: tuple, values: list[float], f32: bool) -> dict[str, Any]:
+        if keys is not self._keys or f32 != self._conv_f32:
+            ctrl = np.float32 if f32 else np.float64
+            self._conv = [ctrl if k == "reward_ctrl" else self._types.get(k, np.float64) for k in keys]
+            self._keys, self._conv_f32 = keys, f32
+        return {k: c(v) for k, c, v in zip(keys, self._conv, values)}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        seed = check_seed(seed)
+        super().reset(seed=seed)
+        obs, keys, values = self._env.reset(seed)
+        self._needs_reset = False
+        return obs, {k: np.float64(v) for k, v in zip(keys, values)}
+
+    def step(self, action):
+        if self._needs_reset:
+            raise error.ResetNeeded(
+                "Cannot call step() before reset(), nor after a step that terminated; call reset() first")
+        a = np.asarray(action)
+        if a.shape != (self._act_dim,):
+            raise ValueError(f"action has shape {a.shape}; {self.env_id} expects ({self._act_dim},)")
+        if a.dtype == np.float32:
+            f32 = True
+            out = self._env.step_f32(np.ascontiguousarray(a))
+        elif a.dtype.kind in "fiub":
+            f32 = False
+            out = self._env.step(np.ascontiguousarray(a, dtype=np.float64))
+        else:
+            raise TypeError(f"action has dtype {a.dtype}; expected a float array")
+        obs, reward, terminated, truncated, keys, values = out
+        if terminated:
+            self._needs_reset = True
+        return obs, np.float64(reward), terminated, truncated, self._info(keys, values, f32)
+
+    def set_state(self, qpos, qvel) -> None:
+        """Gymnasium's `MujocoEnv.set_state`: writes qpos and qvel, then `mj_forward`."""
+        self._env.set_state(np.ascontiguousarray(qpos, dtype=np.float64),
+                            np.ascontiguousarray(qvel, dtype=np.float64))
+
+    @property
+    def qpos(self) -> np.ndarray:
+        return self._env.qpos()
+
+    @property
+    def qvel(self) -> np.ndarray:
+        return self._env.qvel()
+
+    def state_vector(self) -> np.ndarray:
+        return np.concatenate([self._env.qpos(), self._env.qvel()])
+
+    def render(self):
+        """An ``(height, width, 3)`` uint8 frame of the current state, drawn by Gymnasium's
+        own MuJoCo renderer in a worker process (``render_mode="rgb_array"``)."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "You are calling render method without specifying any render mode. "
+                f'You can specify the render_mode at initialization, e.g. gym.make("mjil/{self.env_id}", render_mode="rgb_array")')
+            return None
+        return self._env.render(self.width, self.height)
+
+    def close(self) -> None:
+        self._env.close()

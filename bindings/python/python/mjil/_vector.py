@@ -1,0 +1,135 @@
+"""`MjilVectorEnv`: mjil's threaded Rust vector env as a `gymnasium.vector.VectorEnv`.
+
+What `gymnasium.make_vec("mjil/Hopper-v4", num_envs=64, vectorization_mode="vector_entry_point")`
+returns. It behaves as Gymnasium's `SyncVectorEnv` of the same envs (seeds, NEXT_STEP and
+SAME_STEP autoreset, infos as arrays with `_key` masks), with the envs stepped in Rust on
+`num_threads` threads while the GIL is released; results do not depend on `num_threads`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import gymnasium as gym
+from gymnasium import error, spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from . import _mjil
+from ._env import check_seed, info_types, options
+
+
+class MjilVectorEnv(VectorEnv):
+    """``num_envs`` copies of mjil's env ``env_id``; keyword arguments are the env's
+    constructor arguments (as for one env), plus ``max_episode_steps`` (1000),
+    ``num_threads`` (1), ``autoreset_mode`` (``AutoresetMode.NEXT_STEP``) and ``copy`` (True:
+    return copies of the observation array, as `SyncVectorEnv` does; False: the array the Rust
+    env writes into, overwritten by the next call)."""
+
+    def __init__(self, env_id: str, num_envs: int = 1, *, max_episode_steps: int | None = 1000,
+                 num_threads: int = 1, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+                 copy: bool = True, render_mode: str | None = None, **kwargs: Any) -> None:
+        if env_id not in _mjil.ENV_IDS:
+            raise error.UnregisteredEnv(f"No mjil env {env_id!r}; mjil has {', '.join(_mjil.ENV_IDS)}")
+        if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
+        if not isinstance(num_threads, (int, np.integer)) or isinstance(num_threads, bool) or num_threads < 1:
+            raise ValueError(f"num_threads must be a positive int, got {num_threads!r}")
+        if render_mode is not None:
+            raise ValueError("mjil's vector env does not render; make single envs with render_mode='rgb_array'")
+        mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode}")
+        self._venv = _mjil.VecEnv(env_id, options(kwargs), int(num_envs), int(num_threads),
+                                  max_episode_steps, "SameStep" if mode == AutoresetMode.SAME_STEP else "NextStep")
+        spec = self._venv.spec()
+        self.env_id = env_id
+        self.num_envs = int(num_envs)
+        self.num_threads = int(num_threads)
+        self.copy = copy
+        self.autoreset_mode = mode
+        self.render_mode = None
+        self.metadata = {"render_modes": [], "render_fps": int(np.round(1.0 / spec["dt"])),
+                         "autoreset_mode": mode}
+        self.single_observation_space = spaces.Box(-np.inf, np.inf, (spec["obs_dim"],), np.float64)
+        self.single_action_space = spaces.Box(np.array(spec["action_low"], np.float32),
+                                              np.array(spec["action_high"], np.float32), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._act_shape = (self.num_envs, spec["act_dim"])
+        (self._obs, self._reward, self._terminated, self._truncated, self._info, self._info_mask,
+         self._final_mask, self._final_obs, self._final_info, self._final_info_mask) = self._venv.arrays()
+        self._keys = self._venv.info_keys()
+        self._types = info_types(env_id)
+
+    def _infos(self, values: np.ndarray, mask: np.ndarray, f32: bool) -> dict[str, Any]:
+        # As SyncVectorEnv's `_add_info` builds them: one array per key (zeros where absent)
+        # and its `_key` mask; keys no env has are left out.
+        infos: dict[str, Any] = {}
+        for j, k in enumerate(self._keys):
+            m = mask[:, j]
+            if not m.any():
+                continue
+            dtype = np.float32 if (k == "reward_ctrl" and f32) else np.float64
+            infos[k] = np.where(m, values[:, j], 0.0).astype(dtype)
+            infos["_" + k] = m.copy()
+        return infos
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [check_seed(int(seed) + i) for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(
+                    f"If seeds are passed as a list the length must match num_envs={self.num_envs} but got length={len(seeds)}.")
+            seeds = [check_seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]
+        mask = None
+        if options is not None and "reset_mask" in options:
+            mask = options["reset_mask"]
+            if not isinstance(mask, np.ndarray):
+                raise TypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
+            if mask.shape != (self.num_envs,):
+                raise ValueError(f"`options['reset_mask']` must have shape `({self.num_envs},)`, got {mask.shape}")
+            if mask.dtype != np.bool_:
+                raise TypeError(f"`options['reset_mask']` must have `dtype=np.bool_`, got {mask.dtype}")
+            if not np.any(mask):
+                raise ValueError(
+                    f"`options['reset_mask']` must contain a boolean array with at least one True value, got reset_mask={mask}")
+            mask = np.ascontiguousarray(mask)
+        if seed is not None:
+            # Gymnasium's vector envs seed their own np_random from the first seed.
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seeds[0])
+        self._venv.reset(seeds, mask)
+        obs = self._obs.copy() if self.copy else self._obs
+        return obs, self._infos(self._info, self._info_mask, False)
+
+    def step(self, actions):
+        a = np.asarray(actions)
+        if a.shape != self._act_shape:
+            raise ValueError(f"actions have shape {a.shape}; expected {self._act_shape} (num_envs, act_dim)")
+        if a.dtype == np.float32:
+            f32 = True
+            self._venv.step_f32(np.ascontiguousarray(a))
+        elif a.dtype.kind in "fiub":
+            f32 = False
+            self._venv.step(np.ascontiguousarray(a, dtype=np.float64))
+        else:
+            raise TypeError(f"actions have dtype {a.dtype}; expected a float array")
+        infos = self._infos(self._info, self._info_mask, f32)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and self._final_mask.any():
+            done = self._final_mask
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(done):
+                final_obs[i] = self._final_obs[i].copy()
+            infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+            infos["final_info"] = self._infos(self._final_info, self._final_info_mask & done[:, None], f32)
+            infos["_final_info"] = done.copy()
+        obs = self._obs.copy() if self.copy else self._obs
+        return obs, self._reward.copy(), self._terminated.copy(), self._truncated.copy(), infos
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._venv = None

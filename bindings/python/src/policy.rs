@@ -1,0 +1,173 @@
+//! Experts, trained policies and expert data from Python: `_mjil.Expert` (a CS285 pickle
+//! through the restricted unpickler), `_mjil.Policy` (an mjil safetensors file), and
+//! `load_paths` / `save_paths` for CS285's expert-data files.
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use mjil::il::{ExpertPolicy, Policy as _, Trajectory};
+use mjil_bindings::python::NdArray;
+
+use crate::errors::to_py;
+
+/// Actions for a batch `[n, obs_dim]` of observations, computed with the GIL released.
+fn act<'py>(
+    py: Python<'py>,
+    obs: PyReadonlyArray2<'py, f64>,
+    obs_dim: usize,
+    act_dim: usize,
+    f: impl Fn(&[f64], usize, &mut Vec<f64>) + Send + Sync,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let shape = obs.shape().to_vec();
+    if shape[1] != obs_dim {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "obs has shape {shape:?}; expected (n, {obs_dim})"
+        )));
+    }
+    let x = obs.as_slice()?;
+    let mut out = Vec::with_capacity(shape[0] * act_dim);
+    py.detach(|| f(x, obs_dim, &mut out));
+    PyArray1::from_vec(py, out).reshape([shape[0], act_dim])
+}
+
+#[pyclass(module = "mjil._mjil", frozen)]
+pub struct Expert {
+    expert: Arc<ExpertPolicy>,
+}
+
+#[pymethods]
+impl Expert {
+    #[new]
+    fn new(py: Python<'_>, path: PathBuf) -> PyResult<Expert> {
+        let expert = py.detach(|| ExpertPolicy::load(&path)).map_err(to_py)?;
+        Ok(Expert {
+            expert: Arc::new(expert),
+        })
+    }
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.expert.obs_dim()
+    }
+    #[getter]
+    fn act_dim(&self) -> usize {
+        self.expert.act_dim()
+    }
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.expert.path().to_path_buf()
+    }
+    /// Mean actions `[n, act_dim]` for observations `[n, obs_dim]` (float64).
+    fn act<'py>(
+        &self,
+        py: Python<'py>,
+        obs: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let e = &self.expert;
+        act(py, obs, e.obs_dim(), e.act_dim(), |x, w, out| {
+            e.act_batch(x, w, out)
+        })
+    }
+}
+
+#[pyclass(module = "mjil._mjil", frozen)]
+pub struct Policy {
+    file: mjil::nn::PolicyFile,
+    path: PathBuf,
+}
+
+#[pymethods]
+impl Policy {
+    #[new]
+    fn new(py: Python<'_>, path: PathBuf) -> PyResult<Policy> {
+        let file = py
+            .detach(|| mjil::nn::load_policy(&path, None))
+            .map_err(to_py)?;
+        Ok(Policy { file, path })
+    }
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.file.mlp.ob_dim
+    }
+    #[getter]
+    fn act_dim(&self) -> usize {
+        self.file.mlp.ac_dim
+    }
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.path.clone()
+    }
+    /// The loss it was trained with (`l1`, `mse`, `nll`).
+    #[getter]
+    fn loss(&self) -> String {
+        self.file.loss.name().to_string()
+    }
+    /// Mean actions `[n, act_dim]` for observations `[n, obs_dim]` (float64).
+    fn act<'py>(
+        &self,
+        py: Python<'py>,
+        obs: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let m = &self.file.mlp;
+        act(py, obs, m.ob_dim, m.ac_dim, |x, w, out| {
+            m.act_batch(x, w, out)
+        })
+    }
+}
+
+/// numpy's `dtype.str` names as numpy dtypes, through numpy itself.
+fn to_numpy<'py>(py: Python<'py>, a: &NdArray) -> PyResult<Bound<'py, PyAny>> {
+    let arr = PyArray1::from_slice(py, &a.data).reshape(a.shape.clone())?;
+    arr.call_method1("astype", (a.dtype.as_str(),))
+}
+
+/// CS285 expert data as a list of dicts of numpy arrays (`observation`, `action`, `reward`,
+/// `next_observation`, `terminal`, in the file's dtypes).
+#[pyfunction]
+pub fn load_paths<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyList>> {
+    let paths = py.detach(|| mjil::il::load_paths(&path)).map_err(to_py)?;
+    let out = PyList::empty(py);
+    for p in &paths {
+        let d = PyDict::new(py);
+        for (name, a) in mjil::il::paths::FIELDS.iter().zip(p.arrays()) {
+            d.set_item(name, to_numpy(py, &a)?)?;
+        }
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
+/// Writes paths (dicts with the five CS285 arrays) as a pickle, or `.npz` by the file name,
+/// atomically; each array is checked as a loaded file's are.
+#[pyfunction]
+pub fn save_paths(py: Python<'_>, path: PathBuf, paths: Vec<Bound<'_, PyDict>>) -> PyResult<()> {
+    let np = py.import("numpy")?;
+    let mut out: Vec<Trajectory> = Vec::with_capacity(paths.len());
+    for (i, d) in paths.iter().enumerate() {
+        let mut arrays: Vec<(String, NdArray)> = Vec::new();
+        for name in mjil::il::paths::FIELDS {
+            let Some(v) = d.get_item(name)? else { continue };
+            let arr = np.call_method1("asarray", (v,))?;
+            let dtype: String = arr.getattr("dtype")?.getattr("str")?.extract()?;
+            let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
+            let flat = arr
+                .call_method1("astype", ("<f8",))?
+                .call_method0("ravel")?;
+            let data: Vec<f64> = flat.extract()?;
+            arrays.push((name.to_string(), NdArray::new(&dtype, shape, data)));
+        }
+        let get = |name: &str| {
+            arrays
+                .iter()
+                .find(|(k, _)| k == name)
+                .map(|(_, a)| a.clone())
+        };
+        let t = Trajectory::from_arrays(Path::new("paths"), &format!("paths[{i}]"), get)
+            .map_err(to_py)?;
+        out.push(t);
+    }
+    py.detach(|| mjil::il::save_paths(&path, &out))
+        .map_err(to_py)
+}

@@ -1,0 +1,88 @@
+"""mjil's envs seen through Gymnasium's own tools: `check_env` and `check_environments_match`
+against Gymnasium's MuJoCo envs (gymnasium 1.4.0, mujoco 3.17.0, as pinned in requirements.txt)."""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from gymnasium.utils.env_match import check_environments_match
+
+import mjil
+from conftest import ENV_IDS
+
+
+def warnings_of(make):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env = make()
+        check_env(env.unwrapped, skip_render_check=True)
+        env.close()
+    return sorted({str(w.message) for w in caught if "out of date" not in str(w.message)})
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_check_env_passes_with_no_warning_beyond_gymnasiums_own(env_id):
+    ours = warnings_of(lambda: gym.make("mjil/" + env_id))
+    theirs = warnings_of(lambda: gym.make(env_id))
+    extra = [w for w in ours if w not in theirs]
+    assert extra == [], f"warnings Gymnasium's own {env_id} does not give: {extra}"
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_matches_gymnasium_over_1000_steps(env_id):
+    for seed in (0, 7):
+        a, b = gym.make(env_id), gym.make("mjil/" + env_id)
+        # data_equivalence: same types and exactly equal values for rewards and infos.
+        check_environments_match(a, b, num_steps=1000, seed=seed, skip_render=True)
+
+
+@pytest.mark.parametrize("env_id", ["Hopper-v4", "Ant-v5"])
+def test_float64_actions_and_kwargs_match_gymnasium(env_id):
+    kwargs = {"ctrl_cost_weight": 0.3, "reset_noise_scale": 0.02}
+    a, b = gym.make(env_id, **kwargs), gym.make("mjil/" + env_id, **kwargs)
+    rng = np.random.default_rng(3)
+    oa, _ = a.reset(seed=5)
+    ob, _ = b.reset(seed=5)
+    assert np.array_equal(oa, ob)
+    for _ in range(300):
+        act = rng.uniform(-1.5, 1.5, a.action_space.shape)  # float64, beyond the bounds
+        ra, rb = a.step(act), b.step(act)
+        assert np.array_equal(ra[0], rb[0]) and ra[1] == rb[1] and ra[2:4] == rb[2:4]
+        assert {k: (type(v), v) for k, v in ra[4].items()} == {k: (type(v), v) for k, v in rb[4].items()}
+        if ra[2] or ra[3]:
+            a.reset(seed=1)
+            b.reset(seed=1)
+
+
+def test_spaces_spec_and_unwrapped_are_gymnasiums():
+    for env_id in ENV_IDS:
+        a, b = gym.make(env_id), mjil.make(env_id)
+        assert a.observation_space == b.observation_space, env_id
+        assert a.action_space == b.action_space, env_id
+        assert b.spec.id == "mjil/" + env_id and b.spec.max_episode_steps == 1000
+        assert isinstance(b.unwrapped, mjil.MjilEnv)
+        assert b.unwrapped.dt == a.unwrapped.dt
+        assert b.metadata["render_fps"] == a.metadata["render_fps"]
+
+
+def test_set_state_matches_gymnasium():
+    a, b = gym.make("Walker2d-v4"), mjil.make("Walker2d-v4")
+    a.reset(seed=0)
+    b.reset(seed=0)
+    qpos = a.unwrapped.init_qpos + 0.05
+    qvel = a.unwrapped.init_qvel - 0.3
+    a.unwrapped.set_state(qpos, qvel)
+    b.unwrapped.set_state(qpos, qvel)
+    act = np.full(6, 0.25, np.float32)
+    ra, rb = a.step(act), b.step(act)
+    assert np.array_equal(ra[0], rb[0]) and ra[1] == rb[1]
+    assert np.array_equal(b.unwrapped.qpos, a.unwrapped.data.qpos)
+
+
+def test_time_limit_truncates_at_max_episode_steps():
+    env = mjil.make("HalfCheetah-v4", max_episode_steps=5)
+    env.reset(seed=0)
+    flags = [env.step(env.action_space.sample())[3] for _ in range(5)]
+    assert flags == [False] * 4 + [True]
