@@ -1,0 +1,199 @@
+"""The package's own API: experts, expert data, policies, run_hw1, and its errors. Expert
+files come from MJIL_EXPERTS, experts/ or ../shared/experts (skipped, saying so, when absent,
+unless MJIL_REQUIRE_EXPERTS is set)."""
+
+import os
+import pickle
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mjil
+from conftest import ROOT, need_experts
+
+
+def test_expert_acts_as_the_course_loader_computes(tmp_path):
+    d = need_experts()
+    expert = mjil.load_expert(d / "Hopper.pkl")
+    assert (expert.obs_dim, expert.act_dim) == (11, 3)
+    # The reference: tests/expert_numpy.py, CS285's policy formula in float64 numpy.
+    out = tmp_path / "ref.npz"
+    subprocess.run([sys.executable, str(ROOT / "tests" / "expert_numpy.py"), str(d / "Hopper.pkl"),
+                    str(d / "expert_data_Hopper-v4.pkl"), str(out)], check=True)
+    ref = np.load(out)
+    got = expert(ref["obs"])
+    assert got.shape == ref["actions"].shape and got.dtype == np.float64
+    assert np.abs(got - ref["actions"]).max() < 1e-4  # float32 inference, as the course's
+    assert np.array_equal(expert(ref["obs"][3]), got[3])
+
+
+def test_expert_rollout_in_the_registered_env_reaches_the_reference_return():
+    d = need_experts()
+    expert = mjil.load_expert(d / "Hopper.pkl")
+    env = gym.make("mjil/Hopper-v4")
+    obs, _ = env.reset(seed=0)
+    total, done = 0.0, False
+    while not done:
+        obs, r, term, trunc, _ = env.step(expert(obs))
+        total += r
+        done = term or trunc
+    assert total > 3000, total  # CS285's Hopper expert: about 3720
+
+
+def test_a_refused_pickle_raises_with_the_command_lines_message(tmp_path):
+    evil = tmp_path / "evil.pkl"
+    evil.write_bytes(b"cos\nsystem\n(S'touch " + str(tmp_path / "pwned").encode() + b"'\ntR.")
+    with pytest.raises(mjil.InputError) as e:
+        mjil.load_expert(evil)
+    assert not (tmp_path / "pwned").exists()
+    cli = subprocess.run([str(ROOT / "target" / "release" / "mjil"), "expert", "--expert_policy_file", str(evil),
+                          "--env", "Hopper-v4"], capture_output=True, text=True)
+    assert cli.returncode == 2
+    assert str(e.value) in cli.stderr, (str(e.value), cli.stderr)
+    assert "os.system" in str(e.value) or "posix.system" in str(e.value)
+    with pytest.raises(mjil.InputError, match="no-such.pkl"):
+        mjil.load_expert(tmp_path / "no-such.pkl")
+
+
+def test_paths_round_trip_and_load_in_plain_python(tmp_path):
+    d = need_experts()
+    paths = mjil.load_paths(d / "expert_data_Hopper-v4.pkl")
+    raw = pickle.load(open(d / "expert_data_Hopper-v4.pkl", "rb"))
+    assert len(paths) == len(raw)
+    for k in ("observation", "action", "reward", "next_observation", "terminal"):
+        assert np.array_equal(paths[0][k], raw[0][k]) and paths[0][k].dtype == raw[0][k].dtype, k
+    out = tmp_path / "copy.pkl"
+    mjil.save_paths(out, paths[:2])
+    back = pickle.load(open(out, "rb"))
+    assert len(back) == 2 and np.array_equal(back[1]["action"], raw[1]["action"])
+    bad = dict(paths[0], action=np.full_like(paths[0]["action"], np.nan))
+    with pytest.raises(mjil.InputError, match=r"paths\[0\]\.action"):
+        mjil.save_paths(tmp_path / "bad.pkl", [bad])
+    assert not (tmp_path / "bad.pkl").exists()
+
+
+def test_run_hw1_in_process_returns_the_logdir_and_metrics_and_its_policy_loads(tmp_path):
+    d = need_experts()
+    logdir, metrics = mjil.run_hw1(
+        expert_policy_file=str(d / "Hopper.pkl"), expert_data=str(d / "expert_data_Hopper-v4.pkl"),
+        env_name="Hopper-v4", exp_name="py", n_iter=1, num_agent_train_steps_per_iter=200,
+        eval_batch_size=1000, video_log_freq=-1, output_dir=str(tmp_path), save_params=True)
+    assert logdir.parent == tmp_path and logdir.name.startswith("q1_py_Hopper-v4")
+    assert (logdir / "metrics.csv").is_file()
+    assert metrics["itr"] == 0 and metrics["Eval_AverageReturn"] > 0
+    assert metrics["Initial_DataCollection_AverageReturn"] > 3000
+    # The same numbers as the command line with the same flags (one seed, same code).
+    cli = subprocess.run([str(ROOT / "target" / "release" / "run_hw1"), "-epf", str(d / "Hopper.pkl"),
+                          "-ed", str(d / "expert_data_Hopper-v4.pkl"), "-env", "Hopper-v4", "-exp", "py",
+                          "--n_iter", "1", "--num_agent_train_steps_per_iter", "200", "--eval_batch_size", "1000",
+                          "--video_log_freq", "-1", "--output_dir", str(tmp_path / "cli"), "--save_params"],
+                         capture_output=True, text=True)
+    assert cli.returncode == 0, cli.stderr
+    cli_dir = next((tmp_path / "cli").iterdir())
+    row = (cli_dir / "metrics.csv").read_text().splitlines()[-1].split(",")
+    head = (cli_dir / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert float(row[head.index("Eval_AverageReturn")]) == metrics["Eval_AverageReturn"]
+    policy = mjil.Policy.load(next(logdir.glob("policy_itr_0*.safetensors")))
+    assert (policy.obs_dim, policy.act_dim, policy.loss) == (11, 3, "l1")
+    assert policy(np.zeros(11)).shape == (3,)
+
+
+def test_run_hw1_flag_errors_are_value_errors(tmp_path):
+    with pytest.raises(ValueError, match="n_iter"):
+        mjil.run_hw1(["-env", "Hopper-v4", "--n_iter", "many"])
+    with pytest.raises(ValueError, match="nope.pkl: no such file"):
+        mjil.run_hw1(expert_policy_file=str(tmp_path / "nope.pkl"), expert_data=str(tmp_path / "nope.pkl"),
+                     env_name="Hopper-v4", exp_name="x", output_dir=str(tmp_path))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_stops_run_hw1_with_every_file_valid(tmp_path):
+    d = need_experts()
+    # SIGINT to this process from another thread, as a Ctrl-C in a terminal or notebook.
+    timer = threading.Timer(3.0, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        mjil.run_hw1(expert_policy_file=str(d / "Hopper.pkl"), expert_data=str(d / "expert_data_Hopper-v4.pkl"),
+                     env_name="Hopper-v4", exp_name="stop", do_dagger=True, n_iter=50, video_log_freq=-1,
+                     output_dir=str(tmp_path))
+    timer.cancel()
+    assert time.monotonic() - started < 30
+    (logdir,) = list(tmp_path.iterdir())
+    lines = (logdir / "metrics.csv").read_text().splitlines()
+    assert len(lines) >= 1 and all(len(l.split(",")) == len(lines[0].split(",")) for l in lines)
+
+
+def test_bad_single_env_input_raises_named_errors():
+    env = mjil.make("Hopper-v4")
+    with pytest.raises(gym.error.ResetNeeded):
+        env.unwrapped.step(np.zeros(3))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(4,\).*\(3,\)"):
+        env.unwrapped.step(np.zeros(4))
+    with pytest.raises(ValueError, match=r"action\[1\] is NaN"):
+        env.unwrapped.step(np.array([0.0, np.nan, 0.0]))
+    with pytest.raises(TypeError, match="dtype"):
+        env.unwrapped.step(np.array(["a", "b", "c"]))
+    with pytest.raises(ValueError, match=r"must be in \[0, 2\*\*64\)"):
+        env.reset(seed=2**64)
+    with pytest.raises(ValueError):
+        env.reset(seed=-1)
+    with pytest.raises(gym.error.Error, match="python integer"):
+        env.reset(seed=1.5)
+    with pytest.raises(ValueError, match="qpos has length 2, the model expects 6"):
+        env.unwrapped.set_state(np.zeros(2), np.zeros(6))
+    with pytest.raises(TypeError, match="unknown option 'ctrl_cost'.*ctrl_cost_weight"):
+        mjil.make("Hopper-v4", ctrl_cost=0.1)
+    with pytest.raises(ValueError, match="healthy_z_range.*low,high"):
+        mjil.make("Hopper-v4", healthy_z_range="tall")
+    with pytest.raises(gym.error.Error):
+        mjil.make("Humanoid-v4")
+    # Terminated: stepping on without a reset is refused, as Gymnasium's contract says.
+    env.reset(seed=0)
+    env.unwrapped.set_state(np.array([0, 0.3, 0, 0, 0, 0.0]), np.zeros(6))
+    assert env.step(np.zeros(3, np.float32))[2]
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(np.zeros(3, np.float32))
+    env.reset(seed=0)
+    assert env.step(np.zeros(3, np.float32))[0].shape == (11,)
+
+
+def test_a_rust_panic_is_a_python_exception():
+    from mjil import _mjil
+    with pytest.raises(BaseException, match="deliberate panic") as e:
+        _mjil._raise_panic()
+    assert type(e.value).__name__ == "PanicException"
+    assert mjil.make("Hopper-v4").reset(seed=0)[0].shape == (11,)
+
+
+def test_the_gil_is_released_while_a_vector_env_steps():
+    env = gym.make_vec("mjil/Ant-v4", num_envs=16, vectorization_mode="vector_entry_point")
+    env.reset(seed=0)
+    ticks = []
+    stop = threading.Event()
+
+    def ticker():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.0005)
+
+    t = threading.Thread(target=ticker)
+    t.start()
+    acts = np.zeros((16, 8))
+    t0 = time.perf_counter()
+    for _ in range(300):
+        env.step(acts)
+    elapsed = time.perf_counter() - t0
+    stop.set()
+    t.join()
+    # With the GIL held for the whole loop the ticker would stall; it keeps ticking instead.
+    during = [x for x in ticks if t0 < x < t0 + elapsed]
+    assert len(during) > 0.2 * elapsed / 0.0005, (len(during), elapsed)
