@@ -11,7 +11,7 @@ use crate::nn::{Adam, Loss, Mlp, Workspace};
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// envs | train | expert
+    /// envs | vec | train | expert
     pub what: String,
     /// For `expert`: the Ant expert policy and its expert data (observations to relabel).
     #[arg(long = "expert_policy_file")]
@@ -24,6 +24,13 @@ pub struct BenchArgs {
     /// Print JSON lines instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// For `vec`: the env, the numbers of envs and the thread counts to time.
+    #[arg(long = "env", default_value = "Hopper-v4")]
+    pub env: String,
+    #[arg(long = "num_envs", value_delimiter = ',', default_values_t = [8usize, 64])]
+    pub num_envs: Vec<usize>,
+    #[arg(long = "threads", value_delimiter = ',', default_values_t = [1usize, 2])]
+    pub threads: Vec<usize>,
 }
 
 fn random_actions(n: usize, low: &[f64], high: &[f64], seed: u64) -> Vec<f64> {
@@ -98,25 +105,7 @@ fn envs(steps: usize, json: bool) -> Result<()> {
         }
         let mut vec_rate = [0.0; 2];
         for (k, threads) in [1usize, 2].into_iter().enumerate() {
-            let n = 8;
-            let mut venv = VecEnv::new(
-                id,
-                &EnvOptions::with_max_episode_steps(Some(usize::MAX)),
-                n,
-                threads,
-            )?;
-            let mut out = VecStep::default();
-            venv.reset(0, &mut out);
-            let per = steps / n;
-            let acts = random_actions(per * n, &spec.action_low, &spec.action_high, 1);
-            for _round in 0..3 {
-                venv.reset(0, &mut out);
-                let t = Instant::now();
-                for a in acts.chunks(n * spec.act_dim) {
-                    venv.step(a, &mut out)?;
-                }
-                vec_rate[k] = f64::max(vec_rate[k], (per * n) as f64 / t.elapsed().as_secs_f64());
-            }
+            vec_rate[k] = vec_env_rate(id, 8, threads, steps, usize::MAX)?;
         }
         if json {
             println!(
@@ -235,11 +224,58 @@ fn expert(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
+/// Env steps/s of the vector env: `n` envs on `threads` threads, uniform random actions,
+/// `steps` env steps in all, best of 3. Episodes end at `max_episode_steps` (and falls).
+fn vec_env_rate(
+    id: &str,
+    n: usize,
+    threads: usize,
+    steps: usize,
+    max_episode_steps: usize,
+) -> Result<f64> {
+    let mut venv = VecEnv::new(
+        id,
+        &EnvOptions::with_max_episode_steps(Some(max_episode_steps)),
+        n,
+        threads,
+    )?;
+    let spec = venv.spec().clone();
+    let mut out = VecStep::default();
+    let per = (steps / n).max(1);
+    let acts = random_actions(per * n, &spec.action_low, &spec.action_high, 1);
+    let mut best: f64 = 0.0;
+    for _round in 0..3 {
+        venv.reset(0, &mut out);
+        let t = Instant::now();
+        for a in acts.chunks(n * spec.act_dim) {
+            venv.step(a, &mut out)?;
+        }
+        best = best.max((per * n) as f64 / t.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
+/// `mjil bench vec`: the vector env's own rate for each env count and thread count, as JSON
+/// lines (the anchor of `./scripts/bench python`, with Gymnasium's 1000-step limit).
+fn vec_envs(args: &BenchArgs) -> Result<()> {
+    for &n in &args.num_envs {
+        for &threads in &args.threads {
+            let rate = vec_env_rate(&args.env, n, threads, args.steps, 1000)?;
+            println!(
+                "{}",
+                serde_json::json!({"env": args.env, "num_envs": n, "threads": threads, "rust_vec_steps_per_s": rate})
+            );
+        }
+    }
+    Ok(())
+}
+
 pub fn run(args: &BenchArgs) -> Result<()> {
     match args.what.as_str() {
+        "vec" => vec_envs(args),
         "envs" => envs(args.steps, args.json),
         "train" => train(args.steps, args.json),
         "expert" => expert(args),
-        other => anyhow::bail!("unknown benchmark '{other}'; expected envs, train or expert"),
+        other => anyhow::bail!("unknown benchmark '{other}'; expected envs, vec, train or expert"),
     }
 }

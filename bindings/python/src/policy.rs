@@ -11,7 +11,13 @@ use pyo3::types::{PyDict, PyList};
 use mjil::il::{ExpertPolicy, Policy as _, Trajectory};
 use mjil_bindings::python::NdArray;
 
-use crate::errors::to_py;
+use crate::errors::{InputError, to_py};
+
+/// An expert file as the command line takes it: the path when it exists, else (relative) its
+/// name in the expert folders (`MJIL_EXPERTS`, `experts/`, `../shared/experts`).
+fn resolve(path: &Path) -> PyResult<PathBuf> {
+    mjil::resolve_expert_path(path).map_err(InputError::new_err)
+}
 
 /// Actions for a batch `[n, obs_dim]` of observations, computed with the GIL released.
 fn act<'py>(
@@ -42,6 +48,7 @@ pub struct Expert {
 impl Expert {
     #[new]
     fn new(py: Python<'_>, path: PathBuf) -> PyResult<Expert> {
+        let path = resolve(&path)?;
         let expert = py.detach(|| ExpertPolicy::load(&path)).map_err(to_py)?;
         Ok(Expert {
             expert: Arc::new(expert),
@@ -127,6 +134,7 @@ fn to_numpy<'py>(py: Python<'py>, a: &NdArray) -> PyResult<Bound<'py, PyAny>> {
 /// `next_observation`, `terminal`, in the file's dtypes).
 #[pyfunction]
 pub fn load_paths<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyList>> {
+    let path = resolve(&path)?;
     let paths = py.detach(|| mjil::il::load_paths(&path)).map_err(to_py)?;
     let out = PyList::empty(py);
     for p in &paths {
