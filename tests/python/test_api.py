@@ -197,3 +197,37 @@ def test_the_gil_is_released_while_a_vector_env_steps():
     # With the GIL held for the whole loop the ticker would stall; it keeps ticking instead.
     during = [x for x in ticks if t0 < x < t0 + elapsed]
     assert len(during) > 0.2 * elapsed / 0.0005, (len(during), elapsed)
+
+
+def test_render_draws_what_gymnasiums_renderer_draws(tmp_path):
+    if not any(Path(p).exists() for p in ("/usr/lib/x86_64-linux-gnu/libOSMesa.so.8", "/dev/nvidia0")):
+        if os.environ.get("MJIL_REQUIRE_GL"):
+            pytest.fail("no GL backend (OSMesa or a GPU) and MJIL_REQUIRE_GL is set")
+        pytest.skip("no GL backend (OSMesa or a GPU)")
+    ours = mjil.make("Hopper-v4", render_mode="rgb_array", width=64, height=48)
+    ours.reset(seed=3)
+    frame = ours.render()
+    ours.close()
+    assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    # Gymnasium's own env, reset with the same seed, rendered in its own process
+    # (tests/gym_render_frames.py renders before its first action).
+    np.savez(tmp_path / "a.npz", a=np.zeros((1, 3)))
+    backend = "egl" if Path("/dev/nvidia0").exists() else "osmesa"
+    subprocess.run([sys.executable, str(ROOT / "tests" / "gym_render_frames.py"), "Hopper-v4", "3", "64", "48",
+                    str(tmp_path / "a.npz"), str(tmp_path / "f.npz")], check=True,
+                   env=dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend), cwd=tmp_path)
+    assert np.array_equal(np.load(tmp_path / "f.npz")["frames"][0], frame)
+
+
+def test_the_type_stubs_name_what_the_extension_exports():
+    import ast
+    from mjil import _mjil
+    stub = ast.parse((Path(mjil.__file__).parent / "_mjil.pyi").read_text())
+    declared = {n.name for n in stub.body if isinstance(n, (ast.ClassDef, ast.FunctionDef))}
+    declared |= {n.target.id for n in stub.body if isinstance(n, ast.AnnAssign)}
+    exported = {n for n in dir(_mjil) if not n.startswith("__")} | {"__version__"}
+    assert declared == exported
+    for cls in ("Env", "VecEnv", "Expert", "Policy"):
+        node = next(n for n in stub.body if isinstance(n, ast.ClassDef) and n.name == cls)
+        methods = {f.name for f in node.body if isinstance(f, ast.FunctionDef)} - {"__init__"}
+        assert methods == {m for m in dir(getattr(_mjil, cls)) if not m.startswith("_")}, cls
