@@ -31,6 +31,10 @@ pub struct BenchArgs {
     pub num_envs: Vec<usize>,
     #[arg(long = "threads", value_delimiter = ',', default_values_t = [1usize, 2])]
     pub threads: Vec<usize>,
+    /// For `vec`: float32 actions `[rounds, num_envs, act_dim]` (.npy) to step instead of
+    /// random ones, so a Python benchmark can time the same trajectories (one env count).
+    #[arg(long)]
+    pub actions: Option<std::path::PathBuf>,
 }
 
 fn random_actions(n: usize, low: &[f64], high: &[f64], seed: u64) -> Vec<f64> {
@@ -255,9 +259,53 @@ fn vec_env_rate(
     Ok(best)
 }
 
+/// Env steps/s of the vector env stepping `actions` (`[rounds, n, act_dim]` float32, as a
+/// Python caller's `action_space.sample()` gives), from `reset(seed=0)`, best of 3.
+fn vec_env_rate_on(id: &str, threads: usize, actions: &[f32], shape: &[usize]) -> Result<f64> {
+    use crate::env::vec_env::Actions;
+    let (rounds, n) = (shape[0], shape[1]);
+    let mut venv = VecEnv::new(
+        id,
+        &EnvOptions::with_max_episode_steps(Some(1000)),
+        n,
+        threads,
+    )?;
+    let mut out = VecStep::default();
+    let step = n * shape[2];
+    let mut best: f64 = 0.0;
+    for _round in 0..3 {
+        venv.reset(0, &mut out);
+        let t = Instant::now();
+        for a in actions.chunks(step) {
+            let bufs = out.buffers(&venv);
+            venv.step_into(Actions::F32(a), bufs)?;
+        }
+        best = best.max((rounds * n) as f64 / t.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
 /// `mjil bench vec`: the vector env's own rate for each env count and thread count, as JSON
 /// lines (the anchor of `./scripts/bench python`, with Gymnasium's 1000-step limit).
 fn vec_envs(args: &BenchArgs) -> Result<()> {
+    if let Some(path) = &args.actions {
+        let a = mjil_bindings::python::load_npy(path)?;
+        anyhow::ensure!(
+            a.shape.len() == 3,
+            "{}: expected [rounds, num_envs, act_dim], got {:?}",
+            path.display(),
+            a.shape
+        );
+        let actions: Vec<f32> = a.data.iter().map(|&x| x as f32).collect();
+        for &threads in &args.threads {
+            let rate = vec_env_rate_on(&args.env, threads, &actions, &a.shape)?;
+            println!(
+                "{}",
+                serde_json::json!({"env": args.env, "num_envs": a.shape[1], "threads": threads, "rust_vec_steps_per_s": rate})
+            );
+        }
+        return Ok(());
+    }
     for &n in &args.num_envs {
         for &threads in &args.threads {
             let rate = vec_env_rate(&args.env, n, threads, args.steps, 1000)?;

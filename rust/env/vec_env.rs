@@ -146,9 +146,11 @@ pub struct VecEnv {
     info_keys: Vec<&'static str>,
 }
 
-/// Writes `info` into one env's info row, in the order of `keys`.
+/// Writes `info` into one env's info row, in the order of `keys`; absent keys hold 0 (as
+/// Gymnasium's batched infos do) with a false mask.
 fn write_info(info: &Info, keys: &[&'static str], values: &mut [f64], mask: &mut [bool]) {
     mask.fill(false);
+    values.fill(0.0);
     for &(key, value) in info.entries() {
         if let Some(j) = keys.iter().position(|k| *k == key) {
             values[j] = value;
@@ -345,6 +347,7 @@ impl VecEnv {
         for (i, row) in rows.iter_mut().enumerate() {
             if mask.is_some_and(|m| !m[i]) {
                 row.info_mask.fill(false);
+                row.info.fill(0.0);
                 continue;
             }
             row.obs.copy_from_slice(row.env.reset(seeds[i]));
@@ -401,6 +404,10 @@ impl VecEnv {
         );
         let step_one = |i: usize, row: &mut Row<'_>| -> Result<()> {
             *row.final_mask = false;
+            if mode == AutoresetMode::SameStep {
+                row.final_info.fill(0.0);
+                row.final_info_mask.fill(false);
+            }
             if mode == AutoresetMode::NextStep && *row.autoreset {
                 row.obs.copy_from_slice(row.env.reset(None));
                 *row.reward = 0.0;

@@ -1,10 +1,14 @@
-//! `_mjil.Env`: one of mjil's Rust envs, stepped with the GIL released. The Gymnasium class
-//! around it (spaces, info types, checks) is `mjil._env.MjilEnv`.
+//! `_mjil.Env`: one of mjil's Rust envs with Gymnasium's `reset`/`step` (its result types,
+//! checks and errors), stepped with the GIL released. The Gymnasium class around it (spaces,
+//! seeding, render mode) is `mjil._env.MjilEnv`, whose `step` is this one.
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::sync::PyOnceLock;
+use pyo3::types::PyDict;
 
 use mjil::env::{Env as RustEnv, EnvOptions, EnvSpec, Info};
 use mjil_bindings::render::Renderer;
@@ -35,27 +39,121 @@ pub fn options(kwargs: Vec<(String, String)>, max_episode_steps: Option<usize>) 
     }
 }
 
-/// The keys of an info, as one tuple object that is reused while the keys stay the same
-/// (Python compares it by identity to reuse its converters).
-struct KeyCache {
-    keys: Vec<&'static str>,
-    tuple: Option<Py<PyTuple>>,
+/// The Python type Gymnasium's env gives an info value (found by running Gymnasium's envs
+/// with float32 and float64 actions): numpy float64, except `reward_ctrl` (the action's
+/// dtype: numpy computes `ctrl_cost_weight * np.sum(np.square(action))` in it) and
+/// `reward_survive` where Gymnasium computes it as a Python float.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    F64,
+    ActionDtype,
+    PyFloat,
 }
 
-impl KeyCache {
-    fn get<'py>(&mut self, py: Python<'py>, info: &Info) -> PyResult<Bound<'py, PyTuple>> {
-        let same = self.keys.len() == info.entries().len()
-            && self.keys.iter().zip(info.entries()).all(|(a, b)| *a == b.0);
-        if !same || self.tuple.is_none() {
-            self.keys = info.entries().iter().map(|e| e.0).collect();
-            self.tuple = Some(PyTuple::new(py, &self.keys)?.unbind());
-        }
-        Ok(self.tuple.as_ref().expect("set above").bind(py).clone())
+fn info_kind(id: &str, kwargs: &[(String, String)], key: &str) -> Kind {
+    // Ant-v4 with use_contact_forces puts the (float64) contact cost under reward_ctrl.
+    let contact = kwargs
+        .iter()
+        .any(|(k, v)| k == "use_contact_forces" && v.eq_ignore_ascii_case("true"));
+    match key {
+        "reward_ctrl" if id == "Ant-v4" && contact => Kind::F64,
+        "reward_ctrl" => Kind::ActionDtype,
+        "reward_survive" if matches!(id, "Ant-v4" | "Hopper-v5") => Kind::PyFloat,
+        _ => Kind::F64,
     }
 }
 
-fn values(info: &Info) -> Vec<f64> {
-    info.entries().iter().map(|e| e.1).collect()
+/// numpy's float64 and float32 scalar types and gymnasium's `ResetNeeded`, looked up once.
+struct Types {
+    float64: Py<PyAny>,
+    float32: Py<PyAny>,
+    reset_needed: Py<PyAny>,
+    asarray: Py<PyAny>,
+}
+
+static TYPES: PyOnceLock<Types> = PyOnceLock::new();
+
+fn types(py: Python<'_>) -> PyResult<&Types> {
+    TYPES.get_or_try_init(py, || {
+        let np = py.import("numpy")?;
+        let err = py.import("gymnasium.error")?;
+        Ok(Types {
+            float64: np.getattr("float64")?.unbind(),
+            float32: np.getattr("float32")?.unbind(),
+            reset_needed: err.getattr("ResetNeeded")?.unbind(),
+            asarray: np.getattr("asarray")?.unbind(),
+        })
+    })
+}
+
+/// An action as the dtype it came in: float32 keeps numpy's float32 control cost.
+enum Action {
+    F32(Vec<f32>),
+    F64(Vec<f64>),
+}
+
+/// A shape as Python prints it: `(4,)`, `(2, 3)`, `()`.
+fn py_shape(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+fn shape_error(id: &str, shape: &[usize], act_dim: usize) -> PyErr {
+    PyValueError::new_err(format!(
+        "action has shape {}; {id} expects ({act_dim},)",
+        py_shape(shape)
+    ))
+}
+
+/// Reads `action` (a numpy array of any numeric dtype, or anything `np.asarray` takes),
+/// checking its shape and dtype; the values are copied before the GIL is released.
+fn read_action(
+    py: Python<'_>,
+    id: &str,
+    act_dim: usize,
+    action: &Bound<'_, PyAny>,
+) -> PyResult<Action> {
+    if let Ok(a) = action.cast::<PyArray1<f32>>() {
+        if a.len() != act_dim {
+            return Err(shape_error(id, &[a.len()], act_dim));
+        }
+        return Ok(Action::F32(
+            a.to_vec().unwrap_or_else(|_| a.to_owned_array().to_vec()),
+        ));
+    }
+    if let Ok(a) = action.cast::<PyArray1<f64>>() {
+        if a.len() != act_dim {
+            return Err(shape_error(id, &[a.len()], act_dim));
+        }
+        return Ok(Action::F64(
+            a.to_vec().unwrap_or_else(|_| a.to_owned_array().to_vec()),
+        ));
+    }
+    let arr = types(py)?.asarray.bind(py).call1((action,))?;
+    let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
+    let dtype = arr.getattr("dtype")?;
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "f" | "i" | "u" | "b") {
+        return Err(PyTypeError::new_err(format!(
+            "action has dtype {}; expected a float array",
+            dtype.str()?
+        )));
+    }
+    if shape != [act_dim] {
+        return Err(shape_error(id, &shape, act_dim));
+    }
+    let arr = arr.call_method1("astype", ("float64",))?;
+    let a = arr.cast::<PyArray1<f64>>()?;
+    Ok(Action::F64(a.to_owned_array().to_vec()))
 }
 
 #[pyclass(module = "mjil._mjil")]
@@ -63,22 +161,18 @@ pub struct Env {
     env: Mutex<Box<dyn RustEnv>>,
     id: String,
     kwargs: Vec<(String, String)>,
-    step_keys: Mutex<KeyCache>,
-    reset_keys: Mutex<KeyCache>,
+    /// Gymnasium's contract: `step` needs a `reset` first and after a terminating step.
+    needs_reset: AtomicBool,
     renderer: Mutex<Option<Renderer>>,
 }
 
 type StepOut<'py> = (
     Bound<'py, PyArray1<f64>>,
-    f64,
+    Bound<'py, PyAny>,
     bool,
     bool,
-    Bound<'py, PyTuple>,
-    Vec<f64>,
+    Bound<'py, PyDict>,
 );
-
-/// (obs, info keys, info values) of a reset.
-type ResetOut<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyTuple>, Vec<f64>);
 
 impl Env {
     fn lock(&self) -> std::sync::MutexGuard<'_, Box<dyn RustEnv>> {
@@ -86,26 +180,24 @@ impl Env {
         self.env.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    fn finish<'py>(
+    /// `info` as Gymnasium's dict: its keys in its order, each value of Gymnasium's type.
+    fn info_dict<'py>(
         &self,
         py: Python<'py>,
-        env: &dyn RustEnv,
-        (reward, terminated, truncated): (f64, bool, bool),
         info: &Info,
-    ) -> PyResult<StepOut<'py>> {
-        let keys = self
-            .step_keys
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .get(py, info)?;
-        Ok((
-            PyArray1::from_slice(py, env.obs()),
-            reward,
-            terminated,
-            truncated,
-            keys,
-            values(info),
-        ))
+        f32: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let t = types(py)?;
+        let d = PyDict::new(py);
+        for &(key, value) in info.entries() {
+            let v = match info_kind(&self.id, &self.kwargs, key) {
+                Kind::PyFloat => value.into_pyobject(py)?.into_any(),
+                Kind::ActionDtype if f32 => t.float32.bind(py).call1((value,))?,
+                _ => t.float64.bind(py).call1((value,))?,
+            };
+            d.set_item(key, v)?;
+        }
+        Ok(d)
     }
 }
 
@@ -125,14 +217,7 @@ impl Env {
             env: Mutex::new(env),
             id: id.to_string(),
             kwargs,
-            step_keys: Mutex::new(KeyCache {
-                keys: vec![],
-                tuple: None,
-            }),
-            reset_keys: Mutex::new(KeyCache {
-                keys: vec![],
-                tuple: None,
-            }),
+            needs_reset: AtomicBool::new(true),
             renderer: Mutex::new(None),
         })
     }
@@ -141,60 +226,59 @@ impl Env {
         spec_dict(py, self.lock().spec())
     }
 
-    /// Resets (reseeding the reset noise when `seed` is given); returns (obs, keys, values).
+    /// Gymnasium's `reset`: (obs, info); `seed` reseeds the reset noise, None continues it.
     #[pyo3(signature = (seed=None))]
-    fn reset<'py>(&self, py: Python<'py>, seed: Option<u64>) -> PyResult<ResetOut<'py>> {
+    fn reset<'py>(
+        &self,
+        py: Python<'py>,
+        seed: Option<u64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
         let mut guard = self.lock();
         let env: &mut dyn RustEnv = &mut **guard;
         py.detach(|| {
             env.reset(seed);
         });
-        let keys = self
-            .reset_keys
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .get(py, env.reset_info())?;
+        self.needs_reset.store(false, Ordering::Relaxed);
         Ok((
             PyArray1::from_slice(py, env.obs()),
-            keys,
-            values(env.reset_info()),
+            self.info_dict(py, env.reset_info(), false)?,
         ))
     }
 
-    /// One step of a float64 action: (obs, reward, terminated, truncated, info keys, values).
-    fn step<'py>(
-        &self,
-        py: Python<'py>,
-        action: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<StepOut<'py>> {
-        let action = action.as_slice()?;
+    /// Gymnasium's `step`: (obs, reward, terminated, truncated, info) with Gymnasium's types,
+    /// stepped with the GIL released.
+    fn step<'py>(&self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<StepOut<'py>> {
+        if self.needs_reset.load(Ordering::Relaxed) {
+            let t = types(py)?;
+            return Err(PyErr::from_value(t.reset_needed.bind(py).call1((
+                "Cannot call step() before reset(), nor after a step that terminated; call reset() first",
+            ))?));
+        }
         let mut guard = self.lock();
         let env: &mut dyn RustEnv = &mut **guard;
-        let done = py
+        let act_dim = env.spec().act_dim;
+        let action = read_action(py, &self.id, act_dim, action)?;
+        let f32 = matches!(action, Action::F32(_));
+        let (reward, terminated, truncated) = py
             .detach(|| {
-                env.step(action)
-                    .map(|s| (s.reward, s.terminated, s.truncated))
+                match &action {
+                    Action::F32(a) => env.step_f32(a),
+                    Action::F64(a) => env.step(a),
+                }
+                .map(|s| (s.reward, s.terminated, s.truncated))
             })
             .map_err(to_py)?;
-        self.finish(py, env, done, env.last_info())
-    }
-
-    /// `step` with a float32 action (numpy's float32 control cost, as Gymnasium computes it).
-    fn step_f32<'py>(
-        &self,
-        py: Python<'py>,
-        action: PyReadonlyArray1<'py, f32>,
-    ) -> PyResult<StepOut<'py>> {
-        let action = action.as_slice()?;
-        let mut guard = self.lock();
-        let env: &mut dyn RustEnv = &mut **guard;
-        let done = py
-            .detach(|| {
-                env.step_f32(action)
-                    .map(|s| (s.reward, s.terminated, s.truncated))
-            })
-            .map_err(to_py)?;
-        self.finish(py, env, done, env.last_info())
+        if terminated {
+            self.needs_reset.store(true, Ordering::Relaxed);
+        }
+        let t = types(py)?;
+        Ok((
+            PyArray1::from_slice(py, env.obs()),
+            t.float64.bind(py).call1((reward,))?,
+            terminated,
+            truncated,
+            self.info_dict(py, env.last_info(), f32)?,
+        ))
     }
 
     fn set_state(
@@ -221,6 +305,11 @@ impl Env {
 
     fn elapsed_steps(&self) -> usize {
         self.lock().elapsed_steps()
+    }
+
+    /// Thread CPU seconds spent inside MuJoCo's stepping over this env's life.
+    fn physics_seconds(&self) -> f64 {
+        self.lock().physics_seconds()
     }
 
     /// The current state drawn by Gymnasium's own MuJoCo renderer (a render worker), as an

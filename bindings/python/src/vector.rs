@@ -3,7 +3,7 @@
 //! `VectorEnv` around it is `mjil._vector.MjilVectorEnv`.
 use std::sync::Mutex;
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -32,41 +32,71 @@ pub struct VecEnv {
     arrays: Arrays,
 }
 
-/// Runs `f` on the vector env with every result array lent out as a slice.
+/// The memory of one of this env's own arrays as a Rust slice.
+///
+/// # Safety
+/// The caller holds the GIL while making it, the array is one `VecEnv::new` made (contiguous,
+/// never resized: numpy refuses to resize an array that others reference) and Python sees it
+/// read-only (its `writeable` flag is off), so no Python code writes it; and no two slices of
+/// one array are alive at once.
+// The array is a Python object shared by reference; its memory is written through numpy's
+// data pointer, as numpy's own C code does: hence a `&mut` from a `&`.
+#[allow(clippy::mut_from_ref)]
+unsafe fn slice_of<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
+    a: &'a Bound<'_, numpy::PyArray<T, D>>,
+) -> &'a mut [T] {
+    // SAFETY: as the function's contract says; `data()` points at `len()` elements.
+    unsafe { std::slice::from_raw_parts_mut(a.data(), a.len()) }
+}
+
+/// Runs `f` on the vector env with every result array lent out as a slice, with the GIL
+/// released.
 fn with_buffers<'py, R>(
     py: Python<'py>,
     venv: &mut RustVecEnv,
     a: &Arrays,
     f: impl FnOnce(&mut RustVecEnv, StepBuffers<'_>) -> R + Send,
-) -> PyResult<R>
+) -> R
 where
     R: Send,
 {
-    let mut obs = a.obs.bind(py).readwrite();
-    let mut reward = a.reward.bind(py).readwrite();
-    let mut terminated = a.terminated.bind(py).readwrite();
-    let mut truncated = a.truncated.bind(py).readwrite();
-    let mut info = a.info.bind(py).readwrite();
-    let mut info_mask = a.info_mask.bind(py).readwrite();
-    let mut final_mask = a.final_mask.bind(py).readwrite();
-    let mut final_obs = a.final_obs.bind(py).readwrite();
-    let mut final_info = a.final_info.bind(py).readwrite();
-    let mut final_info_mask = a.final_info_mask.bind(py).readwrite();
-    let bufs = StepBuffers {
-        obs: obs.as_slice_mut()?,
-        reward: reward.as_slice_mut()?,
-        terminated: terminated.as_slice_mut()?,
-        truncated: truncated.as_slice_mut()?,
-        info: info.as_slice_mut()?,
-        info_mask: info_mask.as_slice_mut()?,
-        final_mask: final_mask.as_slice_mut()?,
-        final_obs: final_obs.as_slice_mut()?,
-        final_info: final_info.as_slice_mut()?,
-        final_info_mask: final_info_mask.as_slice_mut()?,
+    let (obs, reward, terminated, truncated) = (
+        a.obs.bind(py),
+        a.reward.bind(py),
+        a.terminated.bind(py),
+        a.truncated.bind(py),
+    );
+    let (info, info_mask, final_mask) =
+        (a.info.bind(py), a.info_mask.bind(py), a.final_mask.bind(py));
+    let (final_obs, final_info, final_info_mask) = (
+        a.final_obs.bind(py),
+        a.final_info.bind(py),
+        a.final_info_mask.bind(py),
+    );
+    // SAFETY: the GIL is held here; each array is this env's own (see `slice_of`), read-only
+    // to Python, and lent once; `&mut self`'s lock keeps a second call from lending them again.
+    let bufs = unsafe {
+        StepBuffers {
+            obs: slice_of(obs),
+            reward: slice_of(reward),
+            terminated: slice_of(terminated),
+            truncated: slice_of(truncated),
+            info: slice_of(info),
+            info_mask: slice_of(info_mask),
+            final_mask: slice_of(final_mask),
+            final_obs: slice_of(final_obs),
+            final_info: slice_of(final_info),
+            final_info_mask: slice_of(final_info_mask),
+        }
     };
-    // The arrays are only ever handed to Python read-only views between calls, and the
-    // borrows above keep them alive and unaliased by Rust while the GIL is released.
-    Ok(py.detach(|| f(venv, bufs)))
+    py.detach(|| f(venv, bufs))
+}
+
+/// Actions `[num_envs, act_dim]` copied out of a float32 or float64 numpy array.
+fn read_actions<T: numpy::Element + Copy>(a: &Bound<'_, PyAny>) -> PyResult<Vec<T>> {
+    let a = a.cast::<PyArray2<T>>()?;
+    Ok(a.to_vec()
+        .unwrap_or_else(|_| a.to_owned_array().iter().copied().collect()))
 }
 
 #[pymethods]
@@ -106,6 +136,21 @@ impl VecEnv {
             final_info: PyArray2::zeros(py, [n, k], false).unbind(),
             final_info_mask: PyArray2::from_vec2(py, &vec![vec![false; k]; n])?.unbind(),
         };
+        // Python reads these between calls and must not write them: only Rust does.
+        for arr in [
+            arrays.obs.bind(py).as_any(),
+            arrays.reward.bind(py).as_any(),
+            arrays.terminated.bind(py).as_any(),
+            arrays.truncated.bind(py).as_any(),
+            arrays.info.bind(py).as_any(),
+            arrays.info_mask.bind(py).as_any(),
+            arrays.final_mask.bind(py).as_any(),
+            arrays.final_obs.bind(py).as_any(),
+            arrays.final_info.bind(py).as_any(),
+            arrays.final_info_mask.bind(py).as_any(),
+        ] {
+            arr.getattr("flags")?.setattr("writeable", false)?;
+        }
         Ok(VecEnv {
             venv: Mutex::new(venv),
             arrays,
@@ -156,27 +201,27 @@ impl VecEnv {
         let mut venv = self.venv.lock().unwrap_or_else(|e| e.into_inner());
         with_buffers(py, &mut venv, &self.arrays, |v, b| {
             v.reset_into(&seeds, mask.as_deref(), b)
-        })?
+        })
         .map_err(to_py)
     }
 
     /// Steps every env with its row of float64 `actions` (`[num_envs, act_dim]`).
-    fn step(&self, py: Python<'_>, actions: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
-        let actions = actions.as_slice()?;
+    fn step(&self, py: Python<'_>, actions: &Bound<'_, PyAny>) -> PyResult<()> {
+        let actions = read_actions::<f64>(actions)?;
         let mut venv = self.venv.lock().unwrap_or_else(|e| e.into_inner());
         with_buffers(py, &mut venv, &self.arrays, |v, b| {
-            v.step_into(Actions::F64(actions), b)
-        })?
+            v.step_into(Actions::F64(&actions), b)
+        })
         .map_err(to_py)
     }
 
     /// `step` with float32 actions (numpy's float32 control cost, as Gymnasium computes it).
-    fn step_f32(&self, py: Python<'_>, actions: PyReadonlyArray2<'_, f32>) -> PyResult<()> {
-        let actions = actions.as_slice()?;
+    fn step_f32(&self, py: Python<'_>, actions: &Bound<'_, PyAny>) -> PyResult<()> {
+        let actions = read_actions::<f32>(actions)?;
         let mut venv = self.venv.lock().unwrap_or_else(|e| e.into_inner());
         with_buffers(py, &mut venv, &self.arrays, |v, b| {
-            v.step_into(Actions::F32(actions), b)
-        })?
+            v.step_into(Actions::F32(&actions), b)
+        })
         .map_err(to_py)
     }
 }

@@ -50,16 +50,6 @@ def check_seed(seed: Any, what: str = "seed") -> int | None:
     return seed
 
 
-def info_types(env_id: str) -> dict[str, Any]:
-    """The type Gymnasium's env gives each info value (found by running Gymnasium's envs):
-    float64 scalars, except `reward_survive` (a Python float in Ant-v4 and Hopper-v5) and
-    `reward_ctrl` (float32 when the action is float32; see `_ctrl_type`)."""
-    types: dict[str, Any] = {}
-    if env_id in ("Ant-v4", "Hopper-v5"):
-        types["reward_survive"] = float
-    return types
-
-
 class MjilEnv(gym.Env):
     """A Gymnasium env backed by mjil's Rust env `env_id` (e.g. ``"Hopper-v4"``).
 
@@ -88,46 +78,18 @@ class MjilEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, (spec["obs_dim"],), np.float64)
         self.action_space = spaces.Box(np.array(spec["action_low"], np.float32),
                                        np.array(spec["action_high"], np.float32), dtype=np.float32)
-        self._act_dim = spec["act_dim"]
-        self._types = info_types(env_id)
-        self._keys: tuple | None = None
-        self._conv: list = []
-        self._conv_f32 = False
-        self._needs_reset = True
-
-    def _info(self, keys: tuple, values: list[float], f32: bool) -> dict[str, Any]:
-        if keys is not self._keys or f32 != self._conv_f32:
-            ctrl = np.float32 if f32 else np.float64
-            self._conv = [ctrl if k == "reward_ctrl" else self._types.get(k, np.float64) for k in keys]
-            self._keys, self._conv_f32 = keys, f32
-        return {k: c(v) for k, c, v in zip(keys, self._conv, values)}
+        # Gymnasium's step, done in Rust: shape and dtype checks, ResetNeeded, the step with the
+        # GIL released, and the result with Gymnasium's types (see env.rs).
+        self.step = self._env.step
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         seed = check_seed(seed)
         super().reset(seed=seed)
-        obs, keys, values = self._env.reset(seed)
-        self._needs_reset = False
-        return obs, {k: np.float64(v) for k, v in zip(keys, values)}
+        return self._env.reset(seed)
 
     def step(self, action):
-        if self._needs_reset:
-            raise error.ResetNeeded(
-                "Cannot call step() before reset(), nor after a step that terminated; call reset() first")
-        a = np.asarray(action)
-        if a.shape != (self._act_dim,):
-            raise ValueError(f"action has shape {a.shape}; {self.env_id} expects ({self._act_dim},)")
-        if a.dtype == np.float32:
-            f32 = True
-            out = self._env.step_f32(np.ascontiguousarray(a))
-        elif a.dtype.kind in "fiub":
-            f32 = False
-            out = self._env.step(np.ascontiguousarray(a, dtype=np.float64))
-        else:
-            raise TypeError(f"action has dtype {a.dtype}; expected a float array")
-        obs, reward, terminated, truncated, keys, values = out
-        if terminated:
-            self._needs_reset = True
-        return obs, np.float64(reward), terminated, truncated, self._info(keys, values, f32)
+        """Gymnasium's ``step`` (an instance's ``step`` is the native one, set in ``__init__``)."""
+        return self._env.step(action)
 
     def set_state(self, qpos, qvel) -> None:
         """Gymnasium's `MujocoEnv.set_state`: writes qpos and qvel, then `mj_forward`."""

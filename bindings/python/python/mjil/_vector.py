@@ -17,7 +17,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _mjil
-from ._env import check_seed, info_types, options
+from ._env import check_seed, options
 
 
 class MjilVectorEnv(VectorEnv):
@@ -61,19 +61,20 @@ class MjilVectorEnv(VectorEnv):
         (self._obs, self._reward, self._terminated, self._truncated, self._info, self._info_mask,
          self._final_mask, self._final_obs, self._final_info, self._final_info_mask) = self._venv.arrays()
         self._keys = self._venv.info_keys()
-        self._types = info_types(env_id)
+        # Ant-v4 with use_contact_forces puts the float64 contact cost under reward_ctrl.
+        self._contact_ctrl = env_id == "Ant-v4" and bool(kwargs.get("use_contact_forces", False))
 
     def _infos(self, values: np.ndarray, mask: np.ndarray, f32: bool) -> dict[str, Any]:
-        # As SyncVectorEnv's `_add_info` builds them: one array per key (zeros where absent)
-        # and its `_key` mask; keys no env has are left out.
+        # As SyncVectorEnv's `_add_info` builds them: one array per key (zeros where an env
+        # lacks it; the Rust side writes them so) and its `_key` mask; keys no env has are left
+        # out. numpy computes the control cost in the action's dtype; every other value (numpy
+        # or Python floats) batches as float64.
         infos: dict[str, Any] = {}
-        for j, k in enumerate(self._keys):
-            m = mask[:, j]
-            if not m.any():
-                continue
-            dtype = np.float32 if (k == "reward_ctrl" and f32) else np.float64
-            infos[k] = np.where(m, values[:, j], 0.0).astype(dtype)
-            infos["_" + k] = m.copy()
+        cols, masks = values.T.copy(), mask.T.copy()
+        for j in np.flatnonzero(masks.any(axis=1)):
+            k = self._keys[j]
+            infos[k] = cols[j].astype(np.float32) if (f32 and k == "reward_ctrl" and not self._contact_ctrl) else cols[j]
+            infos["_" + k] = masks[j]
         return infos
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
@@ -108,15 +109,15 @@ class MjilVectorEnv(VectorEnv):
         return obs, self._infos(self._info, self._info_mask, False)
 
     def step(self, actions):
-        a = np.asarray(actions)
+        a = actions if type(actions) is np.ndarray else np.asarray(actions)
         if a.shape != self._act_shape:
             raise ValueError(f"actions have shape {a.shape}; expected {self._act_shape} (num_envs, act_dim)")
         if a.dtype == np.float32:
             f32 = True
-            self._venv.step_f32(np.ascontiguousarray(a))
+            self._venv.step_f32(a)
         elif a.dtype.kind in "fiub":
             f32 = False
-            self._venv.step(np.ascontiguousarray(a, dtype=np.float64))
+            self._venv.step(a if a.dtype == np.float64 else a.astype(np.float64))
         else:
             raise TypeError(f"actions have dtype {a.dtype}; expected a float array")
         infos = self._infos(self._info, self._info_mask, f32)
