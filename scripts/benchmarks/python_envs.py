@@ -1,16 +1,19 @@
-"""`./scripts/bench python`: env steps/s seen from Python, uniform random float32 actions
-(drawn before timing), episodes reset as they end, best of 3 rounds.
+"""`./scripts/bench python`: env steps/s seen from Python, float32 actions drawn uniformly
+before timing, best of 3 rounds. Every contender runs in a fresh process of its own: importing
+the `mujoco` Python package (which Gymnasium's MuJoCo envs do) slows MuJoCo's stepping in that
+process by about 13%, and mjil does not import it.
 
 single: mjil.make(ID) vs gymnasium.make(ID) on the same actions and seeds (so the same
-trajectories: the envs are exact), and what a step costs outside MuJoCo's stepping (wall time
-minus the env's own thread CPU time inside mj_step, both measured in this process; it holds
-Gymnasium's three wrappers, the Python-Rust crossing and the Rust env's own bookkeeping).
+trajectories: the envs are exact), episodes reset as they end, and what a step costs outside
+MuJoCo's stepping (the step call's wall time minus the env's own thread CPU time inside
+mj_step, both measured in that process; resets excluded; it holds Gymnasium's three wrappers,
+the Python-Rust crossing and the Rust env's own bookkeeping).
 vector: mjil's vector env vs the Rust VecEnv stepping the same float32 actions from the same
 seeds (`mjil bench vec --actions`), Gymnasium's SyncVectorEnv and AsyncVectorEnv (the same
 trajectories too) and EnvPool's envpool.make_gymnasium (its own reset noise: other
 trajectories), at the same env counts and threads (AsyncVectorEnv runs one process per env
 whatever the thread count: its column is the same at 1 and 2 threads).
-Usage: python scripts/benchmarks/python_envs.py MJIL_BIN STEPS  (prints a Markdown table)"""
+Usage: python scripts/benchmarks/python_envs.py MJIL_BIN STEPS  (prints Markdown tables)"""
 import json
 import subprocess
 import sys
@@ -18,105 +21,105 @@ import tempfile
 import time
 import warnings
 
-import gymnasium as gym
 import numpy as np
 
-import mjil  # noqa: F401
-
-warnings.filterwarnings("ignore")
-mjil_bin, steps = sys.argv[1], int(sys.argv[2])
 IDS = ["Ant-v4", "Hopper-v4"]
+ACT_DIM = {"Ant-v4": 8, "Hopper-v4": 3}
 
 
-def best(f, rounds=3):
-    return max(f() for _ in range(rounds))
+def actions(shape, seed=0):
+    # Ant's and Hopper's action spaces are [-1, 1] in every dimension.
+    return np.random.default_rng(seed).uniform(-1.0, 1.0, shape).astype(np.float32)
 
 
-def single_rate(make, env_id, physics=None):
-    """(steps/s, µs per step outside mj_step) over the same actions and seeds."""
-    env = make(env_id)
-    env.reset(seed=0)
-    rng = np.random.default_rng(0)
-    acts = rng.uniform(env.action_space.low, env.action_space.high, (steps, env.action_space.shape[0])).astype(np.float32)
-
-    def run():
-        env.reset(seed=0)
-        p0 = physics(env) if physics else 0.0
-        t = time.perf_counter()
-        seed = 1
-        for a in acts:
-            _, _, term, trunc, _ = env.step(a)
-            if term or trunc:
-                env.reset(seed=seed)
-                seed += 1
-        wall = time.perf_counter() - t
-        outside = (wall - (physics(env) - p0)) / steps * 1e6 if physics else float("nan")
-        return steps / wall, outside
-    return max(run() for _ in range(3))
-
-
-def vec_actions(env_id, n):
-    space = gym.make(env_id).action_space
-    rng = np.random.default_rng(0)
-    rounds = max(steps // n, 20)
-    return rng.uniform(space.low, space.high, (rounds, n, space.shape[0])).astype(np.float32)
-
-
-def vec_rate(env, n, acts):
-    def run():
-        env.reset(seed=0)
-        t = time.perf_counter()
-        for a in acts:
-            env.step(a)
-        return len(acts) * n / (time.perf_counter() - t)
-    return best(run)
-
-
-def envpool_rate(env_id, n, threads, acts):
-    import envpool
-    env = envpool.make_gymnasium(env_id, num_envs=n, num_threads=threads, batch_size=n, seed=0)
-
-    def run():
-        env.reset()
+def worker(kind, env_id, n, threads, steps):
+    """Runs in its own process; prints one JSON line."""
+    warnings.filterwarnings("ignore")
+    import gymnasium as gym
+    if kind in ("mjil-single", "mjil-vec"):
+        import mjil  # noqa: F401
+    if kind.endswith("single"):
+        env = gym.make(("mjil/" if kind.startswith("mjil") else "") + env_id, max_episode_steps=1000)
+        acts = actions((steps, ACT_DIM[env_id]))
+        physics = (lambda: env.unwrapped._env.physics_seconds()) if kind.startswith("mjil") else (lambda: 0.0)
+        best = (0.0, float("nan"))
+        for _ in range(3):
+            env.reset(seed=0)
+            seed, step_wall, p0 = 1, 0.0, physics()
+            t0 = time.perf_counter()
+            for a in acts:
+                s = time.perf_counter()
+                _, _, term, trunc, _ = env.step(a)
+                step_wall += time.perf_counter() - s
+                if term or trunc:
+                    env.reset(seed=seed)
+                    seed += 1
+            rate = steps / (time.perf_counter() - t0)
+            outside = (step_wall - (physics() - p0)) / steps * 1e6
+            best = max(best, (rate, outside))
+        print(json.dumps({"rate": best[0], "outside_us": best[1]}))
+        return
+    acts = actions((max(steps // n, 20), n, ACT_DIM[env_id]))
+    if kind == "envpool":
+        import envpool
+        env = envpool.make_gymnasium(env_id, num_envs=n, num_threads=threads, batch_size=n, seed=0)
+        reset = env.reset
+    else:
+        mode = {"mjil-vec": "vector_entry_point", "sync": "sync", "async": "async"}[kind]
+        extra = {"num_threads": threads} if kind == "mjil-vec" else {}
+        env = gym.make_vec(("mjil/" if kind == "mjil-vec" else "") + env_id, num_envs=n, vectorization_mode=mode, **extra)
+        reset = lambda: env.reset(seed=0)  # noqa: E731
+    best = 0.0
+    for _ in range(3):
+        reset()
         t = time.perf_counter()
         for a in acts:
             env.step(a)
-        return len(acts) * n / (time.perf_counter() - t)
-    rate = best(run)
+        best = max(best, len(acts) * n / (time.perf_counter() - t))
     env.close()
-    return rate
+    print(json.dumps({"rate": best}))
 
 
-print("single env, steps/s (resets counted as they come)")
-print("| env | gymnasium.make | mjil.make | ratio | µs/step mjil.make | of which outside mj_step |")
-print("|---|---:|---:|---:|---:|---:|")
-for env_id in IDS:
-    g, _ = single_rate(gym.make, env_id)
-    m, outside = single_rate(mjil.make, env_id, physics=lambda e: e.unwrapped._env.physics_seconds())
-    print(f"| {env_id} | {g:,.0f} | {m:,.0f} | {m / g:.2f}x | {1e6 / m:.2f} | {outside:.2f} |")
+def run(kind, env_id, n, threads, steps):
+    out = subprocess.run([sys.executable, __file__, "--worker", kind, env_id, str(n), str(threads), str(steps)],
+                         capture_output=True, text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
 
-print()
-print("vector envs, env steps/s")
-print("| env | envs | threads | Rust VecEnv | mjil vector | of Rust | SyncVectorEnv | AsyncVectorEnv | EnvPool 1.2.5 | mjil / EnvPool |")
-print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-tmp = tempfile.mkdtemp()
-for env_id in IDS:
-    for n in (8, 64):
-        acts = vec_actions(env_id, n)
-        np.save(f"{tmp}/a.npy", acts)
-        own = {}
-        for line in subprocess.run([mjil_bin, "bench", "vec", "--env", env_id, "--threads", "1,2", "--actions",
-                                    f"{tmp}/a.npy"], capture_output=True, text=True, check=True).stdout.splitlines():
-            d = json.loads(line)
-            own[(d["num_envs"], d["threads"])] = d["rust_vec_steps_per_s"]
-        sync = vec_rate(gym.make_vec(env_id, num_envs=n, vectorization_mode="sync"), n, acts)
-        asy_env = gym.make_vec(env_id, num_envs=n, vectorization_mode="async")
-        asy = vec_rate(asy_env, n, acts)
-        asy_env.close()
-        for threads in (1, 2):
-            ours = vec_rate(gym.make_vec("mjil/" + env_id, num_envs=n, vectorization_mode="vector_entry_point",
-                                         num_threads=threads), n, acts)
-            ep = envpool_rate(env_id, n, threads, acts)
-            r = own[(n, threads)]
-            print(f"| {env_id} | {n} | {threads} | {r:,.0f} | {ours:,.0f} | {ours / r:.2f} | {sync:,.0f} | {asy:,.0f} | "
-                  f"{ep:,.0f} | {ours / ep:.2f}x |")
+
+def main(mjil_bin, steps):
+    print("single env, steps/s (resets counted as they come)")
+    print("| env | gymnasium.make | mjil.make | ratio | µs/step mjil.make | of which outside mj_step |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for env_id in IDS:
+        g = run("gym-single", env_id, 1, 1, steps)
+        m = run("mjil-single", env_id, 1, 1, steps)
+        print(f"| {env_id} | {g['rate']:,.0f} | {m['rate']:,.0f} | {m['rate'] / g['rate']:.2f}x | "
+              f"{1e6 / m['rate']:.2f} | {m['outside_us']:.2f} |")
+    print()
+    print("vector envs, env steps/s")
+    print("| env | envs | threads | Rust VecEnv | mjil vector | of Rust | SyncVectorEnv | AsyncVectorEnv | EnvPool 1.2.5 | mjil / EnvPool |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    tmp = tempfile.mkdtemp()
+    for env_id in IDS:
+        for n in (8, 64):
+            np.save(f"{tmp}/a.npy", actions((max(steps // n, 20), n, ACT_DIM[env_id])))
+            own = {}
+            for line in subprocess.run([mjil_bin, "bench", "vec", "--env", env_id, "--threads", "1,2", "--actions",
+                                        f"{tmp}/a.npy"], capture_output=True, text=True, check=True).stdout.splitlines():
+                d = json.loads(line)
+                own[d["threads"]] = d["rust_vec_steps_per_s"]
+            sync = run("sync", env_id, n, 1, steps)["rate"]
+            asy = run("async", env_id, n, 1, steps)["rate"]
+            for threads in (1, 2):
+                ours = run("mjil-vec", env_id, n, threads, steps)["rate"]
+                ep = run("envpool", env_id, n, threads, steps)["rate"]
+                r = own[threads]
+                print(f"| {env_id} | {n} | {threads} | {r:,.0f} | {ours:,.0f} | {ours / r:.2f} | {sync:,.0f} | "
+                      f"{asy:,.0f} | {ep:,.0f} | {ours / ep:.2f}x |")
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "--worker":
+        worker(sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5]), int(sys.argv[6]))
+    else:
+        main(sys.argv[1], int(sys.argv[2]))

@@ -48,12 +48,18 @@ def test_the_wheel_installs_and_imports_in_a_fresh_venv(tmp_path):
                           cwd=tmp_path, env=clean_env(), capture_output=True, text=True, check=True).stdout
     libs = {line.split()[-1] for line in maps.splitlines() if "libmujoco" in line}
     assert len(libs) == 1 and str(target) in libs.pop()
+    # Without importing the mujoco package (which slows MuJoCo's stepping in the process).
+    mods = subprocess.run([str(py), "-c", "import sys, mjil, gymnasium as gym; gym.make('mjil/Ant-v5').reset(seed=0); "
+                           "print('mujoco' in sys.modules)"], cwd=tmp_path, env=clean_env(), capture_output=True,
+                          text=True, check=True).stdout
+    assert mods.strip() == "False"
 
 
 def test_another_mujoco_version_is_refused_by_name(tmp_path):
-    fake = tmp_path / "fake" / "mujoco"
+    # An installed mujoco 3.16.0 as importlib.metadata sees it, ahead on sys.path.
+    fake = tmp_path / "fake" / "mujoco-3.16.0.dist-info"
     fake.mkdir(parents=True)
-    (fake / "__init__.py").write_text("__version__ = '3.16.0'\n")
+    (fake / "METADATA").write_text("Metadata-Version: 2.1\nName: mujoco\nVersion: 3.16.0\n")
     env = dict(os.environ, PYTHONPATH=str(fake.parent))
     out = subprocess.run([sys.executable, "-c", "import mjil"], env=env, capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode != 0

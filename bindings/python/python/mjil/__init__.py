@@ -13,17 +13,32 @@
 
 from __future__ import annotations
 
-import mujoco as _mujoco
+import importlib.metadata as _metadata
 
-# The extension is linked against one libmujoco; importing mujoco first loads the one inside
-# the installed package, which the extension then uses (no LD_LIBRARY_PATH).
+# The extension is linked against one libmujoco, the one inside the installed `mujoco`
+# package, which it finds beside itself in site-packages (run path $ORIGIN/../mujoco). The
+# version is read from the package's metadata: importing `mujoco` itself is not needed, and it
+# costs: after `import mujoco` MuJoCo's stepping runs about 13% slower in this process
+# (measured on Hopper-v4, docs/benchmarks.md).
 _BUILT_FOR = "3.17.0"
-if _mujoco.__version__ != _BUILT_FOR:
+try:
+    _installed = _metadata.version("mujoco")
+except _metadata.PackageNotFoundError:
+    raise ImportError(f"mjil needs the mujoco package: pip install mujoco=={_BUILT_FOR}") from None
+if _installed != _BUILT_FOR:
     raise ImportError(
-        f"mjil was built for mujoco {_BUILT_FOR}, but mujoco {_mujoco.__version__} is installed: "
+        f"mjil was built for mujoco {_BUILT_FOR}, but mujoco {_installed} is installed: "
         f"pip install mujoco=={_BUILT_FOR}")
 
-from . import _mjil  # noqa: E402
+try:
+    from . import _mjil
+except ImportError as e:
+    if "libmujoco" not in str(e):
+        raise
+    # mujoco installed in another site-packages than mjil: loading it first makes its
+    # libmujoco the one the extension binds to.
+    import mujoco as _mujoco  # noqa: F401
+    from . import _mjil
 from ._api import Expert, Policy, load_expert, load_paths, make, run_hw1, save_paths  # noqa: E402
 from ._env import MjilEnv  # noqa: E402
 from ._registration import register_envs  # noqa: E402
