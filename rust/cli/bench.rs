@@ -11,7 +11,7 @@ use crate::nn::{Adam, Loss, Mlp, Workspace};
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// envs | vec | train | expert
+    /// envs | single | vec | train | expert
     pub what: String,
     /// For `expert`: the Ant expert policy and its expert data (observations to relabel).
     #[arg(long = "expert_policy_file")]
@@ -318,12 +318,56 @@ fn vec_envs(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
+/// `mjil bench single --env ID --actions a.npy`: the Rust env's own time per step over float32
+/// actions `[steps, act_dim]`, from `reset(seed=0)`, reset with seeds 1, 2, ... as episodes end
+/// (1000-step limit), timing the steps only, best of 3: the anchor of the Python cost per step
+/// in `./scripts/bench python`, whose worker steps the same actions with the same seeds.
+fn single_env(args: &BenchArgs) -> Result<()> {
+    let path = args
+        .actions
+        .as_ref()
+        .ok_or_else(|| anyhow::anyhow!("bench single needs --actions"))?;
+    let a = mjil_bindings::python::load_npy(path)?;
+    anyhow::ensure!(
+        a.shape.len() == 2,
+        "{}: expected [steps, act_dim], got {:?}",
+        path.display(),
+        a.shape
+    );
+    let actions: Vec<f32> = a.data.iter().map(|&x| x as f32).collect();
+    let mut env = make(&args.env, &EnvOptions::with_max_episode_steps(Some(1000)))?;
+    let mut best = f64::INFINITY;
+    for _round in 0..3 {
+        env.reset(Some(0));
+        let (mut seed, mut total) = (1u64, std::time::Duration::ZERO);
+        for act in actions.chunks(a.shape[1]) {
+            let t = Instant::now();
+            let step = env.step_f32(act)?;
+            let done = step.terminated || step.truncated;
+            total += t.elapsed();
+            if done {
+                env.reset(Some(seed));
+                seed += 1;
+            }
+        }
+        best = best.min(total.as_secs_f64() / a.shape[0] as f64);
+    }
+    println!(
+        "{}",
+        serde_json::json!({"env": args.env, "rust_step_us": best * 1e6})
+    );
+    Ok(())
+}
+
 pub fn run(args: &BenchArgs) -> Result<()> {
     match args.what.as_str() {
+        "single" => single_env(args),
         "vec" => vec_envs(args),
         "envs" => envs(args.steps, args.json),
         "train" => train(args.steps, args.json),
         "expert" => expert(args),
-        other => anyhow::bail!("unknown benchmark '{other}'; expected envs, vec, train or expert"),
+        other => anyhow::bail!(
+            "unknown benchmark '{other}'; expected envs, single, vec, train or expert"
+        ),
     }
 }

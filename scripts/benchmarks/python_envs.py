@@ -4,10 +4,10 @@ the `mujoco` Python package (which Gymnasium's MuJoCo envs do) slows MuJoCo's st
 process by about 13%, and mjil does not import it.
 
 single: mjil.make(ID) vs gymnasium.make(ID) on the same actions and seeds (so the same
-trajectories: the envs are exact), episodes reset as they end, and what a step costs outside
-MuJoCo's stepping (the step call's wall time minus the env's own thread CPU time inside
-mj_step, both measured in that process; resets excluded; it holds Gymnasium's three wrappers,
-the Python-Rust crossing and the Rust env's own bookkeeping).
+trajectories: the envs are exact), episodes reset as they end, and the Python cost of a step:
+mjil.make's time per step call minus the Rust env's own (`mjil bench single`, the same actions
+and seeds, steps only in both; it holds Gymnasium's three wrappers and the Python-Rust
+crossing).
 vector: mjil's vector env vs the Rust VecEnv stepping the same float32 actions from the same
 seeds (`mjil bench vec --actions`), Gymnasium's SyncVectorEnv and AsyncVectorEnv (the same
 trajectories too) and EnvPool's envpool.make_gymnasium (its own reset noise: other
@@ -41,11 +41,10 @@ def worker(kind, env_id, n, threads, steps):
     if kind.endswith("single"):
         env = gym.make(("mjil/" if kind.startswith("mjil") else "") + env_id, max_episode_steps=1000)
         acts = actions((steps, ACT_DIM[env_id]))
-        physics = (lambda: env.unwrapped._env.physics_seconds()) if kind.startswith("mjil") else (lambda: 0.0)
-        best = (0.0, float("nan"))
+        rate, step_us = 0.0, float("inf")
         for _ in range(3):
             env.reset(seed=0)
-            seed, step_wall, p0 = 1, 0.0, physics()
+            seed, step_wall = 1, 0.0
             t0 = time.perf_counter()
             for a in acts:
                 s = time.perf_counter()
@@ -54,10 +53,9 @@ def worker(kind, env_id, n, threads, steps):
                 if term or trunc:
                     env.reset(seed=seed)
                     seed += 1
-            rate = steps / (time.perf_counter() - t0)
-            outside = (step_wall - (physics() - p0)) / steps * 1e6
-            best = max(best, (rate, outside))
-        print(json.dumps({"rate": best[0], "outside_us": best[1]}))
+            rate = max(rate, steps / (time.perf_counter() - t0))
+            step_us = min(step_us, step_wall / steps * 1e6)
+        print(json.dumps({"rate": rate, "step_us": step_us}))
         return
     acts = actions((max(steps // n, 20), n, ACT_DIM[env_id]))
     if kind == "envpool":
@@ -88,18 +86,21 @@ def run(kind, env_id, n, threads, steps):
 
 def main(mjil_bin, steps):
     print("single env, steps/s (resets counted as they come)")
-    print("| env | gymnasium.make | mjil.make | ratio | µs/step mjil.make | of which outside mj_step |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print("| env | gymnasium.make | mjil.make | ratio | µs per step call, mjil.make | Rust env alone | Python cost |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    tmp = tempfile.mkdtemp()
     for env_id in IDS:
+        np.save(f"{tmp}/s.npy", actions((steps, ACT_DIM[env_id])))
+        rust = json.loads(subprocess.run([mjil_bin, "bench", "single", "--env", env_id, "--actions", f"{tmp}/s.npy"],
+                                         capture_output=True, text=True, check=True).stdout)["rust_step_us"]
         g = run("gym-single", env_id, 1, 1, steps)
         m = run("mjil-single", env_id, 1, 1, steps)
         print(f"| {env_id} | {g['rate']:,.0f} | {m['rate']:,.0f} | {m['rate'] / g['rate']:.2f}x | "
-              f"{1e6 / m['rate']:.2f} | {m['outside_us']:.2f} |")
+              f"{m['step_us']:.2f} | {rust:.2f} | {m['step_us'] - rust:.2f} |")
     print()
     print("vector envs, env steps/s")
     print("| env | envs | threads | Rust VecEnv | mjil vector | of Rust | SyncVectorEnv | AsyncVectorEnv | EnvPool 1.2.5 | mjil / EnvPool |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    tmp = tempfile.mkdtemp()
     for env_id in IDS:
         for n in (8, 64):
             np.save(f"{tmp}/a.npy", actions((max(steps // n, 20), n, ACT_DIM[env_id])))

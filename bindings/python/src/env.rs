@@ -4,7 +4,10 @@
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyArray3, PyArrayDescrMethods, PyArrayMethods, PyReadonlyArray1,
+    PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -63,10 +66,8 @@ fn info_kind(id: &str, kwargs: &[(String, String)], key: &str) -> Kind {
     }
 }
 
-/// numpy's float64 and float32 scalar types and gymnasium's `ResetNeeded`, looked up once.
+/// gymnasium's `ResetNeeded` and `numpy.asarray`, looked up once.
 struct Types {
-    float64: Py<PyAny>,
-    float32: Py<PyAny>,
     reset_needed: Py<PyAny>,
     asarray: Py<PyAny>,
 }
@@ -78,8 +79,6 @@ fn types(py: Python<'_>) -> PyResult<&Types> {
         let np = py.import("numpy")?;
         let err = py.import("gymnasium.error")?;
         Ok(Types {
-            float64: np.getattr("float64")?.unbind(),
-            float32: np.getattr("float32")?.unbind(),
             reset_needed: err.getattr("ResetNeeded")?.unbind(),
             asarray: np.getattr("asarray")?.unbind(),
         })
@@ -174,6 +173,28 @@ type StepOut<'py> = (
     Bound<'py, PyDict>,
 );
 
+/// A numpy scalar (`np.float64` or `np.float32`) of `value`, made by numpy's C API (a tenth
+/// of the cost of calling the type from Python, which matters at 9 info values a step).
+fn np_scalar<'py, T: numpy::Element + Copy>(
+    py: Python<'py>,
+    value: T,
+) -> PyResult<Bound<'py, PyAny>> {
+    let descr = numpy::dtype::<T>(py);
+    let mut v = value;
+    // SAFETY: `v` is a valid T that numpy copies into the new scalar; `descr` is T's dtype and
+    // outlives the call; a null base is numpy's rule for non-object dtypes. The result is a new
+    // reference (or null with a Python error set, which `from_owned_ptr_or_err` returns).
+    unsafe {
+        let ptr = numpy::npyffi::PY_ARRAY_API.PyArray_Scalar(
+            py,
+            (&mut v as *mut T).cast(),
+            descr.as_dtype_ptr(),
+            std::ptr::null_mut(),
+        );
+        Bound::from_owned_ptr_or_err(py, ptr)
+    }
+}
+
 impl Env {
     fn lock(&self) -> std::sync::MutexGuard<'_, Box<dyn RustEnv>> {
         // A panic inside a step (caught by pyo3) leaves the env usable: take it back.
@@ -187,13 +208,12 @@ impl Env {
         info: &Info,
         f32: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let t = types(py)?;
         let d = PyDict::new(py);
         for &(key, value) in info.entries() {
             let v = match info_kind(&self.id, &self.kwargs, key) {
                 Kind::PyFloat => value.into_pyobject(py)?.into_any(),
-                Kind::ActionDtype if f32 => t.float32.bind(py).call1((value,))?,
-                _ => t.float64.bind(py).call1((value,))?,
+                Kind::ActionDtype if f32 => np_scalar(py, value as f32)?,
+                _ => np_scalar(py, value)?,
             };
             d.set_item(key, v)?;
         }
@@ -271,10 +291,9 @@ impl Env {
         if terminated {
             self.needs_reset.store(true, Ordering::Relaxed);
         }
-        let t = types(py)?;
         Ok((
             PyArray1::from_slice(py, env.obs()),
-            t.float64.bind(py).call1((reward,))?,
+            np_scalar(py, reward)?,
             terminated,
             truncated,
             self.info_dict(py, env.last_info(), f32)?,
