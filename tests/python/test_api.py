@@ -18,6 +18,9 @@ import pytest
 import mjil
 from conftest import ROOT, need_experts
 
+# The command line built with the same profile as this package (./scripts/test: dev).
+BIN = Path(os.environ.get("MJIL_BIN_DIR", ROOT / "target" / "release"))
+
 
 def test_expert_acts_as_the_course_loader_computes(tmp_path):
     d = need_experts()
@@ -53,7 +56,7 @@ def test_a_refused_pickle_raises_with_the_command_lines_message(tmp_path):
     with pytest.raises(mjil.InputError) as e:
         mjil.load_expert(evil)
     assert not (tmp_path / "pwned").exists()
-    cli = subprocess.run([str(ROOT / "target" / "release" / "mjil"), "expert", "--expert_policy_file", str(evil),
+    cli = subprocess.run([str(BIN / "mjil"), "expert", "--expert_policy_file", str(evil),
                           "--env", "Hopper-v4"], capture_output=True, text=True)
     assert cli.returncode == 2
     assert str(e.value) in cli.stderr, (str(e.value), cli.stderr)
@@ -90,7 +93,7 @@ def test_run_hw1_in_process_returns_the_logdir_and_metrics_and_its_policy_loads(
     assert metrics["itr"] == 0 and metrics["Eval_AverageReturn"] > 0
     assert metrics["Initial_DataCollection_AverageReturn"] > 3000
     # The same numbers as the command line with the same flags (one seed, same code).
-    cli = subprocess.run([str(ROOT / "target" / "release" / "run_hw1"), "-epf", str(d / "Hopper.pkl"),
+    cli = subprocess.run([str(BIN / "run_hw1"), "-epf", str(d / "Hopper.pkl"),
                           "-ed", str(d / "expert_data_Hopper-v4.pkl"), "-env", "Hopper-v4", "-exp", "py",
                           "--n_iter", "1", "--num_agent_train_steps_per_iter", "200", "--eval_batch_size", "1000",
                           "--video_log_freq", "-1", "--output_dir", str(tmp_path / "cli"), "--save_params"],
