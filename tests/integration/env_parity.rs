@@ -11,7 +11,8 @@ use rand_pcg::Pcg64;
 
 use crate::common::{run_python, tempdir};
 
-const TOL: f64 = 1e-9;
+// Exact: the same libmujoco, the same operations in the same order (costs summed as numpy sums).
+const TOL: f64 = 0.0;
 const MAX_STEPS: usize = 250;
 
 /// One episode as the Rust env ran it.
