@@ -5,7 +5,7 @@ use anyhow::Result;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
-use crate::env::vec_env::VecStep;
+use crate::env::vec_env::{Actions, VecStep};
 use crate::env::{ENV_IDS, EnvOptions, VecEnv, assets_dir, make};
 use crate::nn::{Adam, Loss, Mlp, Workspace};
 
@@ -237,48 +237,33 @@ fn vec_env_rate(
     steps: usize,
     max_episode_steps: usize,
 ) -> Result<f64> {
-    let mut venv = VecEnv::new(
-        id,
-        &EnvOptions::with_max_episode_steps(Some(max_episode_steps)),
-        n,
-        threads,
-    )?;
-    let spec = venv.spec().clone();
-    let mut out = VecStep::default();
+    let spec = make(id, &EnvOptions::default())?.spec().clone();
     let per = (steps / n).max(1);
     let acts = random_actions(per * n, &spec.action_low, &spec.action_high, 1);
-    let mut best: f64 = 0.0;
-    for _round in 0..3 {
-        venv.reset(0, &mut out);
-        let t = Instant::now();
-        for a in acts.chunks(n * spec.act_dim) {
-            venv.step(a, &mut out)?;
-        }
-        best = best.max((per * n) as f64 / t.elapsed().as_secs_f64());
-    }
-    Ok(best)
+    time_vec_env(id, n, threads, max_episode_steps, Actions::F64(&acts))
 }
 
-/// Env steps/s of the vector env stepping `actions` (`[rounds, n, act_dim]` float32, as a
-/// Python caller's `action_space.sample()` gives), from `reset(seed=0)`, best of 3.
-fn vec_env_rate_on(id: &str, threads: usize, actions: &[f32], shape: &[usize]) -> Result<f64> {
-    use crate::env::vec_env::Actions;
-    let (rounds, n) = (shape[0], shape[1]);
-    let mut venv = VecEnv::new(
-        id,
-        &EnvOptions::with_max_episode_steps(Some(1000)),
-        n,
-        threads,
-    )?;
+/// Env steps/s of `n` envs on `threads` threads stepping `actions` (`[rounds × n × act_dim]`)
+/// from `reset(seed=0)`, best of 3.
+fn time_vec_env(
+    id: &str,
+    n: usize,
+    threads: usize,
+    max_episode_steps: usize,
+    actions: Actions<'_>,
+) -> Result<f64> {
+    let opts = EnvOptions::with_max_episode_steps(Some(max_episode_steps));
+    let mut venv = VecEnv::new(id, &opts, n, threads)?;
+    let width = n * venv.spec().act_dim;
+    let rounds = actions.len() / width;
     let mut out = VecStep::default();
-    let step = n * shape[2];
     let mut best: f64 = 0.0;
     for _round in 0..3 {
         venv.reset(0, &mut out);
         let t = Instant::now();
-        for a in actions.chunks(step) {
+        for r in 0..rounds {
             let bufs = out.buffers(&venv);
-            venv.step_into(Actions::F32(a), bufs)?;
+            venv.step_into(actions.rows(r * width..(r + 1) * width), bufs)?;
         }
         best = best.max((rounds * n) as f64 / t.elapsed().as_secs_f64());
     }
@@ -298,7 +283,7 @@ fn vec_envs(args: &BenchArgs) -> Result<()> {
         );
         let actions: Vec<f32> = a.data.iter().map(|&x| x as f32).collect();
         for &threads in &args.threads {
-            let rate = vec_env_rate_on(&args.env, threads, &actions, &a.shape)?;
+            let rate = time_vec_env(&args.env, a.shape[1], threads, 1000, Actions::F32(&actions))?;
             println!(
                 "{}",
                 serde_json::json!({"env": args.env, "num_envs": a.shape[1], "threads": threads, "rust_vec_steps_per_s": rate})

@@ -40,12 +40,22 @@ pub enum Actions<'a> {
     F32(&'a [f32]),
 }
 
-impl Actions<'_> {
-    fn len(&self) -> usize {
+impl<'a> Actions<'a> {
+    /// The values `range` of the batch (e.g. one round of a recorded sequence).
+    pub fn rows(&self, range: std::ops::Range<usize>) -> Actions<'a> {
+        match *self {
+            Actions::F64(a) => Actions::F64(&a[range]),
+            Actions::F32(a) => Actions::F32(&a[range]),
+        }
+    }
+    pub fn len(&self) -> usize {
         match self {
             Actions::F64(a) => a.len(),
             Actions::F32(a) => a.len(),
         }
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
     }
     /// The first non-finite value, as `(index, value)`.
     fn first_non_finite(&self) -> Option<(usize, f64)> {
@@ -314,6 +324,22 @@ fn rows<'a>(
 }
 
 impl VecEnv {
+    /// The info keys, one `Row` per env over `out`, and the pool, borrowed apart.
+    fn lend<'a>(
+        &'a mut self,
+        out: StepBuffers<'a>,
+    ) -> (&'a [&'static str], Vec<Row<'a>>, &'a rayon::ThreadPool) {
+        let keys = &self.info_keys;
+        let rows = rows(
+            &mut self.envs,
+            &mut self.autoreset,
+            self.spec.obs_dim,
+            keys.len(),
+            out,
+        );
+        (keys, rows, &self.pool)
+    }
+
     /// Gymnasium's `reset(seed=..., options={"reset_mask": ...})`: env i is reset with
     /// `seeds[i]` (None continues its stream) where `mask` is None or true; the others keep
     /// their observation and have no info. Rewards and `final_*` are not written.
@@ -336,14 +362,7 @@ impl VecEnv {
                 });
             }
         }
-        let keys = &self.info_keys;
-        let mut rows = rows(
-            &mut self.envs,
-            &mut self.autoreset,
-            self.spec.obs_dim,
-            keys.len(),
-            out,
-        );
+        let (keys, mut rows, _) = self.lend(out);
         for (i, row) in rows.iter_mut().enumerate() {
             if mask.is_some_and(|m| !m[i]) {
                 row.info_mask.fill(false);
@@ -394,14 +413,7 @@ impl VecEnv {
             });
         }
         let mode = self.mode;
-        let keys = &self.info_keys;
-        let mut rows = rows(
-            &mut self.envs,
-            &mut self.autoreset,
-            self.spec.obs_dim,
-            keys.len(),
-            out,
-        );
+        let (keys, mut rows, pool) = self.lend(out);
         let step_one = |i: usize, row: &mut Row<'_>| -> Result<()> {
             *row.final_mask = false;
             if mode == AutoresetMode::SameStep {
@@ -441,7 +453,7 @@ impl VecEnv {
             }
             Ok(())
         };
-        self.pool.install(|| {
+        pool.install(|| {
             rows.par_iter_mut()
                 .enumerate()
                 .try_for_each(|(i, row)| step_one(i, row))

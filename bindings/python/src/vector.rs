@@ -205,23 +205,19 @@ impl VecEnv {
         .map_err(to_py)
     }
 
-    /// Steps every env with its row of float64 `actions` (`[num_envs, act_dim]`).
+    /// Steps every env with its row of `actions` (`[num_envs, act_dim]`, float32 — numpy's
+    /// float32 control cost, as Gymnasium computes it — or float64).
     fn step(&self, py: Python<'_>, actions: &Bound<'_, PyAny>) -> PyResult<()> {
-        let actions = read_actions::<f64>(actions)?;
+        let f32 = read_actions::<f32>(actions);
+        let f64 = match &f32 {
+            Ok(_) => Vec::new(),
+            Err(_) => read_actions::<f64>(actions)?,
+        };
+        let batch = match &f32 {
+            Ok(a) => Actions::F32(a),
+            Err(_) => Actions::F64(&f64),
+        };
         let mut venv = self.venv.lock().unwrap_or_else(|e| e.into_inner());
-        with_buffers(py, &mut venv, &self.arrays, |v, b| {
-            v.step_into(Actions::F64(&actions), b)
-        })
-        .map_err(to_py)
-    }
-
-    /// `step` with float32 actions (numpy's float32 control cost, as Gymnasium computes it).
-    fn step_f32(&self, py: Python<'_>, actions: &Bound<'_, PyAny>) -> PyResult<()> {
-        let actions = read_actions::<f32>(actions)?;
-        let mut venv = self.venv.lock().unwrap_or_else(|e| e.into_inner());
-        with_buffers(py, &mut venv, &self.arrays, |v, b| {
-            v.step_into(Actions::F32(&actions), b)
-        })
-        .map_err(to_py)
+        with_buffers(py, &mut venv, &self.arrays, |v, b| v.step_into(batch, b)).map_err(to_py)
     }
 }

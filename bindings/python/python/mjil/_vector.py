@@ -112,12 +112,11 @@ class MjilVectorEnv(VectorEnv):
         a = actions if type(actions) is np.ndarray else np.asarray(actions)
         if a.shape != self._act_shape:
             raise ValueError(f"actions have shape {a.shape}; expected {self._act_shape} (num_envs, act_dim)")
-        if a.dtype == np.float32:
-            f32 = True
-            self._venv.step_f32(a)
-        elif a.dtype.kind in "fiub":
-            f32 = False
-            self._venv.step(a if a.dtype == np.float64 else a.astype(np.float64))
+        f32 = a.dtype == np.float32
+        if f32 or a.dtype == np.float64:
+            self._venv.step(a)
+        elif a.dtype.kind in "iub" or a.dtype.kind == "f":
+            self._venv.step(a.astype(np.float64))
         else:
             raise TypeError(f"actions have dtype {a.dtype}; expected a float array")
         infos = self._infos(self._info, self._info_mask, f32)
