@@ -11,7 +11,7 @@ use numpy::{
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyString};
 
 use mjil::env::{Env as RustEnv, EnvOptions, EnvSpec, Info};
 use mjil_bindings::render::Renderer;
@@ -163,6 +163,9 @@ pub struct Env {
     /// Gymnasium's contract: `step` needs a `reset` first and after a terminating step.
     needs_reset: AtomicBool,
     renderer: Mutex<Option<Renderer>>,
+    /// The keys of the last info built, with their kinds and Python strings (one cache for
+    /// step and reset infos: it is rebuilt when the keys differ).
+    info_keys: Mutex<Vec<(&'static str, Kind, Py<PyString>)>>,
 }
 
 type StepOut<'py> = (
@@ -208,14 +211,28 @@ impl Env {
         info: &Info,
         f32: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
+        // Each key's Python string and kind, made once (a config's keys never change).
+        let mut cache = self.info_keys.lock().unwrap_or_else(|e| e.into_inner());
+        let fits = cache.len() == info.entries().len()
+            && cache
+                .iter()
+                .zip(info.entries())
+                .all(|(c, e)| std::ptr::eq(c.0, e.0));
+        if !fits {
+            cache.clear();
+            for &(key, _) in info.entries() {
+                let kind = info_kind(&self.id, &self.kwargs, key);
+                cache.push((key, kind, PyString::intern(py, key).unbind()));
+            }
+        }
         let d = PyDict::new(py);
-        for &(key, value) in info.entries() {
-            let v = match info_kind(&self.id, &self.kwargs, key) {
+        for ((_, kind, name), &(_, value)) in cache.iter().zip(info.entries()) {
+            let v = match kind {
                 Kind::PyFloat => value.into_pyobject(py)?.into_any(),
                 Kind::ActionDtype if f32 => np_scalar(py, value as f32)?,
                 _ => np_scalar(py, value)?,
             };
-            d.set_item(key, v)?;
+            d.set_item(name.bind(py), v)?;
         }
         Ok(d)
     }
@@ -239,6 +256,7 @@ impl Env {
             kwargs,
             needs_reset: AtomicBool::new(true),
             renderer: Mutex::new(None),
+            info_keys: Mutex::new(Vec::new()),
         })
     }
 
