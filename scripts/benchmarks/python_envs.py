@@ -13,7 +13,8 @@ seeds (`mjil bench vec --actions`), Gymnasium's SyncVectorEnv and AsyncVectorEnv
 trajectories too) and EnvPool's envpool.make_gymnasium (its own reset noise: other
 trajectories), at the same env counts and threads (AsyncVectorEnv runs one process per env
 whatever the thread count: its column is the same at 1 and 2 threads).
-Usage: python scripts/benchmarks/python_envs.py MJIL_BIN STEPS  (prints Markdown tables)"""
+Usage: python scripts/benchmarks/python_envs.py MJIL_BIN STEPS [single]  (prints Markdown tables;
+`single` only the single-env one)"""
 import json
 import subprocess
 import sys
@@ -84,7 +85,7 @@ def run(kind, env_id, n, threads, steps):
     return json.loads(out.strip().splitlines()[-1])
 
 
-def main(mjil_bin, steps):
+def main(mjil_bin, steps, what="all"):
     print("single env, steps/s (resets counted as they come)")
     print("| env | gymnasium.make | mjil.make | ratio | µs per step call, mjil.make | Rust env alone | Python cost |")
     print("|---|---:|---:|---:|---:|---:|---:|")
@@ -97,6 +98,8 @@ def main(mjil_bin, steps):
         m = run("mjil-single", env_id, 1, 1, steps)
         print(f"| {env_id} | {g['rate']:,.0f} | {m['rate']:,.0f} | {m['rate'] / g['rate']:.2f}x | "
               f"{m['step_us']:.2f} | {rust:.2f} | {m['step_us'] - rust:.2f} |")
+    if what == "single":
+        return
     print()
     print("vector envs, env steps/s")
     print("| env | envs | threads | Rust VecEnv | mjil vector | of Rust | SyncVectorEnv | AsyncVectorEnv | EnvPool 1.2.5 | mjil / EnvPool |")
@@ -123,4 +126,4 @@ if __name__ == "__main__":
     if sys.argv[1] == "--worker":
         worker(sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5]), int(sys.argv[6]))
     else:
-        main(sys.argv[1], int(sys.argv[2]))
+        main(sys.argv[1], int(sys.argv[2]), *sys.argv[3:4])
