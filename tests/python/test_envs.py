@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 from gymnasium.utils.env_match import check_environments_match
+from gymnasium.utils.env_checker import data_equivalence
+from gymnasium.vector import SyncVectorEnv
 
 import mjil
 from conftest import ENV_IDS
@@ -86,3 +88,21 @@ def test_time_limit_truncates_at_max_episode_steps():
     env.reset(seed=0)
     flags = [env.step(env.action_space.sample())[3] for _ in range(5)]
     assert flags == [False] * 4 + [True]
+
+
+@pytest.mark.parametrize("env_id, kwargs", [
+    ("Ant-v4", {"use_contact_forces": True}),  # reward_ctrl then holds the float64 contact cost
+    ("Ant-v5", {"include_cfrc_ext_in_observation": False, "contact_cost_weight": 1e-3}),
+    ("Hopper-v5", {"terminate_when_unhealthy": False, "healthy_z_range": (0.5, 3.0)}),
+    ("Walker2d-v5", {"frame_skip": 2, "forward_reward_weight": 2.0}),
+    ("HalfCheetah-v4", {"exclude_current_positions_from_observation": False}),
+])
+def test_constructor_arguments_match_gymnasium(env_id, kwargs):
+    a, b = gym.make(env_id, **kwargs), gym.make("mjil/" + env_id, **kwargs)
+    check_environments_match(a, b, num_steps=300, seed=2, skip_render=True)
+    va = SyncVectorEnv([lambda: gym.make(env_id, **kwargs)] * 2)
+    vb = gym.make_vec("mjil/" + env_id, num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
+    assert data_equivalence(va.reset(seed=1), vb.reset(seed=1), exact=True)
+    act = np.full((2,) + a.action_space.shape, 0.5, np.float32)
+    for _ in range(20):
+        assert data_equivalence(va.step(act), vb.step(act), exact=True)
