@@ -274,19 +274,12 @@ fn time_vec_env(
 /// lines (the anchor of `./scripts/bench python`, with Gymnasium's 1000-step limit).
 fn vec_envs(args: &BenchArgs) -> Result<()> {
     if let Some(path) = &args.actions {
-        let a = mjil_bindings::python::load_npy(path)?;
-        anyhow::ensure!(
-            a.shape.len() == 3,
-            "{}: expected [rounds, num_envs, act_dim], got {:?}",
-            path.display(),
-            a.shape
-        );
-        let actions: Vec<f32> = a.data.iter().map(|&x| x as f32).collect();
+        let (actions, shape) = load_actions(path, "[rounds, num_envs, act_dim]")?;
         for &threads in &args.threads {
-            let rate = time_vec_env(&args.env, a.shape[1], threads, 1000, Actions::F32(&actions))?;
+            let rate = time_vec_env(&args.env, shape[1], threads, 1000, Actions::F32(&actions))?;
             println!(
                 "{}",
-                serde_json::json!({"env": args.env, "num_envs": a.shape[1], "threads": threads, "rust_vec_steps_per_s": rate})
+                serde_json::json!({"env": args.env, "num_envs": shape[1], "threads": threads, "rust_vec_steps_per_s": rate})
             );
         }
         return Ok(());
@@ -303,6 +296,19 @@ fn vec_envs(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
+/// Float32 actions from an `.npy` file with `layout.len()` axes, and their shape.
+fn load_actions(path: &std::path::Path, layout: &str) -> Result<(Vec<f32>, Vec<usize>)> {
+    let a = mjil_bindings::python::load_npy(path)?;
+    let axes = layout.split(',').count();
+    anyhow::ensure!(
+        a.shape.len() == axes,
+        "{}: expected {layout}, got {:?}",
+        path.display(),
+        a.shape
+    );
+    Ok((a.data.iter().map(|&x| x as f32).collect(), a.shape))
+}
+
 /// `mjil bench single --env ID --actions a.npy`: the Rust env's own time per step over float32
 /// actions `[steps, act_dim]`, from `reset(seed=0)`, reset with seeds 1, 2, ... as episodes end
 /// (1000-step limit), timing the steps only, best of 3: the anchor of the Python cost per step
@@ -312,20 +318,13 @@ fn single_env(args: &BenchArgs) -> Result<()> {
         .actions
         .as_ref()
         .ok_or_else(|| anyhow::anyhow!("bench single needs --actions"))?;
-    let a = mjil_bindings::python::load_npy(path)?;
-    anyhow::ensure!(
-        a.shape.len() == 2,
-        "{}: expected [steps, act_dim], got {:?}",
-        path.display(),
-        a.shape
-    );
-    let actions: Vec<f32> = a.data.iter().map(|&x| x as f32).collect();
+    let (actions, shape) = load_actions(path, "[steps, act_dim]")?;
     let mut env = make(&args.env, &EnvOptions::with_max_episode_steps(Some(1000)))?;
     let mut best = f64::INFINITY;
     for _round in 0..3 {
         env.reset(Some(0));
         let (mut seed, mut total) = (1u64, std::time::Duration::ZERO);
-        for act in actions.chunks(a.shape[1]) {
+        for act in actions.chunks(shape[1]) {
             let t = Instant::now();
             let step = env.step_f32(act)?;
             let done = step.terminated || step.truncated;
@@ -335,7 +334,7 @@ fn single_env(args: &BenchArgs) -> Result<()> {
                 seed += 1;
             }
         }
-        best = best.min(total.as_secs_f64() / a.shape[0] as f64);
+        best = best.min(total.as_secs_f64() / shape[0] as f64);
     }
     println!(
         "{}",

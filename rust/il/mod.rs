@@ -11,7 +11,7 @@ pub mod video;
 
 pub use buffer::ReplayBuffer;
 pub use expert::{ExpertPolicy, Nonlin};
-pub use inputs::{Inputs, MAX_THREADS, check_memory};
+pub use inputs::{Inputs, MAX_THREADS, available_memory, check_memory};
 pub use paths::{Trajectory, check_widths, load_paths, save_paths};
 pub use rollout::{
     Actor, Policy, ReturnStats, Roller, StateLog, derive_seed, return_stats, sample_trajectory,

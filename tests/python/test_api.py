@@ -212,6 +212,10 @@ def test_render_draws_what_gymnasiums_renderer_draws(tmp_path):
     frame = ours.render()
     ours.close()
     assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    with pytest.raises(ValueError, match="render size is 1000000x48"):
+        big = mjil.make("Hopper-v4", render_mode="rgb_array", width=10**6, height=48)
+        big.reset(seed=0)
+        big.render()
     # Gymnasium's own env, reset with the same seed, rendered in its own process
     # (tests/gym_render_frames.py renders before its first action).
     np.savez(tmp_path / "a.npz", a=np.zeros((1, 3)))

@@ -98,6 +98,8 @@ def test_bad_vector_input_raises_named_errors():
         env.reset(seed=[1, 2, 3])
     with pytest.raises(ValueError, match=r"seed\[1\] must be in \[0, 2\*\*64\)"):
         env.reset(seed=[1, -5])
+    with pytest.raises(ValueError, match="num_envs is 1000000000000.*MiB available"):
+        gym.make_vec("mjil/Hopper-v4", num_envs=10**12, vectorization_mode="vector_entry_point")
     with pytest.raises(ValueError, match="num_threads"):
         gym.make_vec("mjil/Hopper-v4", num_envs=2, vectorization_mode="vector_entry_point", num_threads=0)
     with pytest.raises(TypeError, match="unknown option 'ctrl_cost'.*ctrl_cost_weight"):

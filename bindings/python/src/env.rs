@@ -155,6 +155,10 @@ fn read_action(
     Ok(Action::F64(a.to_owned_array().to_vec()))
 }
 
+/// The largest frame side `render` draws (a 8192² RGB frame is 200 MB; MuJoCo's offscreen
+/// buffer is allocated at that size).
+const MAX_RENDER_SIZE: usize = 8192;
+
 #[pyclass(module = "mjil._mjil")]
 pub struct Env {
     env: Mutex<Box<dyn RustEnv>>,
@@ -358,6 +362,11 @@ impl Env {
         width: usize,
         height: usize,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        if !(1..=MAX_RENDER_SIZE).contains(&width) || !(1..=MAX_RENDER_SIZE).contains(&height) {
+            return Err(PyValueError::new_err(format!(
+                "render size is {width}x{height}; width and height must be 1 to {MAX_RENDER_SIZE}"
+            )));
+        }
         let (qpos, qvel, frame_skip) = {
             let env = self.lock();
             (

@@ -119,6 +119,19 @@ impl VecEnv {
                 mjil::il::MAX_THREADS
             )));
         }
+        // About 2 MB of MuJoCo data per env (measured: Ant-v5 1.9 MB, Walker2d-v4 1.0 MB);
+        // a count that cannot fit is refused before anything is allocated.
+        const BYTES_PER_ENV: u64 = 4 << 20;
+        if let Some(available) = mjil::il::available_memory()
+            && (num_envs as u64).saturating_mul(BYTES_PER_ENV) > available
+        {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "num_envs is {num_envs}: at about 4 MiB each that needs {} MiB, and this machine \
+                 has {} MiB available",
+                (num_envs as u64).saturating_mul(BYTES_PER_ENV) >> 20,
+                available >> 20
+            )));
+        }
         let opts = options(kwargs, max_episode_steps);
         let venv = py
             .detach(|| RustVecEnv::with_mode(id, &opts, num_envs, num_threads, mode))

@@ -117,7 +117,8 @@ def _flag_args(flags: dict[str, Any]) -> list[str]:
 
 
 def _last_metrics(logdir: Path) -> dict[str, Any]:
-    rows = list(csv.DictReader(open(logdir / "metrics.csv", newline="")))
+    with open(logdir / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
     if not rows:
         return {}
     out: dict[str, Any] = {}

@@ -115,7 +115,7 @@ class MjilVectorEnv(VectorEnv):
         f32 = a.dtype == np.float32
         if f32 or a.dtype == np.float64:
             self._venv.step(a)
-        elif a.dtype.kind in "iub" or a.dtype.kind == "f":
+        elif a.dtype.kind in "fiub":
             self._venv.step(a.astype(np.float64))
         else:
             raise TypeError(f"actions have dtype {a.dtype}; expected a float array")
