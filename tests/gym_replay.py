@@ -7,12 +7,15 @@ Each episode: gymnasium.make(env_id, max_episode_steps=...), reset(seed=0), set_
 start state, then step the actions until terminated or truncated. OUT holds, per episode,
 `ep{i}_obs` ([n+1, obs_dim], first row the start observation), `ep{i}_reward`,
 `ep{i}_terminated`, `ep{i}_truncated` and `ep{i}_info_<key>` for every info key; OUT.keys lists the info keys of
-each episode, comma-separated, one line per episode, in Gymnasium's order.
+each episode, comma-separated, one line per episode, in Gymnasium's order; OUT.corename the
+OpenBLAS kernel numpy loaded (OPENBLAS_CORETYPE as set, or this CPU's).
 """
 import sys
 
 import gymnasium as gym
 import numpy as np
+
+from numpy_dot import corename
 
 
 def main(env_id, steps, inp, out):
@@ -47,6 +50,8 @@ def main(env_id, steps, inp, out):
     np.savez(out, **result)
     with open(out + ".keys", "w") as f:
         f.write("\n".join(keys) + "\n")
+    with open(out + ".corename", "w") as f:
+        f.write(corename() + "\n")
 
 
 if __name__ == "__main__":

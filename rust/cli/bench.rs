@@ -259,7 +259,7 @@ fn time_vec_env(
     let mut out = VecStep::default();
     let mut best: f64 = 0.0;
     for _round in 0..3 {
-        venv.reset(0, &mut out);
+        venv.reset(0, &mut out)?;
         let t = Instant::now();
         for r in 0..rounds {
             let bufs = out.buffers(&venv);

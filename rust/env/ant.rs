@@ -3,7 +3,7 @@
 use mjil_bindings::mujoco::Model;
 
 use super::Version;
-use super::core::Info;
+use super::core::{Info, InfoKind};
 use super::mujoco_env::{Sim, Task, np_sum_squares};
 use super::rng::ResetRng;
 use crate::error::{Error, Result};
@@ -177,6 +177,15 @@ impl Task for Ant {
             }
         }
     }
+    fn info_kind(&self, key: &str) -> InfoKind {
+        match (self.version, key) {
+            // v4 reports the (float64) contact cost under reward_ctrl when it charges it.
+            (Version::V4, "reward_ctrl") if self.use_contact_forces => InfoKind::F64,
+            // v4's healthy_reward multiplies a Python bool.
+            (Version::V4, "reward_survive") => InfoKind::PyFloat,
+            _ => InfoKind::of_key(key),
+        }
+    }
     fn reads_cfrc_ext(&self) -> bool {
         // v5 always charges the contact cost; v4 only observes and charges it on request.
         self.version == Version::V5 || self.use_contact_forces
@@ -197,7 +206,7 @@ impl Task for Ant {
     }
 }
 
-/// `np.linalg.norm(v, ord=2)` of a 2-vector: `sqrt(dot(v, v))`.
+/// Gymnasium's `np.linalg.norm(xy, ord=2)`, through numpy's OpenBLAS kernel's dot.
 fn norm2(x: f64, y: f64) -> f64 {
-    (x * x + y * y).sqrt()
+    super::numpy_blas::norm(&[x, y])
 }

@@ -49,6 +49,27 @@ impl Info {
     }
 }
 
+/// The Python type Gymnasium's env gives an info value (found by running Gymnasium's envs with
+/// float32 and float64 actions): numpy float64, the action's dtype (numpy computes
+/// `ctrl_cost_weight * np.sum(np.square(action))` in it) or a Python float (where Gymnasium
+/// multiplies a Python bool).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InfoKind {
+    F64,
+    ActionDtype,
+    PyFloat,
+}
+
+impl InfoKind {
+    /// Every env's rule but its exceptions: the control cost in the action's dtype.
+    pub fn of_key(key: &str) -> InfoKind {
+        match key {
+            "reward_ctrl" => InfoKind::ActionDtype,
+            _ => InfoKind::F64,
+        }
+    }
+}
+
 /// What `step` returns; the observation and info are borrowed from the env's own buffers so
 /// a step allocates nothing.
 #[derive(Debug)]
@@ -73,6 +94,8 @@ pub trait Env: Send {
     fn step_f32(&mut self, action: &[f32]) -> Result<Step<'_>>;
     /// The info of the last step (as `step` returned it).
     fn last_info(&self) -> &Info;
+    /// The Python type Gymnasium gives info value `key` in this config.
+    fn info_kind(&self, key: &str) -> InfoKind;
     /// The current observation (the last one `reset` or `step` returned).
     fn obs(&self) -> &[f64];
     fn qpos(&self) -> &[f64];

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use mjil_bindings::mujoco::{Data, Model};
 
-use super::core::{Env, EnvSpec, Info, Step};
+use super::core::{Env, EnvSpec, Info, InfoKind, Step};
 use super::rng::ResetRng;
 use crate::error::{Error, Result};
 
@@ -84,6 +84,10 @@ pub trait Task: Send + 'static {
     /// nothing else reads, so it is skipped when this is false without changing a number.
     fn reads_cfrc_ext(&self) -> bool {
         false
+    }
+    /// The Python type Gymnasium gives info value `key` (see `InfoKind`).
+    fn info_kind(&self, key: &str) -> InfoKind {
+        InfoKind::of_key(key)
     }
 }
 
@@ -284,6 +288,9 @@ impl<T: Task> Env for MujocoEnv<T> {
 
     fn last_info(&self) -> &Info {
         &self.info
+    }
+    fn info_kind(&self, key: &str) -> InfoKind {
+        self.task.info_kind(key)
     }
 
     fn obs(&self) -> &[f64] {

@@ -232,9 +232,21 @@ impl VecEnv {
     pub fn mode(&self) -> AutoresetMode {
         self.mode
     }
+    /// The threads the envs step on.
+    pub fn num_threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
     /// The info keys, in the column order of `info`: reset's first, then step's.
     pub fn info_keys(&self) -> &[&'static str] {
         &self.info_keys
+    }
+    /// The Python type of each info key's values, in `info_keys` order (every env of a
+    /// `VecEnv` has one config).
+    pub fn info_kinds(&self) -> Vec<super::InfoKind> {
+        self.info_keys
+            .iter()
+            .map(|k| self.envs[0].info_kind(k))
+            .collect()
     }
     pub fn envs_mut(&mut self) -> &mut [Box<dyn Env>] {
         &mut self.envs
@@ -378,14 +390,21 @@ impl VecEnv {
         Ok(())
     }
 
-    /// Resets env i with `seed + i`, into owned buffers.
-    pub fn reset(&mut self, seed: u64, out: &mut VecStep) {
-        let seeds: Vec<Option<u64>> = (0..self.len())
-            .map(|i| Some(seed.wrapping_add(i as u64)))
-            .collect();
+    /// Resets env i with `seed + i`, into owned buffers; a sum past 2^64 is an error (seeds
+    /// are below 2^64), never a wrapped seed.
+    pub fn reset(&mut self, seed: u64, out: &mut VecStep) -> Result<()> {
+        let seeds = (0..self.len() as u64)
+            .map(|i| seed.checked_add(i).map(Some))
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| Error::Config {
+                name: "seed".into(),
+                message: format!(
+                    "must be in [0, 2**64) for each of the {} envs (seed + i), got {seed}",
+                    self.len()
+                ),
+            })?;
         let bufs = out.buffers(self);
         self.reset_into(&seeds, None, bufs)
-            .expect("buffers sized by VecStep::buffers");
     }
 
     /// Steps env i with row i of `actions` (`[n × act_dim]`), in parallel, autoresetting as

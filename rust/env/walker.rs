@@ -4,7 +4,7 @@
 use mjil_bindings::mujoco::Model;
 
 use super::Version;
-use super::core::Info;
+use super::core::{Info, InfoKind};
 use super::mujoco_env::{Sim, Task, np_clip};
 use super::rng::ResetRng;
 
@@ -128,6 +128,15 @@ impl Task for Walker {
             info.set("reward_survive", healthy_reward);
         }
         (reward, terminated)
+    }
+    fn info_kind(&self, key: &str) -> InfoKind {
+        match (self.version, key) {
+            // Hopper-v5's healthy_reward multiplies a Python bool (Walker2d-v5's a numpy one).
+            (Version::V5, "reward_survive") if self.healthy_state_range.is_some() => {
+                InfoKind::PyFloat
+            }
+            _ => InfoKind::of_key(key),
+        }
     }
     fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]) {
         let s = self.reset_noise_scale;

@@ -11,28 +11,16 @@ pub fn python() -> PathBuf {
     mjil_bindings::python::venv_dir().join("bin").join("python")
 }
 
-/// A Python with numpy 1.26.4 (CS285's environment pins numpy 1.x), in `target/venv-numpy1`,
-/// made on first use from the registry.
+/// A Python with numpy 1.26.4 (CS285's environment pins numpy 1.x): `target/venv-numpy1`,
+/// which scripts/setup-test makes before the tests (they install nothing).
 pub fn numpy1_python() -> PathBuf {
-    static MADE: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let _guard = MADE.lock().unwrap_or_else(|e| e.into_inner());
     let venv = root().join("target").join("venv-numpy1");
     let py = venv.join("bin").join("python");
-    let stamp = venv.join("numpy-1.26.4");
-    if !stamp.exists() {
-        let ok = Command::new(python())
-            .args(["-m", "venv"])
-            .arg(&venv)
-            .status()
-            .is_ok_and(|s| s.success())
-            && Command::new(&py)
-                .args(["-m", "pip", "install", "-q", "--disable-pip-version-check"])
-                .arg("numpy==1.26.4")
-                .status()
-                .is_ok_and(|s| s.success());
-        assert!(ok, "could not make {} with numpy 1.26.4", venv.display());
-        std::fs::write(&stamp, "").unwrap();
-    }
+    assert!(
+        venv.join(".stamp-numpy-1.26.4").is_file() && py.exists(),
+        "{} is missing: ./scripts/test makes it (scripts/setup-test) before the tests",
+        venv.display()
+    );
     py
 }
 
@@ -56,6 +44,41 @@ pub fn run_python(args: &[&str]) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Runs `.venv/bin/python ARGS` as `run_python` does, with `OPENBLAS_CORETYPE` set to
+/// `coretype` (None: removed), so numpy's OpenBLAS loads that kernel.
+pub fn run_python_coretype(args: &[&str], coretype: Option<&str>) -> String {
+    let mut cmd = Command::new(python());
+    cmd.args(args).current_dir(python_cwd());
+    match coretype {
+        Some(c) => cmd.env("OPENBLAS_CORETYPE", c),
+        None => cmd.env_remove("OPENBLAS_CORETYPE"),
+    };
+    let out = cmd.output().expect("start .venv/bin/python");
+    assert!(
+        out.status.success(),
+        "python {args:?} (OPENBLAS_CORETYPE {coretype:?}) failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Records which OpenBLAS kernel a parity test ran under: said on stderr and, when
+/// `MJIL_KERNEL_LOG` names a file (./scripts/test sets it), appended there, so the suite says
+/// plainly which kernels were covered.
+pub fn ran_under_kernel(what: &str, kernel: mjil::env::OpenBlasKernel) {
+    eprintln!("{what}: OpenBLAS kernel {}", kernel.name());
+    if let Some(log) = std::env::var_os("MJIL_KERNEL_LOG") {
+        use std::io::Write;
+        if let Ok(mut f) = std::fs::OpenOptions::new()
+            .append(true)
+            .create(true)
+            .open(log)
+        {
+            let _ = writeln!(f, "{}\t{what}", kernel.name());
+        }
+    }
 }
 
 /// Writes test inputs as an `.npz` (numpy's `savez`, through the bridge).

@@ -4,12 +4,12 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use crate::common::save_npz;
-use mjil::env::{ENV_IDS, Env, EnvOptions, make};
+use mjil::env::{CpuFeatures, ENV_IDS, Env, EnvOptions, OpenBlasKernel, make};
 use mjil_bindings::python::{NdArray, load_npz};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
-use crate::common::{run_python, tempdir};
+use crate::common::{ran_under_kernel, run_python, tempdir};
 
 // Exact: the same libmujoco, the same operations in the same order (costs summed as numpy sums).
 const TOL: f64 = 0.0;
@@ -119,6 +119,13 @@ fn check_against_gymnasium(id: &str, episodes: &[Episode], dir: &Path) {
     ]);
     let arrays: BTreeMap<String, NdArray> = load_npz(&out).unwrap().into_iter().collect();
     let keys = std::fs::read_to_string(format!("{}.keys", out.display())).unwrap();
+    // Both sides on one OpenBLAS kernel (Ant's distance_from_origin is a BLAS norm).
+    let corename = std::fs::read_to_string(format!("{}.corename", out.display())).unwrap();
+    assert_eq!(
+        OpenBlasKernel::numpy().name(),
+        corename.trim(),
+        "{id}: mjil's kernel against the one numpy loaded"
+    );
     for (i, (ep, py_keys)) in episodes.iter().zip(keys.lines()).enumerate() {
         let tag = format!("{id} episode {i}");
         assert_close(
@@ -200,6 +207,7 @@ fn expert_episodes(id: &str, expert: &mjil::il::ExpertPolicy) -> Vec<Episode> {
 
 #[test]
 fn expert_actions_match_gymnasium_for_all_eight_ids() {
+    ran_under_kernel("env parity, expert actions", OpenBlasKernel::numpy());
     let dir = tempdir();
     for id in ENV_IDS {
         let name = id.split('-').next().unwrap();
@@ -214,6 +222,7 @@ fn expert_actions_match_gymnasium_for_all_eight_ids() {
 
 #[test]
 fn random_and_out_of_bounds_actions_match_gymnasium_for_all_eight_ids() {
+    ran_under_kernel("env parity, random actions", OpenBlasKernel::numpy());
     let dir = tempdir();
     for id in ENV_IDS {
         let episodes = random_episodes(id);
@@ -227,6 +236,45 @@ fn random_and_out_of_bounds_actions_match_gymnasium_for_all_eight_ids() {
             episodes.iter().map(|e| e.reward.len()).sum::<usize>()
         );
         check_against_gymnasium(id, &episodes, dir.path());
+    }
+}
+
+/// The two parity tests above run in this process under its kernel (this CPU's, or the
+/// `OPENBLAS_CORETYPE` it was started with); here they run again, in a child of this test
+/// binary, under each other kernel of Haswell (AVX2) and SkylakeX (AVX-512, which fuses its
+/// multiply-adds) that this CPU can execute, Rust and numpy both switched by the variable.
+#[test]
+fn parity_holds_under_the_other_openblas_kernels() {
+    let cpu = CpuFeatures::detect();
+    let here = OpenBlasKernel::numpy();
+    let others: Vec<OpenBlasKernel> = [OpenBlasKernel::Haswell, OpenBlasKernel::SkylakeX]
+        .into_iter()
+        .filter(|k| *k != here && k.runs_on(&cpu))
+        .collect();
+    if others.is_empty() {
+        crate::common::skipped(&format!(
+            "this CPU runs no kernel of Haswell and SkylakeX but its own ({})",
+            here.name()
+        ));
+    }
+    for kernel in others {
+        let out = std::process::Command::new(std::env::current_exe().unwrap())
+            .args(["--exact", "--nocapture", "--test-threads", "2"])
+            .arg("env_parity::random_and_out_of_bounds_actions_match_gymnasium_for_all_eight_ids")
+            .arg("env_parity::expert_actions_match_gymnasium_for_all_eight_ids")
+            .env("OPENBLAS_CORETYPE", kernel.coretype())
+            .output()
+            .expect("run this test binary again");
+        let (stdout, stderr) = (
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr),
+        );
+        assert!(
+            out.status.success() && stdout.contains("2 passed"),
+            "under {kernel:?}:\n{stdout}\n{stderr}"
+        );
+        let said = format!("OpenBLAS kernel {}", kernel.name());
+        assert_eq!(stderr.matches(&said).count(), 2, "{stderr}");
     }
 }
 
@@ -404,7 +452,7 @@ fn vec_env_results_do_not_depend_on_threads() {
         let mut venv = VecEnv::new(id, &opts, 3, threads).unwrap();
         let spec = venv.spec().clone();
         let mut out = VecStep::default();
-        venv.reset(10, &mut out);
+        venv.reset(10, &mut out).unwrap();
         // Env i starts where a lone env reset with seed 10 + i starts.
         for i in 0..3 {
             let mut lone = make(id, &opts).unwrap();

@@ -9,6 +9,7 @@ mod hw1;
 mod lab;
 mod models;
 mod nn;
+mod numpy_blas;
 mod report;
 mod rng;
 mod stops;
