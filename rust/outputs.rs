@@ -34,9 +34,9 @@ pub fn create_new(path: &Path) -> Result<File> {
         .map_err(|e| io_error(path, &e))
 }
 
-// Linux's values (asm-generic): std exposes no constants and the libc crate is not a dependency.
-const O_NOFOLLOW: i32 = 0o400000;
-const O_CLOEXEC: i32 = 0o2000000;
+// From libc: the values differ between architectures (aarch64's O_NOFOLLOW is x86's
+// O_LARGEFILE), and a wrong one would follow a planted symlink silently.
+use libc::{O_CLOEXEC, O_NOFOLLOW};
 
 /// A temporary name beside `path` that keeps its extension (plotters and ffmpeg choose the
 /// format by it) and is unique to this process and call.
@@ -212,6 +212,22 @@ mod tests {
             "an existing file is never reused"
         );
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn an_existing_log_behind_a_symlink_is_not_opened() {
+        // O_NOFOLLOW is what refuses it (create_new's O_EXCL would refuse any existing path):
+        // with the wrong architecture's value the symlink would be followed and appended to.
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("precious.txt");
+        std::fs::write(&target, "keep me").unwrap();
+        let link = dir.path().join("metrics.csv");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        let err = AppendLog::open_end(&link)
+            .err()
+            .expect("the symlink was followed");
+        assert!(err.to_string().contains("metrics.csv"), "{err}");
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "keep me");
     }
 
     #[test]

@@ -1,7 +1,10 @@
 """Writes the crafted input files of the expert-bridge tests into OUTDIR.
 
-Usage: python tests/make_bad_pickles.py OUTDIR MARKER REFERENCE_EXPERT.pkl REFERENCE_DATA.pkl
-The malicious ones would create MARKER if they were ever executed. Besides code payloads they
+Usage: python tests/make_bad_pickles.py OUTDIR MARKER
+The malicious ones would create MARKER if they were ever executed. The well-formed references
+they are cut from are synthetic (no course material): `reference.pkl`, an expert policy of
+Hopper-v4's widths (11 in, 3 out, two tanh layers of 64) in CS285's GaussianPolicy format, and
+`reference_data.pkl`, two 1000-step paths of Hopper-v4's widths in CS285's paths format. Besides code payloads they
 hold the resource attacks found against the loader: tiny files that expand through shared
 references or the allowed numpy helpers, zip bombs, values out of float32's range, empty
 data, and text that would drive a terminal. Prints one line per file: name.
@@ -15,7 +18,7 @@ import zipfile
 
 import numpy as np
 
-out, marker, reference, reference_data = sys.argv[1:5]
+out, marker = sys.argv[1:3]
 
 
 class OsSystem:
@@ -71,9 +74,32 @@ def dtype_f8():
     return glob("numpy", "dtype") + unicode("f8") + b"\x89\x88\x87R"
 
 
-with open(reference, "rb") as f:
-    raw = f.read()
-good = pickle.loads(raw)
+def synthetic_policy(rng, obs=11, act=3, hidden=(64, 64)):
+    """CS285's GaussianPolicy layout (layer_0, layer_2, ...: the course files' names)."""
+    layers, width = {}, obs
+    for i, h in enumerate(hidden):
+        layers[f"layer_{2 * i}"] = {"AffineLayer": {"W": 0.1 * rng.standard_normal((width, h)),
+                                                   "b": 0.1 * rng.standard_normal((1, h))}}
+        width = h
+    return {"nonlin_type": "tanh", "GaussianPolicy": {
+        "obsnorm": {"Standardizer": {"mean_1_D": rng.standard_normal((1, obs)),
+                                     "meansq_1_D": rng.random((1, obs)) + 2.0}},
+        "hidden": {"FeedforwardNet": layers},
+        "out": {"AffineLayer": {"W": 0.1 * rng.standard_normal((width, act)),
+                                "b": 0.1 * rng.standard_normal((1, act))}},
+        "logstdevs_1_Da": rng.standard_normal((1, act))}}
+
+
+def synthetic_paths(rng, n=2, t=1000, obs=11, act=3):
+    return [{"observation": rng.standard_normal((t, obs)), "action": rng.standard_normal((t, act)).astype("f4"),
+             "reward": rng.standard_normal(t), "next_observation": rng.standard_normal((t, obs)),
+             "terminal": np.zeros(t, dtype=bool)} for _ in range(n)]
+
+
+rng = np.random.default_rng(0)
+raw = pickle.dumps(synthetic_policy(rng), protocol=2)
+write("reference.pkl", raw)
+dump("reference_data.pkl", synthetic_paths(rng))
 
 # Code payloads.
 dump("os_system.pkl", {"nonlin_type": "tanh", "GaussianPolicy": OsSystem()})
@@ -125,7 +151,7 @@ write(
     + binint(140_000_000) + b"\x85" + b"C\x01b" + b"tR.",
 )
 # 3000 references to one expert-data path: 1 MB on disk, about 1 GB once expanded.
-with open(reference_data, "rb") as f:
+with open(os.path.join(out, "reference_data.pkl"), "rb") as f:
     data = pickle.load(f)
 dump("shared_paths.pkl", [data[0]] * 3000)
 # Nesting 100000 deep, and a list that contains itself.

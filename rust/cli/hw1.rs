@@ -414,6 +414,16 @@ pub fn run_with(args: Hw1Args, interrupts: Interrupts) -> Result<Outcome> {
 }
 
 /// `run_with`, telling `observer` each logged iteration's metrics (`mjil tune`'s reports).
+/// Removes a new log folder whose run failed before logging an iteration (a missing video
+/// dependency at iteration 0, say): it holds nothing but the run's own set-up, and a folder
+/// per failed attempt would only mislead. A folder with a logged row is kept.
+fn discard_if_no_iteration(logdir: &Path) {
+    let rows = std::fs::read_to_string(logdir.join("metrics.csv")).map_or(0, |t| t.lines().count());
+    if rows <= 1 {
+        let _ = std::fs::remove_dir_all(logdir);
+    }
+}
+
 pub fn run_observed(
     mut args: Hw1Args,
     interrupts: Interrupts,
@@ -502,10 +512,18 @@ pub fn run_observed(
         "########################\nlogging outputs to  {}\n########################",
         logdir.display()
     ));
-    let trainer = Trainer::new(&cfg, inputs, &stop)?;
-    let summary = match observer {
-        Some(o) => trainer.observed(o).run()?,
-        None => trainer.run()?,
+    let run = Trainer::new(&cfg, inputs, &stop).and_then(|trainer| match observer {
+        Some(o) => trainer.observed(o).run(),
+        None => trainer.run(),
+    });
+    let summary = match run {
+        Ok(summary) => summary,
+        Err(e) => {
+            if args.resume.is_none() {
+                discard_if_no_iteration(&logdir);
+            }
+            return Err(e.into());
+        }
     };
     let outcome = |code: i32| Outcome {
         code,

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-use crate::common::{expert, mjil_bin, run_hw1_bin, run_python, tempdir};
+use crate::common::{mjil_bin, run_hw1_bin, run_python, tempdir};
 
 /// Runs `bin args` under `ulimit -v` (2 GB of address space: a loader that balloons fails
 /// instead of swapping) and a 60 s timeout; returns the output and the wall time.
@@ -51,21 +51,34 @@ fn check_refused(file: &str, needle: &str, out: &Output, took: Duration, marker:
     assert!(!marker.exists(), "{file}: the payload ran");
 }
 
-#[test]
-fn crafted_inputs_are_refused_quickly_within_bounded_memory() {
-    let Some((policy, data)) = expert("Hopper.pkl").zip(expert("expert_data_Hopper-v4.pkl")) else {
-        return;
-    };
-    let dir = tempdir();
-    let marker = dir.path().join("PWNED");
+/// Writes the crafted files (and their synthetic well-formed references, `reference.pkl` and
+/// `reference_data.pkl`: no course file is needed) into `dir`.
+fn make_bad_pickles(dir: &Path, marker: &Path) {
     let script = crate::common::root().join("tests/make_bad_pickles.py");
     run_python(&[
         script.to_str().unwrap(),
-        dir.path().to_str().unwrap(),
+        dir.to_str().unwrap(),
         marker.to_str().unwrap(),
-        policy.to_str().unwrap(),
-        data.to_str().unwrap(),
     ]);
+}
+
+#[test]
+fn crafted_inputs_are_refused_quickly_within_bounded_memory() {
+    let dir = tempdir();
+    let marker = dir.path().join("PWNED");
+    make_bad_pickles(dir.path(), &marker);
+    let policy = dir.path().join("reference.pkl");
+    // The reference itself loads: the refusals below are the crafted changes'.
+    let (out, _) = bounded(
+        mjil_bin(),
+        &expert_args(policy.to_str().unwrap()),
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "reference.pkl: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // Policies, through `mjil expert`.
     let policies = [
         ("os_system.pkl", "refused global 'posix.system'"),
@@ -149,10 +162,9 @@ fn crafted_inputs_are_refused_quickly_within_bounded_memory() {
 
 #[test]
 fn the_environment_cannot_plant_modules_in_the_embedded_python() {
-    let Some(policy) = expert("Hopper.pkl") else {
-        return;
-    };
     let dir = tempdir();
+    make_bad_pickles(dir.path(), &dir.path().join("PWNED"));
+    let policy = dir.path().join("reference.pkl");
     let marker = dir.path().join("PLANTED");
     // A numpy.py (and a sitecustomize.py) that would run if PYTHONPATH were honoured.
     let payload = format!(
@@ -184,7 +196,7 @@ fn the_environment_cannot_plant_modules_in_the_embedded_python() {
         "{stdout}{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(stdout.contains("return mean 37"), "{stdout}");
+    assert!(stdout.contains("return mean "), "{stdout}");
     assert!(!marker.exists(), "a planted module ran");
 }
 

@@ -1,6 +1,7 @@
-//! Stops and collisions: SIGTERM and kill -9 in the middle of a DAgger run (timed on the
-//! dataset's rewrite), a full disk, runs started in the same second, a symlink planted where
+//! Stops and collisions: SIGTERM and kill -9 in the middle of a DAgger run (each triggered
+//! by the state of the run's folder, and checked to have hit it), a full disk, runs started in the same second, a symlink planted where
 //! the next log folder will be, and sweeps started together.
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -99,77 +100,116 @@ fn sigterm_stops_a_dagger_run_like_ctrl_c() {
     assert!((2..8).contains(&rows), "{rows} rows");
 }
 
+/// The names in the run's folder (empty before it exists).
+fn names_in(dir: Option<&Path>) -> Vec<String> {
+    dir.and_then(|d| std::fs::read_dir(d).ok())
+        .map(|r| {
+            r.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Lines of the run's metrics.csv (0 before it exists).
+fn csv_lines(dir: Option<&Path>) -> usize {
+    dir.and_then(|d| std::fs::read_to_string(d.join("metrics.csv")).ok())
+        .map_or(0, |t| t.lines().count())
+}
+
+fn rewriting_dataset(names: &[String]) -> bool {
+    names.iter().any(|n| n.starts_with(".dagger_data.tmp"))
+}
+
 #[test]
 fn kill_9_while_the_dataset_is_rewritten_keeps_the_previous_copy() {
     let Some((epf, ed)) = hopper() else { return };
-    let out = tempdir();
-    let mut child = hw1(&epf, &ed, out.path(), "kill", &dagger("8", "1000"))
-        .spawn()
-        .unwrap();
-    // Kill while a rewrite of dagger_data.pkl after the first is in flight (its temporary
-    // file exists; seen 3 of 3 times here), or, if it is never seen, at the fourth row.
-    let mut caught = false;
-    wait_until("the dataset's rewrite", || {
-        let Some(d) = only_dir(out.path()) else {
-            return false;
-        };
-        let names: Vec<String> = std::fs::read_dir(&d)
-            .map(|r| {
-                r.flatten()
-                    .map(|e| e.file_name().to_string_lossy().into_owned())
-                    .collect()
-            })
-            .unwrap_or_default();
-        let rows = std::fs::read_to_string(d.join("metrics.csv")).map_or(0, |t| t.lines().count());
-        caught = rows >= 3 && names.iter().any(|n| n.starts_with(".dagger_data.tmp"));
-        caught || rows >= 5
-    });
-    child.kill().unwrap();
-    child.wait().unwrap();
-    let dir = only_dir(out.path()).unwrap();
-    assert!(
-        dir.join("dagger_data.pkl").exists(),
-        "the previous copy is gone"
-    );
-    check_valid(&dir);
-    eprintln!(
-        "kill -9 {} the rewrite",
-        if caught { "during" } else { "after" }
-    );
+    // kill -9 as soon as a rewrite of dagger_data.pkl after the first is seen in flight (its
+    // temporary file exists). The kill counts only if the temporary file is still there after
+    // it (the rename had not happened): else the run is tried again, and never passes unhit.
+    for attempt in 1..=5 {
+        let out = tempdir();
+        let mut child = hw1(&epf, &ed, out.path(), "kill", &dagger("8", "1000"))
+            .spawn()
+            .unwrap();
+        wait_until("a rewrite of the dataset", || {
+            let d = only_dir(out.path());
+            csv_lines(d.as_deref()) >= 3 && rewriting_dataset(&names_in(d.as_deref()))
+        });
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let dir = only_dir(out.path()).unwrap();
+        if !rewriting_dataset(&names_in(Some(&dir))) {
+            eprintln!("attempt {attempt}: the rewrite finished before the kill landed; again");
+            continue;
+        }
+        assert!(
+            dir.join("dagger_data.pkl").exists(),
+            "the previous copy is gone"
+        );
+        check_valid(&dir);
+        return;
+    }
+    panic!("in 5 runs no kill -9 landed while the dataset was rewritten");
 }
 
+/// Whether a run's folder is in a state: its file names and metrics.csv's line count.
+type Reached = fn(&[String], usize) -> bool;
+
+/// The moments of a DAgger run at which `kill -9` is tried, each a state of its folder.
+const MOMENTS: [(&str, Reached); 6] = [
+    ("the folder exists", |_, _| true),
+    ("params.json is written", |n, _| {
+        n.iter().any(|n| n == "params.json")
+    }),
+    ("the event file exists", |n, _| {
+        n.iter().any(|n| n.starts_with("events.out.tfevents"))
+    }),
+    ("the first row is logged", |_, lines| lines >= 2),
+    ("the dataset is being rewritten", |n, lines| {
+        lines >= 2 && rewriting_dataset(n)
+    }),
+    ("the fourth row is logged", |_, lines| lines >= 5),
+];
+
 /// kill -9 at spread-out moments of a DAgger run (start-up, training, evaluation, the
-/// dataset's rewrites): whatever exists afterwards is valid, nothing is truncated.
+/// dataset's rewrites), each triggered by the state of the run's folder and checked to have
+/// been reached: whatever exists afterwards is valid, nothing is truncated.
 #[test]
 fn kill_9_at_any_moment_leaves_every_file_valid_or_absent() {
     let Some((epf, ed)) = hopper() else { return };
-    for (k, delay_ms) in [150u64, 400, 700, 1100, 1600, 2300].into_iter().enumerate() {
+    for (what, reached) in MOMENTS {
         let out = tempdir();
         let mut child = hw1(&epf, &ed, out.path(), "rand", &dagger("8", "1000"))
             .spawn()
             .unwrap();
-        std::thread::sleep(Duration::from_millis(delay_ms));
+        wait_until(what, || {
+            only_dir(out.path()).is_some_and(|d| reached(&names_in(Some(&d)), csv_lines(Some(&d))))
+        });
         child.kill().unwrap();
         child.wait().unwrap();
-        let Some(dir) = only_dir(out.path()) else {
-            continue; // killed before the folder was made
-        };
+        assert!(
+            child.try_wait().unwrap().is_some(),
+            "{what}: the run still runs"
+        );
+        let dir = only_dir(out.path()).expect("the folder the moment was seen in");
         let csv = dir.join("metrics.csv");
         if csv.exists() {
             let (header, rows) = read_metrics_csv(&csv).unwrap();
             assert!(
                 rows.iter().all(|r| r.len() == header.len()),
-                "kill {k}: {rows:?}"
+                "kill when {what}: {rows:?}"
             );
         }
         let data = dir.join("dagger_data.pkl");
         if data.exists() {
-            load_paths(&data).unwrap_or_else(|e| panic!("kill {k} at {delay_ms} ms: {e}"));
+            load_paths(&data).unwrap_or_else(|e| panic!("kill when {what}: {e}"));
         }
         let params = dir.join("params.json");
         if params.exists() {
             let text = std::fs::read_to_string(&params).unwrap();
-            serde_json::from_str::<serde_json::Value>(&text).unwrap();
+            serde_json::from_str::<serde_json::Value>(&text)
+                .unwrap_or_else(|e| panic!("kill when {what}: params.json: {e}"));
         }
     }
 }
@@ -357,7 +397,19 @@ fn a_signal_interrupts_a_blocked_load_at_once() {
         );
         let logs = out.path().join("logs");
         let child = hw1(&fifo, &ed, &logs, "blocked", &[]).spawn().unwrap();
-        std::thread::sleep(Duration::from_millis(1500));
+        // The load is blocked once the run holds the pipe open for reading: a non-blocking
+        // open for writing succeeds only then (ENXIO before). The writer stays open and writes
+        // nothing, so the load stays blocked in read() until the signal.
+        let mut writer = None;
+        wait_until("the run to open the pipe", || {
+            writer = std::fs::OpenOptions::new()
+                .write(true)
+                .custom_flags(libc::O_NONBLOCK)
+                .open(&fifo)
+                .ok();
+            writer.is_some()
+        });
+        std::thread::sleep(Duration::from_millis(100));
         let t = Instant::now();
         signal(&child, sig);
         let o = child.wait_with_output().unwrap();

@@ -204,6 +204,12 @@ fn hw1_with_videos_and_no_gl_stops_before_training() {
     assert!(stderr.contains("libosmesa6"), "{stderr}");
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(!stdout.contains("Training agent"), "{stdout}");
+    // The run failed before its first iteration: no folder of it is left (it held only
+    // params.json and an empty event file before).
+    let left: Vec<_> = std::fs::read_dir(out.path())
+        .map(|d| d.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    assert!(left.is_empty(), "the failed run left {left:?}");
 }
 
 #[test]
