@@ -28,9 +28,7 @@ pub struct ExpertArgs {
     pub json: bool,
 }
 
-pub fn default_threads() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
-}
+pub use crate::il::default_threads;
 
 pub fn run(args: &ExpertArgs) -> Result<()> {
     let file = crate::resolve_expert_path(&args.expert_policy_file).map_err(anyhow::Error::msg)?;

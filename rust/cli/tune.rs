@@ -152,12 +152,23 @@ pub fn run(args: &TuneArgs) -> Result<i32> {
             .chain(extra.iter().cloned());
         Hw1Args::try_parse_from(argv).map_err(|e| anyhow::anyhow!("run_hw1 flags after --: {e}"))
     };
-    let mut probe = parse(&[])?;
+    // A tuned flag is left out of the base flags, so each check takes the other tuned flags at
+    // their first value (a tuned n_iter of a DAgger run must not fall back to BC's 1).
+    let firsts = |except: &str| -> Vec<String> {
+        params
+            .iter()
+            .filter(|q| q.name != except)
+            .flat_map(|q| [format!("--{}", q.name), q.args[0].clone()])
+            .collect()
+    };
+    let mut probe = parse(&firsts(""))?;
     check_exp_name(&probe.exp_name)?;
     // Every end of every range and every choice must make a valid run.
     for p in &params {
         for v in &p.args {
-            let hw1 = parse(&[format!("--{}", p.name), v.clone()])?;
+            let mut extra = firsts(&p.name);
+            extra.extend([format!("--{}", p.name), v.clone()]);
+            let hw1 = parse(&extra)?;
             train_config(&hw1, PathBuf::new(), false)
                 .validate()
                 .with_context(|| format!("--param {}: the value {v}", p.name))?;
@@ -215,7 +226,8 @@ pub fn run(args: &TuneArgs) -> Result<i32> {
         "inputs": inputs, "params": params, "num_samples": args.num_samples,
         "scheduler": args.scheduler, "search": args.search, "metric": args.metric,
         "mode": args.mode, "grace_period": args.grace_period, "seed": args.seed,
-        "max_t": probe.n_iter, "resume": args.resume,
+        "max_t": max_iterations(&params, probe.n_iter), "n_iter": probe.n_iter,
+        "resume": args.resume,
     });
     let code = super::ray::driver("tune", &driver, &dir.join(".tune_driver.json"))?;
     if code == 130 || !dir.join("tune.csv").is_file() {
@@ -229,41 +241,66 @@ pub fn run(args: &TuneArgs) -> Result<i32> {
     Ok(if code == 0 { 0 } else { 2 })
 }
 
-/// `tune.png`: the metric over iterations of the (up to) five best trials, by tune.csv.
-fn figure(dir: &Path, metric: &str) -> Result<()> {
-    let text = std::fs::read_to_string(dir.join("tune.csv"))
-        .with_context(|| format!("reading {}/tune.csv", dir.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n);
-    let (Some(trial), Some(_), Some(iters)) = (col("trial"), col("logdir"), col("iterations"))
+/// ASHA's `max_t`: the most iterations a trial may run, the largest tuned `n_iter` when it is
+/// tuned (randint's ends are both included).
+fn max_iterations(params: &[Param], n_iter: usize) -> usize {
+    params
+        .iter()
+        .find(|p| p.name == "n_iter")
+        .and_then(|p| p.args.iter().filter_map(|a| a.parse().ok()).max())
+        .unwrap_or(n_iter)
+}
+
+/// A trial of `tune.csv` that has a log folder: its legend and folder.
+#[derive(Debug, PartialEq)]
+struct TunedRun {
+    name: String,
+    logdir: PathBuf,
+}
+
+/// The trials of `tune.csv` in its order (best first), read as CSV (a sampled value may be
+/// quoted: a `dagger_beta_schedule` choice holds commas). The tuned flags are the columns
+/// between `trial` and `iterations`.
+fn read_tune_csv(path: &Path) -> Result<Vec<TunedRun>> {
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let header = reader
+        .headers()
+        .with_context(|| format!("reading {}", path.display()))?
+        .clone();
+    let col = |n: &str| header.iter().position(|h| h == n);
+    let (Some(trial), Some(logdir), Some(iters)) = (col("trial"), col("logdir"), col("iterations"))
     else {
         bail!(
-            "{}/tune.csv has no trial, iterations and logdir columns",
-            dir.display()
+            "{} has no trial, iterations and logdir columns",
+            path.display()
         );
     };
     let mut runs = Vec::new();
-    let mut names = Vec::new();
-    for line in lines {
-        // The logdir is the last column and holds no comma (a path mjil made).
-        let cells: Vec<&str> = line.split(',').collect();
-        let (Some(t), Some(l)) = (cells.get(trial), cells.last()) else {
+    for record in reader.records() {
+        let cells = record.with_context(|| format!("reading {}", path.display()))?;
+        let (Some(t), Some(l)) = (cells.get(trial), cells.get(logdir)) else {
             continue;
         };
-        if l.is_empty() || !Path::new(l).join("metrics.csv").is_file() {
-            continue;
-        }
-        runs.push(PathBuf::from(l));
-        // The tuned flags sit between the trial and its iterations.
         let flags: Vec<String> = (trial + 1..iters)
             .filter_map(|i| Some(format!("{} {}", header.get(i)?, short(cells.get(i)?))))
             .collect();
-        names.push(format!("{t}: {}", flags.join(", ")));
-        if runs.len() == 5 {
-            break;
-        }
+        runs.push(TunedRun {
+            name: format!("{t}: {}", flags.join(", ")),
+            logdir: PathBuf::from(l),
+        });
     }
+    Ok(runs)
+}
+
+/// `tune.png`: the metric over iterations of the (up to) five best trials, by tune.csv.
+fn figure(dir: &Path, metric: &str) -> Result<()> {
+    let (names, runs): (Vec<String>, Vec<PathBuf>) = read_tune_csv(&dir.join("tune.csv"))?
+        .into_iter()
+        .filter(|r| r.logdir.join("metrics.csv").is_file())
+        .take(5)
+        .map(|r| (r.name, r.logdir))
+        .unzip();
     if runs.is_empty() {
         return Ok(());
     }
@@ -296,5 +333,52 @@ fn short(v: &str) -> String {
     match v.parse::<f64>() {
         Ok(x) if v.contains('.') || v.contains('e') => format!("{x:.2e}"),
         _ => v.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tune_csv_is_read_as_csv_with_quoted_choices() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("tune.csv");
+        std::fs::write(
+            &path,
+            "trial,dagger_beta_schedule,learning_rate,iterations,Eval_AverageReturn,status,why,logdir\n\
+             t1,\"exponential:0.5,0.9\",0.001,3,12.5,completed,,/runs/t1\n\
+             t2,linear:4,0.0004,1,3.5,stopped early,\"asha stopped it, after 1\",/runs/t2\n",
+        )
+        .unwrap();
+        let runs = read_tune_csv(&path).unwrap();
+        assert_eq!(
+            runs,
+            [
+                TunedRun {
+                    name: "t1: dagger_beta_schedule exponential:0.5,0.9, learning_rate 1.00e-3"
+                        .into(),
+                    logdir: "/runs/t1".into()
+                },
+                TunedRun {
+                    name: "t2: dagger_beta_schedule linear:4, learning_rate 4.00e-4".into(),
+                    logdir: "/runs/t2".into()
+                },
+            ]
+        );
+    }
+
+    #[test]
+    fn asha_max_t_is_the_largest_tuned_n_iter() {
+        let p = |name: &str, dist: &str, args: &[&str]| Param {
+            name: name.into(),
+            dist: dist.into(),
+            args: args.iter().map(|a| a.to_string()).collect(),
+        };
+        let lr = p("learning_rate", "loguniform", &["1e-4", "1e-2"]);
+        assert_eq!(max_iterations(std::slice::from_ref(&lr), 5), 5);
+        let choice = p("n_iter", "choice", &["4", "12", "8"]);
+        assert_eq!(max_iterations(&[lr.clone(), choice], 5), 12);
+        assert_eq!(max_iterations(&[p("n_iter", "randint", &["2", "9"])], 5), 9);
     }
 }

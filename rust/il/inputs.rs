@@ -14,6 +14,14 @@ use crate::nn::{Mlp, load_policy};
 /// below what would exhaust memory (each thread holds an env).
 pub const MAX_THREADS: usize = 256;
 
+/// The thread count a run, a sweep or a vector env takes by default: every core (results do
+/// not depend on it).
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(MAX_THREADS)
+}
+
 /// What a run reads before it writes anything — the env, the expert and the expert data, all
 /// checked against each other — so that bad input fails before a log folder exists.
 pub struct Inputs {

@@ -18,7 +18,7 @@ pub use buffer::ReplayBuffer;
 pub use checkpoint::Checkpoint;
 pub use config::{BetaSchedule, MAX_HISTORY_LEN, TrainConfig};
 pub use expert::{ExpertPolicy, Nonlin};
-pub use inputs::{Inputs, MAX_THREADS, available_memory, check_memory};
+pub use inputs::{Inputs, MAX_THREADS, available_memory, check_memory, default_threads};
 pub use metrics::{COLUMNS, IterationMetrics, TIMING_COLUMNS};
 pub use paths::{Trajectory, check_widths, load_paths, save_paths};
 pub use policy::{Learner, Policy, window_into};

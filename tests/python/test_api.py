@@ -37,6 +37,33 @@ def test_expert_acts_as_the_course_loader_computes(tmp_path):
     assert np.array_equal(expert(ref["obs"][3]), got[3])
 
 
+def test_an_expert_takes_narrower_and_wider_observations_as_the_command_line_does(tmp_path):
+    # A synthetic 111-wide expert (as Ant.pkl, trained with contact forces) on Ant-v4's 27-wide
+    # observations: zero-padded, as the course's loader and `mjil expert` do; wider rows are
+    # truncated. One rule, in Rust (ExpertPolicy::act_batch).
+    rng = np.random.default_rng(0)
+    w, h, a = 111, 16, 8
+    policy = {"nonlin_type": "tanh", "GaussianPolicy": {
+        "obsnorm": {"Standardizer": {"mean_1_D": rng.standard_normal((1, w)), "meansq_1_D": rng.random((1, w)) + 2}},
+        "hidden": {"FeedforwardNet": {"layer_0": {"AffineLayer": {"W": rng.standard_normal((w, h)),
+                                                                  "b": rng.standard_normal((1, h))}}}},
+        "out": {"AffineLayer": {"W": rng.standard_normal((h, a)), "b": rng.standard_normal((1, a))}},
+        "logstdevs_1_Da": np.zeros((1, a))}}
+    path = tmp_path / "wide.pkl"
+    path.write_bytes(pickle.dumps(policy, protocol=2))
+    expert = mjil.load_expert(path)
+    assert expert.obs_dim == 111
+    obs = gym.make("mjil/Ant-v4").reset(seed=0)[0]
+    assert obs.shape == (27,)
+    padded = np.concatenate([obs, np.zeros(84)])
+    assert np.array_equal(expert(obs), expert(padded))
+    assert np.array_equal(expert(np.stack([obs, obs])), expert(np.stack([padded, padded])))
+    wider = np.concatenate([padded, rng.standard_normal(5)])
+    assert np.array_equal(expert(wider), expert(padded))
+    with pytest.raises(ValueError, match="obs_dim"):
+        expert(np.zeros((2, 0)))
+
+
 def test_expert_rollout_in_the_registered_env_reaches_the_reference_return():
     d = need_experts()
     expert = mjil.load_expert(d / "Hopper.pkl")

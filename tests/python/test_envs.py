@@ -106,3 +106,33 @@ def test_constructor_arguments_match_gymnasium(env_id, kwargs):
     act = np.full((2,) + a.action_space.shape, 0.5, np.float32)
     for _ in range(20):
         assert data_equivalence(va.step(act), vb.step(act), exact=True)
+
+
+def other_openblas_kernels():
+    """Of the two kernels that round differently, those this CPU executes but does not pick
+    (its own is what the other tests here run under)."""
+    flags = open("/proc/cpuinfo").read()
+    runs = ["Haswell"] + (["SkylakeX"] if " avx512vl" in flags else [])
+    return [k for k in runs if k != mjil._mjil.openblas_kernel()]
+
+
+@pytest.mark.parametrize("coretype", other_openblas_kernels())
+def test_matches_gymnasium_under_each_openblas_kernel(coretype):
+    # numpy's OpenBLAS picks its kernel once, at load, from OPENBLAS_CORETYPE (or cpuid), and
+    # the AVX-512 kernel fuses multiply-adds (Ant's distance_from_origin is a BLAS norm): a fresh
+    # process per kernel, mjil reading the same variable.
+    import os
+    import subprocess
+    import sys
+    code = ("import warnings, gymnasium as gym, mjil; warnings.filterwarnings('ignore'); "
+            "from gymnasium.utils.env_match import check_environments_match; "
+            "import sys; sys.path.insert(0, sys.argv[1]); from numpy_dot import corename; "
+            "print(corename(), mjil._mjil.openblas_kernel()); "
+            "[check_environments_match(gym.make(i), gym.make('mjil/' + i), num_steps=1000, seed=s, skip_render=True) "
+            "for i in mjil._mjil.ENV_IDS for s in (0, 7)]; print('matched')")
+    from conftest import ROOT
+    out = subprocess.run([sys.executable, "-c", code, str(ROOT / "tests")], capture_output=True, text=True,
+                         env=dict(os.environ, OPENBLAS_CORETYPE=coretype), timeout=600)
+    assert out.returncode == 0, out.stderr
+    numpy_kernel, mjil_kernel, matched = out.stdout.split()
+    assert numpy_kernel == mjil_kernel == coretype and matched == "matched", out.stdout

@@ -106,3 +106,70 @@ def test_bad_vector_input_raises_named_errors():
         gym.make_vec("mjil/Hopper-v4", num_envs=2, vectorization_mode="vector_entry_point", ctrl_cost=1.0)
     # After the errors the env still steps.
     assert env.step(np.zeros((2, 3)))[0].shape == (2, 11)
+
+
+def test_step_before_reset_raises_as_gymnasiums_vector_envs_do():
+    theirs = SyncVectorEnv([lambda: gym.make("Hopper-v4") for _ in range(2)])
+    with pytest.raises(gym.error.ResetNeeded):
+        theirs.step(np.zeros((2, 3)))
+    ours = gym.make_vec("mjil/Hopper-v4", num_envs=2, vectorization_mode="vector_entry_point")
+    with pytest.raises(gym.error.ResetNeeded, match="before calling env.reset"):
+        ours.step(np.zeros((2, 3)))
+    # A reset of one env leaves the other un-reset: still refused.
+    ours.reset(seed=0, options={"reset_mask": np.array([True, False])})
+    with pytest.raises(gym.error.ResetNeeded, match="env 1"):
+        ours.step(np.zeros((2, 3)))
+    ours.reset(seed=0)
+    assert ours.step(np.zeros((2, 3)))[0].shape == (2, 11)
+
+
+def test_the_arrays_lent_with_copy_false_cannot_be_made_writeable():
+    raw = gym.make_vec("mjil/Hopper-v4", num_envs=3, vectorization_mode="vector_entry_point", copy=False)
+    obs, _ = raw.reset(seed=0)
+    for a in raw.unwrapped._venv.arrays():
+        assert not a.flags.writeable and not a.flags.owndata
+        with pytest.raises(ValueError, match="WRITEABLE"):
+            a.flags.writeable = True
+        # Nor through what the array is a view of.
+        with pytest.raises((ValueError, AttributeError)):
+            a.base.flags.writeable = True
+    with pytest.raises(ValueError, match="read-only"):
+        obs[0, 0] = 1.0
+
+
+def test_num_threads_defaults_to_every_core_as_the_command_line():
+    import os
+    env = gym.make_vec("mjil/Hopper-v4", num_envs=3, vectorization_mode="vector_entry_point")
+    assert env.unwrapped.num_threads == len(os.sched_getaffinity(0))
+    assert gym.make_vec("mjil/Hopper-v4", num_envs=3, vectorization_mode="vector_entry_point",
+                        num_threads=1).unwrapped.num_threads == 1
+
+
+def test_info_dtypes_follow_the_env_for_the_single_and_the_vector_env():
+    # use_contact_forces=1 (an int, as Gymnasium takes it): reward_ctrl holds the float64
+    # contact cost, in the single env as in the vector env (one rule, in Rust).
+    single = gym.make("mjil/Ant-v4", use_contact_forces=1)
+    single.reset(seed=0)
+    _, _, _, _, info = single.step(np.zeros(8, np.float32))
+    theirs = gym.make("Ant-v4", use_contact_forces=1)
+    theirs.reset(seed=0)
+    assert type(info["reward_ctrl"]) is type(theirs.step(np.zeros(8, np.float32))[4]["reward_ctrl"])
+    ours, sync = make_pair("Ant-v4", 2, AutoresetMode.NEXT_STEP, use_contact_forces=1)
+    ours.reset(seed=0)
+    sync.reset(seed=0)
+    a = np.zeros((2, 8), np.float32)
+    assert_same(sync.step(a)[4], ours.step(a)[4], "infos")
+
+
+def test_the_seed_rule_is_one_for_the_single_and_the_vector_env():
+    env = gym.make_vec("mjil/Hopper-v4", num_envs=2, vectorization_mode="vector_entry_point")
+    # seed + i past 2^64 for env 1 is refused, as 2^64 is for one env; 2^64 - 2 works.
+    with pytest.raises(ValueError, match=r"must be in \[0, 2\*\*64\), got 18446744073709551615 \+ 1"):
+        env.reset(seed=2**64 - 1)
+    with pytest.raises(ValueError, match=r"must be in \[0, 2\*\*64\)"):
+        gym.make("mjil/Hopper-v4").reset(seed=2**64)
+    obs, _ = env.reset(seed=2**64 - 2)
+    lone = gym.make("mjil/Hopper-v4")
+    assert np.array_equal(obs[1], lone.reset(seed=2**64 - 1)[0])
+    with pytest.raises(gym.error.Error, match="python integer"):
+        env.reset(seed=True)

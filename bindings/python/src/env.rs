@@ -13,7 +13,7 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyString};
 
-use mjil::env::{Env as RustEnv, EnvOptions, EnvSpec, Info};
+use mjil::env::{Env as RustEnv, EnvOptions, EnvSpec, Info, InfoKind as Kind};
 use mjil_bindings::render::Renderer;
 
 use crate::errors::{anyhow_to_py, to_py};
@@ -42,28 +42,56 @@ pub fn options(kwargs: Vec<(String, String)>, max_episode_steps: Option<usize>) 
     }
 }
 
-/// The Python type Gymnasium's env gives an info value (found by running Gymnasium's envs
-/// with float32 and float64 actions): numpy float64, except `reward_ctrl` (the action's
-/// dtype: numpy computes `ctrl_cost_weight * np.sum(np.square(action))` in it) and
-/// `reward_survive` where Gymnasium computes it as a Python float.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Kind {
-    F64,
-    ActionDtype,
-    PyFloat,
+/// Gymnasium's seed rule, the one place mjil states it: None, or a non-negative Python (or
+/// numpy) integer, not a bool; mjil's generator takes it below 2^64. `offset` is added first
+/// (a vector env seeds env i with `seed + i`), and a sum past 2^64 is the same error.
+pub fn check_seed(seed: &Bound<'_, PyAny>, what: &str, offset: u64) -> PyResult<Option<u64>> {
+    if seed.is_none() {
+        return Ok(None);
+    }
+    let py = seed.py();
+    let np = py.import("numpy")?;
+    let is_bool =
+        seed.is_instance_of::<pyo3::types::PyBool>() || seed.is_instance(&np.getattr("bool_")?)?;
+    let is_int =
+        seed.is_instance_of::<pyo3::types::PyInt>() || seed.is_instance(&np.getattr("integer")?)?;
+    if is_bool || !is_int {
+        let err = py.import("gymnasium.error")?.getattr("Error")?;
+        return Err(PyErr::from_value(err.call1((format!(
+            "{what} must be a python integer, actual type: {}",
+            seed.get_type().repr()?
+        ),))?));
+    }
+    // A negative value or one past 2^64 does not extract.
+    let value: Option<u64> = seed.call_method0("__index__")?.extract().ok();
+    match value.and_then(|s| s.checked_add(offset)) {
+        Some(s) => Ok(Some(s)),
+        None => {
+            let shown = seed.call_method0("__int__")?.str()?;
+            let plus = if offset > 0 {
+                format!(" + {offset}")
+            } else {
+                String::new()
+            };
+            Err(PyValueError::new_err(format!(
+                "{what} must be in [0, 2**64), got {shown}{plus}"
+            )))
+        }
+    }
 }
 
-fn info_kind(id: &str, kwargs: &[(String, String)], key: &str) -> Kind {
-    // Ant-v4 with use_contact_forces puts the (float64) contact cost under reward_ctrl.
-    let contact = kwargs
-        .iter()
-        .any(|(k, v)| k == "use_contact_forces" && v.eq_ignore_ascii_case("true"));
-    match key {
-        "reward_ctrl" if id == "Ant-v4" && contact => Kind::F64,
-        "reward_ctrl" => Kind::ActionDtype,
-        "reward_survive" if matches!(id, "Ant-v4" | "Hopper-v5") => Kind::PyFloat,
-        _ => Kind::F64,
-    }
+/// `check_seed(seed, what="seed", offset=0)`: the seed rule above, for the Python side.
+#[pyfunction]
+#[pyo3(name = "check_seed", signature = (seed, what="seed", offset=0))]
+pub fn py_check_seed(seed: &Bound<'_, PyAny>, what: &str, offset: u64) -> PyResult<Option<u64>> {
+    check_seed(seed, what, offset)
+}
+
+/// The OpenBLAS kernel whose `dot` the envs reproduce (`OPENBLAS_CORETYPE` as this process
+/// started with it, else this CPU's), as `openblas_get_corename` names it.
+#[pyfunction]
+pub fn openblas_kernel() -> &'static str {
+    mjil::env::OpenBlasKernel::numpy().name()
 }
 
 /// gymnasium's `ResetNeeded` and `numpy.asarray`, looked up once.
@@ -208,10 +236,12 @@ impl Env {
         self.env.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// `info` as Gymnasium's dict: its keys in its order, each value of Gymnasium's type.
+    /// `info` (one of `env`'s) as Gymnasium's dict: its keys in its order, each value of
+    /// Gymnasium's type.
     fn info_dict<'py>(
         &self,
         py: Python<'py>,
+        env: &dyn RustEnv,
         info: &Info,
         f32: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
@@ -225,7 +255,7 @@ impl Env {
         if !fits {
             cache.clear();
             for &(key, _) in info.entries() {
-                let kind = info_kind(&self.id, &self.kwargs, key);
+                let kind = env.info_kind(key);
                 cache.push((key, kind, PyString::intern(py, key).unbind()));
             }
         }
@@ -273,8 +303,12 @@ impl Env {
     fn reset<'py>(
         &self,
         py: Python<'py>,
-        seed: Option<u64>,
+        seed: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let seed = match seed {
+            Some(s) => check_seed(s, "seed", 0)?,
+            None => None,
+        };
         let mut guard = self.lock();
         let env: &mut dyn RustEnv = &mut **guard;
         py.detach(|| {
@@ -283,7 +317,7 @@ impl Env {
         self.needs_reset.store(false, Ordering::Relaxed);
         Ok((
             PyArray1::from_slice(py, env.obs()),
-            self.info_dict(py, env.reset_info(), false)?,
+            self.info_dict(py, env, env.reset_info(), false)?,
         ))
     }
 
@@ -318,7 +352,7 @@ impl Env {
             np_scalar(py, reward)?,
             terminated,
             truncated,
-            self.info_dict(py, env.last_info(), f32)?,
+            self.info_dict(py, env, env.last_info(), f32)?,
         ))
     }
 

@@ -28,5 +28,7 @@ fn _mjil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(policy::save_paths, m)?)?;
     m.add_function(wrap_pyfunction!(train::run_hw1, m)?)?;
     m.add_function(wrap_pyfunction!(errors::raise_panic, m)?)?;
+    m.add_function(wrap_pyfunction!(env::py_check_seed, m)?)?;
+    m.add_function(wrap_pyfunction!(env::openblas_kernel, m)?)?;
     Ok(())
 }

@@ -19,23 +19,27 @@ fn resolve(path: &Path) -> PyResult<PathBuf> {
     mjil::resolve_expert_path(path).map_err(InputError::new_err)
 }
 
-/// Actions for a batch `[n, obs_dim]` of observations, computed with the GIL released.
+/// Actions for a batch `[n, width]` of observations, computed with the GIL released; `width`
+/// must be `obs_dim` when given (an expert takes any width: `ExpertPolicy::act_batch`
+/// zero-pads or truncates, the course loader's rule, as the command line does).
 fn act<'py>(
     py: Python<'py>,
     obs: PyReadonlyArray2<'py, f64>,
-    obs_dim: usize,
+    obs_dim: Option<usize>,
     act_dim: usize,
     f: impl Fn(&[f64], usize, &mut Vec<f64>) + Send + Sync,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let shape = obs.shape().to_vec();
-    if shape[1] != obs_dim {
+    let width = shape[1];
+    if obs_dim.is_some_and(|d| d != width) || width == 0 {
         return Err(pyo3::exceptions::PyValueError::new_err(format!(
-            "obs has shape {shape:?}; expected (n, {obs_dim})"
+            "obs has shape {shape:?}; expected (n, {})",
+            obs_dim.map_or("obs_dim ≥ 1".to_string(), |d| d.to_string())
         )));
     }
     let x = obs.as_slice()?;
     let mut out = Vec::with_capacity(shape[0] * act_dim);
-    py.detach(|| f(x, obs_dim, &mut out));
+    py.detach(|| f(x, width, &mut out));
     PyArray1::from_vec(py, out).reshape([shape[0], act_dim])
 }
 
@@ -73,7 +77,7 @@ impl Expert {
         obs: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let e = &self.expert;
-        act(py, obs, e.obs_dim(), e.act_dim(), |x, w, out| {
+        act(py, obs, None, e.act_dim(), |x, w, out| {
             e.act_batch(x, w, out)
         })
     }
@@ -148,7 +152,7 @@ impl Policy {
         obs: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let m = &self.file.mlp;
-        act(py, obs, m.ob_dim, m.ac_dim, |x, w, out| {
+        act(py, obs, Some(m.ob_dim), m.ac_dim, |x, w, out| {
             m.act_batch(x, w, out)
         })
     }

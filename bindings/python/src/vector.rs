@@ -1,18 +1,22 @@
-//! `_mjil.VecEnv`: mjil's threaded vector env writing its results straight into numpy arrays
-//! it owns (no Python object per env and step), stepped with the GIL released. The Gymnasium
-//! `VectorEnv` around it is `mjil._vector.MjilVectorEnv`.
+//! `_mjil.VecEnv`: mjil's threaded vector env, stepped with the GIL released into buffers of
+//! its own, then copied (with the GIL held) into numpy arrays it lends to Python read-only. The
+//! Gymnasium `VectorEnv` around it is `mjil._vector.MjilVectorEnv`.
 use std::sync::Mutex;
 
+use numpy::ndarray::{Array1, Array2};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use mjil::env::vec_env::{Actions, AutoresetMode, StepBuffers, VecEnv as RustVecEnv};
+use mjil::env::InfoKind;
+use mjil::env::vec_env::{Actions, AutoresetMode, VecEnv as RustVecEnv, VecStep};
 
-use crate::env::{options, spec_dict};
+use crate::env::{check_seed, options, spec_dict};
 use crate::errors::to_py;
 
-/// The arrays results are written into; Python reads them after each call.
+/// The arrays results are copied into; Python reads them after each call. Each is a view of
+/// memory a Rust container owns (rust-numpy's `from_owned_array`), not memory the array owns,
+/// so numpy refuses to make it writeable again (`flags.writeable = True` raises).
 struct Arrays {
     obs: Py<PyArray2<f64>>,
     reward: Py<PyArray1<f64>>,
@@ -26,70 +30,83 @@ struct Arrays {
     final_info_mask: Py<PyArray2<bool>>,
 }
 
+/// The vector env with the buffers it steps into while the GIL is released (Python never
+/// sees these) and which envs have been reset (Gymnasium's vector envs refuse to step an env
+/// before its first reset).
+struct State {
+    venv: RustVecEnv,
+    out: VecStep,
+    was_reset: Vec<bool>,
+}
+
 #[pyclass(module = "mjil._mjil")]
 pub struct VecEnv {
-    venv: Mutex<RustVecEnv>,
+    state: Mutex<State>,
     arrays: Arrays,
 }
 
-/// The memory of one of this env's own arrays as a Rust slice.
-///
-/// # Safety
-/// The caller holds the GIL while making it, the array is one `VecEnv::new` made (contiguous,
-/// never resized: numpy refuses to resize an array that others reference) and Python sees it
-/// read-only (its `writeable` flag is off), so no Python code writes it; and no two slices of
-/// one array are alive at once.
-// The array is a Python object shared by reference; its memory is written through numpy's
-// data pointer, as numpy's own C code does: hence a `&mut` from a `&`.
-#[allow(clippy::mut_from_ref)]
-unsafe fn slice_of<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
-    a: &'a Bound<'_, numpy::PyArray<T, D>>,
-) -> &'a mut [T] {
-    // SAFETY: as the function's contract says; `data()` points at `len()` elements.
-    unsafe { std::slice::from_raw_parts_mut(a.data(), a.len()) }
+/// Copies `src` into `dst`'s memory.
+fn copy_into<T: numpy::Element + Copy, D: numpy::ndarray::Dimension>(
+    dst: &Bound<'_, numpy::PyArray<T, D>>,
+    src: &[T],
+) {
+    assert_eq!(dst.len(), src.len(), "a result array of another size");
+    // SAFETY: the caller holds the GIL (a `Bound` proves it), so no Python code runs; `dst`
+    // is one of this env's arrays, contiguous, `len()` elements long (numpy cannot resize an
+    // array that does not own its memory) and not aliased by `src`, a Rust buffer. Writing
+    // through numpy's data pointer with the GIL held is what numpy's own C code does; no Rust
+    // reference to the array's memory is made, so a C extension reading it with the GIL
+    // released at worst reads values mid-update, as with any numpy array.
+    unsafe { std::ptr::copy_nonoverlapping(src.as_ptr(), dst.data(), src.len()) }
 }
 
-/// Runs `f` on the vector env with every result array lent out as a slice, with the GIL
-/// released.
-fn with_buffers<'py, R>(
+impl VecEnv {
+    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Copies the last results from the env's buffers into the arrays Python reads.
+    fn publish(&self, py: Python<'_>, out: &VecStep) {
+        let a = &self.arrays;
+        copy_into(a.obs.bind(py), &out.obs);
+        copy_into(a.reward.bind(py), &out.reward);
+        copy_into(a.terminated.bind(py), &out.terminated);
+        copy_into(a.truncated.bind(py), &out.truncated);
+        copy_into(a.info.bind(py), &out.info);
+        copy_into(a.info_mask.bind(py), &out.info_mask);
+        copy_into(a.final_mask.bind(py), &out.final_mask);
+        copy_into(a.final_obs.bind(py), &out.final_obs);
+        copy_into(a.final_info.bind(py), &out.final_info);
+        copy_into(a.final_info_mask.bind(py), &out.final_info_mask);
+    }
+}
+
+/// A read-only `[rows, cols]` array over a Rust container.
+fn array2<'py, T: numpy::Element + Clone + Default>(
     py: Python<'py>,
-    venv: &mut RustVecEnv,
-    a: &Arrays,
-    f: impl FnOnce(&mut RustVecEnv, StepBuffers<'_>) -> R + Send,
-) -> R
-where
-    R: Send,
-{
-    let (obs, reward, terminated, truncated) = (
-        a.obs.bind(py),
-        a.reward.bind(py),
-        a.terminated.bind(py),
-        a.truncated.bind(py),
-    );
-    let (info, info_mask, final_mask) =
-        (a.info.bind(py), a.info_mask.bind(py), a.final_mask.bind(py));
-    let (final_obs, final_info, final_info_mask) = (
-        a.final_obs.bind(py),
-        a.final_info.bind(py),
-        a.final_info_mask.bind(py),
-    );
-    // SAFETY: the GIL is held here; each array is this env's own (see `slice_of`), read-only
-    // to Python, and lent once; `&mut self`'s lock keeps a second call from lending them again.
-    let bufs = unsafe {
-        StepBuffers {
-            obs: slice_of(obs),
-            reward: slice_of(reward),
-            terminated: slice_of(terminated),
-            truncated: slice_of(truncated),
-            info: slice_of(info),
-            info_mask: slice_of(info_mask),
-            final_mask: slice_of(final_mask),
-            final_obs: slice_of(final_obs),
-            final_info: slice_of(final_info),
-            final_info_mask: slice_of(final_info_mask),
-        }
-    };
-    py.detach(|| f(venv, bufs))
+    rows: usize,
+    cols: usize,
+) -> PyResult<Py<PyArray2<T>>> {
+    let a = PyArray2::from_owned_array(py, Array2::<T>::default((rows, cols)));
+    a.getattr("flags")?.setattr("writeable", false)?;
+    Ok(a.unbind())
+}
+
+fn array1<'py, T: numpy::Element + Clone + Default>(
+    py: Python<'py>,
+    n: usize,
+) -> PyResult<Py<PyArray1<T>>> {
+    let a = PyArray1::from_owned_array(py, Array1::<T>::default(n));
+    a.getattr("flags")?.setattr("writeable", false)?;
+    Ok(a.unbind())
+}
+
+fn kind_name(kind: InfoKind) -> &'static str {
+    match kind {
+        InfoKind::F64 => "float64",
+        InfoKind::ActionDtype => "action",
+        InfoKind::PyFloat => "float",
+    }
 }
 
 /// Actions `[num_envs, act_dim]` copied out of a float32 or float64 numpy array.
@@ -102,17 +119,19 @@ fn read_actions<T: numpy::Element + Copy>(a: &Bound<'_, PyAny>) -> PyResult<Vec<
 #[pymethods]
 impl VecEnv {
     #[new]
-    #[pyo3(signature = (id, kwargs, num_envs, num_threads=1, max_episode_steps=None, autoreset_mode="NextStep"))]
+    #[pyo3(signature = (id, kwargs, num_envs, num_threads=None, max_episode_steps=None, autoreset_mode="NextStep"))]
     fn new(
         py: Python<'_>,
         id: &str,
         kwargs: Vec<(String, String)>,
         num_envs: usize,
-        num_threads: usize,
+        num_threads: Option<usize>,
         max_episode_steps: Option<usize>,
         autoreset_mode: &str,
     ) -> PyResult<VecEnv> {
         let mode = AutoresetMode::parse(autoreset_mode).map_err(to_py)?;
+        // The command line's default: every core (results do not depend on it).
+        let num_threads = num_threads.unwrap_or_else(mjil::il::default_threads);
         if num_threads > mjil::il::MAX_THREADS {
             return Err(pyo3::exceptions::PyValueError::new_err(format!(
                 "num_threads is {num_threads}, at most {} is allowed",
@@ -138,47 +157,53 @@ impl VecEnv {
             .map_err(to_py)?;
         let (n, d, k) = (venv.len(), venv.spec().obs_dim, venv.info_keys().len());
         let arrays = Arrays {
-            obs: PyArray2::zeros(py, [n, d], false).unbind(),
-            reward: PyArray1::zeros(py, n, false).unbind(),
-            terminated: PyArray1::from_vec(py, vec![false; n]).unbind(),
-            truncated: PyArray1::from_vec(py, vec![false; n]).unbind(),
-            info: PyArray2::zeros(py, [n, k], false).unbind(),
-            info_mask: PyArray2::from_vec2(py, &vec![vec![false; k]; n])?.unbind(),
-            final_mask: PyArray1::from_vec(py, vec![false; n]).unbind(),
-            final_obs: PyArray2::zeros(py, [n, d], false).unbind(),
-            final_info: PyArray2::zeros(py, [n, k], false).unbind(),
-            final_info_mask: PyArray2::from_vec2(py, &vec![vec![false; k]; n])?.unbind(),
+            obs: array2(py, n, d)?,
+            reward: array1(py, n)?,
+            terminated: array1(py, n)?,
+            truncated: array1(py, n)?,
+            info: array2(py, n, k)?,
+            info_mask: array2(py, n, k)?,
+            final_mask: array1(py, n)?,
+            final_obs: array2(py, n, d)?,
+            final_info: array2(py, n, k)?,
+            final_info_mask: array2(py, n, k)?,
         };
-        // Python reads these between calls and must not write them: only Rust does.
-        for arr in [
-            arrays.obs.bind(py).as_any(),
-            arrays.reward.bind(py).as_any(),
-            arrays.terminated.bind(py).as_any(),
-            arrays.truncated.bind(py).as_any(),
-            arrays.info.bind(py).as_any(),
-            arrays.info_mask.bind(py).as_any(),
-            arrays.final_mask.bind(py).as_any(),
-            arrays.final_obs.bind(py).as_any(),
-            arrays.final_info.bind(py).as_any(),
-            arrays.final_info_mask.bind(py).as_any(),
-        ] {
-            arr.getattr("flags")?.setattr("writeable", false)?;
-        }
+        let mut out = VecStep::default();
+        out.buffers(&venv);
         Ok(VecEnv {
-            venv: Mutex::new(venv),
+            state: Mutex::new(State {
+                venv,
+                out,
+                was_reset: vec![false; n],
+            }),
             arrays,
         })
     }
 
     fn spec<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let venv = self.venv.lock().unwrap_or_else(|e| e.into_inner());
-        spec_dict(py, venv.spec())
+        spec_dict(py, self.lock().venv.spec())
+    }
+
+    /// The threads the envs step on.
+    #[getter]
+    fn num_threads(&self) -> usize {
+        self.lock().venv.num_threads()
     }
 
     /// The info keys, in the column order of `info` / `info_mask`.
     fn info_keys(&self) -> Vec<&'static str> {
-        let venv = self.venv.lock().unwrap_or_else(|e| e.into_inner());
-        venv.info_keys().to_vec()
+        self.lock().venv.info_keys().to_vec()
+    }
+
+    /// The Python type of each info key's values, in `info_keys` order: "float64", "action"
+    /// (the action's dtype) or "float" (env.rs has the same rule for one env).
+    fn info_kinds(&self) -> Vec<&'static str> {
+        self.lock()
+            .venv
+            .info_kinds()
+            .into_iter()
+            .map(kind_name)
+            .collect()
     }
 
     /// The result arrays: obs, reward, terminated, truncated, info, info_mask, final_mask,
@@ -199,28 +224,65 @@ impl VecEnv {
         ]
     }
 
-    /// Resets env i with `seeds[i]` (None: continue its stream) where `mask` is None or true.
-    #[pyo3(signature = (seeds, mask=None))]
+    /// Resets env i where `mask` is None or true: with `seed + i` for an int `seed` (None:
+    /// continue its stream), or with `seed[i]` for a list; the seed rule is env.rs's.
+    #[pyo3(signature = (seed, mask=None))]
     fn reset(
         &self,
         py: Python<'_>,
-        seeds: Vec<Option<u64>>,
+        seed: &Bound<'_, PyAny>,
         mask: Option<PyReadonlyArray1<'_, bool>>,
     ) -> PyResult<()> {
         let mask: Option<Vec<bool>> = match &mask {
             Some(m) => Some(m.as_slice()?.to_vec()),
             None => None,
         };
-        let mut venv = self.venv.lock().unwrap_or_else(|e| e.into_inner());
-        with_buffers(py, &mut venv, &self.arrays, |v, b| {
-            v.reset_into(&seeds, mask.as_deref(), b)
+        let mut state = self.lock();
+        let n = state.venv.len();
+        let seeds: Vec<Option<u64>> = if let Ok(list) = seed.cast::<pyo3::types::PyList>() {
+            if list.len() != n {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "If seeds are passed as a list the length must match num_envs={n} but got length={}.",
+                    list.len()
+                )));
+            }
+            list.iter()
+                .enumerate()
+                .map(|(i, s)| check_seed(&s, &format!("seed[{i}]"), 0))
+                .collect::<PyResult<_>>()?
+        } else {
+            (0..n as u64)
+                .map(|i| check_seed(seed, "seed", i))
+                .collect::<PyResult<_>>()?
+        };
+        let State {
+            venv,
+            out,
+            was_reset,
+        } = &mut *state;
+        py.detach(|| {
+            let bufs = out.buffers(venv);
+            venv.reset_into(&seeds, mask.as_deref(), bufs)
         })
-        .map_err(to_py)
+        .map_err(to_py)?;
+        for (i, r) in was_reset.iter_mut().enumerate() {
+            *r |= mask.as_ref().is_none_or(|m| m[i]);
+        }
+        self.publish(py, out);
+        Ok(())
     }
 
     /// Steps every env with its row of `actions` (`[num_envs, act_dim]`, float32 — numpy's
-    /// float32 control cost, as Gymnasium computes it — or float64).
+    /// float32 control cost, as Gymnasium computes it — or float64). An env never reset is
+    /// gymnasium's `ResetNeeded`, as Gymnasium's vector envs raise it.
     fn step(&self, py: Python<'_>, actions: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut state = self.lock();
+        if let Some(i) = state.was_reset.iter().position(|r| !r) {
+            let err = py.import("gymnasium.error")?.getattr("ResetNeeded")?;
+            return Err(PyErr::from_value(err.call1((format!(
+                "Cannot call env.step() before calling env.reset() (env {i} was never reset)"
+            ),))?));
+        }
         let f32 = read_actions::<f32>(actions);
         let f64 = match &f32 {
             Ok(_) => Vec::new(),
@@ -230,7 +292,13 @@ impl VecEnv {
             Ok(a) => Actions::F32(a),
             Err(_) => Actions::F64(&f64),
         };
-        let mut venv = self.venv.lock().unwrap_or_else(|e| e.into_inner());
-        with_buffers(py, &mut venv, &self.arrays, |v, b| v.step_into(batch, b)).map_err(to_py)
+        let State { venv, out, .. } = &mut *state;
+        py.detach(|| {
+            let bufs = out.buffers(venv);
+            venv.step_into(batch, bufs)
+        })
+        .map_err(to_py)?;
+        self.publish(py, out);
+        Ok(())
     }
 }

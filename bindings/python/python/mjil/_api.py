@@ -36,7 +36,10 @@ def _batch_call(native, obs) -> np.ndarray:
 class Expert:
     """A CS285 expert policy (``Hopper.pkl`` ...), read by mjil's restricted unpickler: only
     numpy arrays and plain values come out of the file, and no code in it runs. Call it on an
-    observation ``(obs_dim,)`` or a batch ``(n, obs_dim)`` for its mean actions (float64)."""
+    observation ``(width,)`` or a batch ``(n, width)`` for its mean actions (float64); as the
+    course's loader and the command line do, observations narrower than the expert's
+    ``obs_dim`` are zero-padded (``Ant.pkl`` takes 111 values, Ant-v4 observes 27) and wider
+    ones truncated."""
 
     def __init__(self, path: str | os.PathLike) -> None:
         self._native = _mjil.Expert(os.fspath(path))

@@ -18,7 +18,6 @@ from . import _mjil
 
 # Gymnasium's metadata of its MuJoCo envs; render_fps is 1 / dt, set per instance.
 _RENDER_MODES = ["rgb_array"]
-_MAX_SEED = 2**64
 
 
 def option_text(name: str, value: Any) -> str:
@@ -38,16 +37,10 @@ def options(kwargs: dict[str, Any]) -> list[tuple[str, str]]:
     return [(k, option_text(k, v)) for k, v in kwargs.items()]
 
 
-def check_seed(seed: Any, what: str = "seed") -> int | None:
-    """Gymnasium's seed rule (a non-negative Python int or None), within mjil's 64 bits."""
-    if seed is None:
-        return None
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
-        raise error.Error(f"{what} must be a python integer, actual type: {type(seed)}")
-    seed = int(seed)
-    if not 0 <= seed < _MAX_SEED:
-        raise ValueError(f"{what} must be in [0, 2**64), got {seed}")
-    return seed
+def check_seed(seed: Any, what: str = "seed", offset: int = 0) -> int | None:
+    """Gymnasium's seed rule (a non-negative Python int or None), within mjil's 64 bits: the
+    Rust side's rule (`offset` is added first, as a vector env seeds env i with seed + i)."""
+    return _mjil.check_seed(seed, what, offset)
 
 
 class MjilEnv(gym.Env):

@@ -216,7 +216,9 @@ def _trial(config: dict, spec: dict, inputs: dict) -> None:
 
         def report(itr: int, row: dict) -> None:
             m = {k: v for k, v in row.items() if v == v}  # NaN: not logged this iteration
-            tune.report({**m, "mjil_logdir": str(trial_dir)})
+            # ASHA's time is the iteration (1-based), not the count of reports: with
+            # --scalar_log_freq > 1 not every iteration reports.
+            tune.report({**m, "mjil_iteration": itr + 1, "mjil_logdir": str(trial_dir)})
 
         mjil.run_hw1(argv + ["--logdir", str(trial_dir)], on_iteration=report)
     (trial_dir / "done").touch()
@@ -258,8 +260,9 @@ def tune_main(spec_path: str) -> int:
                                        resume_errored=True)
         else:
             if spec["scheduler"] == "asha":
-                scheduler = ASHAScheduler(time_attr="training_iteration", max_t=spec["max_t"],
-                                          grace_period=spec["grace_period"], reduction_factor=2)
+                scheduler = _recording(ASHAScheduler, tune_dir / "scheduler_stops")(
+                    time_attr="mjil_iteration", max_t=spec["max_t"],
+                    grace_period=spec["grace_period"], reduction_factor=2)
             else:
                 scheduler = FIFOScheduler()
             if spec["search"] == "optuna":
@@ -281,6 +284,24 @@ def tune_main(spec_path: str) -> int:
     finally:
         ray.shutdown()
         shutil.rmtree(unpacked, ignore_errors=True)
+
+
+def _recording(scheduler_class, stops: Path):
+    """`scheduler_class` that also writes `stops/<trial_id>` (the iteration) whenever it stops a
+    trial before `max_t`: tune.csv's "stopped early" is the scheduler's own decision, kept on
+    disk so that a restored tune knows it too."""
+
+    class Recording(scheduler_class):
+        def on_trial_result(self, tune_controller, trial, result):
+            decision = super().on_trial_result(tune_controller, trial, result)
+            t = result.get(self._time_attr)
+            if decision == self.STOP and t is not None and t < self._max_t:
+                stops.mkdir(exist_ok=True)
+                (stops / trial.trial_id).write_text(f"{int(t)}\n")
+            return decision
+
+    Recording.__name__ = Recording.__qualname__ = f"Recording{scheduler_class.__name__}"
+    return Recording
 
 
 class _Progress:
@@ -315,17 +336,20 @@ def _write_tune_csv(spec: dict, results) -> int:
     """tune.csv, best trial first: the flags, iterations, the metric, and how each ended."""
     import csv
 
-    metric, n_iter = spec["metric"], spec["max_t"]
+    metric = spec["metric"]
+    stops = Path(spec["dir"]) / "scheduler_stops"
     rows, failed = [], 0
     for r in results:
         m = r.metrics or {}
-        k = int(m.get("training_iteration", 0))
+        k = int(m.get("mjil_iteration", 0))
         name = Path(r.path).name if r.path else ""
         trial = m.get("trial_id", name)
+        # The trial's own n_iter (it may be tuned).
+        n_iter = int(r.config.get("n_iter", spec["n_iter"]))
         if r.error:
             failed += 1
             status, why = "error", str(r.error).strip().splitlines()[-1]
-        elif k < n_iter:
+        elif (stops / str(trial)).is_file() and k < n_iter:
             status = "stopped early"
             why = (f"{spec['scheduler']} stopped it after {k} of {n_iter} iterations: its "
                    f"{metric} was below the cutoff of its rung")

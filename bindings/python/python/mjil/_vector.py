@@ -3,7 +3,8 @@
 What `gymnasium.make_vec("mjil/Hopper-v4", num_envs=64, vectorization_mode="vector_entry_point")`
 returns. It behaves as Gymnasium's `SyncVectorEnv` of the same envs (seeds, NEXT_STEP and
 SAME_STEP autoreset, infos as arrays with `_key` masks), with the envs stepped in Rust on
-`num_threads` threads while the GIL is released; results do not depend on `num_threads`.
+`num_threads` threads (every core by default) while the GIL is released; results do not
+depend on `num_threads`.
 """
 
 from __future__ import annotations
@@ -17,36 +18,39 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _mjil
-from ._env import check_seed, options
+from ._env import options
 
 
 class MjilVectorEnv(VectorEnv):
     """``num_envs`` copies of mjil's env ``env_id``; keyword arguments are the env's
     constructor arguments (as for one env), plus ``max_episode_steps`` (1000),
-    ``num_threads`` (1), ``autoreset_mode`` (``AutoresetMode.NEXT_STEP``) and ``copy`` (True:
-    return copies of the observation array, as `SyncVectorEnv` does; False: the array the Rust
-    env writes into, overwritten by the next call)."""
+    ``num_threads`` (None: every core, as the command line's default), ``autoreset_mode``
+    (``AutoresetMode.NEXT_STEP``) and ``copy`` (True: return copies of the observation array,
+    as `SyncVectorEnv` does; False: the array mjil copies each result into, overwritten by the
+    next call and read-only: numpy refuses to make it writeable)."""
 
     def __init__(self, env_id: str, num_envs: int = 1, *, max_episode_steps: int | None = 1000,
-                 num_threads: int = 1, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+                 num_threads: int | None = None, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
                  copy: bool = True, render_mode: str | None = None, **kwargs: Any) -> None:
         if env_id not in _mjil.ENV_IDS:
             raise error.UnregisteredEnv(f"No mjil env {env_id!r}; mjil has {', '.join(_mjil.ENV_IDS)}")
         if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
-        if not isinstance(num_threads, (int, np.integer)) or isinstance(num_threads, bool) or num_threads < 1:
-            raise ValueError(f"num_threads must be a positive int, got {num_threads!r}")
+        if num_threads is not None and (not isinstance(num_threads, (int, np.integer))
+                                        or isinstance(num_threads, bool) or num_threads < 1):
+            raise ValueError(f"num_threads must be a positive int or None, got {num_threads!r}")
         if render_mode is not None:
             raise ValueError("mjil's vector env does not render; make single envs with render_mode='rgb_array'")
         mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode}")
-        self._venv = _mjil.VecEnv(env_id, options(kwargs), int(num_envs), int(num_threads),
+        self._venv = _mjil.VecEnv(env_id, options(kwargs), int(num_envs),
+                                  None if num_threads is None else int(num_threads),
                                   max_episode_steps, "SameStep" if mode == AutoresetMode.SAME_STEP else "NextStep")
         spec = self._venv.spec()
         self.env_id = env_id
         self.num_envs = int(num_envs)
-        self.num_threads = int(num_threads)
+        self.num_threads = self._venv.num_threads
         self.copy = copy
         self.autoreset_mode = mode
         self.render_mode = None
@@ -61,8 +65,9 @@ class MjilVectorEnv(VectorEnv):
         (self._obs, self._reward, self._terminated, self._truncated, self._info, self._info_mask,
          self._final_mask, self._final_obs, self._final_info, self._final_info_mask) = self._venv.arrays()
         self._keys = self._venv.info_keys()
-        # Ant-v4 with use_contact_forces puts the float64 contact cost under reward_ctrl.
-        self._contact_ctrl = env_id == "Ant-v4" and bool(kwargs.get("use_contact_forces", False))
+        # Which values numpy computes in the action's dtype: the Rust env's rule (one rule for
+        # the single and the vector env).
+        self._action_dtype = [k == "action" for k in self._venv.info_kinds()]
 
     def _infos(self, values: np.ndarray, mask: np.ndarray, f32: bool) -> dict[str, Any]:
         # As SyncVectorEnv's `_add_info` builds them: one array per key (zeros where an env
@@ -73,21 +78,13 @@ class MjilVectorEnv(VectorEnv):
         cols, masks = values.T.copy(), mask.T.copy()
         for j in np.flatnonzero(masks.any(axis=1)):
             k = self._keys[j]
-            infos[k] = cols[j].astype(np.float32) if (f32 and k == "reward_ctrl" and not self._contact_ctrl) else cols[j]
+            infos[k] = cols[j].astype(np.float32) if (f32 and self._action_dtype[j]) else cols[j]
             infos["_" + k] = masks[j]
         return infos
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
-        if seed is None:
-            seeds = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds = [check_seed(int(seed) + i) for i in range(self.num_envs)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(
-                    f"If seeds are passed as a list the length must match num_envs={self.num_envs} but got length={len(seeds)}.")
-            seeds = [check_seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]
+        if seed is not None and not isinstance(seed, (int, np.integer, np.bool_)):
+            seed = list(seed)  # one seed per env, from any iterable, as SyncVectorEnv takes them
         mask = None
         if options is not None and "reset_mask" in options:
             mask = options["reset_mask"]
@@ -101,10 +98,12 @@ class MjilVectorEnv(VectorEnv):
                 raise ValueError(
                     f"`options['reset_mask']` must contain a boolean array with at least one True value, got reset_mask={mask}")
             mask = np.ascontiguousarray(mask)
+        # The seed rule (and seed + i) is the Rust side's.
+        self._venv.reset(seed, mask)
         if seed is not None:
             # Gymnasium's vector envs seed their own np_random from the first seed.
-            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seeds[0])
-        self._venv.reset(seeds, mask)
+            first = seed[0] if isinstance(seed, list) else seed
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(first)
         obs = self._obs.copy() if self.copy else self._obs
         return obs, self._infos(self._info, self._info_mask, False)
 
