@@ -251,9 +251,11 @@ impl VecEnv {
                 .map(|(i, s)| check_seed(&s, &format!("seed[{i}]"), 0))
                 .collect::<PyResult<_>>()?
         } else {
-            (0..n as u64)
-                .map(|i| check_seed(seed, "seed", i))
-                .collect::<PyResult<_>>()?
+            // Checked once, at the last env's seed + (n - 1): then every seed + i fits.
+            match check_seed(seed, "seed", n.saturating_sub(1) as u64)? {
+                None => vec![None; n],
+                Some(last) => (0..n as u64).rev().map(|k| Some(last - k)).collect(),
+            }
         };
         let State {
             venv,
