@@ -73,6 +73,8 @@ pub enum Error {
     Interrupted,
     #[error("invalid setting {name}: {message}")]
     Config { name: String, message: String },
+    #[error("unknown setting '{name}'; settings: {known}")]
+    UnknownSetting { name: String, known: String },
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,7 +1,9 @@
 //! mjil: behaviour cloning and DAgger on Gymnasium's MuJoCo locomotion envs.
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod env;
 pub mod error;
+pub mod exp;
 pub mod il;
 mod locate;
 pub mod log;

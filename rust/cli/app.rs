@@ -46,7 +46,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Expert(args) => expert::run(&args).map(|_| 0),
         Command::Collect(args) => collect::run(&args).map(|_| 0),
         Command::Bench(args) => bench::run(&args).map(|_| 0),
-        Command::Sweep(args) => sweep::run(&args).map(|_| 0),
+        Command::Sweep(args) => sweep::run(&args),
         Command::Tune(args) => tune::run(&args),
         Command::Plot(args) => plot::run(&args).map(|_| 0),
         Command::Report(args) => report::run(&args).map(|_| 0),

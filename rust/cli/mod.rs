@@ -11,7 +11,6 @@ pub mod render;
 pub mod replay;
 pub mod report;
 pub mod runs;
-pub mod signals;
 pub mod sweep;
 pub mod sweep_figure;
 pub mod tune;

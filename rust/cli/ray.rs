@@ -50,12 +50,10 @@ pub(crate) fn run_sweep(address: &str, dir: &Path, todo: &[&Job]) -> Result<i32>
                 .expect("a run folder's name")
                 .to_string_lossy()
                 .into_owned();
-            let mut inputs = vec![
-                j.args.expert_policy_file.clone(),
-                j.args.expert_data.clone(),
-            ];
-            inputs.extend(j.args.init_policy.clone());
-            serde_json::json!({ "name": name, "argv": j.args.to_argv(), "inputs": inputs })
+            let c = &j.config;
+            let mut inputs = vec![c.expert_policy_file.clone(), c.expert_data.clone()];
+            inputs.extend(c.init_policy.clone());
+            serde_json::json!({ "name": name, "config": c, "inputs": inputs })
         })
         .collect();
     let spec = serde_json::json!({

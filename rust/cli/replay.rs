@@ -34,16 +34,7 @@ pub struct ReplayArgs {
 
 /// A reset seed as Gymnasium takes it: a non-negative integer (numpy's SeedSequence refuses
 /// negative ones); mjil's seeds go up to 2^64 − 1.
-pub fn parse_seed(s: &str) -> Result<u64, String> {
-    match s.trim().parse::<i128>() {
-        Ok(v) if v < 0 => Err(format!(
-            "{v} is negative: Gymnasium seeds must be non-negative integers (np.random.SeedSequence rejects negative entropy)"
-        )),
-        Ok(v) => u64::try_from(v)
-            .map_err(|_| format!("{v} is above 2^64 - 1, the largest seed mjil takes")),
-        Err(_) => Err(format!("'{s}' is not an integer seed")),
-    }
-}
+pub use crate::exp::setting::parse_seed;
 
 fn vector(arrays: &[(String, NdArray)], key: &str, path: &Path) -> Result<Vec<f64>> {
     let a = arrays

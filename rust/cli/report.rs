@@ -6,6 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 
 use super::runs::{Run, read_run};
+use crate::exp::setting::value_text;
+use crate::exp::{Report, Setting};
+use crate::il::Hw1Config;
 use crate::log::value_label;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -27,29 +30,41 @@ pub struct ReportArgs {
     pub submission: Option<PathBuf>,
 }
 
-/// The flags a report states, by run_hw1's names.
-const STATED: [&str; 9] = [
-    "n_layers",
-    "size",
-    "num_agent_train_steps_per_iter",
-    "learning_rate",
-    "train_batch_size",
-    "eval_batch_size",
-    "ep_len",
-    "loss",
-    "seed",
-];
+/// The settings a report states of this kind (`Report::Homework` or `Report::Lab`), in
+/// their declared rank.
+fn stated_settings(lab: bool) -> Vec<&'static Setting> {
+    let mut out: Vec<(u8, &'static Setting)> = Hw1Config::SETTINGS
+        .iter()
+        .filter_map(|s| match s.meta.report {
+            Report::Homework(rank) if !lab => Some((rank, s)),
+            Report::Lab(rank) if lab => Some((rank, s)),
+            _ => None,
+        })
+        .collect();
+    out.sort_by_key(|(rank, _)| *rank);
+    out.into_iter().map(|(_, s)| s).collect()
+}
 
-/// mjil's lab flags, with the value a run that did not set them had: a column when they vary,
-/// in the caption only when a run changed them from the homework's behaviour.
-const LAB_STATED: [(&str, &str); 6] = [
-    ("history_len", "1"),
-    ("validation_fraction", "0"),
-    ("num_expert_trajs", "all"),
-    ("dropout", "0"),
-    ("weight_decay", "0"),
-    ("dagger_beta_schedule", "constant:0"),
-];
+/// The homework's settings a report states.
+fn homework_stated() -> Vec<&'static str> {
+    stated_settings(false).iter().map(|s| s.name).collect()
+}
+
+/// mjil's lab settings, with the value a run that did not set them had: a column when they
+/// vary, in the caption only when a run changed them from the homework's behaviour.
+fn lab_stated() -> Vec<(&'static str, String)> {
+    stated_settings(true)
+        .iter()
+        .map(|s| {
+            let default = match (s.default)() {
+                serde_json::Value::Number(n) => value_label(n.as_f64().unwrap_or(f64::NAN)),
+                serde_json::Value::Null => s.meta.unset.unwrap_or("?").to_string(),
+                other => value_text(&other).unwrap_or_default(),
+            };
+            (s.name, default)
+        })
+        .collect()
+}
 
 /// The course's limit on the zipped `data/` folder, videos excluded.
 pub const SUBMISSION_LIMIT: u64 = 15 * 1000 * 1000;
@@ -70,10 +85,10 @@ fn stated(run: &Run, name: &str) -> String {
     if name == "ep_len" && run.args.get("ep_len").is_none_or(|v| v.is_null()) {
         return crate::env::MAX_EPISODE_STEPS.to_string();
     }
-    if let Some((_, default)) = LAB_STATED.iter().find(|(f, _)| *f == name)
+    if let Some((_, default)) = lab_stated().into_iter().find(|(f, _)| *f == name)
         && run.args.get(name).is_none_or(|v| v.is_null())
     {
-        return default.to_string();
+        return default;
     }
     match run.arg_f64(name) {
         Some(x) => value_label(x),
@@ -143,10 +158,10 @@ fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
         Some((p, v)) if p == f => v.clone(),
         _ => stated(run, f),
     };
-    let varying: Vec<&str> = STATED
-        .iter()
-        .copied()
-        .chain(LAB_STATED.iter().map(|(f, _)| *f))
+    let lab = lab_stated();
+    let varying: Vec<&str> = homework_stated()
+        .into_iter()
+        .chain(lab.iter().map(|(f, _)| *f))
         .filter(|f| {
             let first = value_of(&runs[0], f);
             runs.iter().any(|r| value_of(r, f) != first)
@@ -227,12 +242,10 @@ fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
         })
         .collect();
     let first = &runs[0].1;
-    let fixed: Vec<String> = STATED
-        .iter()
-        .copied()
+    let fixed: Vec<String> = homework_stated()
+        .into_iter()
         .chain(
-            LAB_STATED
-                .iter()
+            lab.iter()
                 .filter(|(f, default)| stated(first, f) != *default)
                 .map(|(f, _)| *f),
         )
@@ -307,31 +320,9 @@ fn render(format: Format, header: &[String], rows: &[Row], caption: &str) -> Str
             out += &format!("\\caption{{{}}}\n\\end{{table}}\n", esc(caption));
         }
         Format::Csv => {
-            let quote = |s: &str| {
-                if s.contains([',', '"']) {
-                    format!("\"{}\"", s.replace('"', "\"\""))
-                } else {
-                    s.to_string()
-                }
-            };
-            out += &format!(
-                "{}\n",
-                header
-                    .iter()
-                    .map(|h| quote(h))
-                    .collect::<Vec<_>>()
-                    .join(",")
-            );
-            for r in rows {
-                out += &format!(
-                    "{}\n",
-                    r.cells
-                        .iter()
-                        .map(|c| quote(c))
-                        .collect::<Vec<_>>()
-                        .join(",")
-                );
-            }
+            let cells: Vec<Vec<String>> = rows.iter().map(|r| r.cells.clone()).collect();
+            let bytes = crate::log::csv_file::table_bytes(header, &cells);
+            out += &String::from_utf8(bytes).expect("the cells are text");
         }
     }
     out

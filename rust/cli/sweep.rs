@@ -4,65 +4,36 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use super::hw1::{
-    Hw1Args, check_exp_name, expand_aliases, resolve_expert_files, train_config, write_params,
-};
-use super::signals::Signals;
+use serde_json::{Map, Value};
+
+use super::hw1::expand_aliases;
 pub use super::sweep_figure::{FigureOptions, redraw};
-use crate::il::{COLUMNS, Inputs, run_training_loop};
+use crate::exp::runner::write_params;
+use crate::exp::{Algorithm, RunDir, Setting, Signals};
+use crate::il::{COLUMNS, Hw1, Hw1Config};
 use crate::log::read_metrics_csv;
 use crate::outputs::{create_dir_exclusive, write_atomic};
 
-/// What values a swept flag takes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Kind {
-    Float,
-    Int,
-    /// One of these names (drawn as categories).
-    Choice(&'static [&'static str]),
-    /// Free text the flag parses itself (a β schedule), drawn as categories in the order
-    /// given; values are separated by ';', since they may hold commas.
-    Text,
+pub use crate::exp::SweepKind as Kind;
+
+/// The run_hw1 settings a sweep (and a tune) may vary, in the declaration's order.
+pub fn params() -> impl Iterator<Item = &'static Setting> {
+    Hw1Config::SETTINGS.iter().filter(|s| s.meta.sweep)
 }
 
-/// The run_hw1 flags a sweep may vary.
-pub const PARAMS: [(&str, Kind); 19] = [
-    ("learning_rate", Kind::Float),
-    ("num_agent_train_steps_per_iter", Kind::Int),
-    ("n_iter", Kind::Int),
-    ("batch_size", Kind::Int),
-    ("eval_batch_size", Kind::Int),
-    ("train_batch_size", Kind::Int),
-    ("n_layers", Kind::Int),
-    ("size", Kind::Int),
-    ("max_replay_buffer_size", Kind::Int),
-    ("ep_len", Kind::Int),
-    ("dagger_beta", Kind::Float),
-    ("dagger_beta_decay", Kind::Float),
-    ("loss", Kind::Choice(&["l1", "mse", "nll"])),
-    ("validation_fraction", Kind::Float),
-    ("history_len", Kind::Int),
-    ("num_expert_trajs", Kind::Int),
-    ("dropout", Kind::Float),
-    ("weight_decay", Kind::Float),
-    ("dagger_beta_schedule", Kind::Text),
-];
-
-/// run_hw1's short names of sweepable flags (`-lr`, `-n`).
-const PARAM_ALIASES: [(&str, &str); 2] = [("lr", "learning_rate"), ("n", "n_iter")];
-
-/// The flag a `--param` names, by its name or run_hw1's short alias.
+/// The setting a `--param` names, by its name or run_hw1's alias (`lr`, `n`).
 pub fn param_kind(name: &str) -> Option<(&'static str, Kind)> {
-    let name = name.trim_start_matches('-');
-    let name = PARAM_ALIASES
-        .iter()
-        .find(|(a, _)| *a == name)
-        .map_or(name, |(_, full)| full);
-    PARAMS.iter().find(|(p, _)| *p == name).copied()
+    crate::exp::setting::find(Hw1Config::SETTINGS, name)
+        .filter(|s| s.meta.sweep)
+        .and_then(|s| Some((s.name, s.sweep_kind?)))
+}
+
+/// The names a sweep may vary, for messages.
+pub fn param_names() -> String {
+    params().map(|s| s.name).collect::<Vec<_>>().join(", ")
 }
 
 #[derive(Debug, clap::Args)]
@@ -126,7 +97,7 @@ pub(crate) fn without(flags: &[String], names: &[&str]) -> Vec<String> {
 pub(crate) struct Job {
     pub(crate) value: String,
     pub(crate) seed: u64,
-    pub(crate) args: Hw1Args,
+    pub(crate) config: Hw1Config,
     pub(crate) logdir: PathBuf,
 }
 
@@ -181,15 +152,6 @@ fn split_values(kind: Kind, values: &[String]) -> Vec<String> {
             .filter(|v| !v.is_empty())
             .collect(),
         _ => values.to_vec(),
-    }
-}
-
-/// A sweep.csv cell for a value: quoted (RFC 4180) when it holds a comma or a quote.
-pub fn csv_cell(v: &str) -> String {
-    if v.contains(',') || v.contains('"') {
-        format!("\"{}\"", v.replace('"', "\"\""))
-    } else {
-        v.to_string()
     }
 }
 
@@ -276,12 +238,56 @@ fn sweep_dir(output_dir: &Path, prefix: &str, spec: &serde_json::Value) -> Resul
     Ok(dir)
 }
 
-pub fn run(args: &SweepArgs) -> Result<()> {
+/// The run_hw1 settings of the flags after `--`.
+pub(crate) fn given_flags(flags: &[String]) -> Result<Map<String, Value>> {
+    super::hw1::parse(std::iter::once("run_hw1".to_string()).chain(flags.iter().cloned()))
+        .map_err(|e| anyhow::anyhow!("run_hw1 flags after --: {e}"))
+}
+
+/// Every run of the sweep, its config checked (the files are not looked for yet).
+fn plan(
+    args: &SweepArgs,
+    param: &'static str,
+    values: &[String],
+    base: &Map<String, Value>,
+) -> Result<Vec<Job>> {
+    let setting = crate::exp::setting::find(Hw1Config::SETTINGS, param).expect("a setting");
+    let mut jobs = Vec::new();
+    for value in values {
+        let value = value.trim();
+        for &seed in &args.seeds {
+            let mut given = base.clone();
+            let v =
+                (setting.parse)(value).map_err(|e| anyhow::anyhow!("--{param} {value}: {e}"))?;
+            given.insert(param.into(), v);
+            given.insert("seed".into(), seed.into());
+            given.insert("num_threads".into(), 1.into());
+            let config: Hw1Config = crate::exp::setting::from_given(Hw1Config::SETTINGS, &given)
+                .with_context(|| format!("--{param} {value}"))?;
+            Hw1::validate(&config).with_context(|| format!("--{param} {value}"))?;
+            let prefix = if config.do_dagger { "q2_" } else { "q1_" };
+            let name = format!(
+                "{prefix}{}_{}_{param}{value}_seed{seed}",
+                config.exp_name, config.env_name
+            );
+            jobs.push(Job {
+                value: value.to_string(),
+                seed,
+                logdir: PathBuf::from(name),
+                config,
+            });
+        }
+    }
+    Ok(jobs)
+}
+
+/// Runs the sweep; returns the exit code (130 or 143 when stopped: rerun to finish).
+pub fn run(args: &SweepArgs) -> Result<i32> {
     let Some((param, kind)) = param_kind(&args.param) else {
         bail!(
             "unknown sweep parameter '{}'; run_hw1 flags a sweep can vary: {} (aliases lr, n)",
             args.param,
-            PARAMS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+            param_names()
         );
     };
     let values = split_values(kind, &args.values);
@@ -295,19 +301,11 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             values[i]
         );
     }
-    let flags = expand_aliases(args.flags.iter().cloned());
-    let aliases: Vec<&str> = PARAM_ALIASES
-        .iter()
-        .filter(|(_, full)| *full == param)
-        .map(|(a, _)| *a)
-        .collect();
-    let mut dropped = vec![param, "seed", "num_threads"];
-    dropped.extend(aliases);
-    let base = without(&flags, &dropped);
-    let probe =
-        Hw1Args::try_parse_from(std::iter::once("run_hw1".to_string()).chain(base.iter().cloned()))
-            .map_err(|e| anyhow::anyhow!("run_hw1 flags after --: {e}"))?;
-    check_exp_name(&probe.exp_name)?;
+    let flags = expand_aliases(Hw1Config::SETTINGS, args.flags.iter().cloned());
+    let base = without(&flags, &[param, "seed", "num_threads"]);
+    let given = given_flags(&base)?;
+    let probe: Hw1Config = crate::exp::setting::from_given(Hw1Config::SETTINGS, &given)?;
+    crate::il::check_exp_name(&probe.exp_name)?;
     if probe.video_log_freq != -1 {
         eprintln!(
             "note: video logging is on (--video_log_freq {}): every run renders two rollouts per \
@@ -315,44 +313,11 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             probe.video_log_freq
         );
     }
-
-    // Every run's flags are checked before any folder is made.
-    let mut jobs = Vec::new();
-    for value in &values {
-        for &seed in &args.seeds {
-            let mut argv = vec!["run_hw1".to_string()];
-            argv.extend(base.iter().cloned());
-            argv.extend([
-                format!("--{param}"),
-                value.trim().to_string(),
-                "--seed".into(),
-                seed.to_string(),
-            ]);
-            argv.extend(["--num_threads".into(), "1".into()]);
-            let hw1 = Hw1Args::try_parse_from(&argv)
-                .map_err(|e| anyhow::anyhow!("--{param} {value}: {e}"))?;
-            train_config(&hw1, PathBuf::new(), false)
-                .validate()
-                .with_context(|| format!("--{param} {}", value.trim()))?;
-            let prefix = if hw1.do_dagger { "q2_" } else { "q1_" };
-            let name = format!(
-                "{prefix}{}_{}_{param}{}_seed{seed}",
-                hw1.exp_name,
-                hw1.env_name,
-                value.trim()
-            );
-            jobs.push(Job {
-                value: value.trim().to_string(),
-                seed,
-                logdir: PathBuf::from(name),
-                args: hw1,
-            });
-        }
-    }
-
-    // Every value is checked before the expert files are looked for.
+    // Every run's settings are checked before any folder is made, and every value before
+    // the expert files are looked for.
+    let mut jobs = plan(args, param, &values, &given)?;
     for job in &mut jobs {
-        resolve_expert_files(&mut job.args)?;
+        Hw1::resolve_paths(&mut job.config)?;
     }
     let signals = Signals::install()?;
     // The sweep folder: an earlier one with the same spec is resumed.
@@ -389,18 +354,31 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         jobs.len() - todo.len(),
         todo.len()
     );
-
-    if let Some(address) = &args.ray {
-        let code = super::ray::run_sweep(address, &dir, &todo)?;
-        if code != 0 {
+    let code = match &args.ray {
+        Some(address) => super::ray::run_sweep(address, &dir, &todo)?,
+        None => run_local(args, &todo, &signals)?,
+    };
+    if code != 0 {
+        if args.ray.is_some() {
             eprintln!(
                 "sweep on Ray ended with exit code {code}; rerun the same command to finish it \
                  (finished runs are kept)"
             );
-            std::process::exit(if code == 130 { 130 } else { 2 });
+            return Ok(if code == 130 { 130 } else { 2 });
         }
-        return write_outputs(&dir, param, &jobs, args);
+        eprintln!(
+            "sweep stopped by {}; rerun the same command to finish it (finished runs are kept)",
+            signals.name()
+        );
+        return Ok(code);
     }
+    write_outputs(&dir, param, &jobs, args)?;
+    Ok(0)
+}
+
+/// The runs on this machine's cores, each single-threaded; the exit code (0, or the
+/// signal's when stopped).
+fn run_local(args: &SweepArgs, todo: &[&Job], signals: &Signals) -> Result<i32> {
     let threads = args
         .jobs
         .unwrap_or_else(super::expert::default_threads)
@@ -418,8 +396,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let results: Vec<Result<bool>> = pool.install(|| {
         todo.par_iter()
             .map(|job| {
-                let cfg = train_config(&job.args, job.logdir.clone(), false);
-                let inputs = Inputs::load(&cfg)?;
+                // The runs' notes were the user's to read once, before the sweep.
+                let (inputs, _notes) = Hw1::load(&job.config)?;
                 // A folder without `done` is what an interrupted run left: start it afresh.
                 // The sweep lock makes sure no other sweep is writing into it.
                 if job.logdir.exists() {
@@ -428,8 +406,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 }
                 std::fs::create_dir(&job.logdir)
                     .with_context(|| format!("creating {}", job.logdir.display()))?;
-                write_params(&job.args, &job.logdir)?;
-                let summary = run_training_loop(&cfg, inputs, stop)?;
+                write_params(&Hw1::record(&job.config), &job.logdir)?;
+                let dir = RunDir {
+                    logdir: job.logdir.clone(),
+                    resume: false,
+                    verbose: false,
+                };
+                let summary = Hw1::train(&job.config, inputs, &dir, stop, None)?;
                 if !summary.interrupted {
                     write_atomic(&job.logdir.join("done"), b"")?;
                 }
@@ -443,22 +426,16 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     for r in results {
         interrupted |= !r?;
     }
-    if interrupted {
-        eprintln!(
-            "sweep stopped by {}; rerun the same command to finish it (finished runs are kept)",
-            signals.name()
-        );
-        std::process::exit(signals.exit_code());
-    }
-    write_outputs(&dir, param, &jobs, args)
+    Ok(if interrupted { signals.exit_code() } else { 0 })
 }
 
 /// sweep.csv (value, seed, the last row of each run's metrics) and the sweep figures.
 fn write_outputs(dir: &Path, param: &str, jobs: &[Job], args: &SweepArgs) -> Result<()> {
-    let mut csv = format!("{param},seed,{}\n", COLUMNS.join(","));
+    let header: Vec<&str> = [param, "seed"].into_iter().chain(COLUMNS).collect();
+    let mut rows = Vec::new();
     for job in jobs {
-        let (header, rows) = read_metrics_csv(&job.logdir.join("metrics.csv"))?;
-        let last = rows
+        let (header, metrics) = read_metrics_csv(&job.logdir.join("metrics.csv"))?;
+        let last = metrics
             .last()
             .with_context(|| format!("{}: metrics.csv has no rows", job.logdir.display()))?;
         let get = |c: &str| {
@@ -467,13 +444,12 @@ fn write_outputs(dir: &Path, param: &str, jobs: &[Job], args: &SweepArgs) -> Res
                 .position(|h| h == c)
                 .map_or(f64::NAN, |i| last[i])
         };
-        csv.push_str(&format!("{},{}", csv_cell(&job.value), job.seed));
-        for c in COLUMNS {
-            csv.push_str(&format!(",{:?}", get(c)));
-        }
-        csv.push('\n');
+        let mut row = vec![job.value.clone(), job.seed.to_string()];
+        row.extend(COLUMNS.iter().map(|c| format!("{:?}", get(c))));
+        rows.push(row);
     }
-    write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
+    let csv = crate::log::csv_file::table_bytes(&header, &rows);
+    write_atomic(&dir.join("sweep.csv"), &csv)?;
     let opts = FigureOptions {
         title: args.title.clone(),
         x_label_name: args.x_label_name.clone(),

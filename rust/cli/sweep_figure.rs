@@ -5,10 +5,9 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use clap::CommandFactory;
 
-use super::hw1::Hw1Args;
 use super::sweep::{Kind, param_kind, value_positions};
+use crate::il::Hw1Config;
 use crate::log::{Curve, Figure, RefLine, Spread, XAxis, draw, value_label};
 
 /// The figure's texts, as run_hw1's homework scripts name them.
@@ -58,11 +57,8 @@ fn default_of(param: &str) -> Option<String> {
     if param == "ep_len" {
         return Some(crate::env::MAX_EPISODE_STEPS.to_string());
     }
-    let cmd = Hw1Args::command();
-    let arg = cmd.get_arguments().find(|a| a.get_id() == param)?;
-    arg.get_default_values()
-        .first()
-        .map(|v| v.to_string_lossy().into_owned())
+    let s = crate::exp::setting::find(Hw1Config::SETTINGS, param)?;
+    crate::exp::setting::value_text(&(s.default)())
 }
 
 /// The value after `--name` in a flag list (`--name v` or `--name=v`).
@@ -221,67 +217,24 @@ type SweepRows = Vec<(String, Vec<f64>)>;
 
 /// sweep.csv: its header and its rows.
 fn read_sweep_csv(path: &Path) -> Result<(Vec<String>, SweepRows)> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
+    let mut records = crate::log::csv_file::read_records(path)?.into_iter();
+    let header = records
         .next()
-        .with_context(|| format!("{}: empty", path.display()))?
-        .split(',')
-        .map(String::from)
-        .collect();
+        .with_context(|| format!("{}: empty", path.display()))?;
     let mut rows = Vec::new();
-    for (i, line) in lines.enumerate() {
-        // The value may be quoted (it holds commas: a β schedule); the rest are numbers.
-        let (first, rest) = first_cell(line)
-            .with_context(|| format!("{}: row {} has an unclosed quote", path.display(), i + 1))?;
-        let cells: Vec<&str> = std::iter::once(first.as_str())
-            .chain(rest.split(','))
-            .collect();
-        let nums = cells
-            .iter()
-            .map(|c| {
-                if c.is_empty() {
-                    Ok(f64::NAN)
-                } else {
-                    c.parse::<f64>()
-                }
-            })
-            .collect::<std::result::Result<Vec<f64>, _>>();
-        // The first cell may be a name (--loss l1); the others are numbers.
-        let mut nums = match nums {
-            Ok(n) => n,
-            Err(_) => std::iter::once(Ok(f64::NAN))
-                .chain(cells[1..].iter().map(|c| c.parse::<f64>()))
-                .collect::<std::result::Result<Vec<f64>, _>>()
-                .with_context(|| format!("{}: row {} is not numbers", path.display(), i + 1))?,
-        };
+    for (i, cells) in records.enumerate() {
+        // The first cell is the value as given (a name: --loss l1; a β schedule); the others
+        // are numbers.
+        let value = cells.first().cloned().unwrap_or_default();
+        let mut nums = vec![crate::log::csv_file::number(&value).unwrap_or(f64::NAN)];
+        for c in cells.iter().skip(1) {
+            nums.push(
+                crate::log::csv_file::number(c)
+                    .with_context(|| format!("{}: row {} is not numbers", path.display(), i + 1))?,
+            );
+        }
         nums.resize(header.len(), f64::NAN);
-        rows.push((cells[0].to_string(), nums));
+        rows.push((value, nums));
     }
     Ok((header, rows))
-}
-
-/// A CSV line's first cell (unquoted, RFC 4180's `""` as `"`) and the rest after its comma.
-fn first_cell(line: &str) -> Option<(String, &str)> {
-    let Some(q) = line.strip_prefix('"') else {
-        return Some(match line.split_once(',') {
-            Some((a, b)) => (a.to_string(), b),
-            None => (line.to_string(), ""),
-        });
-    };
-    let mut cell = String::new();
-    let mut chars = q.char_indices().peekable();
-    while let Some((j, c)) = chars.next() {
-        if c != '"' {
-            cell.push(c);
-        } else if chars.peek().is_some_and(|&(_, n)| n == '"') {
-            cell.push('"');
-            chars.next();
-        } else {
-            let rest = &q[j + 1..];
-            return Some((cell, rest.strip_prefix(',').unwrap_or(rest)));
-        }
-    }
-    None
 }

@@ -6,9 +6,15 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
+use serde_json::Value;
 
-use super::hw1::{Hw1Args, check_exp_name, expand_aliases, resolve_expert_files, train_config};
-use super::sweep::{Kind, folders_with_spec, lock_handle, param_kind, parse_value, without};
+use super::hw1::expand_aliases;
+use super::sweep::{
+    Kind, folders_with_spec, given_flags, lock_handle, param_kind, parse_value, without,
+};
+use crate::exp::Algorithm;
+use crate::exp::setting::{find, from_given};
+use crate::il::{Hw1, Hw1Config};
 use crate::outputs::{create_dir_exclusive, write_atomic};
 
 #[derive(Debug, clap::Args)]
@@ -67,11 +73,7 @@ pub fn parse_param(s: &str) -> Result<Param> {
         bail!(
             "--param '{s}': '{}' is not a flag mjil tune can vary; those are {}",
             name.trim(),
-            super::sweep::PARAMS
-                .iter()
-                .map(|p| p.0)
-                .collect::<Vec<_>>()
-                .join(", ")
+            super::sweep::param_names()
         );
     };
     let (dist, args) = rest
@@ -140,38 +142,35 @@ pub fn run(args: &TuneArgs) -> Result<i32> {
             bail!("--param {} is given twice", p.name);
         }
     }
-    let flags = expand_aliases(args.flags.iter().cloned());
+    let flags = expand_aliases(Hw1Config::SETTINGS, args.flags.iter().cloned());
     let names: Vec<&str> = params.iter().map(|p| p.name.as_str()).collect();
     let base = without(
         &flags,
         &[names.as_slice(), &["num_threads", "logdir"]].concat(),
     );
-    let parse = |extra: &[String]| -> Result<Hw1Args> {
-        let argv = std::iter::once("run_hw1".to_string())
-            .chain(base.iter().cloned())
-            .chain(extra.iter().cloned());
-        Hw1Args::try_parse_from(argv).map_err(|e| anyhow::anyhow!("run_hw1 flags after --: {e}"))
-    };
+    let given = given_flags(&base)?;
     // A tuned flag is left out of the base flags, so each check takes the other tuned flags at
     // their first value (a tuned n_iter of a DAgger run must not fall back to BC's 1).
-    let firsts = |except: &str| -> Vec<String> {
-        params
-            .iter()
-            .filter(|q| q.name != except)
-            .flat_map(|q| [format!("--{}", q.name), q.args[0].clone()])
-            .collect()
+    let config = |values: &[(&str, &str)]| -> Result<Hw1Config> {
+        let mut given = given.clone();
+        for q in &params {
+            let v = values
+                .iter()
+                .find(|(n, _)| *n == q.name)
+                .map_or(q.args[0].as_str(), |(_, v)| *v);
+            let s = find(Hw1Config::SETTINGS, &q.name).expect("a tunable setting");
+            let v = (s.parse)(v).map_err(|e| anyhow::anyhow!("--param {}: {v}: {e}", q.name))?;
+            given.insert(q.name.clone(), v);
+        }
+        Ok(from_given(Hw1Config::SETTINGS, &given)?)
     };
-    let mut probe = parse(&firsts(""))?;
-    check_exp_name(&probe.exp_name)?;
+    let mut probe = config(&[])?;
+    crate::il::check_exp_name(&probe.exp_name)?;
     // Every end of every range and every choice must make a valid run.
     for p in &params {
         for v in &p.args {
-            let mut extra = firsts(&p.name);
-            extra.extend([format!("--{}", p.name), v.clone()]);
-            let hw1 = parse(&extra)?;
-            train_config(&hw1, PathBuf::new(), false)
-                .validate()
-                .with_context(|| format!("--param {}: the value {v}", p.name))?;
+            let cfg = config(&[(p.name.as_str(), v.as_str())])?;
+            Hw1::validate(&cfg).with_context(|| format!("--param {}: the value {v}", p.name))?;
         }
     }
     if !args.metric.is_empty() && !crate::il::COLUMNS.contains(&args.metric.as_str()) {
@@ -181,11 +180,17 @@ pub fn run(args: &TuneArgs) -> Result<i32> {
             crate::il::COLUMNS.join(", ")
         );
     }
-    resolve_expert_files(&mut probe)?;
+    Hw1::resolve_paths(&mut probe)?;
     probe.num_threads = 1;
     let mut inputs = vec![probe.expert_policy_file.clone(), probe.expert_data.clone()];
     inputs.extend(probe.init_policy.clone());
-    let argv = without(&probe.to_argv(), &names);
+    // The trials' config: the tuned settings are Tune's to give.
+    let mut trial = serde_json::to_value(&probe)?;
+    if let Value::Object(m) = &mut trial {
+        for n in &names {
+            m.remove(*n);
+        }
+    }
     let spec = serde_json::json!({
         "params": params, "num_samples": args.num_samples, "scheduler": args.scheduler,
         "search": args.search, "metric": args.metric, "mode": args.mode,
@@ -222,7 +227,7 @@ pub fn run(args: &TuneArgs) -> Result<i32> {
     }
     println!("tune {}: {} trials", dir.display(), args.num_samples);
     let driver = serde_json::json!({
-        "address": args.ray, "wheel": super::ray::wheel()?, "dir": dir, "argv": argv,
+        "address": args.ray, "wheel": super::ray::wheel()?, "dir": dir, "config": trial,
         "inputs": inputs, "params": params, "num_samples": args.num_samples,
         "scheduler": args.scheduler, "search": args.search, "metric": args.metric,
         "mode": args.mode, "grace_period": args.grace_period, "seed": args.seed,

@@ -1,10 +1,11 @@
-//! A run's settings (`TrainConfig`, CS285's names and mjil's extensions) and their rules, and
-//! DAgger's β schedules.
+//! BC and DAgger's settings (`Hw1Config`: CS285's names and mjil's extensions, declared
+//! once) and their rules, and DAgger's β schedules.
 use std::path::PathBuf;
 
-use super::inputs::MAX_THREADS;
+use super::inputs::{MAX_THREADS, default_threads};
 use super::video::VideoSettings;
 use crate::error::{Error, Result};
+use crate::exp::{Report, SettingValue, SweepKind};
 use crate::nn::Loss;
 
 /// The longest observation history a policy may read: far beyond what helps, and far below
@@ -106,59 +107,172 @@ impl serde::Serialize for BetaSchedule {
     }
 }
 
-/// Everything a run needs, with CS285's names.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct TrainConfig {
-    pub expert_policy_file: PathBuf,
-    pub expert_data: PathBuf,
-    pub env_name: String,
-    pub do_dagger: bool,
-    pub ep_len: Option<usize>,
-    pub num_agent_train_steps_per_iter: usize,
-    pub n_iter: usize,
-    pub batch_size: usize,
-    pub eval_batch_size: usize,
-    pub train_batch_size: usize,
-    pub n_layers: usize,
-    pub size: usize,
-    pub learning_rate: f64,
-    pub scalar_log_freq: i64,
-    /// Videos at iterations where `itr % video_log_freq == 0`; -1 never.
-    pub video_log_freq: i64,
-    pub video: VideoSettings,
-    pub max_replay_buffer_size: usize,
-    pub save_params: bool,
-    /// Write dagger_data.pkl (the aggregated DAgger dataset) after every iteration.
-    pub save_dagger_data: bool,
-    pub seed: u64,
-    pub loss: Loss,
-    /// Who acts in DAgger's collection at iteration `itr` >= 1: the expert with probability
-    /// `dagger_beta_schedule.beta(itr − 1)` per step.
-    pub dagger_beta_schedule: BetaSchedule,
-    /// Hold out this share of each batch's trajectories (expert data, DAgger batches).
-    pub validation_fraction: f64,
-    /// The policy reads the last `history_len` observations.
-    pub history_len: usize,
-    /// Train on the first N trajectories of the expert data (all when `None`).
-    pub num_expert_trajs: Option<usize>,
-    /// Inverted dropout after each hidden layer, in training only.
-    pub dropout: f64,
-    /// Adam's (L2) weight decay.
-    pub weight_decay: f64,
-    /// Start from this saved policy instead of a fresh one.
-    pub init_policy: Option<PathBuf>,
-    /// Continue the run in `logdir` from its last checkpoint.
-    pub resume: bool,
-    /// Use expert data even when its transitions do not follow this env's physics.
-    pub allow_env_mismatch: bool,
-    pub num_threads: usize,
-    pub logdir: PathBuf,
-    /// Print CS285's per-iteration log to stdout and show progress bars.
-    #[serde(skip)]
-    pub verbose: bool,
+impl<'de> serde::Deserialize<'de> for BetaSchedule {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        s.parse().map_err(serde::de::Error::custom)
+    }
 }
 
-impl TrainConfig {
+impl SettingValue for BetaSchedule {
+    const SWEEP: Option<SweepKind> = Some(SweepKind::Text);
+    fn parse_text(s: &str) -> std::result::Result<BetaSchedule, String> {
+        s.parse()
+    }
+}
+
+impl SettingValue for Loss {
+    const SWEEP: Option<SweepKind> = Some(SweepKind::Choice(&["l1", "mse", "nll"]));
+    fn parse_text(s: &str) -> std::result::Result<Loss, String> {
+        s.trim().parse()
+    }
+}
+
+crate::settings! {
+    /// BC and DAgger's settings: CS285 hw1's flags (names, aliases and defaults unchanged)
+    /// and mjil's, declared once. The command line, Python, sweeps, tune, the report,
+    /// params.json and the resume check all read this declaration.
+    pub struct Hw1Config {
+        /// The expert policy pickle.
+        expert_policy_file: PathBuf, { aliases: &["-epf"], }
+        /// The expert data pickle.
+        expert_data: PathBuf, { aliases: &["-ed"], }
+        /// Env id, e.g. Ant-v4.
+        env_name: String, { aliases: &["-env"], }
+        /// Experiment name, used in the log folder's name.
+        exp_name: String, { aliases: &["-exp"], }
+        /// DAgger instead of behaviour cloning (which is n_iter 1; DAgger needs n_iter > 1).
+        do_dagger: bool = false, {}
+        /// Episode length limit (default: the env's max_episode_steps, 1000).
+        ep_len: Option<usize> = None, { sweep: true, report: Report::Homework(6), unset: Some("max_episode_steps"), }
+        /// Gradient steps per iteration.
+        num_agent_train_steps_per_iter: usize = 1000, { sweep: true, report: Report::Homework(2), }
+        /// Iterations: 1 for behaviour cloning, more than 1 for DAgger.
+        n_iter: usize = 1, { aliases: &["-n"], sweep: true, }
+        /// Env steps collected per DAgger iteration.
+        batch_size: usize = 1000, { sweep: true, }
+        /// Env steps of evaluation per logged iteration.
+        eval_batch_size: usize = 1000, { sweep: true, report: Report::Homework(5), }
+        /// Transitions per gradient step.
+        train_batch_size: usize = 100, { sweep: true, report: Report::Homework(4), }
+        /// Hidden layers of the policy MLP.
+        n_layers: usize = 2, { sweep: true, report: Report::Homework(0), }
+        /// Units per hidden layer.
+        size: usize = 64, { sweep: true, report: Report::Homework(1), }
+        /// Adam's learning rate.
+        learning_rate: f64 = 5e-3, { aliases: &["-lr"], sweep: true, report: Report::Homework(3), }
+        /// Record MAX_NVIDEO = 2 eval rollouts as videos every N iterations (-1: never).
+        video_log_freq: i64 = 5, {}
+        /// Log metrics every N iterations.
+        scalar_log_freq: i64 = 1, {}
+        /// Accepted for CS285 compatibility; mjil runs on the CPU.
+        no_gpu: bool = false, { aliases: &["-ngpu"], }
+        /// Accepted for CS285 compatibility; unused.
+        which_gpu: i64 = 0, {}
+        /// Transitions the replay buffer keeps (the oldest go first).
+        max_replay_buffer_size: usize = 1_000_000, { sweep: true, }
+        /// Save the policy after every iteration (policy_itr_<N>.safetensors).
+        save_params: bool = false, {}
+        /// The run's one seed: every random number derives from it.
+        seed: u64 = 1, { report: Report::Homework(8), }
+        /// mjil: training loss, l1 (CS285's default), mse or nll.
+        loss: Loss = Loss::L1, { sweep: true, report: Report::Homework(7), }
+        /// mjil: DAgger's β, the chance per step that the expert acts while data is
+        /// collected (the expert's action is always the label), by the iteration i = itr − 1
+        /// (i = 0 is iteration 1, the first that collects): constant:B, exponential:B,D
+        /// (β = B·Dⁱ) or linear:N (β = min(1, max(0, (N − i)/N))). Default constant:0,
+        /// CS285's pure DAgger.
+        dagger_beta_schedule: Option<BetaSchedule> = None, {
+            sweep: true, report: Report::Lab(5), conflicts: &["dagger_beta", "dagger_beta_decay"],
+            unset: Some("constant:0"),
+        }
+        /// mjil: --dagger_beta B --dagger_beta_decay D is --dagger_beta_schedule
+        /// exponential:B,D (B defaults to 0).
+        dagger_beta: Option<f64> = None, { sweep: true, unset: Some("0"), }
+        /// mjil: β's decay per iteration (with --dagger_beta; D defaults to 1).
+        dagger_beta_decay: Option<f64> = None, { sweep: true, unset: Some("1"), }
+        /// mjil: hold out this share of the trajectories (whole ones) of the expert data and
+        /// of each DAgger batch, and log Validation_Loss; round(F·n), at least 1, at most
+        /// n − 1.
+        validation_fraction: f64 = 0.0, { sweep: true, report: Report::Lab(1), }
+        /// mjil: the policy reads the last K observations, concatenated (an episode's first
+        /// observation repeats before its start); the expert labels from the current one.
+        history_len: usize = 1, { sweep: true, report: Report::Lab(0), }
+        /// mjil: train on the first N trajectories of the expert data.
+        num_expert_trajs: Option<usize> = None, { sweep: true, report: Report::Lab(2), unset: Some("all"), }
+        /// mjil: dropout probability after each hidden layer, in training only (PyTorch's
+        /// inverted dropout).
+        dropout: f64 = 0.0, { sweep: true, report: Report::Lab(3), }
+        /// mjil: Adam's weight decay (PyTorch's: added to the gradient).
+        weight_decay: f64 = 0.0, { sweep: true, report: Report::Lab(4), }
+        /// mjil: start from this saved policy (policy_itr_<N>.safetensors of the same
+        /// architecture) instead of a fresh one.
+        init_policy: Option<PathBuf> = None, {}
+        /// mjil: continue the stopped run in this log folder from its last completed
+        /// iteration, with the flags its params.json records (a flag given as well must
+        /// equal the recorded one).
+        resume: Option<PathBuf> = None, { resume_may_change: true, }
+        /// mjil: use the expert data even when its transitions do not follow the env's
+        /// physics (checked by replaying them; another env's data of the same widths is
+        /// refused).
+        allow_env_mismatch: bool = false, {}
+        /// mjil: threads for rollouts (default: all cores). Results do not depend on it.
+        num_threads: usize = default_threads(), { resume_may_change: true, }
+        /// mjil: shadow-map size of video frames; 0 keeps the model's own 4096 (twice the
+        /// cost).
+        video_shadowsize: usize = VideoSettings::default().shadowsize, {}
+        /// mjil: videos through the model's `track` camera, which follows the body: the
+        /// default now; the flag stays for earlier command lines.
+        video_track: bool = false, {}
+        /// mjil: videos through Gymnasium 1.x's own default camera, a free camera that stays
+        /// where the first frame was (the robot walks out of the picture); default: `track`.
+        video_free_camera: bool = false, { conflicts: &["video_track"], }
+        /// mjil: no rollout GIF in the TensorBoard event file (the MP4s are still written).
+        no_tb_video: bool = false, {}
+        /// mjil: write the aggregated DAgger dataset (dagger_data.pkl) every iteration; off
+        /// by default, as it is most of a submission's size.
+        save_dagger_data: bool = false, {}
+        /// mjil: where log folders go.
+        output_dir: PathBuf = PathBuf::from("data"), { resume_may_change: true, }
+        /// mjil: write into exactly this new folder instead of a timestamped one in
+        /// --output_dir (for scripts and schedulers that name their runs); it must not
+        /// exist.
+        logdir: Option<PathBuf> = None, { resume_may_change: true, conflicts: &["resume"], }
+    }
+}
+
+impl Hw1Config {
+    /// `--dagger_beta_schedule`, or its `--dagger_beta`/`--dagger_beta_decay` spelling.
+    pub fn beta_schedule(&self) -> BetaSchedule {
+        match (
+            self.dagger_beta_schedule,
+            self.dagger_beta,
+            self.dagger_beta_decay,
+        ) {
+            (Some(s), _, _) => s,
+            (None, None, None) => BetaSchedule::default(),
+            (None, b, d) => BetaSchedule::Exponential(b.unwrap_or(0.0), d.unwrap_or(1.0)),
+        }
+    }
+
+    /// How the videos are drawn.
+    pub fn video_settings(&self) -> VideoSettings {
+        VideoSettings {
+            shadowsize: self.video_shadowsize,
+            // The robot in view by default; Gymnasium's free camera one flag away.
+            track: !self.video_free_camera,
+            tb_gif: !self.no_tb_video,
+            ..VideoSettings::default()
+        }
+    }
+
+    /// The config as params.json records it (`args`), with the β schedule resolved.
+    pub fn recorded(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(self).expect("a config serializes");
+        v["dagger_beta_schedule"] = self.beta_schedule().to_string().into();
+        v
+    }
+
     /// CS285's argument rules: BC is one iteration, DAgger more than one; sizes positive.
     pub fn validate(&self) -> Result<()> {
         let bad = |name: &str, message: String| {
@@ -167,6 +281,7 @@ impl TrainConfig {
                 message,
             })
         };
+        check_exp_name(&self.exp_name)?;
         if self.do_dagger && self.n_iter <= 1 {
             return bad(
                 "n_iter",
@@ -237,7 +352,7 @@ impl TrainConfig {
                 format!("must be a positive number (got {})", self.learning_rate),
             );
         }
-        self.dagger_beta_schedule.validate()?;
+        self.beta_schedule().validate()?;
         if !(0.0..1.0).contains(&self.validation_fraction) {
             return bad(
                 "validation_fraction",
@@ -273,4 +388,24 @@ impl TrainConfig {
         }
         Ok(())
     }
+}
+
+/// `--exp_name` becomes part of a folder name: one plain component, nothing that escapes
+/// `--output_dir`.
+pub fn check_exp_name(name: &str) -> Result<()> {
+    if name.is_empty()
+        || name.contains('/')
+        || name.contains('\\')
+        || name.contains("..")
+        || name.contains('\0')
+    {
+        return Err(Error::Config {
+            name: "exp_name".into(),
+            message: format!(
+                "{name:?} must be a plain name (no '/', '\\' or '..'), as it becomes part of \
+                 the log folder's name"
+            ),
+        });
+    }
+    Ok(())
 }

@@ -1,7 +1,7 @@
 //! What a run reads and checks before it writes anything: the env, the expert and the expert
 //! data (checked against each other and against the env's physics), and whether the run fits
 //! in memory; bad input fails here, before a log folder exists.
-use super::config::TrainConfig;
+use super::config::Hw1Config;
 use super::expert::ExpertPolicy;
 use super::paths::{Trajectory, check_widths, load_paths};
 use super::rollout::{Actor, Roller, derive_seed};
@@ -36,7 +36,7 @@ pub struct Inputs {
 
 impl Inputs {
     /// The checks that need no file: the flags, the env id, the memory the run will need.
-    pub fn check_config(cfg: &TrainConfig) -> Result<crate::env::EnvSpec> {
+    pub fn check_config(cfg: &Hw1Config) -> Result<crate::env::EnvSpec> {
         cfg.validate()?;
         let spec = crate::env::make(&cfg.env_name, &EnvOptions::default())?
             .spec()
@@ -45,7 +45,7 @@ impl Inputs {
         Ok(spec)
     }
 
-    pub fn load(cfg: &TrainConfig) -> Result<Inputs> {
+    pub fn load(cfg: &Hw1Config) -> Result<Inputs> {
         let spec = Inputs::check_config(cfg)?;
         let options = EnvOptions::with_max_episode_steps(cfg.ep_len);
         let roller = Roller::new(&cfg.env_name, &options, cfg.num_threads)?;
@@ -112,7 +112,7 @@ impl Inputs {
 /// history_len), else an error naming both.
 fn load_init_policy(
     path: &std::path::Path,
-    cfg: &TrainConfig,
+    cfg: &Hw1Config,
     spec: &crate::env::EnvSpec,
 ) -> Result<Mlp> {
     let file = load_policy(path, Some((spec.obs_dim, spec.act_dim, &spec.id)))?;
@@ -145,7 +145,7 @@ const EXPERT_CHECK_STEPS: usize = 200;
 /// a warning when it earns far less per step than the expert data, which usually means a
 /// policy and data of different envs or versions.
 fn expert_below_data(
-    cfg: &TrainConfig,
+    cfg: &Hw1Config,
     roller: &mut Roller,
     expert: &ExpertPolicy,
     paths: &[Trajectory],
@@ -185,7 +185,7 @@ fn expert_below_data(
 /// Refuses a run whose policy, optimizer, buffers and rollouts would not fit in the memory
 /// this machine has free, before any of it is allocated (`--size 100000` would otherwise
 /// abort the process on a failed 40 GB allocation).
-pub fn check_memory(cfg: &TrainConfig, obs_dim: usize, act_dim: usize) -> Result<()> {
+pub fn check_memory(cfg: &Hw1Config, obs_dim: usize, act_dim: usize) -> Result<()> {
     let need = estimate_bytes(cfg, obs_dim, act_dim);
     let available = available_memory();
     match (need, available) {
@@ -221,7 +221,7 @@ fn human_bytes(n: u128) -> String {
 }
 
 /// An upper estimate of a run's memory, in checked arithmetic (`None`: beyond u128).
-fn estimate_bytes(cfg: &TrainConfig, obs_dim: usize, act_dim: usize) -> Option<u128> {
+fn estimate_bytes(cfg: &Hw1Config, obs_dim: usize, act_dim: usize) -> Option<u128> {
     let u = |x: usize| x as u128;
     let (n_layers, size) = (u(cfg.n_layers), u(cfg.size));
     // The policy reads history_len observations at once.

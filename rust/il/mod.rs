@@ -5,6 +5,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod data_check;
 pub mod expert;
+pub mod hw1;
 pub mod inputs;
 pub mod metrics;
 pub mod paths;
@@ -16,8 +17,9 @@ pub mod video;
 
 pub use buffer::ReplayBuffer;
 pub use checkpoint::Checkpoint;
-pub use config::{BetaSchedule, MAX_HISTORY_LEN, TrainConfig};
+pub use config::{BetaSchedule, Hw1Config, MAX_HISTORY_LEN, check_exp_name};
 pub use expert::{ExpertPolicy, Nonlin};
+pub use hw1::Hw1;
 pub use inputs::{Inputs, MAX_THREADS, available_memory, check_memory, default_threads};
 pub use metrics::{COLUMNS, IterationMetrics, TIMING_COLUMNS};
 pub use paths::{Trajectory, check_widths, load_paths, save_paths};
@@ -26,7 +28,7 @@ pub use rollout::{
     Actor, ReturnStats, Roller, StateLog, derive_seed, return_stats, sample_trajectory,
     sample_trajectory_states,
 };
-pub use trainer::{Observer, RunSummary, Trainer, logdir_name, progress_bar, run_training_loop};
+pub use trainer::{Trainer, logdir_name, progress_bar};
 pub use validation::held_out;
 pub use video::{
     MAX_NVIDEO, StateEpisode, VIDEO_TAG, VideoRecorder, VideoSettings, log_eval_videos,

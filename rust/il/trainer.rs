@@ -1,7 +1,8 @@
 //! The BC/DAgger loop of CS285 hw1, shaped as its `RL_Trainer`: a `Trainer` holds the run's
-//! state, one method per phase (collect, relabel, train, log, videos, save), and `run` reads
-//! top to bottom. Inputs come checked (`inputs.rs`); every number is reproducible from the
-//! run seed, and a checkpoint after each iteration lets `--resume` continue a stopped run.
+//! state, one method per phase (collect, relabel, train, evaluate and prefetch, log, videos,
+//! save), and `run` reads top to bottom. Inputs come checked (`inputs.rs`); every number is
+//! reproducible from the run seed, and a checkpoint after each iteration lets `--resume`
+//! continue a stopped run.
 use std::collections::VecDeque;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -13,7 +14,7 @@ use rand_pcg::Pcg64;
 
 use super::buffer::ReplayBuffer;
 use super::checkpoint::{self, Checkpoint};
-use super::config::TrainConfig;
+use super::config::Hw1Config;
 use super::expert::ExpertPolicy;
 use super::inputs::Inputs;
 use super::metrics::{COLUMNS, IterationMetrics, LOSS_WINDOW};
@@ -24,6 +25,7 @@ use super::validation::{held_out, record_split};
 use super::video::{MAX_NVIDEO, VideoRecorder, log_eval_videos};
 use crate::env::{EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
+use crate::exp::{Observer, RunDir, RunSummary};
 use crate::log::{EventWriter, MetricsCsv};
 use crate::nn::{Adam, Dropout, Mlp, Workspace, save_policy};
 use crate::outputs::write_atomic;
@@ -39,20 +41,6 @@ pub(crate) const STREAM_EXPERT_CHECK: u64 = 20_000;
 
 /// Rows per forward pass when the validation loss runs over the whole held-out set.
 const VALIDATION_CHUNK: usize = 4096;
-
-/// What a finished (or interrupted) run leaves.
-#[derive(Debug, Clone, Default)]
-pub struct RunSummary {
-    /// Iterations completed, counting those a resumed run found done.
-    pub iterations_done: usize,
-    pub interrupted: bool,
-    pub last_metrics: Option<IterationMetrics>,
-    /// CPU seconds inside MuJoCo's stepping, summed over the rollout threads.
-    pub physics_seconds: f64,
-    /// Wall seconds spent recording, drawing and encoding videos (with the GL probe).
-    pub video_seconds: f64,
-    pub video_frames: usize,
-}
 
 /// The progress bar of a run's phases (`what`: train, collect, eval, render); hidden unless
 /// `verbose`, and indicatif draws nothing when stderr is not a terminal.
@@ -79,22 +67,6 @@ fn interrupted(stop: &AtomicBool) -> Result<()> {
     }
 }
 
-/// Runs BC (n_iter = 1) or DAgger on loaded `inputs`; writes metrics.csv, TensorBoard events,
-/// policies, checkpoints and the DAgger dataset into `cfg.logdir`, a folder the caller made
-/// for this run (or, with `cfg.resume`, the stopped run's). `stop` (Ctrl-C, SIGTERM) ends the
-/// run after the current step.
-pub fn run_training_loop(
-    cfg: &TrainConfig,
-    inputs: Inputs,
-    stop: &AtomicBool,
-) -> Result<RunSummary> {
-    Trainer::new(cfg, inputs, stop)?.run()
-}
-
-/// Told each logged iteration's metrics as soon as they are written (a tuner's report); an
-/// error ends the run there, as a stop does, with every file valid.
-pub type Observer<'a> = Box<dyn FnMut(usize, &IterationMetrics) -> Result<()> + Send + 'a>;
-
 /// The training losses of one iteration.
 struct Losses {
     last: f64,
@@ -103,7 +75,8 @@ struct Losses {
 
 /// One run's state, from the first iteration to the last.
 pub struct Trainer<'a> {
-    cfg: &'a TrainConfig,
+    cfg: &'a Hw1Config,
+    dir: &'a RunDir,
     stop: &'a AtomicBool,
     spec: EnvSpec,
     roller: Roller,
@@ -128,7 +101,7 @@ pub struct Trainer<'a> {
     first_itr: usize,
     start: Instant,
     /// The next iteration's DAgger paths, when they were collected alongside this one's eval.
-    collected_early: Option<Vec<Trajectory>>,
+    prefetched: Option<Vec<Trajectory>>,
     video_time: Duration,
     video_frames: usize,
     batch_obs: Vec<f32>,
@@ -138,7 +111,16 @@ pub struct Trainer<'a> {
 }
 
 impl<'a> Trainer<'a> {
-    pub fn new(cfg: &'a TrainConfig, inputs: Inputs, stop: &'a AtomicBool) -> Result<Trainer<'a>> {
+    /// BC (n_iter = 1) or DAgger on loaded `inputs`, writing metrics.csv, TensorBoard events,
+    /// policies, checkpoints and the DAgger dataset into `dir.logdir`, a folder the caller
+    /// made for this run (or, with `dir.resume`, the stopped run's). `stop` (Ctrl-C, SIGTERM)
+    /// ends the run after the current step.
+    pub fn new(
+        cfg: &'a Hw1Config,
+        dir: &'a RunDir,
+        inputs: Inputs,
+        stop: &'a AtomicBool,
+    ) -> Result<Trainer<'a>> {
         cfg.validate()?;
         let Inputs {
             roller,
@@ -152,7 +134,12 @@ impl<'a> Trainer<'a> {
         let video_start = Instant::now();
         let recorder = if cfg.video_log_freq > 0 {
             let options = EnvOptions::with_max_episode_steps(cfg.ep_len);
-            Some(VideoRecorder::new(&spec, &options, cfg.video, MAX_NVIDEO)?)
+            Some(VideoRecorder::new(
+                &spec,
+                &options,
+                cfg.video_settings(),
+                MAX_NVIDEO,
+            )?)
         } else {
             None
         };
@@ -167,27 +154,28 @@ impl<'a> Trainer<'a> {
         );
         let mut adam = Adam::new(cfg.learning_rate);
         adam.weight_decay = cfg.weight_decay;
-        let done = if cfg.resume {
-            checkpoint::finished(&cfg.logdir)?
+        let done = if dir.resume {
+            checkpoint::finished(&dir.logdir)?
         } else {
             None
         };
-        let ck = if cfg.resume && done.is_none() {
-            Checkpoint::load(&cfg.logdir, &fresh)?
+        let ck = if dir.resume && done.is_none() {
+            Checkpoint::load(&dir.logdir, &fresh)?
         } else {
             None
         };
         let first_itr = done
             .or(ck.as_ref().map(|c| c.itr_done))
             .map_or(0, |n| n.min(cfg.n_iter));
-        let csv_path = cfg.logdir.join("metrics.csv");
-        let csv = if cfg.resume {
+        let csv_path = dir.logdir.join("metrics.csv");
+        let csv = if dir.resume {
             MetricsCsv::resume(&csv_path, &COLUMNS, first_itr)?
         } else {
             MetricsCsv::create(&csv_path, &COLUMNS)?
         };
         let mut t = Trainer {
             cfg,
+            dir,
             stop,
             roller,
             expert,
@@ -201,14 +189,14 @@ impl<'a> Trainer<'a> {
             buffer: ReplayBuffer::new(spec.obs_dim, spec.act_dim, cfg.max_replay_buffer_size, k),
             validation: ReplayBuffer::new(spec.obs_dim, spec.act_dim, usize::MAX, k),
             csv,
-            events: EventWriter::create(&cfg.logdir)?,
+            events: EventWriter::create(&dir.logdir)?,
             spec,
             all_paths: Vec::new(),
             total_envsteps: 0,
             initial_return: f64::NAN,
             first_itr,
             start: Instant::now(),
-            collected_early: None,
+            prefetched: None,
             video_time: video_start.elapsed(),
             video_frames: 0,
             batch_obs: Vec::new(),
@@ -223,8 +211,8 @@ impl<'a> Trainer<'a> {
     }
 
     /// Reports every logged iteration to `observer`.
-    pub fn observed(mut self, observer: Observer<'a>) -> Trainer<'a> {
-        self.observer = Some(observer);
+    pub fn observed(mut self, observer: Option<Observer<'a>>) -> Trainer<'a> {
+        self.observer = observer;
         self
     }
 
@@ -234,10 +222,10 @@ impl<'a> Trainer<'a> {
             iterations_done: self.first_itr,
             ..RunSummary::default()
         };
-        if self.cfg.resume {
+        if self.dir.resume {
             self.say(format!(
                 "resuming {}: {} of {} iterations were done",
-                self.cfg.logdir.display(),
+                self.dir.logdir.display(),
                 self.first_itr,
                 self.cfg.n_iter
             ));
@@ -246,14 +234,14 @@ impl<'a> Trainer<'a> {
             self.say(format!("\n\n********** Iteration {itr} ************"));
             let step = self.iteration(itr).and_then(|metrics| {
                 if let (Some(m), Some(observe)) = (&metrics, self.observer.as_mut()) {
-                    observe(itr, m)?;
+                    observe(itr, &m.values())?;
                 }
                 Ok(metrics)
             });
             match step {
                 Ok(metrics) => {
                     summary.iterations_done = itr + 1;
-                    summary.last_metrics = metrics.or(summary.last_metrics);
+                    summary.last_metrics = metrics.map(|m| m.values()).or(summary.last_metrics);
                 }
                 Err(Error::Interrupted) => {
                     summary.interrupted = true;
@@ -275,7 +263,8 @@ impl<'a> Trainer<'a> {
         self.add_to_buffers(itr, &paths)?;
         let losses = self.train()?;
         let metrics = if itr as i64 % self.cfg.scalar_log_freq == 0 {
-            Some(self.log(itr, &paths, losses)?)
+            let eval_paths = self.evaluate_and_prefetch(itr)?;
+            Some(self.log(itr, &paths, &eval_paths, losses)?)
         } else {
             None
         };
@@ -285,14 +274,14 @@ impl<'a> Trainer<'a> {
     }
 
     fn say(&self, s: String) {
-        if self.cfg.verbose {
+        if self.dir.verbose {
             crate::log::console::line(&s);
         }
     }
 
     /// DAgger's β for the data collected at iteration `itr` >= 1.
     fn beta_at(&self, itr: usize) -> f64 {
-        self.cfg.dagger_beta_schedule.beta(itr.saturating_sub(1))
+        self.cfg.beta_schedule().beta(itr.saturating_sub(1))
     }
 
     /// 1. Data: the expert's paths at iteration 0, then the current policy's (DAgger), with
@@ -303,10 +292,10 @@ impl<'a> Trainer<'a> {
             return Ok((self.expert_paths.take().unwrap_or_default(), 0));
         }
         self.say("\nCollecting data to be used for training...".into());
-        let paths = match self.collected_early.take() {
+        let paths = match self.prefetched.take() {
             Some(paths) => paths,
             None => {
-                let cfg = self.cfg;
+                let (cfg, dir) = (self.cfg, self.dir);
                 let learner = Learner {
                     mlp: &self.policy,
                     history_len: cfg.history_len,
@@ -318,7 +307,7 @@ impl<'a> Trainer<'a> {
                     action_noise: 0.0,
                     stop: Some(self.stop),
                 };
-                let bar = progress_bar(cfg.verbose, cfg.batch_size as u64, "collect");
+                let bar = progress_bar(dir.verbose, cfg.batch_size as u64, "collect");
                 // The roller is borrowed apart from the policy the actor reads.
                 let roller = &mut self.roller;
                 roller.set_progress(bar);
@@ -370,7 +359,7 @@ impl<'a> Trainer<'a> {
         );
         // A resume rebuilds the done iterations' buffers; their rows are written already.
         if self.cfg.validation_fraction > 0.0 && itr >= self.first_itr {
-            record_split(&self.cfg.logdir, itr, paths.len(), &held_out)?;
+            record_split(&self.dir.logdir, itr, paths.len(), &held_out)?;
         }
         if held_out.is_empty() {
             self.buffer.add_rollouts(paths);
@@ -391,9 +380,9 @@ impl<'a> Trainer<'a> {
     /// 3. Train on minibatches of the replay buffer.
     fn train(&mut self) -> Result<Losses> {
         self.say("\nTraining agent using sampled data from replay buffer...".into());
-        let cfg = self.cfg;
+        let (cfg, dir) = (self.cfg, self.dir);
         let steps = cfg.num_agent_train_steps_per_iter;
-        let pb = progress_bar(cfg.verbose, steps as u64, "train");
+        let pb = progress_bar(dir.verbose, steps as u64, "train");
         let mut recent: VecDeque<f64> = VecDeque::with_capacity(LOSS_WINDOW);
         let dropout = (cfg.dropout > 0.0).then_some(Dropout {
             p: cfg.dropout as f32,
@@ -457,16 +446,13 @@ impl<'a> Trainer<'a> {
         Some(total / n as f64)
     }
 
-    /// 4. Evaluate and log: CS285's metrics to stdout, metrics.csv and TensorBoard.
-    fn log(
-        &mut self,
-        itr: usize,
-        paths: &[Trajectory],
-        losses: Losses,
-    ) -> Result<IterationMetrics> {
+    /// 4. Evaluate the current policy; DAgger's next batch, which the same policy collects,
+    ///    is prefetched alongside (each episode keeps its own seed, so its paths are those
+    ///    the next iteration would collect) and taken by its `collect`.
+    fn evaluate_and_prefetch(&mut self, itr: usize) -> Result<Vec<Trajectory>> {
         self.say("\nBeginning logging procedure...".into());
         self.say("\nCollecting data for eval...".into());
-        let cfg = self.cfg;
+        let (cfg, dir) = (self.cfg, self.dir);
         // The next iteration collects with this same policy: run its episodes alongside the
         // eval's (each episode keeps its own seed, so the paths are the same).
         let learner = Learner {
@@ -501,16 +487,27 @@ impl<'a> Trainer<'a> {
         }
         let steps: usize = batches.iter().map(|b| b.min_timesteps).sum();
         let roller = &mut self.roller;
-        roller.set_progress(progress_bar(cfg.verbose, steps as u64, "eval"));
+        roller.set_progress(progress_bar(dir.verbose, steps as u64, "eval"));
         let sampled = roller.sample_batches(&batches, self.spec.max_episode_steps, cfg.seed);
         roller
             .set_progress(ProgressBar::hidden())
             .finish_and_clear();
         let mut sampled = sampled?.into_iter();
         let eval_paths = sampled.next().expect("the eval batch");
-        self.collected_early = sampled.next();
+        self.prefetched = sampled.next();
+        Ok(eval_paths)
+    }
 
-        let (eval, train) = IterationMetrics::returns(paths, &eval_paths);
+    /// 5. Log: CS285's metrics to stdout, metrics.csv and TensorBoard.
+    fn log(
+        &mut self,
+        itr: usize,
+        paths: &[Trajectory],
+        eval_paths: &[Trajectory],
+        losses: Losses,
+    ) -> Result<IterationMetrics> {
+        let cfg = self.cfg;
+        let (eval, train) = IterationMetrics::returns(paths, eval_paths);
         if itr == 0 {
             self.initial_return = train.mean;
         }
@@ -535,9 +532,9 @@ impl<'a> Trainer<'a> {
         Ok(metrics)
     }
 
-    /// 5. Videos of the current policy every `video_log_freq` iterations.
+    /// 6. Videos of the current policy every `video_log_freq` iterations.
     fn videos(&mut self, itr: usize) -> Result<()> {
-        let cfg = self.cfg;
+        let (cfg, dir) = (self.cfg, self.dir);
         let Some(recorder) = self
             .recorder
             .as_mut()
@@ -545,7 +542,7 @@ impl<'a> Trainer<'a> {
         else {
             return Ok(());
         };
-        if cfg.verbose {
+        if dir.verbose {
             crate::log::console::line("\nCollecting video rollouts eval");
         }
         let video_start = Instant::now();
@@ -567,10 +564,10 @@ impl<'a> Trainer<'a> {
             self.spec.max_episode_steps,
             cfg.seed,
             STREAM_VIDEO + itr as u64,
-            &cfg.logdir,
+            &dir.logdir,
             itr,
             &mut self.events,
-            |n| progress_bar(cfg.verbose, n, "render"),
+            |n| progress_bar(dir.verbose, n, "render"),
         )?;
         self.video_time += video_start.elapsed();
         self.video_frames += files.iter().map(|f| f.1).sum::<usize>();
@@ -582,27 +579,27 @@ impl<'a> Trainer<'a> {
         Ok(())
     }
 
-    /// 6. The policy (`--save_params`), the DAgger dataset (`--save_dagger_data`), and the
+    /// 7. The policy (`--save_params`), the DAgger dataset (`--save_dagger_data`), and the
     ///    checkpoint that makes this iteration the last one a resume need not redo.
     fn save(&mut self, itr: usize, paths: Vec<Trajectory>) -> Result<()> {
-        let cfg = self.cfg;
+        let (cfg, dir) = (self.cfg, self.dir);
         if cfg.save_params {
-            let path = cfg.logdir.join(format!("policy_itr_{itr}.safetensors"));
+            let path = dir.logdir.join(format!("policy_itr_{itr}.safetensors"));
             save_policy(&path, &self.policy, cfg.loss, cfg.history_len)?;
         }
         if itr >= 1 {
-            let file = checkpoint::paths_file(&cfg.logdir, itr);
-            let dir = file.parent().expect("inside the log folder");
-            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+            let file = checkpoint::paths_file(&dir.logdir, itr);
+            let folder = file.parent().expect("inside the log folder");
+            std::fs::create_dir_all(folder).map_err(|e| Error::io(folder, e))?;
             save_paths(&file, &paths)?;
         }
         if cfg.do_dagger && cfg.save_dagger_data {
             self.all_paths.extend(paths);
-            save_paths(&cfg.logdir.join("dagger_data.pkl"), &self.all_paths)?;
+            save_paths(&dir.logdir.join("dagger_data.pkl"), &self.all_paths)?;
         }
-        self.checkpoint(itr + 1).save(&cfg.logdir)?;
+        self.checkpoint(itr + 1).save(&dir.logdir)?;
         if itr + 1 == cfg.n_iter {
-            checkpoint::finish(&cfg.logdir, cfg.n_iter)?;
+            checkpoint::finish(&dir.logdir, cfg.n_iter)?;
         }
         Ok(())
     }
@@ -625,7 +622,7 @@ impl<'a> Trainer<'a> {
     /// `--resume`: the checkpoint's state, and the buffers rebuilt from the expert data and
     /// each done iteration's paths, in order (so eviction and the split come out the same).
     fn restore(&mut self, ck: Checkpoint) -> Result<()> {
-        let cfg = self.cfg;
+        let (cfg, dir) = (self.cfg, self.dir);
         self.policy = ck.policy;
         self.adam.restore(ck.adam_step, ck.exp_avg, ck.exp_avg_sq);
         self.rng_batch = ck.rng_batch;
@@ -636,7 +633,7 @@ impl<'a> Trainer<'a> {
             let paths = if itr == 0 {
                 self.expert_paths.take().unwrap_or_default()
             } else {
-                load_paths(&checkpoint::paths_file(&cfg.logdir, itr))?
+                load_paths(&checkpoint::paths_file(&dir.logdir, itr))?
             };
             self.add_to_buffers(itr, &paths)?;
             if cfg.do_dagger && cfg.save_dagger_data {
@@ -648,7 +645,7 @@ impl<'a> Trainer<'a> {
 
     fn finish(mut self, mut summary: RunSummary) -> Result<RunSummary> {
         self.events.flush()?;
-        write_mujoco_warnings(&self.cfg.logdir)?;
+        write_mujoco_warnings(&self.dir.logdir)?;
         summary.physics_seconds = self.roller.physics_seconds();
         summary.video_seconds = self.video_time.as_secs_f64();
         summary.video_frames = self.video_frames;

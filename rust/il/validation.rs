@@ -30,18 +30,19 @@ pub fn held_out(n: usize, fraction: f64, seed: u64, itr: usize) -> Vec<usize> {
 /// `validation_split.csv`: which trajectories of each iteration's batch were held out.
 pub(crate) fn record_split(logdir: &Path, itr: usize, n: usize, held_out: &[usize]) -> Result<()> {
     let path = logdir.join("validation_split.csv");
-    let mut text = match std::fs::read_to_string(&path) {
-        Ok(t) => t,
-        Err(_) => "itr,num_trajs,held_out\n".to_string(),
+    let mut rows = if path.exists() {
+        crate::log::csv_file::read_records(&path)?
+    } else {
+        Vec::new()
     };
-    let prefix = format!("{itr},");
+    if rows.is_empty() {
+        rows.push(vec!["itr".into(), "num_trajs".into(), "held_out".into()]);
+    }
     // A resumed iteration replaces its own row.
-    text = text
-        .lines()
-        .filter(|l| !l.starts_with(&prefix))
-        .map(|l| format!("{l}\n"))
-        .collect();
+    let itr_text = itr.to_string();
+    rows.retain(|r| r.first() != Some(&itr_text));
     let ids: Vec<String> = held_out.iter().map(|i| i.to_string()).collect();
-    text.push_str(&format!("{itr},{n},{}\n", ids.join(" ")));
-    write_atomic(&path, text.as_bytes())
+    rows.push(vec![itr_text, n.to_string(), ids.join(" ")]);
+    let bytes = crate::log::csv_file::table_bytes(&rows[0], &rows[1..]);
+    write_atomic(&path, &bytes)
 }

@@ -2,6 +2,7 @@
 //! synced after each so an interrupted run leaves a valid file; read back as numbers.
 use std::path::Path;
 
+use super::csv_file::{parse_records, read_numbers, record_bytes};
 use crate::error::{Error, Result};
 use crate::outputs::{AppendLog, write_atomic};
 
@@ -19,7 +20,7 @@ impl MetricsCsv {
             out: AppendLog::create(path)?,
             columns: columns.to_vec(),
         };
-        csv.out.append(header(columns).as_bytes())?;
+        csv.out.append(&header(columns))?;
         Ok(csv)
     }
 
@@ -31,32 +32,35 @@ impl MetricsCsv {
             // Stopped before the file was made.
             return MetricsCsv::create(path, columns);
         }
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         let want = header(columns);
         if !text.starts_with(&want) {
+            let first = String::from_utf8_lossy(&text);
             return Err(Error::BadFile {
                 path: path.to_path_buf(),
                 field: "header".into(),
                 message: format!(
                     "expected {:?}, found {:?}",
-                    want.trim_end(),
-                    text.lines().next().unwrap_or("")
+                    String::from_utf8_lossy(&want).trim_end(),
+                    first.lines().next().unwrap_or("")
                 ),
             });
         }
         let mut kept = want.clone();
-        for line in text[want.len()..].split_inclusive('\n') {
+        for line in text[want.len()..].split_inclusive(|&b| b == b'\n') {
             // A row cut by a stop has no newline; keep only whole rows of done iterations.
-            let Some(row) = line.strip_suffix('\n') else {
+            if line.last() != Some(&b'\n') {
                 continue;
-            };
-            let itr_of: Option<usize> = row.split(',').next().and_then(|c| c.parse().ok());
-            if itr_of.is_some_and(|r| r < itr) && row.split(',').count() == columns.len() + 1 {
-                kept.push_str(line);
+            }
+            let cells = parse_records(&String::from_utf8_lossy(line), path)?;
+            let Some(cells) = cells.first() else { continue };
+            let itr_of: Option<usize> = cells.first().and_then(|c| c.parse().ok());
+            if itr_of.is_some_and(|r| r < itr) && cells.len() == columns.len() + 1 {
+                kept.extend_from_slice(line);
             }
         }
         if kept != text {
-            write_atomic(path, kept.as_bytes())?;
+            write_atomic(path, &kept)?;
         }
         Ok(MetricsCsv {
             out: AppendLog::open_end(path)?,
@@ -66,56 +70,21 @@ impl MetricsCsv {
 
     /// Appends the row of iteration `itr`; a column missing from `values` is left empty.
     pub fn row(&mut self, itr: usize, values: &[(&str, f64)]) -> Result<()> {
-        let mut line = itr.to_string();
-        for col in &self.columns {
-            line.push(',');
-            if let Some((_, v)) = values.iter().find(|(k, _)| k == col) {
-                line.push_str(&format!("{v:?}"));
-            }
-        }
-        line.push('\n');
-        self.out.append(line.as_bytes())
+        let cells = std::iter::once(itr.to_string()).chain(self.columns.iter().map(|col| {
+            values
+                .iter()
+                .find(|(k, _)| k == col)
+                .map_or(String::new(), |(_, v)| format!("{v:?}"))
+        }));
+        self.out.append(&record_bytes(cells))
     }
 }
 
-fn header(columns: &[&str]) -> String {
-    let names: Vec<&str> = std::iter::once("itr")
-        .chain(columns.iter().copied())
-        .collect();
-    format!("{}\n", names.join(","))
+fn header(columns: &[&str]) -> Vec<u8> {
+    record_bytes(std::iter::once("itr").chain(columns.iter().copied()))
 }
 
 /// Reads a `metrics.csv` back: the header and the rows as numbers (empty cells are NaN).
 pub fn read_metrics_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .ok_or_else(|| Error::BadFile {
-            path: path.to_path_buf(),
-            field: "header".into(),
-            message: "file is empty".into(),
-        })?
-        .split(',')
-        .map(String::from)
-        .collect();
-    let rows = lines
-        .enumerate()
-        .map(|(i, l)| {
-            l.split(',')
-                .map(|c| {
-                    if c.is_empty() {
-                        Ok(f64::NAN)
-                    } else {
-                        c.parse().map_err(|_| Error::BadFile {
-                            path: path.to_path_buf(),
-                            field: format!("row {}", i + 1),
-                            message: format!("'{c}' is not a number"),
-                        })
-                    }
-                })
-                .collect()
-        })
-        .collect::<Result<Vec<Vec<f64>>>>()?;
-    Ok((header, rows))
+    read_numbers(path)
 }

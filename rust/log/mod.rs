@@ -1,5 +1,6 @@
 //! Run logs: the metrics CSV, TensorBoard event files (written and read), figures and videos.
 pub mod console;
+pub mod csv_file;
 pub mod events_reader;
 pub mod metrics;
 pub mod plot;

@@ -576,10 +576,18 @@ fn resume_after_kill_9_gives_the_uninterrupted_runs_metrics() {
     let cut_run = only_logdir(cut.path());
 
     let dir = cut_run.to_str().unwrap();
-    let mut resumed = flags.to_vec();
-    resumed.extend(["--resume", dir]);
-    let o = hw1(cut.path(), &resumed);
+    // `--resume DIR` alone: every setting comes from the run's params.json.
+    let o = Command::new(run_hw1_bin())
+        .args(["--resume", dir])
+        .current_dir(cut.path())
+        .output()
+        .unwrap();
     ok(&o);
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("resuming"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
     let (header, want) = read_metrics_csv(&full_run.join("metrics.csv")).unwrap();
     let (header2, got) = read_metrics_csv(&cut_run.join("metrics.csv")).unwrap();
     assert_eq!(header, header2);
@@ -600,7 +608,10 @@ fn resume_after_kill_9_gives_the_uninterrupted_runs_metrics() {
     let data = |d: &Path| std::fs::read(d.join("dagger_data.pkl")).unwrap();
     assert_eq!(data(&full_run), data(&cut_run), "dagger_data.pkl");
 
-    // Resuming a finished run does nothing; with other flags it is refused, naming them.
+    // Resuming a finished run does nothing, with the run's own flags given again too; with
+    // other flags it is refused, naming them.
+    let mut resumed = flags.to_vec();
+    resumed.extend(["--resume", dir]);
     ok(&hw1(cut.path(), &resumed));
     assert_eq!(
         read_metrics_csv(&cut_run.join("metrics.csv"))
@@ -615,6 +626,17 @@ fn resume_after_kill_9_gives_the_uninterrupted_runs_metrics() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--seed (the run had 1, now 9)"), "{err}");
+    let o = Command::new(run_hw1_bin())
+        .args(["--resume", dir, "--n_iter", "8", "--num_threads", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--n_iter (the run had 7, now 8)"), "{err}");
+    assert!(
+        !err.contains("num_threads"),
+        "a resume may change it: {err}"
+    );
 }
 
 #[test]
@@ -757,11 +779,11 @@ fn lab_flags_sweep_and_report_as_columns() {
 }
 
 #[test]
-fn run_hw1_flags_round_trip_as_a_command_line() {
-    use clap::Parser;
-    use mjil::cli::hw1::Hw1Args;
+fn run_hw1_flags_are_one_typed_config_from_every_face() {
+    use mjil::exp::setting::{from_given, from_record, given_from_argv};
+    use mjil::il::Hw1Config;
     let base = [
-        "run_hw1", "-epf", "E.pkl", "-ed", "D.pkl", "-env", "Ant-v4", "-exp", "x",
+        "-epf", "E.pkl", "-ed", "D.pkl", "-env", "Ant-v4", "-exp", "x",
     ];
     for extra in [
         vec![],
@@ -792,14 +814,99 @@ fn run_hw1_flags_round_trip_as_a_command_line() {
         ],
     ] {
         let argv: Vec<String> = base.iter().chain(&extra).map(|s| s.to_string()).collect();
-        let args = Hw1Args::try_parse_from(mjil::cli::hw1::expand_aliases(argv)).unwrap();
-        let again =
-            Hw1Args::try_parse_from(std::iter::once("run_hw1".to_string()).chain(args.to_argv()))
+        // The command line (clap, from the declaration).
+        let given =
+            mjil::cli::hw1::parse(std::iter::once("run_hw1".to_string()).chain(argv.clone()))
                 .unwrap_or_else(|e| panic!("{extra:?}: {e}"));
-        assert_eq!(
-            serde_json::to_value(&again).unwrap(),
-            serde_json::to_value(&args).unwrap(),
-            "{extra:?}"
-        );
+        let cli: Hw1Config = from_given(Hw1Config::SETTINGS, &given).unwrap();
+        // Python's list of words, without clap.
+        let words: Hw1Config = from_given(
+            Hw1Config::SETTINGS,
+            &given_from_argv(Hw1Config::SETTINGS, &argv).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(words, cli, "{extra:?}");
+        // Ray and Python's keyword arguments: the config as JSON data, by name.
+        let json = serde_json::to_value(&cli).unwrap();
+        let data: Hw1Config = from_given(Hw1Config::SETTINGS, json.as_object().unwrap()).unwrap();
+        assert_eq!(data, cli, "{extra:?}");
+        // params.json's record, read back for a resume.
+        let record = cli.recorded();
+        let again: Hw1Config =
+            from_record(Hw1Config::SETTINGS, record.as_object().unwrap()).unwrap();
+        assert_eq!(again.beta_schedule(), cli.beta_schedule(), "{extra:?}");
+        assert_eq!(again.recorded(), record, "{extra:?}");
     }
+    // The values are typed: what a flag said is what the config holds.
+    let given = mjil::cli::hw1::parse(
+        [
+            "run_hw1", "-epf", "E.pkl", "-ed", "D.pkl", "-env", "Ant-v4", "-exp", "x",
+        ]
+        .into_iter()
+        .chain(["--do_dagger", "-n", "5", "-lr", "1e-4", "--loss", "mse"])
+        .map(String::from),
+    )
+    .unwrap();
+    let cfg: Hw1Config = from_given(Hw1Config::SETTINGS, &given).unwrap();
+    assert!(cfg.do_dagger);
+    assert_eq!((cfg.n_iter, cfg.learning_rate), (5, 1e-4));
+    assert_eq!(cfg.loss, mjil::nn::Loss::Mse);
+    assert_eq!(
+        (cfg.batch_size, cfg.size, cfg.seed),
+        (1000, 64, 1),
+        "CS285's defaults"
+    );
+    assert_eq!(cfg.expert_policy_file, std::path::PathBuf::from("E.pkl"));
+}
+
+#[test]
+fn settings_from_data_are_checked_by_name_and_type() {
+    use mjil::exp::setting::from_given;
+    use mjil::il::Hw1Config;
+    let with = |extra: serde_json::Value| {
+        let mut m = serde_json::json!({
+            "expert_policy_file": "E.pkl", "expert_data": "D.pkl", "env_name": "Ant-v4",
+            "exp_name": "x",
+        });
+        m.as_object_mut()
+            .unwrap()
+            .extend(extra.as_object().unwrap().clone());
+        from_given::<Hw1Config>(Hw1Config::SETTINGS, m.as_object().unwrap())
+    };
+    let err = with(serde_json::json!({"n_itr": 5})).unwrap_err();
+    assert!(
+        matches!(err, mjil::Error::UnknownSetting { ref name, .. } if name == "n_itr"),
+        "{err}"
+    );
+    let err = with(serde_json::json!({"n_iter": -5}))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("n_iter") && err.contains("must be positive (got -5)"),
+        "{err}"
+    );
+    let err = with(serde_json::json!({"learning_rate": "fast"}))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("learning_rate") && err.contains("'fast' is not a number"),
+        "{err}"
+    );
+    let err = with(serde_json::json!({"dagger_beta": 0.5, "dagger_beta_schedule": "linear:3"}))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("dagger_beta_schedule") && err.contains("dagger_beta"),
+        "{err}"
+    );
+    // Text where a number is due reads as the command line reads it; None is the default.
+    let cfg = with(serde_json::json!({"n_iter": "3", "ep_len": null, "seed": 7})).unwrap();
+    assert_eq!((cfg.n_iter, cfg.ep_len, cfg.seed), (3, None, 7));
+    let err = from_given::<Hw1Config>(Hw1Config::SETTINGS, &serde_json::Map::new())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("expert_policy_file") && err.contains("required"),
+        "{err}"
+    );
 }

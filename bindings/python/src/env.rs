@@ -16,7 +16,7 @@ use pyo3::types::{PyDict, PyString};
 use mjil::env::{Env as RustEnv, EnvOptions, EnvSpec, Info, InfoKind as Kind};
 use mjil_bindings::render::Renderer;
 
-use crate::errors::{anyhow_to_py, to_py};
+use crate::errors::to_py;
 
 /// The spec as a dict (`id`, `obs_dim`, `act_dim`, `action_low`, `action_high`, `frame_skip`,
 /// `dt`, `max_episode_steps`, `nq`, `nv`).
@@ -428,7 +428,7 @@ impl Env {
                     .expect("made above")
                     .render(&qpos, &qvel, None)
             })
-            .map_err(|e| anyhow_to_py(mjil::Error::from(e).into()))?;
+            .map_err(|e| to_py(mjil::Error::from(e)))?;
         let flat = PyArray1::from_vec(py, frame);
         flat.reshape([height, width, 3])
     }

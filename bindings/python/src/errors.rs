@@ -22,7 +22,7 @@ fn message(e: &dyn std::fmt::Display) -> String {
 pub fn to_py(e: Error) -> PyErr {
     let text = message(&e);
     match e {
-        Error::UnknownOption { .. } => PyTypeError::new_err(text),
+        Error::UnknownOption { .. } | Error::UnknownSetting { .. } => PyTypeError::new_err(text),
         Error::BadOption { .. }
         | Error::ActionLength { .. }
         | Error::NonFiniteAction { .. }
@@ -37,20 +37,6 @@ pub fn to_py(e: Error) -> PyErr {
         | Error::WidthMismatch { .. }
         | Error::Io { .. }
         | Error::Video { .. } => InputError::new_err(text),
-    }
-}
-
-/// An `anyhow` chain from the command-line layer, printed as the CLI prints it (`{:#}`).
-pub fn anyhow_to_py(e: anyhow::Error) -> PyErr {
-    let text = mjil_bindings::python::escape_text(&format!("{e:#}"));
-    match e.downcast::<Error>() {
-        Ok(inner @ (Error::Interrupted | Error::Mujoco(_))) => to_py(inner),
-        Ok(Error::UnknownOption { .. }) => PyTypeError::new_err(text),
-        Ok(Error::Bridge(_) | Error::BadFile { .. } | Error::Io { .. })
-        | Ok(Error::WidthMismatch { .. } | Error::MissingAssets { .. }) => {
-            InputError::new_err(text)
-        }
-        _ => PyValueError::new_err(text),
     }
 }
 

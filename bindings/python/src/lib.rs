@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 
 mod env;
 mod errors;
+mod files;
 mod policy;
 mod train;
 mod vector;
@@ -27,6 +28,9 @@ fn _mjil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(policy::load_paths, m)?)?;
     m.add_function(wrap_pyfunction!(policy::save_paths, m)?)?;
     m.add_function(wrap_pyfunction!(train::run_hw1, m)?)?;
+    m.add_function(wrap_pyfunction!(files::write_csv, m)?)?;
+    m.add_function(wrap_pyfunction!(files::read_csv, m)?)?;
+    m.add_function(wrap_pyfunction!(files::write_atomic, m)?)?;
     m.add_function(wrap_pyfunction!(errors::raise_panic, m)?)?;
     m.add_function(wrap_pyfunction!(env::py_check_seed, m)?)?;
     m.add_function(wrap_pyfunction!(env::openblas_kernel, m)?)?;

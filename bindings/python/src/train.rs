@@ -6,41 +6,52 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use clap::Parser;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use serde_json::{Map, Value};
 
-use mjil::cli::hw1::{Hw1Args, Interrupts, expand_aliases, run_observed};
-use mjil::il::{IterationMetrics, Observer};
+use mjil::exp::setting::given_from_argv;
+use mjil::exp::{Observer, Stop, configure, run};
+use mjil::il::{Hw1, Hw1Config};
 
-use crate::errors::anyhow_to_py;
+use crate::errors::to_py;
 
-/// Runs `run_hw1` with `args` (the command line's flags, without the program name); returns
-/// `(exit_code, logdir)`. A flag error raises `ValueError` with clap's message.
+/// The settings of a `run_hw1` call: the command line's words `args` (CS285's aliases
+/// included), then `settings` (a JSON object of settings by name, as Python gave them).
+fn given(args: &[String], settings: &str) -> PyResult<Map<String, Value>> {
+    let mut given = given_from_argv(Hw1Config::SETTINGS, args).map_err(to_py)?;
+    let named: Map<String, Value> = serde_json::from_str(settings)
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
+    given.extend(named);
+    Ok(given)
+}
+
+/// Runs BC/DAgger with the settings `args` (the command line's flags, without the program
+/// name) and `settings` (JSON, by name); returns `(exit_code, logdir)`. A bad value raises
+/// `ValueError`, an unknown setting `TypeError`, each naming it.
 /// `on_iteration(itr, metrics)` is called (with the GIL) after each logged iteration, with
 /// its metrics.csv row as a dict; an exception it raises ends the run there, files valid, and
 /// is raised again here.
 #[pyfunction]
-#[pyo3(signature = (args, on_iteration = None))]
+#[pyo3(signature = (args, settings, on_iteration = None))]
 pub fn run_hw1(
     py: Python<'_>,
     args: Vec<String>,
+    settings: &str,
     on_iteration: Option<Py<PyAny>>,
 ) -> PyResult<(i32, Option<PathBuf>)> {
-    let argv = expand_aliases(std::iter::once("run_hw1".to_string()).chain(args));
-    let parsed = Hw1Args::try_parse_from(argv)
-        .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.render().to_string()))?;
+    let config = configure::<Hw1>(&given(&args, settings)?).map_err(to_py)?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     let raised: Arc<Mutex<Option<PyErr>>> = Arc::new(Mutex::new(None));
     let observer: Option<Observer<'static>> = on_iteration.map(|cb| {
         let raised = raised.clone();
         Box::new(
-            move |itr: usize, m: &IterationMetrics| -> mjil::error::Result<()> {
+            move |itr: usize, m: &[(&'static str, f64)]| -> mjil::error::Result<()> {
                 Python::attach(|py| {
                     let row = PyDict::new(py);
                     row.set_item("itr", itr)?;
-                    for (k, v) in m.values() {
+                    for &(k, v) in m {
                         row.set_item(k, v)?;
                     }
                     cb.call1(py, (itr, row)).map(|_| ())
@@ -54,7 +65,7 @@ pub fn run_hw1(
     });
     let worker = std::thread::Builder::new()
         .name("mjil-run_hw1".into())
-        .spawn(move || run_observed(parsed, Interrupts::Flag(flag), observer))
+        .spawn(move || run::<Hw1>(&config, Stop::Flag(flag), observer))
         .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
     let mut interrupt: Option<PyErr> = None;
     while !worker.is_finished() {
@@ -69,7 +80,7 @@ pub fn run_hw1(
     let result = worker
         .join()
         .map_err(|_| pyo3::exceptions::PyRuntimeError::new_err("the training thread panicked"))?;
-    let outcome = result.map_err(anyhow_to_py)?;
+    let outcome = result.map_err(to_py)?;
     if let Some(e) = interrupt {
         return Err(e);
     }

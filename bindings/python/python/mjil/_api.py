@@ -3,7 +3,8 @@ layer over the same Rust code the command line runs."""
 
 from __future__ import annotations
 
-import csv
+import json
+import numbers
 import os
 from pathlib import Path
 from typing import Any, Callable, NamedTuple
@@ -115,26 +116,23 @@ class Hw1Result(NamedTuple):
     metrics: dict[str, Any]
 
 
-def _flag_args(flags: dict[str, Any]) -> list[str]:
-    out: list[str] = []
-    for k, v in flags.items():
-        name = "--" + k
-        if v is True:
-            out.append(name)
-        elif v is False or v is None:
-            continue
-        else:
-            out += [name, str(v)]
-    return out
+def _setting_json(v: Any) -> Any:
+    """A setting's value as JSON: paths as text, numpy scalars as numbers."""
+    if isinstance(v, os.PathLike):
+        return os.fspath(v)
+    if isinstance(v, numbers.Integral):
+        return int(v)
+    if isinstance(v, numbers.Real):
+        return float(v)
+    raise TypeError(f"a setting's value must be a number, text, a bool or a path, not {v!r}")
 
 
 def _last_metrics(logdir: Path) -> dict[str, Any]:
-    with open(logdir / "metrics.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
+    records = _mjil.read_csv(logdir / "metrics.csv")
+    if len(records) < 2:
         return {}
     out: dict[str, Any] = {}
-    for k, v in rows[-1].items():
+    for k, v in zip(records[0], records[-1]):
         if v == "":
             out[k] = None  # not logged this iteration (Validation_Loss without a split)
             continue
@@ -149,13 +147,17 @@ def run_hw1(args: list[str] | None = None, *, on_iteration: Callable[[int, dict]
             **flags: Any) -> Hw1Result:
     """Runs CS285's ``run_hw1`` in this process, with the GIL released: either a list of
     command-line arguments (``["-env", "Hopper-v4", ...]``) or the flags by name
-    (``env_name="Hopper-v4", do_dagger=True, n_iter=5``; ``True`` gives a bare flag). Returns
-    the log folder and the last metrics. Ctrl-C stops it at its next step, with every file
-    valid, and raises ``KeyboardInterrupt``; a bad flag raises ``ValueError``.
+    (``env_name="Hopper-v4", do_dagger=True, n_iter=5``; ``None`` leaves a setting at its
+    default), or both. The settings are the command line's, with the same defaults and rules;
+    ``resume=DIR`` alone continues a stopped run. Returns the log folder and the last
+    metrics. Ctrl-C stops it at its next step, with every file valid, and raises
+    ``KeyboardInterrupt``; a bad value raises ``ValueError`` and an unknown setting
+    ``TypeError``, each naming it.
     ``on_iteration(itr, metrics)`` is called after each logged iteration with its metrics.csv
     row (a tuner reports it); an exception it raises stops the run there and is raised."""
-    argv = [str(a) for a in (args or [])] + _flag_args(flags)
-    code, logdir = _mjil.run_hw1(argv, on_iteration)
+    argv = [str(a) for a in (args or [])]
+    settings = json.dumps({k: v for k, v in flags.items() if v is not None}, default=_setting_json)
+    code, logdir = _mjil.run_hw1(argv, settings, on_iteration)
     if logdir is None:
         raise RuntimeError(f"run_hw1 ended with exit code {code} before making a log folder")
     logdir = Path(logdir)

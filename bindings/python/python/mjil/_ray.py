@@ -46,9 +46,16 @@ def _write_inputs(tmp: str, files) -> dict[str, str]:
     return local
 
 
-def _run(name: str, argv: list[str], paths: list[str], *datas: bytes) -> tuple[bytes, dict]:
-    """One run in this worker: its inputs written to a scratch folder, ``mjil.run_hw1``,
-    the ``done`` marker, and the folder as an uncompressed tar."""
+def _settings(config: dict, local: dict) -> dict:
+    """A run's config (as the Rust side made it) with its input files pointed at where this
+    worker wrote them; settings without a value are left out."""
+    return {k: local.get(v, v) if isinstance(v, str) else v
+            for k, v in config.items() if v is not None}
+
+
+def _run(name: str, config: dict, paths: list[str], *datas: bytes) -> tuple[bytes, dict]:
+    """One run in this worker: its inputs written to a scratch folder, ``mjil.run_hw1`` of
+    its config, the ``done`` marker, and the folder as an uncompressed tar."""
     t0 = time.perf_counter()
     import mjil
 
@@ -56,10 +63,9 @@ def _run(name: str, argv: list[str], paths: list[str], *datas: bytes) -> tuple[b
     mjil._ray_worker_used = True
     with tempfile.TemporaryDirectory(prefix="mjil-ray-") as tmp:
         local = _write_inputs(tmp, zip(paths, datas))
-        argv = [local.get(a, a) for a in argv]
         logdir = os.path.join(tmp, name)
         t1 = time.perf_counter()
-        result = mjil.run_hw1(argv + ["--logdir", logdir])
+        result = mjil.run_hw1(**{**_settings(config, local), "logdir": logdir})
         t2 = time.perf_counter()
         open(os.path.join(logdir, "done"), "wb").close()
         buf = io.BytesIO()
@@ -88,11 +94,8 @@ def _install(sweep_dir: Path, name: str, blob: bytes, where: dict) -> None:
     # As a local sweep records it: no --logdir flag, the run's folder in the sweep.
     params["args"]["logdir"] = None
     params["logdir"] = str(sweep_dir / name)
-    tmp = run / ".params.json.ray"
-    tmp.write_text(json.dumps(params, indent=2, sort_keys=True) + "\n")
-    with open(tmp, "rb") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, params_file)
+    from . import _mjil
+    _mjil.write_atomic(params_file, (json.dumps(params, indent=2, sort_keys=True) + "\n").encode())
     final = sweep_dir / name
     # A folder without `done` is what an interrupted run left (the sweep lock is held).
     if final.exists():
@@ -129,7 +132,7 @@ def _sweep(ray, spec: dict, sweep_dir: Path) -> int:
     running = {}
     for j in jobs:
         paths = sorted(j["inputs"])
-        running[task.remote(j["name"], j["argv"], paths, *[refs[p] for p in paths])] = j
+        running[task.remote(j["name"], j["config"], paths, *[refs[p] for p in paths])] = j
     cpus = int(ray.cluster_resources().get("CPU", 1))
     print(f"ray: {len(jobs)} runs on {cpus} CPUs of {len(ray.nodes())} node(s)", flush=True)
     done, failed, timings, unpacking = 0, [], [], 0.0
@@ -191,11 +194,6 @@ def _init(ray, address: str, py_module: str) -> None:
         ray.init(address=address, **kwargs)
 
 
-def _value(v) -> str:
-    """A sampled value as run_hw1 reads it."""
-    return repr(v) if isinstance(v, float) else str(v)
-
-
 def _trial(config: dict, spec: dict, inputs: dict) -> None:
     """One Tune trial: run_hw1 with the sampled flags into trials/<trial name>, reporting each
     logged iteration."""
@@ -210,9 +208,7 @@ def _trial(config: dict, spec: dict, inputs: dict) -> None:
         shutil.rmtree(trial_dir)
     with tempfile.TemporaryDirectory(prefix="mjil-tune-") as tmp:
         local = _write_inputs(tmp, sorted(inputs.items()))
-        argv = [local.get(a, a) for a in spec["argv"]]
-        for k, v in sorted(config.items()):
-            argv += [f"--{k}", _value(v)]
+        settings = {**_settings(spec["config"], local), **config}
 
         def report(itr: int, row: dict) -> None:
             m = {k: v for k, v in row.items() if v == v}  # NaN: not logged this iteration
@@ -220,7 +216,7 @@ def _trial(config: dict, spec: dict, inputs: dict) -> None:
             # --scalar_log_freq > 1 not every iteration reports.
             tune.report({**m, "mjil_iteration": itr + 1, "mjil_logdir": str(trial_dir)})
 
-        mjil.run_hw1(argv + ["--logdir", str(trial_dir)], on_iteration=report)
+        mjil.run_hw1(**{**settings, "logdir": str(trial_dir)}, on_iteration=report)
     (trial_dir / "done").touch()
 
 
@@ -333,8 +329,8 @@ class _Progress:
 
 
 def _write_tune_csv(spec: dict, results) -> int:
-    """tune.csv, best trial first: the flags, iterations, the metric, and how each ended."""
-    import csv
+    """tune.csv, best trial first: the flags, iterations, the metric, and how each ended
+    (written through the Rust side's CSV writer, atomically)."""
 
     metric = spec["metric"]
     stops = Path(spec["dir"]) / "scheduler_stops"
@@ -362,15 +358,10 @@ def _write_tune_csv(spec: dict, results) -> int:
                      "logdir": trial_dir})
     sign = -1 if spec["mode"] == "max" else 1
     rows.sort(key=lambda r: (r[metric] != r[metric], sign * (r[metric] if r[metric] == r[metric] else 0)))
-    path = Path(spec["dir"]) / "tune.csv"
-    tmp = path.with_name(".tune.csv.tmp")
-    with open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else ["trial"])
-        w.writeheader()
-        w.writerows(rows)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    header = list(rows[0]) if rows else ["trial"]
+    cells = [["" if r[h] is None else str(r[h]) for h in header] for r in rows]
+    from . import _mjil
+    _mjil.write_csv(Path(spec["dir"]) / "tune.csv", header, cells)
     stopped = sum(r["status"] == "stopped early" for r in rows)
     print(f"tune: {len(rows)} trials, {stopped} stopped early, {failed} failed; best "
           f"{metric} {rows[0][metric] if rows else None}", flush=True)

@@ -3,8 +3,9 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use anyhow::{Context, Result};
 use signal_hook::consts::{SIGINT, SIGTERM};
+
+use crate::error::{Error, Result};
 
 pub struct Signals {
     /// Set by the first signal; the loops check it every step.
@@ -33,7 +34,10 @@ impl Signals {
                 })
                 .and_then(|_| signal_hook::flag::register_usize(sig, s.last.clone(), sig as usize))
                 .and_then(|_| signal_hook::flag::register(sig, s.stop.clone()))
-                .with_context(|| format!("installing the handler of signal {sig}"))?;
+                .map_err(|e| Error::Config {
+                    name: "signals".into(),
+                    message: format!("installing the handler of signal {sig}: {e}"),
+                })?;
         }
         Ok(s)
     }

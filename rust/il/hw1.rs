@@ -1,0 +1,123 @@
+//! BC and DAgger as an `Algorithm` of the experiment core: CS285 hw1's run, from its config
+//! (`Hw1Config`) to the `Trainer`.
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+
+use super::config::Hw1Config;
+use super::inputs::Inputs;
+use super::trainer::{Trainer, logdir_name};
+use super::video::MAX_NVIDEO;
+use crate::error::{Error, Result};
+use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
+
+/// CS285 hw1: behaviour cloning (`n_iter` 1) and DAgger (`--do_dagger`).
+pub struct Hw1;
+
+impl Algorithm for Hw1 {
+    type Config = Hw1Config;
+    type Inputs = Inputs;
+
+    fn settings() -> &'static [Setting] {
+        Hw1Config::SETTINGS
+    }
+
+    fn command() -> &'static str {
+        "run_hw1"
+    }
+
+    fn place(cfg: &Hw1Config) -> Place<'_> {
+        Place {
+            resume: cfg.resume.as_deref(),
+            logdir: cfg.logdir.as_deref(),
+            output_dir: &cfg.output_dir,
+        }
+    }
+
+    fn set_resume(cfg: &mut Hw1Config, dir: PathBuf) {
+        cfg.resume = Some(dir);
+        cfg.logdir = None;
+    }
+
+    fn validate(cfg: &Hw1Config) -> Result<()> {
+        Inputs::check_config(cfg).map(|_| ())
+    }
+
+    /// The homework's expert paths (`cs285/policies/experts/Ant.pkl`) resolved through the
+    /// expert folders when they do not exist as given.
+    fn resolve_paths(cfg: &mut Hw1Config) -> Result<()> {
+        for (name, path) in [
+            ("expert_policy_file", &mut cfg.expert_policy_file),
+            ("expert_data", &mut cfg.expert_data),
+        ] {
+            *path = crate::resolve_expert_path(path).map_err(|message| Error::Config {
+                name: name.into(),
+                message,
+            })?;
+        }
+        Ok(())
+    }
+
+    fn record(cfg: &Hw1Config) -> serde_json::Value {
+        cfg.recorded()
+    }
+
+    fn load(cfg: &Hw1Config) -> Result<(Inputs, Vec<String>)> {
+        let mut notes = Vec::new();
+        if cfg.no_gpu || cfg.which_gpu != 0 {
+            notes.push(
+                "note: --no_gpu/--which_gpu are accepted for CS285 compatibility; mjil runs on \
+                 the CPU"
+                    .to_string(),
+            );
+        }
+        let inputs = Inputs::load(cfg)?;
+        notes.extend(inputs.warnings.iter().cloned());
+        notes.extend(costs(cfg));
+        Ok((inputs, notes))
+    }
+
+    fn folder_name(cfg: &Hw1Config) -> String {
+        logdir_name(cfg.do_dagger, &cfg.exp_name, &cfg.env_name)
+    }
+
+    fn train(
+        cfg: &Hw1Config,
+        inputs: Inputs,
+        dir: &RunDir,
+        stop: &AtomicBool,
+        observer: Option<Observer<'_>>,
+    ) -> Result<RunSummary> {
+        Trainer::new(cfg, dir, inputs, stop)?
+            .observed(observer)
+            .run()
+    }
+}
+
+/// What the video settings will cost, and an evaluation too short for a spread.
+fn costs(cfg: &Hw1Config) -> Vec<String> {
+    let mut out = Vec::new();
+    let ep_len = cfg.ep_len.unwrap_or(crate::env::MAX_EPISODE_STEPS);
+    if cfg.video_log_freq > 0 {
+        let iterations = (0..cfg.n_iter as i64)
+            .filter(|i| i % cfg.video_log_freq == 0)
+            .count();
+        // Up to two rollouts of ep_len frames each, at about 85 frames/s on one core
+        // (docs/benchmarks.md, `./scripts/bench render`).
+        let frames = iterations * MAX_NVIDEO * ep_len;
+        out.push(format!(
+            "videos: {iterations} video iteration(s), up to {frames} frames, about {:.0} s on \
+             a CPU; --video_log_freq -1 turns them off",
+            frames as f64 / 85.0
+        ));
+    }
+    if cfg.eval_batch_size <= ep_len {
+        out.push(format!(
+            "warning: --eval_batch_size {} <= ep_len {ep_len}: each evaluation may be a single \
+             rollout (Eval_StdReturn 0.0; Eval_NumRollouts says how many); use --eval_batch_size \
+             {} for at least 5",
+            cfg.eval_batch_size,
+            5 * ep_len
+        ));
+    }
+    out
+}
