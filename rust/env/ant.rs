@@ -4,14 +4,60 @@ use mjil_bindings::mujoco::Model;
 
 use super::Version;
 use super::core::{Info, InfoKind};
+use super::facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS};
 use super::mujoco_env::{Sim, Task, np_sum_squares};
+use super::options::Opt;
 use super::rng::ResetRng;
 use crate::error::{Error, Result};
+
+/// Ant-v4 and -v5 as Gymnasium registers them.
+pub const ANT: &[EnvFacts] = &[
+    ANT_V4,
+    EnvFacts {
+        id: "Ant-v5",
+        version: Version::V5,
+        info: &[
+            ("x_position", InfoKind::F64),
+            ("y_position", InfoKind::F64),
+            ("distance_from_origin", InfoKind::F64),
+            ("x_velocity", InfoKind::F64),
+            ("y_velocity", InfoKind::F64),
+            ("reward_forward", InfoKind::F64),
+            ("reward_ctrl", InfoKind::ActionDtype),
+            ("reward_contact", InfoKind::F64),
+            ("reward_survive", InfoKind::F64),
+        ],
+        ..ANT_V4
+    },
+];
+
+const ANT_V4: EnvFacts = EnvFacts {
+    id: "Ant-v4",
+    version: Version::V4,
+    xml_file: "ant.xml",
+    max_episode_steps: MAX_EPISODE_STEPS,
+    // x and y: the ant walks on the plane.
+    excluded_positions: 2,
+    info: &[
+        ("reward_forward", InfoKind::F64),
+        ("reward_ctrl", InfoKind::ActionDtype),
+        // v4's healthy_reward multiplies a Python bool.
+        ("reward_survive", InfoKind::PyFloat),
+        ("x_position", InfoKind::F64),
+        ("y_position", InfoKind::F64),
+        ("distance_from_origin", InfoKind::F64),
+        ("x_velocity", InfoKind::F64),
+        ("y_velocity", InfoKind::F64),
+        ("forward_reward", InfoKind::F64),
+    ],
+    task: &Ctor(Ant::new),
+};
 
 /// Ant's constructor arguments with Gymnasium's defaults. `use_contact_forces` is v4's
 /// switch; `include_cfrc_ext_in_observation`, `main_body` and `forward_reward_weight` are v5's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ant {
+    facts: &'static EnvFacts,
     pub version: Version,
     pub xml_file: String,
     pub frame_skip: usize,
@@ -32,10 +78,12 @@ pub struct Ant {
 }
 
 impl Ant {
-    pub fn new(version: Version) -> Ant {
+    pub fn new(facts: &'static EnvFacts) -> Ant {
+        let version = facts.version;
         Ant {
+            facts,
             version,
-            xml_file: "ant.xml".into(),
+            xml_file: facts.xml_file.into(),
             frame_skip: 5,
             forward_reward_weight: 1.0,
             ctrl_cost_weight: 0.5,
@@ -72,7 +120,59 @@ impl Ant {
     }
 }
 
+impl Configurable for Ant {
+    fn options(&mut self) -> Vec<(&'static str, Opt<'_>)> {
+        let mut options = vec![
+            ("xml_file", Opt::Str(&mut self.xml_file)),
+            ("ctrl_cost_weight", Opt::F64(&mut self.ctrl_cost_weight)),
+            (
+                "contact_cost_weight",
+                Opt::F64(&mut self.contact_cost_weight),
+            ),
+            ("healthy_reward", Opt::F64(&mut self.healthy_reward)),
+            (
+                "terminate_when_unhealthy",
+                Opt::Bool(&mut self.terminate_when_unhealthy),
+            ),
+            ("healthy_z_range", Opt::Range(&mut self.healthy_z_range)),
+            (
+                "contact_force_range",
+                Opt::Range(&mut self.contact_force_range),
+            ),
+            ("reset_noise_scale", Opt::F64(&mut self.reset_noise_scale)),
+            (
+                "exclude_current_positions_from_observation",
+                Opt::Bool(&mut self.exclude_current_positions_from_observation),
+            ),
+        ];
+        match self.version {
+            Version::V5 => options.extend([
+                ("frame_skip", Opt::Usize(&mut self.frame_skip)),
+                (
+                    "forward_reward_weight",
+                    Opt::F64(&mut self.forward_reward_weight),
+                ),
+                ("main_body", Opt::Str(&mut self.main_body)),
+                (
+                    "include_cfrc_ext_in_observation",
+                    Opt::Bool(&mut self.include_cfrc_ext_in_observation),
+                ),
+            ]),
+            Version::V4 => {
+                options.push((
+                    "use_contact_forces",
+                    Opt::Bool(&mut self.use_contact_forces),
+                ));
+            }
+        }
+        options
+    }
+}
+
 impl Task for Ant {
+    fn facts(&self) -> &'static EnvFacts {
+        self.facts
+    }
     fn xml_file(&self) -> &str {
         &self.xml_file
     }
@@ -86,7 +186,7 @@ impl Task for Ant {
             _ => model
                 .body_id(&self.main_body)
                 .ok_or_else(|| Error::BadOption {
-                    env: format!("Ant-{:?}", self.version).to_lowercase(),
+                    env: self.facts.id.into(),
                     name: "main_body".into(),
                     expected: "a body id or body name of the model",
                     value: self.main_body.clone(),
@@ -95,7 +195,9 @@ impl Task for Ant {
         Ok(())
     }
     fn obs_dim(&self, model: &Model) -> usize {
-        let skip = 2 * self.exclude_current_positions_from_observation as usize;
+        let skip = self
+            .facts
+            .skipped(self.exclude_current_positions_from_observation);
         let contacts = self
             .observed_contacts()
             .map_or(0, |first| (model.nbody() - first) * 6);
@@ -103,7 +205,9 @@ impl Task for Ant {
     }
     fn observe(&mut self, sim: &Sim, obs: &mut Vec<f64>) {
         obs.clear();
-        let skip = 2 * self.exclude_current_positions_from_observation as usize;
+        let skip = self
+            .facts
+            .skipped(self.exclude_current_positions_from_observation);
         obs.extend_from_slice(&sim.qpos()[skip..]);
         obs.extend_from_slice(sim.qvel());
         if let Some(first) = self.observed_contacts() {
@@ -181,9 +285,7 @@ impl Task for Ant {
         match (self.version, key) {
             // v4 reports the (float64) contact cost under reward_ctrl when it charges it.
             (Version::V4, "reward_ctrl") if self.use_contact_forces => InfoKind::F64,
-            // v4's healthy_reward multiplies a Python bool.
-            (Version::V4, "reward_survive") => InfoKind::PyFloat,
-            _ => InfoKind::of_key(key),
+            _ => self.facts.info_kind(key),
         }
     }
     fn reads_cfrc_ext(&self) -> bool {

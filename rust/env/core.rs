@@ -61,11 +61,12 @@ pub enum InfoKind {
 }
 
 impl InfoKind {
-    /// Every env's rule but its exceptions: the control cost in the action's dtype.
-    pub fn of_key(key: &str) -> InfoKind {
-        match key {
-            "reward_ctrl" => InfoKind::ActionDtype,
-            _ => InfoKind::F64,
+    /// The name the Python faces use: "float64", "action" (the action's dtype) or "float".
+    pub fn name(self) -> &'static str {
+        match self {
+            InfoKind::F64 => "float64",
+            InfoKind::ActionDtype => "action",
+            InfoKind::PyFloat => "float",
         }
     }
 }

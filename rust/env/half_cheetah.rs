@@ -2,13 +2,47 @@
 use mjil_bindings::mujoco::Model;
 
 use super::Version;
-use super::core::Info;
+use super::core::{Info, InfoKind};
+use super::facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS};
 use super::mujoco_env::{Sim, Task};
+use super::options::Opt;
 use super::rng::ResetRng;
+
+/// HalfCheetah-v4 and -v5 as Gymnasium registers them.
+pub const HALF_CHEETAH: &[EnvFacts] = &[
+    V4,
+    EnvFacts {
+        id: "HalfCheetah-v5",
+        version: Version::V5,
+        info: &[
+            ("x_position", InfoKind::F64),
+            ("x_velocity", InfoKind::F64),
+            ("reward_forward", InfoKind::F64),
+            ("reward_ctrl", InfoKind::ActionDtype),
+        ],
+        ..V4
+    },
+];
+
+const V4: EnvFacts = EnvFacts {
+    id: "HalfCheetah-v4",
+    version: Version::V4,
+    xml_file: "half_cheetah.xml",
+    max_episode_steps: MAX_EPISODE_STEPS,
+    excluded_positions: 1,
+    info: &[
+        ("x_position", InfoKind::F64),
+        ("x_velocity", InfoKind::F64),
+        ("reward_run", InfoKind::F64),
+        ("reward_ctrl", InfoKind::ActionDtype),
+    ],
+    task: &Ctor(HalfCheetah::new),
+};
 
 /// HalfCheetah's constructor arguments with Gymnasium's defaults.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HalfCheetah {
+    facts: &'static EnvFacts,
     pub version: Version,
     pub xml_file: String,
     pub frame_skip: usize,
@@ -19,10 +53,11 @@ pub struct HalfCheetah {
 }
 
 impl HalfCheetah {
-    pub fn new(version: Version) -> HalfCheetah {
+    pub fn new(facts: &'static EnvFacts) -> HalfCheetah {
         HalfCheetah {
-            version,
-            xml_file: "half_cheetah.xml".into(),
+            facts,
+            version: facts.version,
+            xml_file: facts.xml_file.into(),
             frame_skip: 5,
             forward_reward_weight: 1.0,
             ctrl_cost_weight: 0.1,
@@ -32,7 +67,32 @@ impl HalfCheetah {
     }
 }
 
+impl Configurable for HalfCheetah {
+    fn options(&mut self) -> Vec<(&'static str, Opt<'_>)> {
+        let mut options = vec![
+            (
+                "forward_reward_weight",
+                Opt::F64(&mut self.forward_reward_weight),
+            ),
+            ("ctrl_cost_weight", Opt::F64(&mut self.ctrl_cost_weight)),
+            ("reset_noise_scale", Opt::F64(&mut self.reset_noise_scale)),
+            (
+                "exclude_current_positions_from_observation",
+                Opt::Bool(&mut self.exclude_current_positions_from_observation),
+            ),
+        ];
+        if self.version == Version::V5 {
+            options.push(("xml_file", Opt::Str(&mut self.xml_file)));
+            options.push(("frame_skip", Opt::Usize(&mut self.frame_skip)));
+        }
+        options
+    }
+}
+
 impl Task for HalfCheetah {
+    fn facts(&self) -> &'static EnvFacts {
+        self.facts
+    }
     fn xml_file(&self) -> &str {
         &self.xml_file
     }
@@ -40,11 +100,16 @@ impl Task for HalfCheetah {
         self.frame_skip
     }
     fn obs_dim(&self, model: &Model) -> usize {
-        model.nq() + model.nv() - self.exclude_current_positions_from_observation as usize
+        let skip = self
+            .facts
+            .skipped(self.exclude_current_positions_from_observation);
+        model.nq() + model.nv() - skip
     }
     fn observe(&mut self, sim: &Sim, obs: &mut Vec<f64>) {
         obs.clear();
-        let skip = self.exclude_current_positions_from_observation as usize;
+        let skip = self
+            .facts
+            .skipped(self.exclude_current_positions_from_observation);
         obs.extend_from_slice(&sim.qpos()[skip..]);
         obs.extend_from_slice(sim.qvel());
     }

@@ -1,9 +1,11 @@
 //! Gymnasium's MuJoCo locomotion envs (v4 and v5), reproduced on the installed libmujoco.
 mod ant;
 mod core;
+mod facts;
 mod half_cheetah;
 mod mujoco_env;
 pub mod numpy_blas;
+mod options;
 mod registry;
 mod rng;
 pub mod vec_env;
@@ -12,10 +14,12 @@ pub mod ziggurat_tables;
 
 pub use ant::Ant;
 pub use core::{Env, EnvSpec, Info, InfoKind, Step};
+pub use facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS, TaskFactory, Version};
 pub use half_cheetah::HalfCheetah;
 pub use mujoco_env::{MujocoEnv, Sim, Task, np_sum_squares};
 pub use numpy_blas::{CpuFeatures, OpenBlasKernel};
-pub use registry::{ENV_IDS, EnvOptions, MAX_EPISODE_STEPS, Version, assets_dir, make};
+pub use options::{EnvOptions, Opt};
+pub use registry::{ENV_IDS, assets_dir, facts, make, registered};
 pub use rng::{ResetRng, seed_sequence_state};
 pub use vec_env::VecEnv;
 pub use walker::Walker;

@@ -6,6 +6,7 @@ use std::sync::Arc;
 use mjil_bindings::mujoco::{Data, Model};
 
 use super::core::{Env, EnvSpec, Info, InfoKind, Step};
+use super::facts::EnvFacts;
 use super::rng::ResetRng;
 use crate::error::{Error, Result};
 
@@ -55,6 +56,8 @@ impl Sim {
 /// What makes an env an Ant, a Hopper, ...: Gymnasium's `_get_obs`, `step` reward and
 /// `reset_model` noise, with the constructor arguments as fields.
 pub trait Task: Send + 'static {
+    /// The registered id's declared facts this config started from.
+    fn facts(&self) -> &'static EnvFacts;
     /// The `xml_file` of the config, a name inside gymnasium's assets or a path.
     fn xml_file(&self) -> &str;
     fn frame_skip(&self) -> usize;
@@ -85,9 +88,10 @@ pub trait Task: Send + 'static {
     fn reads_cfrc_ext(&self) -> bool {
         false
     }
-    /// The Python type Gymnasium gives info value `key` (see `InfoKind`).
+    /// The Python type Gymnasium gives info value `key` (see `InfoKind`) in this config: the
+    /// declared one unless an option changes it.
     fn info_kind(&self, key: &str) -> InfoKind {
-        InfoKind::of_key(key)
+        self.facts().info_kind(key)
     }
 }
 
@@ -111,7 +115,8 @@ pub struct MujocoEnv<T: Task> {
 
 impl<T: Task> MujocoEnv<T> {
     /// Loads the task's XML (relative names resolve inside `assets`) and builds the env.
-    pub fn new(id: &str, mut task: T, assets: &Path, max_episode_steps: usize) -> Result<Self> {
+    pub fn new(mut task: T, assets: &Path, max_episode_steps: usize) -> Result<Self> {
+        let id = task.facts().id;
         let xml = task.xml_file();
         let path = if xml.starts_with('/') || xml.starts_with('.') {
             Path::new(xml).to_path_buf()

@@ -4,7 +4,8 @@
 use rayon::prelude::*;
 
 use super::core::{Env, EnvSpec, Info};
-use super::registry::{EnvOptions, make};
+use super::options::EnvOptions;
+use super::registry::make;
 use crate::error::{Error, Result};
 
 /// Gymnasium's `AutoresetMode` (`gymnasium.vector.AutoresetMode`).

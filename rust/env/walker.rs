@@ -5,14 +5,71 @@ use mjil_bindings::mujoco::Model;
 
 use super::Version;
 use super::core::{Info, InfoKind};
+use super::facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS};
 use super::mujoco_env::{Sim, Task, np_clip};
+use super::options::Opt;
 use super::rng::ResetRng;
+
+/// Hopper-v4 and -v5 as Gymnasium registers them.
+pub const HOPPER: &[EnvFacts] = &[
+    HOPPER_V4,
+    EnvFacts {
+        id: "Hopper-v5",
+        version: Version::V5,
+        // Hopper-v5's healthy_reward multiplies a Python bool (Walker2d-v5's a numpy one).
+        info: &v5_info(InfoKind::PyFloat),
+        ..HOPPER_V4
+    },
+];
+
+/// Walker2d-v4 and -v5; v5 loads its own `walker2d_v5.xml` (both feet with the same friction).
+pub const WALKER2D: &[EnvFacts] = &[
+    WALKER2D_V4,
+    EnvFacts {
+        id: "Walker2d-v5",
+        version: Version::V5,
+        xml_file: "walker2d_v5.xml",
+        info: &v5_info(InfoKind::F64),
+        ..WALKER2D_V4
+    },
+];
+
+const HOPPER_V4: EnvFacts = EnvFacts {
+    id: "Hopper-v4",
+    version: Version::V4,
+    xml_file: "hopper.xml",
+    max_episode_steps: MAX_EPISODE_STEPS,
+    excluded_positions: 1,
+    // v4's info holds only the position and velocity; v5 adds the reward terms.
+    info: &[("x_position", InfoKind::F64), ("x_velocity", InfoKind::F64)],
+    task: &Ctor(Walker::hopper),
+};
+
+const WALKER2D_V4: EnvFacts = EnvFacts {
+    id: "Walker2d-v4",
+    xml_file: "walker2d.xml",
+    task: &Ctor(Walker::walker2d),
+    ..HOPPER_V4
+};
+
+/// The v5 step info, whose `reward_survive` is of type `survive`.
+const fn v5_info(survive: InfoKind) -> [(&'static str, InfoKind); 6] {
+    [
+        ("x_position", InfoKind::F64),
+        ("z_distance_from_origin", InfoKind::F64),
+        ("x_velocity", InfoKind::F64),
+        ("reward_forward", InfoKind::F64),
+        ("reward_ctrl", InfoKind::ActionDtype),
+        ("reward_survive", survive),
+    ]
+}
 
 /// The constructor arguments with Gymnasium's defaults (`xml_file` and `frame_skip` are
 /// arguments from v5 on; v4 fixes them to the same values). `healthy_state_range` is
 /// Hopper's only (`None` for Walker2d).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Walker {
+    facts: &'static EnvFacts,
     pub version: Version,
     pub xml_file: String,
     pub frame_skip: usize,
@@ -28,10 +85,11 @@ pub struct Walker {
 }
 
 impl Walker {
-    pub fn hopper(version: Version) -> Walker {
+    pub fn hopper(facts: &'static EnvFacts) -> Walker {
         Walker {
-            version,
-            xml_file: "hopper.xml".into(),
+            facts,
+            version: facts.version,
+            xml_file: facts.xml_file.into(),
             frame_skip: 4,
             forward_reward_weight: 1.0,
             ctrl_cost_weight: 1e-3,
@@ -45,17 +103,12 @@ impl Walker {
         }
     }
 
-    /// Walker2d; v5 loads its own `walker2d_v5.xml` (both feet with the same friction).
-    pub fn walker2d(version: Version) -> Walker {
+    pub fn walker2d(facts: &'static EnvFacts) -> Walker {
         Walker {
-            xml_file: match version {
-                Version::V4 => "walker2d.xml".into(),
-                Version::V5 => "walker2d_v5.xml".into(),
-            },
             healthy_state_range: None,
             healthy_z_range: (0.8, 2.0),
             healthy_angle_range: (-1.0, 1.0),
-            ..Walker::hopper(version)
+            ..Walker::hopper(facts)
         }
     }
 
@@ -76,7 +129,45 @@ impl Walker {
     }
 }
 
+impl Configurable for Walker {
+    fn options(&mut self) -> Vec<(&'static str, Opt<'_>)> {
+        let mut options = vec![
+            (
+                "forward_reward_weight",
+                Opt::F64(&mut self.forward_reward_weight),
+            ),
+            ("ctrl_cost_weight", Opt::F64(&mut self.ctrl_cost_weight)),
+            ("healthy_reward", Opt::F64(&mut self.healthy_reward)),
+            (
+                "terminate_when_unhealthy",
+                Opt::Bool(&mut self.terminate_when_unhealthy),
+            ),
+            ("healthy_z_range", Opt::Range(&mut self.healthy_z_range)),
+            (
+                "healthy_angle_range",
+                Opt::Range(&mut self.healthy_angle_range),
+            ),
+            ("reset_noise_scale", Opt::F64(&mut self.reset_noise_scale)),
+            (
+                "exclude_current_positions_from_observation",
+                Opt::Bool(&mut self.exclude_current_positions_from_observation),
+            ),
+        ];
+        if let Some(range) = &mut self.healthy_state_range {
+            options.push(("healthy_state_range", Opt::Range(range)));
+        }
+        if self.version == Version::V5 {
+            options.push(("xml_file", Opt::Str(&mut self.xml_file)));
+            options.push(("frame_skip", Opt::Usize(&mut self.frame_skip)));
+        }
+        options
+    }
+}
+
 impl Task for Walker {
+    fn facts(&self) -> &'static EnvFacts {
+        self.facts
+    }
     fn xml_file(&self) -> &str {
         &self.xml_file
     }
@@ -84,11 +175,16 @@ impl Task for Walker {
         self.frame_skip
     }
     fn obs_dim(&self, model: &Model) -> usize {
-        model.nq() + model.nv() - self.exclude_current_positions_from_observation as usize
+        let skip = self
+            .facts
+            .skipped(self.exclude_current_positions_from_observation);
+        model.nq() + model.nv() - skip
     }
     fn observe(&mut self, sim: &Sim, obs: &mut Vec<f64>) {
         obs.clear();
-        let skip = self.exclude_current_positions_from_observation as usize;
+        let skip = self
+            .facts
+            .skipped(self.exclude_current_positions_from_observation);
         obs.extend_from_slice(&sim.qpos()[skip..]);
         obs.extend(sim.qvel().iter().map(|&v| np_clip(v, -10.0, 10.0)));
     }
@@ -116,7 +212,6 @@ impl Task for Walker {
         };
         let reward = (forward_reward + healthy_reward) - ctrl_cost;
         let terminated = !is_healthy && self.terminate_when_unhealthy;
-        // v4's info holds only the positions; v5 adds the reward terms.
         info.set("x_position", after[0]);
         if self.version == Version::V5 {
             info.set("z_distance_from_origin", sim.qpos()[1] - sim.init_qpos[1]);
@@ -128,15 +223,6 @@ impl Task for Walker {
             info.set("reward_survive", healthy_reward);
         }
         (reward, terminated)
-    }
-    fn info_kind(&self, key: &str) -> InfoKind {
-        match (self.version, key) {
-            // Hopper-v5's healthy_reward multiplies a Python bool (Walker2d-v5's a numpy one).
-            (Version::V5, "reward_survive") if self.healthy_state_range.is_some() => {
-                InfoKind::PyFloat
-            }
-            _ => InfoKind::of_key(key),
-        }
     }
     fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]) {
         let s = self.reset_noise_scale;
