@@ -6,7 +6,7 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
 use crate::env::vec_env::{Actions, VecStep};
-use crate::env::{ENV_IDS, EnvOptions, VecEnv, assets_dir, make};
+use crate::env::{EnvOptions, VecEnv, Version, assets_dir, make, registered};
 use crate::nn::{Adam, Loss, Mlp, Workspace};
 
 #[derive(Debug, clap::Args)]
@@ -47,15 +47,6 @@ fn random_actions(n: usize, low: &[f64], high: &[f64], seed: u64) -> Vec<f64> {
         .collect()
 }
 
-fn xml_of(id: &str) -> &'static str {
-    match id {
-        "Ant-v4" => "ant.xml",
-        "HalfCheetah-v4" => "half_cheetah.xml",
-        "Hopper-v4" => "hopper.xml",
-        _ => "walker2d.xml",
-    }
-}
-
 /// Env steps/s of the Rust env, of a bare `mj_step × frame_skip` loop on the same model, and
 /// of the vectorized env at 1 and 2 threads (8 envs).
 fn envs(steps: usize, json: bool) -> Result<()> {
@@ -66,7 +57,8 @@ fn envs(steps: usize, json: bool) -> Result<()> {
         );
     }
     let assets = assets_dir()?;
-    for id in ENV_IDS.iter().filter(|id| id.ends_with("-v4")) {
+    for facts in registered().filter(|f| f.version == Version::V4) {
+        let id = facts.id;
         let mut env = make(id, &EnvOptions::with_max_episode_steps(Some(usize::MAX)))?;
         let spec = env.spec().clone();
         let actions = random_actions(steps, &spec.action_low, &spec.action_high, 0);
@@ -88,7 +80,7 @@ fn envs(steps: usize, json: bool) -> Result<()> {
             }
             rust = rust.max(steps as f64 / t.elapsed().as_secs_f64());
             // The floor: the same physics with nothing around it.
-            let model = mjil_bindings::mujoco::Model::from_xml(&assets.join(xml_of(id)))?;
+            let model = mjil_bindings::mujoco::Model::from_xml(&assets.join(facts.xml_file))?;
             let mut data = mjil_bindings::mujoco::Data::new(model.clone())?;
             let mut next_reset = resets.iter().peekable();
             let t = Instant::now();

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use super::paths::Trajectory;
-use crate::env::{EnvOptions, make};
+use crate::env::{EnvOptions, facts, make, registered};
 use crate::error::{Error, Result};
 
 /// Transitions replayed from the first path (or fewer, when it is shorter).
@@ -21,9 +21,9 @@ pub const MISMATCH: f64 = 0.2;
 pub fn physics_mismatch(env_id: &str, paths: &[Trajectory]) -> Result<Option<f64>> {
     let mut env = make(env_id, &EnvOptions::default())?;
     let spec = env.spec().clone();
-    // The positions the observation leaves out: x (and y for Ant), which the dynamics on flat
-    // ground do not depend on.
-    let skipped = if env_id.starts_with("Ant") { 2 } else { 1 };
+    // The positions the observation leaves out (x, and y for Ant), which the dynamics on flat
+    // ground do not depend on: restored as any value, they change nothing.
+    let skipped = facts(env_id)?.excluded_positions;
     let Some(npos) = spec.nq.checked_sub(skipped) else {
         return Ok(None);
     };
@@ -75,10 +75,10 @@ pub fn check_physics(file: &Path, paths: &[Trajectory], env_id: &str) -> Result<
     if mismatch < MISMATCH {
         return Ok(());
     }
-    let version = env_id.rsplit_once('-').map_or("v4", |(_, v)| v);
-    let fits = crate::env::ENV_IDS
-        .iter()
-        .filter(|id| **id != env_id && id.ends_with(version))
+    let version = facts(env_id)?.version;
+    let fits = registered()
+        .filter(|f| f.id != env_id && f.version == version)
+        .map(|f| f.id)
         .find(|id| {
             make(id, &EnvOptions::default()).is_ok_and(|e| {
                 let s = e.spec();
