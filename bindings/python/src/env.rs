@@ -87,6 +87,35 @@ pub fn py_check_seed(seed: &Bound<'_, PyAny>, what: &str, offset: u64) -> PyResu
     check_seed(seed, what, offset)
 }
 
+/// What mjil declares about env `id` (its `EnvFacts`) as a dict: `id`, `version` (4 or 5),
+/// `xml_file`, `max_episode_steps`, `excluded_positions`, `options` (name to default, as
+/// `make` parses it) and `info` (key to type: "float64", "action" or "float"), both in order.
+#[pyfunction]
+pub fn env_facts<'py>(py: Python<'py>, id: &str) -> PyResult<Bound<'py, PyDict>> {
+    let facts = mjil::env::facts(id).map_err(to_py)?;
+    let d = PyDict::new(py);
+    d.set_item("id", facts.id)?;
+    let version = match facts.version {
+        mjil::env::Version::V4 => 4,
+        mjil::env::Version::V5 => 5,
+    };
+    d.set_item("version", version)?;
+    d.set_item("xml_file", facts.xml_file)?;
+    d.set_item("max_episode_steps", facts.max_episode_steps)?;
+    d.set_item("excluded_positions", facts.excluded_positions)?;
+    let options = PyDict::new(py);
+    for (name, default) in facts.options() {
+        options.set_item(name, default)?;
+    }
+    d.set_item("options", options)?;
+    let info = PyDict::new(py);
+    for &(key, kind) in facts.info {
+        info.set_item(key, kind.name())?;
+    }
+    d.set_item("info", info)?;
+    Ok(d)
+}
+
 /// The OpenBLAS kernel whose `dot` the envs reproduce (`OPENBLAS_CORETYPE` as this process
 /// started with it, else this CPU's), as `openblas_get_corename` names it.
 #[pyfunction]

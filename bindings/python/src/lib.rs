@@ -30,5 +30,6 @@ fn _mjil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(errors::raise_panic, m)?)?;
     m.add_function(wrap_pyfunction!(env::py_check_seed, m)?)?;
     m.add_function(wrap_pyfunction!(env::openblas_kernel, m)?)?;
+    m.add_function(wrap_pyfunction!(env::env_facts, m)?)?;
     Ok(())
 }

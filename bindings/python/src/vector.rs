@@ -101,14 +101,6 @@ fn array1<'py, T: numpy::Element + Clone + Default>(
     Ok(a.unbind())
 }
 
-fn kind_name(kind: InfoKind) -> &'static str {
-    match kind {
-        InfoKind::F64 => "float64",
-        InfoKind::ActionDtype => "action",
-        InfoKind::PyFloat => "float",
-    }
-}
-
 /// Actions `[num_envs, act_dim]` copied out of a float32 or float64 numpy array.
 fn read_actions<T: numpy::Element + Copy>(a: &Bound<'_, PyAny>) -> PyResult<Vec<T>> {
     let a = a.cast::<PyArray2<T>>()?;
@@ -202,7 +194,7 @@ impl VecEnv {
             .venv
             .info_kinds()
             .into_iter()
-            .map(kind_name)
+            .map(InfoKind::name)
             .collect()
     }
 

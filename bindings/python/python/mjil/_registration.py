@@ -16,8 +16,8 @@ def register_envs() -> None:
             id=name,
             entry_point="mjil._env:MjilEnv",
             vector_entry_point="mjil._vector:MjilVectorEnv",
-            # Gymnasium's registered limit for these envs (a TimeLimit wrapper, as for
-            # gymnasium.make("Hopper-v4")).
-            max_episode_steps=1000,
+            # Gymnasium's registered limit for the env, as the Rust env declares it (a
+            # TimeLimit wrapper, as for gymnasium.make("Hopper-v4")).
+            max_episode_steps=_mjil.env_facts(env_id)["max_episode_steps"],
             kwargs={"env_id": env_id},
         )
