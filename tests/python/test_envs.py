@@ -1,6 +1,7 @@
 """mjil's envs seen through Gymnasium's own tools: `check_env` and `check_environments_match`
 against Gymnasium's MuJoCo envs (gymnasium 1.4.0, mujoco 3.17.0, as pinned in requirements.txt)."""
 
+import inspect
 import warnings
 
 import gymnasium as gym
@@ -136,3 +137,26 @@ def test_matches_gymnasium_under_each_openblas_kernel(coretype):
     assert out.returncode == 0, out.stderr
     numpy_kernel, mjil_kernel, matched = out.stdout.split()
     assert numpy_kernel == mjil_kernel == coretype and matched == "matched", out.stdout
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_declared_facts_are_gymnasiums(env_id):
+    from mjil import _mjil
+    facts = _mjil.env_facts(env_id)
+    assert facts["id"] == env_id
+    assert facts["max_episode_steps"] == gym.spec(env_id).max_episode_steps
+    assert gym.spec("mjil/" + env_id).max_episode_steps == facts["max_episode_steps"]
+    theirs = gym.make(env_id)
+    theirs.reset(seed=0)
+    info = theirs.step(np.zeros(theirs.action_space.shape, np.float32))[4]
+    # The declared info keys in order, each of the declared type under a float32 action.
+    python_type = {"float64": np.float64, "action": np.float32, "float": float}
+    assert [(k, type(v)) for k, v in info.items()] == \
+        [(k, python_type[kind]) for k, kind in facts["info"].items()]
+    assert theirs.unwrapped.fullpath.endswith("/" + facts["xml_file"])
+    # The options are Gymnasium's constructor arguments; the excluded positions its qpos[k:].
+    args = inspect.signature(type(theirs.unwrapped).__init__).parameters
+    assert set(facts["options"]) <= set(args)
+    obs, qpos = theirs.unwrapped._get_obs(), theirs.unwrapped.data.qpos
+    k = facts["excluded_positions"]
+    assert np.array_equal(obs[:len(qpos) - k], qpos[k:])
