@@ -49,7 +49,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Sweep(args) => sweep::run(&args),
         Command::Tune(args) => tune::run(&args),
         Command::Plot(args) => plot::run(&args).map(|_| 0),
-        Command::Report(args) => report::run(&args).map(|_| 0),
+        Command::Report(args) => report::run(&args),
         Command::Render(args) => render::run(&args).map(|_| 0),
     };
     match result {

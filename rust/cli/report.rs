@@ -106,7 +106,8 @@ fn expert_data_size(run: &Run) -> Option<usize> {
     Some(paths.iter().take(n).map(|p| p.len()).sum())
 }
 
-pub fn run(args: &ReportArgs) -> Result<()> {
+/// Prints the table (or sizes a submission); returns the exit code.
+pub fn run(args: &ReportArgs) -> Result<i32> {
     if let Some(dir) = &args.submission {
         return submission(dir);
     }
@@ -148,7 +149,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     }
     let (header, rows, caption) = table(&runs);
     print!("{}", render(args.format, &header, &rows, &caption));
-    Ok(())
+    Ok(0)
 }
 
 /// The table: one row per run, or per swept value (mean ± sample std over its seeds).
@@ -352,7 +353,8 @@ fn deflated(path: &Path) -> Result<u64> {
 }
 
 /// What the zip of `dir` would weigh without videos, and what to drop when over the limit.
-fn submission(dir: &Path) -> Result<()> {
+/// Sizes the submission's zip; the exit code is 1 when it is over the limit.
+fn submission(dir: &Path) -> Result<i32> {
     let mut all = Vec::new();
     files(dir, &mut all)?;
     let is_video = |p: &Path| p.extension().is_some_and(|e| e == "mp4");
@@ -410,8 +412,8 @@ fn submission(dir: &Path) -> Result<()> {
             "over the limit by {:.2} MB: drop the largest kinds above first",
             mb(total - SUBMISSION_LIMIT)
         );
-        std::process::exit(1);
+        return Ok(1);
     }
     println!("within the limit");
-    Ok(())
+    Ok(0)
 }

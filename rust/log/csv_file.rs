@@ -99,7 +99,11 @@ mod tests {
     fn cells_with_commas_quotes_and_newlines_round_trip() {
         let header = ["dagger_beta_schedule", "seed", "note"];
         let rows = vec![
-            vec!["exponential:1,0.5".to_string(), "1".into(), "say \"hi\"".into()],
+            vec![
+                "exponential:1,0.5".to_string(),
+                "1".into(),
+                "say \"hi\"".into(),
+            ],
             vec!["constant:0".to_string(), "2".into(), "two\nlines".into()],
             vec!["linear:3".to_string(), "3".into(), String::new()],
         ];
@@ -117,7 +121,10 @@ mod tests {
         let path = dir.path().join("metrics.csv");
         std::fs::write(&path, "itr,a,b\n0,1.5,\n1,x,2\n").unwrap();
         let err = read_numbers(&path).unwrap_err().to_string();
-        assert!(err.contains("row 2, a") && err.contains("'x' is not a number"), "{err}");
+        assert!(
+            err.contains("row 2, a") && err.contains("'x' is not a number"),
+            "{err}"
+        );
         std::fs::write(&path, "itr,a,b\n0,1.5,\n").unwrap();
         let (header, rows) = read_numbers(&path).unwrap();
         assert_eq!(header, ["itr", "a", "b"]);

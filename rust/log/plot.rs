@@ -4,7 +4,8 @@
 use std::path::Path;
 
 use plotters::coord::Shift;
-use plotters::coord::ranged1d::Ranged;
+use plotters::coord::ranged1d::{Ranged, ValueFormatter};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -398,9 +399,48 @@ fn render<DB: DrawingBackend>(
         });
     };
     let (x0, x1) = x_extent(fig);
-    // The legend panel: as wide as its longest entry (within reason), right of the axes.
     let legend = entries(fig);
     let font = (FONT, 15).into_font();
+    let panel = legend_width(root, &legend, &font);
+    let (plot_area, legend_area) = root.split_horizontally(WIDTH - panel);
+    let title_size = title_size(root, &fig.title, (WIDTH - panel).saturating_sub(24));
+    let mut chart = ChartBuilder::on(&plot_area);
+    chart
+        .caption(&fig.title, (FONT, title_size))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(72);
+    let y_fmt = TickFormat::for_range(y0, y1, Y_LABELS);
+    let x_fmt = TickFormat::for_range(x0, x1, X_LABELS);
+    let x_label = |x: &f64| x_tick_label(fig, &x_fmt, *x);
+    let y_label = |y: &f64| y_fmt.label(*y);
+    let axes = Axes {
+        x: (x0, x1),
+        y: (y0, y1),
+        x_label: &x_label,
+        y_label: &y_label,
+        custom: custom_ticks(fig),
+    };
+    if fig.x_axis == XAxis::Log && x0 > 0.0 {
+        let c = chart
+            .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+            .map_err(|x| e(x.to_string()))?;
+        plot_body(c, fig, &plot_area, &axes).map_err(e)?;
+    } else {
+        let c = chart
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|x| e(x.to_string()))?;
+        plot_body(c, fig, &plot_area, &axes).map_err(e)?;
+    }
+    draw_legend(&legend_area, &legend, &font).map_err(e)
+}
+
+/// The legend panel's width: as wide as its longest entry (within reason), right of the axes.
+fn legend_width<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    legend: &[Entry],
+    font: &FontDesc<'_>,
+) -> u32 {
     let text_w = legend
         .iter()
         .flat_map(|en| wrap(&en.text))
@@ -410,138 +450,41 @@ fn render<DB: DrawingBackend>(
         })
         .max()
         .unwrap_or(0);
-    let panel = (text_w + 48).clamp(120, WIDTH / 2);
-    let (plot_area, legend_area) = root.split_horizontally(WIDTH - panel);
+    (text_w + 48).clamp(120, WIDTH / 2)
+}
 
-    // A long title is set smaller until it fits over the axes, rather than cut at the edge.
-    let room = (WIDTH - panel).saturating_sub(24);
+/// A long title is set smaller until it fits over the axes, rather than cut at the edge.
+fn title_size<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, room: u32) -> u32 {
     let title_w = |size: u32| {
-        root.estimate_text_size(&fig.title, &TextStyle::from((FONT, size).into_font()))
+        root.estimate_text_size(title, &TextStyle::from((FONT, size).into_font()))
             .map_or(0, |s| s.0)
     };
-    let title_size = (11..=22).rev().find(|&z| title_w(z) <= room).unwrap_or(11);
-    let mut chart = ChartBuilder::on(&plot_area);
-    chart
-        .caption(&fig.title, (FONT, title_size))
-        .margin(12)
-        .x_label_area_size(48)
-        .y_label_area_size(72);
-    let y_fmt = TickFormat::for_range(y0, y1, Y_LABELS);
-    let x_fmt = TickFormat::for_range(x0, x1, X_LABELS);
-    let categories = match &fig.x_axis {
-        XAxis::Categories(c) => Some(c.clone()),
-        _ => None,
-    };
-    let x_label = |x: &f64| -> String {
-        if let Some(c) = &categories {
-            let i = x.round();
-            return if (x - i).abs() < 1e-9 && i >= 0.0 && (i as usize) < c.len() {
-                c[i as usize].clone()
-            } else {
-                String::new()
-            };
-        }
-        if fig.x_ticks.is_some() {
-            // Drawn under their own ticks below (plotters would add its own on a log axis).
-            String::new()
-        } else if fig.x_axis == XAxis::Log {
-            value_label(*x)
+    (11..=22).rev().find(|&z| title_w(z) <= room).unwrap_or(11)
+}
+
+/// What plotters writes under an x tick: a category's name, nothing where the figure draws
+/// its own ticks (plotters would add its own on a log axis), else the axis's one format.
+fn x_tick_label(fig: &Figure, x_fmt: &TickFormat, x: f64) -> String {
+    if let XAxis::Categories(c) = &fig.x_axis {
+        let i = x.round();
+        return if (x - i).abs() < 1e-9 && i >= 0.0 && (i as usize) < c.len() {
+            c[i as usize].clone()
         } else {
-            x_fmt.label(*x)
-        }
-    };
-    let y_label = |y: &f64| y_fmt.label(*y);
-    macro_rules! body {
-        ($chart:expr, $n_x_labels:expr, $custom:expr) => {{
-            let mut c = $chart;
-            c.configure_mesh()
-                .x_desc(&fig.x_label)
-                .y_desc(&fig.y_label)
-                .x_labels($n_x_labels)
-                .y_labels(Y_LABELS)
-                .x_label_formatter(&x_label)
-                .y_label_formatter(&y_label)
-                .label_style((FONT, 14))
-                .axis_desc_style((FONT, 16))
-                .light_line_style(WHITE.mix(0.0))
-                .bold_line_style(BLACK.mix(0.08))
-                .draw()
-                .map_err(|x| e(x.to_string()))?;
-            for (i, curve) in fig.curves.iter().enumerate() {
-                let color = curve.color.unwrap_or(PALETTE[i % PALETTE.len()]);
-                if curve.spread == Spread::Band {
-                    let upper = curve.points.iter().map(|p| (p.0, p.1 + p.2));
-                    let lower = curve.points.iter().rev().map(|p| (p.0, p.1 - p.2));
-                    c.draw_series(std::iter::once(Polygon::new(
-                        upper.chain(lower).collect::<Vec<_>>(),
-                        color.mix(0.3).filled(),
-                    )))
-                    .map_err(|x| e(x.to_string()))?;
-                }
-                c.draw_series(LineSeries::new(
-                    curve.points.iter().map(|p| (p.0, p.1)),
-                    color.stroke_width(2),
-                ))
-                .map_err(|x| e(x.to_string()))?;
-                if curve.spread == Spread::Bars {
-                    c.draw_series(curve.points.iter().filter(|p| p.2 > 0.0).map(|p| {
-                        ErrorBar::new_vertical(
-                            p.0,
-                            p.1 - p.2,
-                            p.1,
-                            p.1 + p.2,
-                            color.stroke_width(1),
-                            8,
-                        )
-                    }))
-                    .map_err(|x| e(x.to_string()))?;
-                }
-                if curve.spread != Spread::Band {
-                    c.draw_series(
-                        curve
-                            .points
-                            .iter()
-                            .map(|p| Circle::new((p.0, p.1), 3, color.filled())),
-                    )
-                    .map_err(|x| e(x.to_string()))?;
-                }
-            }
-            for (i, line) in fig.lines.iter().enumerate() {
-                let color = line_color(fig, i);
-                c.draw_series(DashedLineSeries::new(
-                    [(x0, line.y), (x1, line.y)],
-                    8,
-                    6,
-                    color.stroke_width(2),
-                ))
-                .map_err(|x| e(x.to_string()))?;
-            }
-            if let Some((x, _)) = fig.marker {
-                c.draw_series(DashedLineSeries::new(
-                    [(x, y0), (x, y1)],
-                    2,
-                    4,
-                    BLACK.stroke_width(1),
-                ))
-                .map_err(|x| e(x.to_string()))?;
-            }
-            if let Some(ticks) = $custom {
-                let style =
-                    TextStyle::from((FONT, 14).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
-                for (x, label) in ticks {
-                    let (px, py) = c.backend_coord(&(x, y0));
-                    plot_area
-                        .draw(&PathElement::new(vec![(px, py), (px, py + 5)], BLACK))
-                        .map_err(|x| e(x.to_string()))?;
-                    plot_area
-                        .draw(&Text::new(label, (px, py + 8), style.clone()))
-                        .map_err(|x| e(x.to_string()))?;
-                }
-            }
-        }};
+            String::new()
+        };
     }
-    // Swept values and categories are labelled exactly, under their own ticks.
-    let custom: Option<Vec<(f64, String)>> = match (&fig.x_axis, &fig.x_ticks) {
+    if fig.x_ticks.is_some() {
+        String::new()
+    } else if fig.x_axis == XAxis::Log {
+        value_label(x)
+    } else {
+        x_fmt.label(x)
+    }
+}
+
+/// Swept values and categories are labelled exactly, under their own ticks.
+fn custom_ticks(fig: &Figure) -> Option<Vec<(f64, String)>> {
+    match (&fig.x_axis, &fig.x_ticks) {
         (XAxis::Categories(c), _) => Some(
             c.iter()
                 .enumerate()
@@ -550,20 +493,120 @@ fn render<DB: DrawingBackend>(
         ),
         (_, Some(t)) => Some(t.iter().copied().zip(value_labels(t)).collect()),
         _ => None,
-    };
-    let n_x_labels = if custom.is_some() { 0 } else { X_LABELS };
-    if fig.x_axis == XAxis::Log && x0 > 0.0 {
-        let c = chart
-            .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
-            .map_err(|x| e(x.to_string()))?;
-        body!(c, n_x_labels, custom);
-    } else {
-        let c = chart
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|x| e(x.to_string()))?;
-        body!(c, n_x_labels, custom);
     }
-    draw_legend(&legend_area, &legend, &font).map_err(e)
+}
+
+/// The axes' extent and tick labels, whatever the x axis's scale.
+struct Axes<'a> {
+    x: (f64, f64),
+    y: (f64, f64),
+    x_label: &'a dyn Fn(&f64) -> String,
+    y_label: &'a dyn Fn(&f64) -> String,
+    custom: Option<Vec<(f64, String)>>,
+}
+
+/// The mesh, the curves, the reference lines, the marker and the custom ticks, on a linear
+/// or a log x axis.
+fn plot_body<DB, X>(
+    mut c: ChartContext<'_, DB, Cartesian2d<X, RangedCoordf64>>,
+    fig: &Figure,
+    area: &DrawingArea<DB, Shift>,
+    axes: &Axes<'_>,
+) -> std::result::Result<(), String>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let err = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    let n_x_labels = if axes.custom.is_some() { 0 } else { X_LABELS };
+    c.configure_mesh()
+        .x_desc(&fig.x_label)
+        .y_desc(&fig.y_label)
+        .x_labels(n_x_labels)
+        .y_labels(Y_LABELS)
+        .x_label_formatter(axes.x_label)
+        .y_label_formatter(axes.y_label)
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 16))
+        .light_line_style(WHITE.mix(0.0))
+        .bold_line_style(BLACK.mix(0.08))
+        .draw()
+        .map_err(err)?;
+    for (i, curve) in fig.curves.iter().enumerate() {
+        draw_curve(
+            &mut c,
+            curve,
+            curve.color.unwrap_or(PALETTE[i % PALETTE.len()]),
+        )
+        .map_err(err)?;
+    }
+    let ((x0, x1), (y0, y1)) = (axes.x, axes.y);
+    for (i, line) in fig.lines.iter().enumerate() {
+        let color = line_color(fig, i);
+        c.draw_series(DashedLineSeries::new(
+            [(x0, line.y), (x1, line.y)],
+            8,
+            6,
+            color.stroke_width(2),
+        ))
+        .map_err(err)?;
+    }
+    if let Some((x, _)) = fig.marker {
+        c.draw_series(DashedLineSeries::new(
+            [(x, y0), (x, y1)],
+            2,
+            4,
+            BLACK.stroke_width(1),
+        ))
+        .map_err(err)?;
+    }
+    let style = TextStyle::from((FONT, 14).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
+    for (x, label) in axes.custom.iter().flatten() {
+        let (px, py) = c.backend_coord(&(*x, y0));
+        area.draw(&PathElement::new(vec![(px, py), (px, py + 5)], BLACK))
+            .map_err(err)?;
+        area.draw(&Text::new(label.as_str(), (px, py + 8), style.clone()))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// One curve: its band, line, error bars and points.
+fn draw_curve<DB, X>(
+    c: &mut ChartContext<'_, DB, Cartesian2d<X, RangedCoordf64>>,
+    curve: &Curve,
+    color: RGBColor,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = f64>,
+{
+    if curve.spread == Spread::Band {
+        let upper = curve.points.iter().map(|p| (p.0, p.1 + p.2));
+        let lower = curve.points.iter().rev().map(|p| (p.0, p.1 - p.2));
+        c.draw_series(std::iter::once(Polygon::new(
+            upper.chain(lower).collect::<Vec<_>>(),
+            color.mix(0.3).filled(),
+        )))?;
+    }
+    c.draw_series(LineSeries::new(
+        curve.points.iter().map(|p| (p.0, p.1)),
+        color.stroke_width(2),
+    ))?;
+    if curve.spread == Spread::Bars {
+        c.draw_series(curve.points.iter().filter(|p| p.2 > 0.0).map(|p| {
+            ErrorBar::new_vertical(p.0, p.1 - p.2, p.1, p.1 + p.2, color.stroke_width(1), 8)
+        }))?;
+    }
+    if curve.spread != Spread::Band {
+        c.draw_series(
+            curve
+                .points
+                .iter()
+                .map(|p| Circle::new((p.0, p.1), 3, color.filled())),
+        )?;
+    }
+    Ok(())
 }
 
 /// The legend panel: one row per entry, a line sample and its text, from the top of the axes.
