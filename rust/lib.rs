@@ -9,6 +9,7 @@ mod locate;
 pub mod log;
 pub mod nn;
 pub mod outputs;
+pub mod rl;
 
 pub use error::{Error, Result};
 pub use locate::{expert_file, experts_dir, resolve_expert_path};

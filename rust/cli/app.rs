@@ -28,6 +28,10 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Sweep one run_hw1 flag over values and seeds, in parallel; sweep.csv/png/svg.
     Sweep(sweep::SweepArgs),
+    /// Soft actor-critic (CleanRL's settings): trains a policy with RL; metrics.csv per
+    /// evaluation. `mjil sac --help` lists its settings.
+    #[command(disable_help_flag = true)]
+    Sac(SacArgs),
     /// Tune run_hw1 flags on Ray Tune (random or Optuna search, ASHA); tune.csv, tune.png.
     Tune(tune::TuneArgs),
     /// One episode of a policy or expert as an MP4, with Gymnasium's camera.
@@ -36,6 +40,13 @@ pub enum Command {
     Plot(plot::PlotArgs),
     /// The homework's table from run or sweep folders (Markdown, LaTeX, CSV); --submission.
     Report(report::ReportArgs),
+}
+
+/// `mjil sac`'s own words, parsed by its settings' command line (`super::sac`).
+#[derive(Debug, clap::Args)]
+pub struct SacArgs {
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    pub args: Vec<String>,
 }
 
 /// Runs a parsed command line; returns the process exit code.
@@ -48,6 +59,9 @@ pub fn run(cli: Cli) -> i32 {
         Command::Bench(args) => bench::run(&args).map(|_| 0),
         Command::Sweep(args) => sweep::run(&args),
         Command::Tune(args) => tune::run(&args),
+        Command::Sac(args) => {
+            return super::sac::main(std::iter::once("mjil sac".to_string()).chain(args.args));
+        }
         Command::Plot(args) => plot::run(&args).map(|_| 0),
         Command::Report(args) => report::run(&args),
         Command::Render(args) => render::run(&args).map(|_| 0),

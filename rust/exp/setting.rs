@@ -85,7 +85,7 @@ impl Setting {
     /// The help line: the doc comment, the default and the aliases.
     pub fn help(&self) -> String {
         let mut out = self.doc.split_whitespace().collect::<Vec<_>>().join(" ");
-        if !self.flag && !self.required {
+        if !self.is_switch() && !self.required {
             out += &format!(" [default: {}]", self.default_text());
         }
         if !self.meta.aliases.is_empty() {
@@ -97,6 +97,12 @@ impl Setting {
     /// The default as a command line writes it (`5e-3` is `0.005`; none: its `unset` words).
     pub fn default_text(&self) -> String {
         value_text(&(self.default)()).unwrap_or_else(|| self.meta.unset.unwrap_or("none").into())
+    }
+
+    /// Given alone on a command line, it means true: a bool that defaults to false. (A bool
+    /// that defaults to true, CleanRL's `--autotune`, takes a value: `--autotune false`.)
+    pub fn is_switch(&self) -> bool {
+        self.flag && (self.default)() != Value::Bool(true)
     }
 
     /// The one-letter alias, if any (`-n`).
@@ -382,7 +388,7 @@ pub fn given_from_argv(settings: &[Setting], argv: &[String]) -> Result<Map<Stri
             None => (flag, None),
         };
         let s = find(settings, name).ok_or_else(|| unknown(settings, name))?;
-        let text = match (s.flag, inline) {
+        let text = match (s.is_switch(), inline) {
             (true, None) => "true".to_string(),
             (_, Some(v)) => v,
             (false, None) => words.next().cloned().ok_or_else(|| Error::Config {

@@ -1,14 +1,16 @@
-//! The learner: a faer-based MLP policy, its losses, dropout, Adam, and safetensors files.
+//! The learners' networks: the faer-based tanh MLP policy, its losses, dropout, Adam and
+//! safetensors files, and the ReLU MLPs of SAC.
 pub mod dropout;
 pub mod io;
 pub mod linear;
 pub mod loss;
 pub mod mlp;
 pub mod optim;
+pub mod relu_mlp;
 
 pub use dropout::Dropout;
 pub use io::{PolicyFile, load_policy, save_policy};
 pub use linear::Linear;
 pub use loss::{Loss, loss_and_grad};
-pub use mlp::{Mlp, Workspace};
+pub use mlp::{Mlp, Workspace, tanh};
 pub use optim::Adam;

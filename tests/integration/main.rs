@@ -13,6 +13,7 @@ mod nn;
 mod numpy_blas;
 mod report;
 mod rng;
+mod sac;
 mod stops;
 mod sweep;
 mod video;

@@ -1,0 +1,19 @@
+//! `mjil sac`: soft actor-critic with CleanRL's settings, made from `SacConfig`'s
+//! declaration, onto the experiment runner.
+use clap::Command;
+
+use crate::rl::{Sac, SacConfig};
+
+/// `mjil sac`'s command line.
+pub fn sac_command() -> Command {
+    super::experiment::command(
+        "mjil sac",
+        "Soft actor-critic (CleanRL's sac_continuous_action.py) on a MuJoCo env",
+        SacConfig::SETTINGS,
+    )
+}
+
+/// `mjil sac ARGS...` (`argv` starts with the program name); returns the exit code.
+pub fn main(argv: impl IntoIterator<Item = String>) -> i32 {
+    super::experiment::main::<Sac>(sac_command(), argv)
+}

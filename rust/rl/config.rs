@@ -1,0 +1,119 @@
+//! SAC's settings (`SacConfig`), declared once with CleanRL's `sac_continuous_action.py`
+//! names and defaults, and their rules.
+use std::path::PathBuf;
+
+use crate::error::{Error, Result};
+use crate::exp::Report;
+use crate::il::default_threads;
+
+crate::settings! {
+    /// Soft actor-critic's settings: CleanRL's (names with underscores, its defaults) and
+    /// mjil's. The command line, Python, sweeps, params.json and the resume check read this
+    /// declaration.
+    pub struct SacConfig {
+        /// Env id, e.g. HalfCheetah-v4.
+        env_name: String, { aliases: &["-env"], }
+        /// Env steps of the whole run.
+        total_timesteps: usize = 1_000_000, { sweep: true, report: Report::Homework(0), }
+        /// Transitions the replay buffer keeps (the oldest go first).
+        buffer_size: usize = 1_000_000, { sweep: true, }
+        /// The discount factor.
+        gamma: f64 = 0.99, { sweep: true, report: Report::Homework(3), }
+        /// The target networks' smoothing coefficient (Polyak averaging).
+        tau: f64 = 0.005, { sweep: true, report: Report::Homework(4), }
+        /// Transitions per gradient step.
+        batch_size: usize = 256, { sweep: true, report: Report::Homework(5), }
+        /// Env steps of uniform random actions before learning starts.
+        learning_starts: usize = 5000, { sweep: true, report: Report::Homework(6), }
+        /// The actor's Adam learning rate.
+        policy_lr: f64 = 3e-4, { sweep: true, report: Report::Homework(1), }
+        /// The critics' (and the entropy coefficient's) Adam learning rate.
+        q_lr: f64 = 1e-3, { sweep: true, report: Report::Homework(2), }
+        /// Update the actor every N steps, N times (delayed, as TD3 does).
+        policy_frequency: usize = 2, { sweep: true, }
+        /// Update the target networks every N steps.
+        target_network_frequency: usize = 1, { sweep: true, }
+        /// The entropy coefficient when it is not tuned.
+        alpha: f64 = 0.2, { sweep: true, }
+        /// Tune the entropy coefficient toward the target entropy -|A|.
+        autotune: bool = true, {}
+        /// mjil: units per hidden layer of the actor and the critics (CleanRL's 256).
+        hidden_size: usize = 256, { sweep: true, }
+        /// The run's one seed: every random number derives from it.
+        seed: u64 = 1, { report: Report::Homework(7), }
+        /// Evaluate the deterministic policy every N env steps (one metrics.csv row each).
+        eval_freq: usize = 5000, {}
+        /// Episodes per evaluation.
+        eval_episodes: usize = 10, {}
+        /// Save the actor as a policy file at every evaluation (policy_step_<N>.safetensors).
+        save_params: bool = false, {}
+        /// mjil: threads for the evaluation rollouts (default: all cores). Results do not
+        /// depend on it.
+        num_threads: usize = default_threads(), { resume_may_change: true, }
+        /// Continue the stopped run in this log folder.
+        resume: Option<PathBuf> = None, { resume_may_change: true, }
+        /// Where log folders go.
+        output_dir: PathBuf = PathBuf::from("data"), { resume_may_change: true, }
+        /// Write into exactly this new folder instead of a timestamped one in --output_dir.
+        logdir: Option<PathBuf> = None, { resume_may_change: true, conflicts: &["resume"], }
+    }
+}
+
+impl SacConfig {
+    /// The settings' own rules.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: &str, message: String| {
+            Err(Error::Config {
+                name: name.into(),
+                message,
+            })
+        };
+        for (name, v) in [
+            ("total_timesteps", self.total_timesteps),
+            ("buffer_size", self.buffer_size),
+            ("batch_size", self.batch_size),
+            ("policy_frequency", self.policy_frequency),
+            ("target_network_frequency", self.target_network_frequency),
+            ("hidden_size", self.hidden_size),
+            ("eval_freq", self.eval_freq),
+            ("eval_episodes", self.eval_episodes),
+            ("num_threads", self.num_threads),
+        ] {
+            if v == 0 {
+                return bad(name, "must be positive (got 0)".into());
+            }
+        }
+        for (name, v, lo, hi) in [("gamma", self.gamma, 0.0, 1.0), ("tau", self.tau, 0.0, 1.0)] {
+            if !(lo..=hi).contains(&v) {
+                return bad(name, format!("must lie in [{lo}, {hi}] (got {v})"));
+            }
+        }
+        for (name, v) in [("policy_lr", self.policy_lr), ("q_lr", self.q_lr)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return bad(name, format!("must be a positive number (got {v})"));
+            }
+        }
+        if !(self.alpha >= 0.0 && self.alpha.is_finite()) {
+            return bad(
+                "alpha",
+                format!("must be a non-negative number (got {})", self.alpha),
+            );
+        }
+        if self.batch_size > self.buffer_size {
+            return bad(
+                "batch_size",
+                format!(
+                    "must be at most buffer_size {} (got {})",
+                    self.buffer_size, self.batch_size
+                ),
+            );
+        }
+        if !crate::env::ENV_IDS.contains(&self.env_name.as_str()) {
+            return Err(Error::UnknownEnv {
+                id: self.env_name.clone(),
+                known: crate::env::ENV_IDS.join(", "),
+            });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,10 @@
+//! Reinforcement learning: soft actor-critic (CleanRL's `sac_continuous_action.py`), its
+//! networks, update and replay buffer.
+pub mod config;
+pub mod networks;
+pub mod replay;
+pub mod sac;
+pub mod update;
+
+pub use config::SacConfig;
+pub use sac::Sac;

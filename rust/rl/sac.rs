@@ -1,0 +1,351 @@
+//! Soft actor-critic as an `Algorithm` of the experiment core, reading top to bottom as
+//! CleanRL's `sac_continuous_action.py`: uniform random actions until `learning_starts`, then
+//! the actor's samples; every transition into the replay buffer (terminations cut the
+//! bootstrap, truncations do not); one update per step after `learning_starts`; an evaluation
+//! of the deterministic policy every `eval_freq` steps, one metrics.csv row each.
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+
+use super::config::SacConfig;
+use super::networks::{Actor, ActorPass};
+use super::replay::{Replay, Sample};
+use super::update::{Agent, Losses, normals};
+use crate::env::{Env, EnvOptions, EnvSpec, make};
+use crate::error::{Error, Result};
+use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
+use crate::il::{Policy, Roller, derive_seed, return_stats};
+use crate::log::{EventWriter, MetricsCsv};
+
+/// Seed streams derived from the one run seed.
+const STREAM_INIT: u64 = 1;
+const STREAM_EXPLORE: u64 = 2;
+const STREAM_BATCH: u64 = 3;
+const STREAM_UPDATE: u64 = 4;
+const STREAM_RESET: u64 = 5;
+const STREAM_EVAL: u64 = 1000;
+
+/// metrics.csv's columns after `itr` (the evaluation's index).
+pub const COLUMNS: [&str; 16] = [
+    "Train_EnvstepsSoFar",
+    "Eval_AverageReturn",
+    "Eval_StdReturn",
+    "Eval_MaxReturn",
+    "Eval_MinReturn",
+    "Eval_NumRollouts",
+    "Train_AverageReturn",
+    "Train_NumEpisodes",
+    "qf1_loss",
+    "qf2_loss",
+    "qf1_values",
+    "qf2_values",
+    "actor_loss",
+    "alpha_loss",
+    "alpha",
+    "TimeSinceStart",
+];
+
+/// CleanRL's SAC.
+pub struct Sac;
+
+/// What a SAC run reads before its folder exists: its env and the evaluation's envs.
+pub struct SacInputs {
+    env: Box<dyn Env>,
+    eval: Roller,
+}
+
+impl Algorithm for Sac {
+    type Config = SacConfig;
+    type Inputs = SacInputs;
+
+    fn settings() -> &'static [Setting] {
+        SacConfig::SETTINGS
+    }
+
+    fn command() -> &'static str {
+        "mjil sac"
+    }
+
+    fn place(cfg: &SacConfig) -> Place<'_> {
+        Place {
+            resume: cfg.resume.as_deref(),
+            logdir: cfg.logdir.as_deref(),
+            output_dir: &cfg.output_dir,
+        }
+    }
+
+    fn set_resume(cfg: &mut SacConfig, dir: PathBuf) {
+        cfg.resume = Some(dir);
+        cfg.logdir = None;
+    }
+
+    fn validate(cfg: &SacConfig) -> Result<()> {
+        cfg.validate()
+    }
+
+    fn resolve_paths(_cfg: &mut SacConfig) -> Result<()> {
+        Ok(())
+    }
+
+    fn record(cfg: &SacConfig) -> serde_json::Value {
+        serde_json::to_value(cfg).expect("a config serializes")
+    }
+
+    fn load(cfg: &SacConfig) -> Result<(SacInputs, Vec<String>)> {
+        if cfg.resume.is_some() {
+            // A SAC checkpoint must hold the replay buffer; until it does, say so rather than
+            // start over in the stopped run's folder.
+            return Err(Error::Config {
+                name: "resume".into(),
+                message: "SAC runs cannot be resumed yet; start a new run".into(),
+            });
+        }
+        let env = make(&cfg.env_name, &EnvOptions::default())?;
+        let eval = Roller::new(&cfg.env_name, &EnvOptions::default(), cfg.num_threads)?;
+        Ok((SacInputs { env, eval }, Vec::new()))
+    }
+
+    fn folder_name(cfg: &SacConfig) -> String {
+        let stamp = chrono::Local::now().format("%d-%m-%Y_%H-%M-%S");
+        format!("sac_{}_{stamp}", cfg.env_name)
+    }
+
+    fn train(
+        cfg: &SacConfig,
+        inputs: SacInputs,
+        dir: &RunDir,
+        stop: &AtomicBool,
+        observer: Option<Observer<'_>>,
+    ) -> Result<RunSummary> {
+        Run::new(cfg, inputs, dir, stop, observer)?.run()
+    }
+}
+
+/// The deterministic policy (`tanh(mean)`), for evaluation rollouts.
+struct Deterministic<'a>(&'a Actor);
+
+impl Policy for Deterministic<'_> {
+    fn act_batch(&self, obs: &[f64], obs_width: usize, actions: &mut Vec<f64>) {
+        let rows = obs.len() / obs_width;
+        let x: Vec<f32> = obs.iter().map(|&v| v as f32).collect();
+        let mut pass = ActorPass::default();
+        actions.clear();
+        actions.extend(
+            self.0
+                .mean_action(&x, rows, &mut pass)
+                .into_iter()
+                .map(f64::from),
+        );
+    }
+}
+
+/// One run's state.
+struct Run<'a> {
+    cfg: &'a SacConfig,
+    stop: &'a AtomicBool,
+    observer: Option<Observer<'a>>,
+    spec: EnvSpec,
+    env: Box<dyn Env>,
+    eval: Roller,
+    agent: Agent,
+    replay: Replay,
+    sample: Sample,
+    rng_explore: Pcg64,
+    rng_batch: Pcg64,
+    rng_update: Pcg64,
+    csv: MetricsCsv,
+    events: EventWriter,
+    start: Instant,
+    /// Returns of the episodes finished since the last row.
+    episode_returns: Vec<f64>,
+    losses: Losses,
+}
+
+impl<'a> Run<'a> {
+    fn new(
+        cfg: &'a SacConfig,
+        inputs: SacInputs,
+        dir: &RunDir,
+        stop: &'a AtomicBool,
+        observer: Option<Observer<'a>>,
+    ) -> Result<Run<'a>> {
+        let spec = inputs.env.spec().clone();
+        let mut rng_init = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_INIT, 0));
+        let agent = Agent::new(
+            cfg,
+            spec.obs_dim,
+            &spec.action_low,
+            &spec.action_high,
+            &mut rng_init,
+        );
+        let stream = |s| Pcg64::seed_from_u64(derive_seed(cfg.seed, s, 0));
+        Ok(Run {
+            cfg,
+            stop,
+            observer,
+            replay: Replay::new(spec.obs_dim, spec.act_dim, cfg.buffer_size),
+            spec,
+            env: inputs.env,
+            eval: inputs.eval,
+            agent,
+            sample: Sample::default(),
+            rng_explore: stream(STREAM_EXPLORE),
+            rng_batch: stream(STREAM_BATCH),
+            rng_update: stream(STREAM_UPDATE),
+            csv: MetricsCsv::create(&dir.logdir.join("metrics.csv"), &COLUMNS)?,
+            events: EventWriter::create(&dir.logdir)?,
+            start: Instant::now(),
+            episode_returns: Vec::new(),
+            losses: Losses::default(),
+        })
+    }
+
+    /// CleanRL's loop, one env step per iteration.
+    fn run(mut self) -> Result<RunSummary> {
+        let cfg = self.cfg;
+        let mut summary = RunSummary::default();
+        let mut obs = self
+            .env
+            .reset(Some(derive_seed(cfg.seed, STREAM_RESET, 0)))
+            .to_vec();
+        let mut episode_return = 0.0;
+        for global_step in 0..cfg.total_timesteps {
+            if self.stop.load(Ordering::Relaxed) || crate::log::console::closed() {
+                summary.interrupted = true;
+                break;
+            }
+            let action = self.act(global_step, &obs);
+            let step = self.env.step_f32(&action)?;
+            let (next_obs, reward) = (step.obs.to_vec(), step.reward);
+            let (terminated, truncated) = (step.terminated, step.truncated);
+            // The next observation as the env gave it, the final one of a truncated episode
+            // included (CleanRL's `real_next_obs`).
+            self.replay
+                .add(&obs, &next_obs, &action, reward, terminated);
+            episode_return += reward;
+            obs = if terminated || truncated {
+                self.episode_returns.push(episode_return);
+                episode_return = 0.0;
+                self.env.reset(None).to_vec()
+            } else {
+                next_obs
+            };
+            if global_step > cfg.learning_starts {
+                self.replay
+                    .sample_into(cfg.batch_size, &mut self.rng_batch, &mut self.sample);
+                let l =
+                    self.agent
+                        .update(cfg, global_step, &self.sample.batch(), &mut self.rng_update);
+                // The actor and α are updated every policy_frequency steps: a row shows their
+                // last losses.
+                self.losses = Losses {
+                    actor_loss: l.actor_loss.or(self.losses.actor_loss),
+                    alpha_loss: l.alpha_loss.or(self.losses.alpha_loss),
+                    ..l
+                };
+            }
+            let steps = global_step + 1;
+            if steps.is_multiple_of(cfg.eval_freq) || steps == cfg.total_timesteps {
+                match self.log(steps / cfg.eval_freq, steps) {
+                    Ok(row) => {
+                        summary.iterations_done = steps / cfg.eval_freq;
+                        summary.last_metrics = Some(row);
+                    }
+                    Err(Error::Interrupted) => {
+                        summary.interrupted = true;
+                        break;
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
+        }
+        self.events.flush()?;
+        summary.physics_seconds = self.env.physics_seconds() + self.eval.physics_seconds();
+        Ok(summary)
+    }
+
+    /// Uniform random actions until `learning_starts`, then the actor's sample.
+    fn act(&mut self, global_step: usize, obs: &[f64]) -> Vec<f32> {
+        let spec = &self.spec;
+        if global_step < self.cfg.learning_starts {
+            return (0..spec.act_dim)
+                .map(|j| {
+                    let (lo, hi) = (spec.action_low[j], spec.action_high[j]);
+                    (lo + (hi - lo) * self.rng_explore.random::<f64>()) as f32
+                })
+                .collect();
+        }
+        let x: Vec<f32> = obs.iter().map(|&v| v as f32).collect();
+        let mut eps = Vec::new();
+        normals(&mut self.rng_explore, spec.act_dim, &mut eps);
+        let mut pass = ActorPass::default();
+        self.agent.actor.sample(&x, 1, &eps, &mut pass);
+        pass.action
+    }
+
+    /// Evaluates the deterministic policy and writes row `itr`.
+    fn log(&mut self, itr: usize, steps: usize) -> Result<Vec<(&'static str, f64)>> {
+        let learner = Deterministic(&self.agent.actor);
+        let actor = crate::il::Actor {
+            learner: &learner,
+            expert: None,
+            beta: 0.0,
+            action_noise: 0.0,
+            stop: Some(self.stop),
+        };
+        let paths = self.eval.sample_n_trajectories(
+            &actor,
+            self.cfg.eval_episodes,
+            self.spec.max_episode_steps,
+            self.cfg.seed,
+            STREAM_EVAL + itr as u64,
+        )?;
+        let eval = return_stats(&paths);
+        let train_mean = if self.episode_returns.is_empty() {
+            f64::NAN
+        } else {
+            self.episode_returns.iter().sum::<f64>() / self.episode_returns.len() as f64
+        };
+        let l = self.losses;
+        let mut row = vec![
+            ("Train_EnvstepsSoFar", steps as f64),
+            ("Eval_AverageReturn", eval.mean),
+            ("Eval_StdReturn", eval.std),
+            ("Eval_MaxReturn", eval.max),
+            ("Eval_MinReturn", eval.min),
+            ("Eval_NumRollouts", eval.episodes as f64),
+            ("Train_AverageReturn", train_mean),
+            ("Train_NumEpisodes", self.episode_returns.len() as f64),
+        ];
+        if steps > self.cfg.learning_starts + 1 {
+            row.extend([
+                ("qf1_loss", l.qf1_loss),
+                ("qf2_loss", l.qf2_loss),
+                ("qf1_values", l.qf1_values),
+                ("qf2_values", l.qf2_values),
+            ]);
+            row.extend(l.actor_loss.map(|v| ("actor_loss", v)));
+            row.extend(l.alpha_loss.map(|v| ("alpha_loss", v)));
+        }
+        row.push(("alpha", self.agent.alpha as f64));
+        row.push(("TimeSinceStart", self.start.elapsed().as_secs_f64()));
+        self.episode_returns.clear();
+        for &(k, v) in &row {
+            self.events.scalar(k, v, steps as i64)?;
+        }
+        self.csv.row(itr, &row)?;
+        self.events.flush()?;
+        crate::log::console::line(&format!(
+            "step {steps}: Eval_AverageReturn {:.1} ± {:.1} over {} episodes; \
+             Train_AverageReturn {train_mean:.1}; alpha {:.4}",
+            eval.mean, eval.std, eval.episodes, self.agent.alpha
+        ));
+        if let Some(observe) = self.observer.as_mut() {
+            observe(itr, &row)?;
+        }
+        Ok(row)
+    }
+}

@@ -1,0 +1,239 @@
+//! One SAC update as CleanRL's `sac_continuous_action.py` runs it after `learning_starts`:
+//! the twin critics toward the entropy-regularized target of the Polyak-averaged target
+//! critics, every `policy_frequency` steps that many actor steps (each followed by the entropy
+//! coefficient's step when tuned), and the targets every `target_network_frequency` steps.
+use rand::{Rng, RngExt};
+use rand_distr::StandardNormal;
+
+use super::config::SacConfig;
+use super::networks::{Actor, ActorPass, QPass, SoftQ};
+use crate::nn::Adam;
+
+/// A minibatch of transitions, row-major.
+pub struct Batch<'a> {
+    pub rows: usize,
+    pub obs: &'a [f32],
+    pub next_obs: &'a [f32],
+    pub actions: &'a [f32],
+    pub rewards: &'a [f32],
+    /// 1 where the episode terminated (a truncation is not a termination: it bootstraps).
+    pub terminations: &'a [f32],
+}
+
+/// What an update measured (the last actor step's values where there were several).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Losses {
+    pub qf1_loss: f64,
+    pub qf2_loss: f64,
+    pub qf1_values: f64,
+    pub qf2_values: f64,
+    pub actor_loss: Option<f64>,
+    pub alpha_loss: Option<f64>,
+}
+
+/// Every network, optimizer and the entropy coefficient: the learner's whole state.
+#[derive(Debug, Clone)]
+pub struct Agent {
+    pub actor: Actor,
+    pub qf1: SoftQ,
+    pub qf2: SoftQ,
+    pub qf1_target: SoftQ,
+    pub qf2_target: SoftQ,
+    pub log_alpha: f32,
+    pub alpha: f32,
+    pub target_entropy: f32,
+    pub actor_optimizer: Adam,
+    pub q_optimizer: Adam,
+    pub a_optimizer: Adam,
+    scratch: Scratch,
+}
+
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    pass: ActorPass,
+    q1: QPass,
+    q2: QPass,
+    eps: Vec<f32>,
+    dq1: Vec<f32>,
+    dq2: Vec<f32>,
+    da1: Vec<f32>,
+    da2: Vec<f32>,
+}
+
+/// Standard normal draws, f32, as many as `n`.
+pub fn normals(rng: &mut impl Rng, n: usize, out: &mut Vec<f32>) {
+    out.clear();
+    out.extend((0..n).map(|_| rng.sample::<f32, _>(StandardNormal)));
+}
+
+impl Agent {
+    /// CleanRL's initialization: the actor, then qf1 and qf2, drawn in that order; the
+    /// targets start as copies; log α = 0; Adam for the actor (policy_lr), the two critics
+    /// together and log α (q_lr).
+    pub fn new(
+        cfg: &SacConfig,
+        obs_dim: usize,
+        low: &[f64],
+        high: &[f64],
+        rng: &mut impl Rng,
+    ) -> Agent {
+        let act_dim = low.len();
+        let h = cfg.hidden_size;
+        let actor = Actor::new(obs_dim, act_dim, h, low, high, rng);
+        let qf1 = SoftQ::new(obs_dim, act_dim, h, rng);
+        let qf2 = SoftQ::new(obs_dim, act_dim, h, rng);
+        let log_alpha = if cfg.autotune {
+            0.0
+        } else {
+            (cfg.alpha as f32).ln()
+        };
+        Agent {
+            qf1_target: qf1.clone(),
+            qf2_target: qf2.clone(),
+            actor,
+            qf1,
+            qf2,
+            log_alpha,
+            alpha: if cfg.autotune { 1.0 } else { cfg.alpha as f32 },
+            target_entropy: -(act_dim as f32),
+            actor_optimizer: Adam::new(cfg.policy_lr),
+            q_optimizer: Adam::new(cfg.q_lr),
+            a_optimizer: Adam::new(cfg.q_lr),
+            scratch: Scratch::default(),
+        }
+    }
+
+    /// The update of `global_step` on `batch`; `rng` draws the actor's noise.
+    pub fn update(
+        &mut self,
+        cfg: &SacConfig,
+        global_step: usize,
+        batch: &Batch<'_>,
+        rng: &mut impl Rng,
+    ) -> Losses {
+        let mut losses = self.critic_step(cfg, batch, rng);
+        if global_step.is_multiple_of(cfg.policy_frequency) {
+            for _ in 0..cfg.policy_frequency {
+                losses.actor_loss = Some(self.actor_step(batch, rng));
+                if cfg.autotune {
+                    losses.alpha_loss = Some(self.alpha_step(batch, rng));
+                }
+            }
+        }
+        if global_step.is_multiple_of(cfg.target_network_frequency) {
+            self.qf1_target.net.soft_update_from(&self.qf1.net, cfg.tau);
+            self.qf2_target.net.soft_update_from(&self.qf2.net, cfg.tau);
+        }
+        losses
+    }
+
+    fn critic_step(&mut self, cfg: &SacConfig, b: &Batch<'_>, rng: &mut impl Rng) -> Losses {
+        let (rows, act) = (b.rows, self.actor.act_dim());
+        let s = &mut self.scratch;
+        normals(rng, rows * act, &mut s.eps);
+        self.actor.sample(b.next_obs, rows, &s.eps, &mut s.pass);
+        self.qf1_target
+            .forward(b.next_obs, &s.pass.action, rows, &mut s.q1);
+        self.qf2_target
+            .forward(b.next_obs, &s.pass.action, rows, &mut s.q2);
+        let gamma = cfg.gamma as f32;
+        let target: Vec<f32> = (0..rows)
+            .map(|i| {
+                let min_next =
+                    s.q1.values()[i].min(s.q2.values()[i]) - self.alpha * s.pass.log_pi[i];
+                b.rewards[i] + (1.0 - b.terminations[i]) * gamma * min_next
+            })
+            .collect();
+        self.qf1.forward(b.obs, b.actions, rows, &mut s.q1);
+        self.qf2.forward(b.obs, b.actions, rows, &mut s.q2);
+        let mse = |q: &[f32], d: &mut Vec<f32>| -> f64 {
+            d.clear();
+            let mut sum = 0.0f64;
+            for (&q, &y) in q.iter().zip(&target) {
+                let e = q - y;
+                sum += (e * e) as f64;
+                d.push(2.0 * e / rows as f32);
+            }
+            sum / rows as f64
+        };
+        let mean = |q: &[f32]| q.iter().map(|&v| v as f64).sum::<f64>() / rows as f64;
+        let losses = Losses {
+            qf1_loss: mse(s.q1.values(), &mut s.dq1),
+            qf2_loss: mse(s.q2.values(), &mut s.dq2),
+            qf1_values: mean(s.q1.values()),
+            qf2_values: mean(s.q2.values()),
+            ..Losses::default()
+        };
+        self.qf1.backward(&mut s.q1, &s.dq1, None);
+        self.qf2.backward(&mut s.q2, &s.dq2, None);
+        self.q_optimizer.begin_step();
+        let params = self.qf1.net.params_mut().chain(self.qf2.net.params_mut());
+        for (i, (p, g)) in params.enumerate() {
+            self.q_optimizer.update(i, p, g);
+        }
+        losses
+    }
+
+    /// The actor toward min(Q1, Q2) − α log π on the batch's observations.
+    fn actor_step(&mut self, b: &Batch<'_>, rng: &mut impl Rng) -> f64 {
+        let (rows, act) = (b.rows, self.actor.act_dim());
+        let s = &mut self.scratch;
+        normals(rng, rows * act, &mut s.eps);
+        self.actor.sample(b.obs, rows, &s.eps, &mut s.pass);
+        self.qf1.forward(b.obs, &s.pass.action, rows, &mut s.q1);
+        self.qf2.forward(b.obs, &s.pass.action, rows, &mut s.q2);
+        let n = rows as f32;
+        let mut loss = 0.0f64;
+        // d loss / d min(Q1, Q2) is −1/n; torch's `min` gives it to the smaller (half each on
+        // a tie).
+        s.dq1.clear();
+        s.dq2.clear();
+        for i in 0..rows {
+            let (a, c) = (s.q1.values()[i], s.q2.values()[i]);
+            loss += (self.alpha * s.pass.log_pi[i] - a.min(c)) as f64;
+            let g = -1.0 / n;
+            let (g1, g2) = if a < c {
+                (g, 0.0)
+            } else if c < a {
+                (0.0, g)
+            } else {
+                (g / 2.0, g / 2.0)
+            };
+            s.dq1.push(g1);
+            s.dq2.push(g2);
+        }
+        self.qf1.backward(&mut s.q1, &s.dq1, Some(&mut s.da1));
+        self.qf2.backward(&mut s.q2, &s.dq2, Some(&mut s.da2));
+        let d_action: Vec<f32> = s.da1.iter().zip(&s.da2).map(|(a, b)| a + b).collect();
+        let d_log_pi = vec![self.alpha / n; rows];
+        self.actor.backward(&mut s.pass, &d_action, &d_log_pi);
+        self.actor_optimizer.begin_step();
+        for (i, (p, g)) in self.actor.params_mut().into_iter().enumerate() {
+            self.actor_optimizer.update(i, p, g);
+        }
+        loss / rows as f64
+    }
+
+    /// log α toward the target entropy, on a fresh sample of the updated actor.
+    fn alpha_step(&mut self, b: &Batch<'_>, rng: &mut impl Rng) -> f64 {
+        let (rows, act) = (b.rows, self.actor.act_dim());
+        let s = &mut self.scratch;
+        normals(rng, rows * act, &mut s.eps);
+        self.actor.sample(b.obs, rows, &s.eps, &mut s.pass);
+        let a = self.log_alpha.exp();
+        let n = rows as f32;
+        let mut loss = 0.0f64;
+        let mut grad_a = 0.0f32;
+        for &lp in &s.pass.log_pi {
+            let c = lp + self.target_entropy;
+            loss += (-a * c) as f64;
+            grad_a += -c / n;
+        }
+        let mut param = vec![self.log_alpha];
+        self.a_optimizer.begin_step();
+        self.a_optimizer.update(0, &mut param, &[grad_a * a]);
+        self.log_alpha = param[0];
+        self.alpha = self.log_alpha.exp();
+        loss / rows as f64
+    }
+}

@@ -1,0 +1,119 @@
+//! `mjil sac`: a short run writes one metrics.csv row per evaluation with the losses and α
+//! once learning starts, its numbers do not depend on the thread count, and bad settings are
+//! refused naming them.
+use std::path::Path;
+use std::process::{Command, Output};
+
+use mjil::log::read_metrics_csv;
+
+use crate::common::{mjil_bin, only_logdir, tempdir};
+
+fn sac(out: &Path, threads: &str, extra: &[&str]) -> Output {
+    Command::new(mjil_bin())
+        .arg("sac")
+        .args(["--env_name", "HalfCheetah-v4", "--total_timesteps", "1200"])
+        .args([
+            "--learning_starts",
+            "400",
+            "--eval_freq",
+            "400",
+            "--eval_episodes",
+            "2",
+        ])
+        .args([
+            "--batch_size",
+            "64",
+            "--hidden_size",
+            "32",
+            "--num_threads",
+            threads,
+        ])
+        .arg("--output_dir")
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("start mjil sac")
+}
+
+fn column(header: &[String], rows: &[Vec<f64>], name: &str) -> Vec<f64> {
+    let i = header.iter().position(|h| h == name).expect(name);
+    rows.iter().map(|r| r[i]).collect()
+}
+
+#[test]
+fn a_short_sac_run_logs_each_evaluation_the_same_on_any_thread_count() {
+    let (one, two) = (tempdir(), tempdir());
+    for (dir, threads) in [(&one, "1"), (&two, "2")] {
+        let o = sac(dir.path(), threads, &[]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let run = only_logdir(one.path());
+    assert!(
+        run.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("sac_HalfCheetah-v4_")
+    );
+    let (header, rows) = read_metrics_csv(&run.join("metrics.csv")).unwrap();
+    assert_eq!(rows.len(), 3, "one row per 400 steps");
+    assert_eq!(
+        column(&header, &rows, "Train_EnvstepsSoFar"),
+        [400.0, 800.0, 1200.0]
+    );
+    assert_eq!(column(&header, &rows, "Eval_NumRollouts"), [2.0; 3]);
+    // Before learning starts there are no losses; after, every loss is a number.
+    for name in ["qf1_loss", "qf2_loss", "actor_loss", "alpha_loss"] {
+        let v = column(&header, &rows, name);
+        assert!(v[0].is_nan(), "{name} before learning: {v:?}");
+        assert!(v[1..].iter().all(|x| x.is_finite()), "{name}: {v:?}");
+    }
+    // α is tuned from 1 toward the target entropy.
+    let alpha = column(&header, &rows, "alpha");
+    assert_eq!(alpha[0], 1.0);
+    assert!(alpha[2] < alpha[1] && alpha[1] < 1.0, "{alpha:?}");
+    let params: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("params.json")).unwrap()).unwrap();
+    assert_eq!(params["args"]["env_name"], "HalfCheetah-v4");
+    assert_eq!(params["args"]["hidden_size"], 32);
+    let (header2, rows2) = read_metrics_csv(&only_logdir(two.path()).join("metrics.csv")).unwrap();
+    assert_eq!(header, header2);
+    for (a, b) in rows.iter().zip(&rows2) {
+        for (c, name) in header.iter().enumerate() {
+            if name != "TimeSinceStart" {
+                assert!(
+                    a[c] == b[c] || (a[c].is_nan() && b[c].is_nan()),
+                    "{name}: 1 thread {} vs 2 threads {}",
+                    a[c],
+                    b[c]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_sac_settings_exit_2_naming_them_and_leave_nothing() {
+    let dir = tempdir();
+    for (extra, name) in [
+        (&["--gamma", "2"][..], "gamma"),
+        (&["--batch_size", "0"][..], "batch_size"),
+        (&["--autotune", "maybe"][..], "autotune"),
+        (&["--resume", "nowhere"][..], "resume"),
+    ] {
+        let o = sac(dir.path(), "1", extra);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(name), "{extra:?}: {err}");
+    }
+    let o = Command::new(mjil_bin())
+        .args(["sac", "--total_timesteps", "10"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("env_name"));
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "no folder made"
+    );
+}
