@@ -132,10 +132,14 @@ impl Agent {
         let s = &mut self.scratch;
         normals(rng, rows * act, &mut s.eps);
         self.actor.sample(b.next_obs, rows, &s.eps, &mut s.pass);
-        self.qf1_target
-            .forward(b.next_obs, &s.pass.action, rows, &mut s.q1);
-        self.qf2_target
-            .forward(b.next_obs, &s.pass.action, rows, &mut s.q2);
+        // The twin networks are independent: each runs on its own core, each alone
+        // sequential, so the numbers do not depend on the thread count.
+        let next = &s.pass.action;
+        let (t1, t2) = (&self.qf1_target, &self.qf2_target);
+        rayon::join(
+            || t1.forward(b.next_obs, next, rows, &mut s.q1),
+            || t2.forward(b.next_obs, next, rows, &mut s.q2),
+        );
         let gamma = cfg.gamma as f32;
         let target: Vec<f32> = (0..rows)
             .map(|i| {
@@ -144,8 +148,11 @@ impl Agent {
                 b.rewards[i] + (1.0 - b.terminations[i]) * gamma * min_next
             })
             .collect();
-        self.qf1.forward(b.obs, b.actions, rows, &mut s.q1);
-        self.qf2.forward(b.obs, b.actions, rows, &mut s.q2);
+        let (qf1, qf2) = (&self.qf1, &self.qf2);
+        rayon::join(
+            || qf1.forward(b.obs, b.actions, rows, &mut s.q1),
+            || qf2.forward(b.obs, b.actions, rows, &mut s.q2),
+        );
         let mse = |q: &[f32], d: &mut Vec<f32>| -> f64 {
             d.clear();
             let mut sum = 0.0f64;
@@ -164,8 +171,12 @@ impl Agent {
             qf2_values: mean(s.q2.values()),
             ..Losses::default()
         };
-        self.qf1.backward(&mut s.q1, &s.dq1, None);
-        self.qf2.backward(&mut s.q2, &s.dq2, None);
+        let (qf1, qf2) = (&mut self.qf1, &mut self.qf2);
+        let (q1, q2, dq1, dq2) = (&mut s.q1, &mut s.q2, &s.dq1, &s.dq2);
+        rayon::join(
+            || qf1.backward(q1, dq1, None),
+            || qf2.backward(q2, dq2, None),
+        );
         self.q_optimizer.begin_step();
         let params = self.qf1.net.params_mut().chain(self.qf2.net.params_mut());
         for (i, (p, g)) in params.enumerate() {
@@ -180,8 +191,12 @@ impl Agent {
         let s = &mut self.scratch;
         normals(rng, rows * act, &mut s.eps);
         self.actor.sample(b.obs, rows, &s.eps, &mut s.pass);
-        self.qf1.forward(b.obs, &s.pass.action, rows, &mut s.q1);
-        self.qf2.forward(b.obs, &s.pass.action, rows, &mut s.q2);
+        let pi = &s.pass.action;
+        let (qf1, qf2) = (&self.qf1, &self.qf2);
+        rayon::join(
+            || qf1.forward(b.obs, pi, rows, &mut s.q1),
+            || qf2.forward(b.obs, pi, rows, &mut s.q2),
+        );
         let n = rows as f32;
         let mut loss = 0.0f64;
         // d loss / d min(Q1, Q2) is −1/n; torch's `min` gives it to the smaller (half each on
@@ -202,8 +217,13 @@ impl Agent {
             s.dq1.push(g1);
             s.dq2.push(g2);
         }
-        self.qf1.backward(&mut s.q1, &s.dq1, Some(&mut s.da1));
-        self.qf2.backward(&mut s.q2, &s.dq2, Some(&mut s.da2));
+        let (qf1, qf2) = (&mut self.qf1, &mut self.qf2);
+        let (q1, q2, dq1, dq2, da1, da2) =
+            (&mut s.q1, &mut s.q2, &s.dq1, &s.dq2, &mut s.da1, &mut s.da2);
+        rayon::join(
+            || qf1.backward(q1, dq1, Some(da1)),
+            || qf2.backward(q2, dq2, Some(da2)),
+        );
         let d_action: Vec<f32> = s.da1.iter().zip(&s.da2).map(|(a, b)| a + b).collect();
         let d_log_pi = vec![self.alpha / n; rows];
         self.actor.backward(&mut s.pass, &d_action, &d_log_pi);

@@ -31,6 +31,8 @@ fn sac(out: &Path, threads: &str, extra: &[&str]) -> Output {
         .arg("--output_dir")
         .arg(out)
         .args(extra)
+        // The twin critics run side by side on rayon's pool: its size must not matter.
+        .env("RAYON_NUM_THREADS", threads)
         .output()
         .expect("start mjil sac")
 }
