@@ -14,6 +14,8 @@ pub enum Nonlin {
     Tanh,
     /// CS285's leaky ReLU: `0.5(1+leak)x + 0.5(1-leak)|x|` with leak 0.01.
     Lrelu,
+    /// A SAC actor's ReLU.
+    Relu,
 }
 
 #[derive(Debug, Clone)]
@@ -36,6 +38,10 @@ pub struct ExpertPolicy {
     out: Affine,
     nonlin: Nonlin,
     pub logstd: Vec<f64>,
+    /// A SAC actor's output squash, `tanh(y) · scale + bias` (none for the course's experts).
+    squash: Option<(Vec<f32>, Vec<f32>)>,
+    /// The course's experts normalize observations; a SAC actor reads them as they are.
+    normalize: bool,
 }
 
 fn bad(path: &Path, field: &str, message: impl Into<String>) -> Error {
@@ -161,9 +167,38 @@ fn to_f32(path: &Path, field: &str, values: &[f64]) -> Result<Vec<f32>> {
 
 impl ExpertPolicy {
     /// Loads a CS285 expert pickle through the restricted unpickler and validates it.
+    /// A CS285 expert pickle, or an actor file that `mjil sac --save_params` wrote.
     pub fn load(path: &Path) -> Result<ExpertPolicy> {
+        if crate::nn::actor_file::is_actor_file(path) {
+            return ExpertPolicy::from_actor(path, crate::nn::actor_file::load_actor(path)?);
+        }
         let data = load_pickle(path)?;
         ExpertPolicy::from_data(path, &data)
+    }
+
+    /// A SAC actor's deterministic policy: its trunk and mean head, squashed.
+    pub fn from_actor(path: &Path, a: crate::nn::actor_file::ActorFile) -> Result<ExpertPolicy> {
+        // The file's `[out × in]` weights as this type's `[in × out]`.
+        let affine = |l: &crate::nn::Linear| Affine {
+            rows: l.in_dim,
+            cols: l.out_dim,
+            w: (0..l.in_dim * l.out_dim)
+                .map(|k| l.weight[(k % l.out_dim) * l.in_dim + k / l.out_dim])
+                .collect(),
+            b: l.bias.clone(),
+        };
+        let ob = a.layers[0].in_dim;
+        Ok(ExpertPolicy {
+            path: path.to_path_buf(),
+            obs_mean: vec![0.0; ob],
+            obs_std: vec![1.0; ob],
+            hidden: vec![affine(&a.layers[0]), affine(&a.layers[1])],
+            out: affine(&a.layers[2]),
+            nonlin: Nonlin::Relu,
+            logstd: Vec::new(),
+            squash: Some((a.action_scale, a.action_bias)),
+            normalize: false,
+        })
     }
 
     /// Builds the policy from an unpickled GaussianPolicy dict; `path` names the source in errors.
@@ -284,6 +319,8 @@ impl ExpertPolicy {
             out,
             nonlin,
             logstd,
+            squash: None,
+            normalize: true,
         })
     }
 
@@ -311,7 +348,11 @@ impl ExpertPolicy {
         for row in obs.chunks_exact(obs_width.max(1)).take(n) {
             x.extend((0..d).map(|j| {
                 let v = if j < obs_width { row[j] } else { 0.0 };
-                ((v - self.obs_mean[j]) / (self.obs_std[j] + 1e-6)) as f32
+                if self.normalize {
+                    ((v - self.obs_mean[j]) / (self.obs_std[j] + 1e-6)) as f32
+                } else {
+                    v as f32
+                }
             }));
         }
         for layer in &self.hidden {
@@ -321,9 +362,16 @@ impl ExpertPolicy {
                 Nonlin::Lrelu => x
                     .iter_mut()
                     .for_each(|v| *v = 0.5 * (1.0 + 0.01) * *v + 0.5 * (1.0 - 0.01) * v.abs()),
+                Nonlin::Relu => crate::nn::relu_mlp::relu_in_place(&mut x),
             }
         }
-        let y = affine_forward(&x, n, &self.out);
+        let mut y = affine_forward(&x, n, &self.out);
+        if let Some((scale, bias)) = &self.squash {
+            let ac = scale.len();
+            for (i, v) in y.iter_mut().enumerate() {
+                *v = crate::nn::tanh(*v) * scale[i % ac] + bias[i % ac];
+            }
+        }
         actions.clear();
         actions.extend(y.iter().map(|&a| a as f64));
     }

@@ -87,7 +87,7 @@ pub fn save_policy(path: &Path, mlp: &Mlp, loss: Loss, history_len: usize) -> Re
 
 /// The file with its JSON header's keys sorted: safetensors writes the metadata map in hash
 /// order, so identical tensors would give files that differ from run to run.
-fn sorted_header(bytes: &[u8]) -> std::result::Result<Vec<u8>, String> {
+pub(crate) fn sorted_header(bytes: &[u8]) -> std::result::Result<Vec<u8>, String> {
     let len = bytes
         .get(..8)
         .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize)

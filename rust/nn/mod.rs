@@ -1,5 +1,6 @@
 //! The learners' networks: the faer-based tanh MLP policy, its losses, dropout, Adam and
 //! safetensors files, and the ReLU MLPs of SAC.
+pub mod actor_file;
 pub mod dropout;
 pub mod io;
 pub mod linear;

@@ -5,6 +5,7 @@
 use faer::{MatMut, MatRef};
 use rand::Rng;
 
+use crate::nn::actor_file::ActorFile;
 use crate::nn::relu_mlp::{ReluMlp, Tape, relu_backward_in_place, relu_in_place};
 use crate::nn::{Linear, tanh};
 
@@ -250,6 +251,19 @@ impl Actor {
         let dh = std::mem::take(&mut p.dh);
         self.trunk.backward(&mut p.tape, &dh, None);
         p.dh = dh;
+    }
+
+    /// The actor as its file holds it (`mjil sac --save_params`).
+    pub fn to_file(&self, env: &str) -> ActorFile {
+        let mut layers = self.trunk.layers.clone();
+        layers.push(self.mean.clone());
+        layers.push(self.log_std.clone());
+        ActorFile {
+            layers,
+            action_scale: self.action_scale.clone(),
+            action_bias: self.action_bias.clone(),
+            env: env.to_string(),
+        }
     }
 
     /// The parameter tensors and their gradients in `nn.Module.parameters()`' order (fc1,

@@ -19,6 +19,7 @@ use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
 use crate::il::{Policy, Roller, derive_seed, return_stats};
 use crate::log::{EventWriter, MetricsCsv};
+use crate::nn::actor_file::save_actor;
 
 /// Seed streams derived from the one run seed.
 const STREAM_INIT: u64 = 1;
@@ -162,6 +163,7 @@ struct Run<'a> {
     /// Returns of the episodes finished since the last row.
     episode_returns: Vec<f64>,
     losses: Losses,
+    logdir: PathBuf,
 }
 
 impl<'a> Run<'a> {
@@ -200,6 +202,7 @@ impl<'a> Run<'a> {
             start: Instant::now(),
             episode_returns: Vec::new(),
             losses: Losses::default(),
+            logdir: dir.logdir.clone(),
         })
     }
 
@@ -338,6 +341,10 @@ impl<'a> Run<'a> {
         }
         self.csv.row(itr, &row)?;
         self.events.flush()?;
+        if self.cfg.save_params {
+            let path = self.logdir.join(format!("policy_step_{steps}.safetensors"));
+            save_actor(&path, &self.agent.actor.to_file(&self.spec.id))?;
+        }
         crate::log::console::line(&format!(
             "step {steps}: Eval_AverageReturn {:.1} ± {:.1} over {} episodes; \
              Train_AverageReturn {train_mean:.1}; alpha {:.4}",

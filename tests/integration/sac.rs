@@ -94,6 +94,64 @@ fn a_short_sac_run_logs_each_evaluation_the_same_on_any_thread_count() {
 }
 
 #[test]
+fn a_saved_actor_is_an_expert_that_acts_as_the_run_evaluated_it() {
+    let dir = tempdir();
+    let o = sac(dir.path(), "2", &["--save_params"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = only_logdir(dir.path());
+    let file = run.join("policy_step_1200.safetensors");
+    assert!(run.join("policy_step_400.safetensors").is_file() && file.is_file());
+    // `mjil expert` (and so collect, render and run_hw1's --expert_policy_file) reads it.
+    let o = Command::new(mjil_bin())
+        .args([
+            "expert",
+            "--env",
+            "HalfCheetah-v4",
+            "--episodes",
+            "1",
+            "--json",
+        ])
+        .arg("--expert_policy_file")
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Its actions are the run's deterministic policy's: tanh of the mean head, scaled.
+    let expert = mjil::il::ExpertPolicy::load(&file).unwrap();
+    let a = mjil::nn::actor_file::load_actor(&file).unwrap();
+    assert_eq!(a.env, "HalfCheetah-v4");
+    let obs: Vec<f64> = (0..17 * 3)
+        .map(|i| ((i * 7 % 11) as f64 - 5.0) / 5.0)
+        .collect();
+    let mut acts = Vec::new();
+    mjil::il::ExpertPolicy::act_batch(&expert, &obs, 17, &mut acts);
+    assert_eq!(acts.len(), 3 * 6);
+    let relu = |v: Vec<f32>| v.into_iter().map(|x| x.max(0.0)).collect::<Vec<_>>();
+    for (r, row) in obs.chunks(17).enumerate() {
+        let lin = |l: &mjil::nn::Linear, x: &[f32]| -> Vec<f32> {
+            (0..l.out_dim)
+                .map(|o| {
+                    l.bias[o]
+                        + (0..l.in_dim)
+                            .map(|i| l.weight[o * l.in_dim + i] * x[i])
+                            .sum::<f32>()
+                })
+                .collect()
+        };
+        let x: Vec<f32> = row.iter().map(|&v| v as f32).collect();
+        let h = relu(lin(&a.layers[1], &relu(lin(&a.layers[0], &x))));
+        for (j, m) in lin(&a.layers[2], &h).into_iter().enumerate() {
+            let want = (m.tanh() * a.action_scale[j] + a.action_bias[j]) as f64;
+            let got = acts[r * 6 + j];
+            assert!(
+                (want - got).abs() < 1e-4,
+                "row {r} action {j}: {got} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
 fn bad_sac_settings_exit_2_naming_them_and_leave_nothing() {
     let dir = tempdir();
     for (extra, name) in [

@@ -1,0 +1,135 @@
+//! Squashed-Gaussian actor files (what `mjil sac --save_params` writes): safetensors with
+//! CleanRL's state-dict names (`fc1`, `fc2`, `fc_mean`, `fc_logstd`, `action_scale`,
+//! `action_bias`) and metadata (format, ob_dim, ac_dim, hidden, env). The mean action is
+//! `tanh(fc_mean(relu(fc2(relu(fc1(obs)))))) · action_scale + action_bias`.
+use std::collections::HashMap;
+use std::path::Path;
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+
+use super::io::{f32_bytes, f32_values, sorted_header};
+use super::linear::Linear;
+use crate::error::{Error, Result};
+
+pub const FORMAT: &str = "mjil-sac-actor-1";
+const LAYERS: [&str; 4] = ["fc1", "fc2", "fc_mean", "fc_logstd"];
+
+/// An actor's parameters as its file holds them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActorFile {
+    /// fc1, fc2, fc_mean, fc_logstd.
+    pub layers: Vec<Linear>,
+    pub action_scale: Vec<f32>,
+    pub action_bias: Vec<f32>,
+    /// The env it was trained on.
+    pub env: String,
+}
+
+/// Whether `path` is an actor file (a safetensors file whose metadata names this format).
+pub fn is_actor_file(path: &Path) -> bool {
+    let Ok(raw) = std::fs::read(path) else {
+        return false;
+    };
+    SafeTensors::read_metadata(&raw)
+        .ok()
+        .and_then(|(_, h)| h.metadata().as_ref()?.get("format").cloned())
+        .is_some_and(|f| f == FORMAT)
+}
+
+pub fn save_actor(path: &Path, a: &ActorFile) -> Result<()> {
+    let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    for (name, l) in LAYERS.iter().zip(&a.layers) {
+        owned.push((
+            format!("{name}.weight"),
+            vec![l.out_dim, l.in_dim],
+            f32_bytes(&l.weight),
+        ));
+        owned.push((format!("{name}.bias"), vec![l.out_dim], f32_bytes(&l.bias)));
+    }
+    let ac = a.action_scale.len();
+    owned.push((
+        "action_scale".into(),
+        vec![1, ac],
+        f32_bytes(&a.action_scale),
+    ));
+    owned.push(("action_bias".into(), vec![1, ac], f32_bytes(&a.action_bias)));
+    let views = owned
+        .iter()
+        .map(|(n, shape, data)| {
+            TensorView::new(Dtype::F32, shape.clone(), data)
+                .map(|v| (n.clone(), v))
+                .map_err(|e| Error::io(path, e))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let meta: HashMap<String, String> = [
+        ("format", FORMAT.to_string()),
+        ("ob_dim", a.layers[0].in_dim.to_string()),
+        ("ac_dim", ac.to_string()),
+        ("hidden", a.layers[0].out_dim.to_string()),
+        ("env", a.env.clone()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| Error::io(path, e))?;
+    crate::outputs::write_atomic(
+        path,
+        &sorted_header(&bytes).map_err(|e| Error::io(path, e))?,
+    )
+}
+
+pub fn load_actor(path: &Path) -> Result<ActorFile> {
+    let bad = |field: &str, message: String| Error::BadFile {
+        path: path.to_path_buf(),
+        field: field.to_string(),
+        message,
+    };
+    let raw = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let st = SafeTensors::deserialize(&raw)
+        .map_err(|e| Error::io(path, format!("not a safetensors file: {e}")))?;
+    let (_, header) = SafeTensors::read_metadata(&raw).map_err(|e| Error::io(path, e))?;
+    let meta = header.metadata().clone().unwrap_or_default();
+    let get = |k: &str| {
+        meta.get(k)
+            .cloned()
+            .ok_or_else(|| bad(&format!("metadata.{k}"), "missing".into()))
+    };
+    let format = get("format")?;
+    if format != FORMAT {
+        return Err(bad(
+            "metadata.format",
+            format!("expected {FORMAT}, found {format}"),
+        ));
+    }
+    let num = |k: &str| -> Result<usize> {
+        let v = get(k)?;
+        v.parse()
+            .ok()
+            .filter(|&n| n > 0 && n <= 1 << 16)
+            .ok_or_else(|| bad(&format!("metadata.{k}"), format!("'{v}' is not a width")))
+    };
+    let (ob, ac, hidden) = (num("ob_dim")?, num("ac_dim")?, num("hidden")?);
+    let tensor = |n: &str, len: usize| -> Result<Vec<f32>> {
+        let t = st.tensor(n).map_err(|_| bad(n, "missing tensor".into()))?;
+        f32_values(&t, len).map_err(|m| bad(n, m))
+    };
+    let dims = [(ob, hidden), (hidden, hidden), (hidden, ac), (hidden, ac)];
+    let layers = LAYERS
+        .iter()
+        .zip(dims)
+        .map(|(name, (i, o))| {
+            Ok(Linear::from_parts(
+                i,
+                o,
+                tensor(&format!("{name}.weight"), i * o)?,
+                tensor(&format!("{name}.bias"), o)?,
+            ))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(ActorFile {
+        layers,
+        action_scale: tensor("action_scale", ac)?,
+        action_bias: tensor("action_bias", ac)?,
+        env: get("env")?,
+    })
+}
