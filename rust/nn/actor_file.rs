@@ -2,12 +2,11 @@
 //! CleanRL's state-dict names (`fc1`, `fc2`, `fc_mean`, `fc_logstd`, `action_scale`,
 //! `action_bias`) and metadata (format, ob_dim, ac_dim, hidden, env). The mean action is
 //! `tanh(fc_mean(relu(fc2(relu(fc1(obs)))))) · action_scale + action_bias`.
-use std::collections::HashMap;
 use std::path::Path;
 
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use safetensors::tensor::SafeTensors;
 
-use super::io::{f32_bytes, f32_values, sorted_header};
+use super::io::{f32_bytes, f32_values, write_f32_tensors};
 use super::linear::Linear;
 use crate::error::{Error, Result};
 
@@ -53,29 +52,14 @@ pub fn save_actor(path: &Path, a: &ActorFile) -> Result<()> {
         f32_bytes(&a.action_scale),
     ));
     owned.push(("action_bias".into(), vec![1, ac], f32_bytes(&a.action_bias)));
-    let views = owned
-        .iter()
-        .map(|(n, shape, data)| {
-            TensorView::new(Dtype::F32, shape.clone(), data)
-                .map(|v| (n.clone(), v))
-                .map_err(|e| Error::io(path, e))
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let meta: HashMap<String, String> = [
+    let meta = [
         ("format", FORMAT.to_string()),
         ("ob_dim", a.layers[0].in_dim.to_string()),
         ("ac_dim", ac.to_string()),
         ("hidden", a.layers[0].out_dim.to_string()),
         ("env", a.env.clone()),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect();
-    let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| Error::io(path, e))?;
-    crate::outputs::write_atomic(
-        path,
-        &sorted_header(&bytes).map_err(|e| Error::io(path, e))?,
-    )
+    ];
+    write_f32_tensors(path, &owned, &meta)
 }
 
 pub fn load_actor(path: &Path) -> Result<ActorFile> {

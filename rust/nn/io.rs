@@ -57,15 +57,7 @@ pub fn save_policy(path: &Path, mlp: &Mlp, loss: Loss, history_len: usize) -> Re
         owned.push((name(l, "bias"), vec![layer.out_dim], f32_bytes(&layer.bias)));
     }
     owned.push(("logstd".into(), vec![mlp.ac_dim], f32_bytes(&mlp.logstd)));
-    let views = owned
-        .iter()
-        .map(|(n, shape, data)| {
-            TensorView::new(Dtype::F32, shape.clone(), data)
-                .map(|v| (n.clone(), v))
-                .map_err(|e| Error::io(path, e))
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let meta: HashMap<String, String> = [
+    let meta = [
         ("ob_dim", mlp.ob_dim.to_string()),
         ("ac_dim", mlp.ac_dim.to_string()),
         ("n_layers", mlp.n_layers.to_string()),
@@ -74,10 +66,29 @@ pub fn save_policy(path: &Path, mlp: &Mlp, loss: Loss, history_len: usize) -> Re
         ("loss", loss.name().to_string()),
         ("history_len", history_len.to_string()),
         ("format", "mjil-policy-1".to_string()),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect();
+    ];
+    write_f32_tensors(path, &owned, &meta)
+}
+
+/// F32 tensors (name, shape, little-endian bytes) and string metadata as a safetensors file,
+/// its header sorted, written atomically.
+pub(crate) fn write_f32_tensors(
+    path: &Path,
+    tensors: &[(String, Vec<usize>, Vec<u8>)],
+    meta: &[(&str, String)],
+) -> Result<()> {
+    let views = tensors
+        .iter()
+        .map(|(n, shape, data)| {
+            TensorView::new(Dtype::F32, shape.clone(), data)
+                .map(|v| (n.clone(), v))
+                .map_err(|e| Error::io(path, e))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let meta: HashMap<String, String> = meta
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
     let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| Error::io(path, e))?;
     crate::outputs::write_atomic(
         path,
@@ -87,7 +98,7 @@ pub fn save_policy(path: &Path, mlp: &Mlp, loss: Loss, history_len: usize) -> Re
 
 /// The file with its JSON header's keys sorted: safetensors writes the metadata map in hash
 /// order, so identical tensors would give files that differ from run to run.
-pub(crate) fn sorted_header(bytes: &[u8]) -> std::result::Result<Vec<u8>, String> {
+fn sorted_header(bytes: &[u8]) -> std::result::Result<Vec<u8>, String> {
     let len = bytes
         .get(..8)
         .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize)
