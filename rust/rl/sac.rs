@@ -164,6 +164,8 @@ struct Run<'a> {
     episode_returns: Vec<f64>,
     losses: Losses,
     logdir: PathBuf,
+    /// Steps, steps/s and the last evaluation (drawn only on a terminal).
+    progress: indicatif::ProgressBar,
 }
 
 impl<'a> Run<'a> {
@@ -203,6 +205,7 @@ impl<'a> Run<'a> {
             episode_returns: Vec::new(),
             losses: Losses::default(),
             logdir: dir.logdir.clone(),
+            progress: progress_bar(dir.verbose, cfg.total_timesteps as u64),
         })
     }
 
@@ -251,6 +254,7 @@ impl<'a> Run<'a> {
                 };
             }
             let steps = global_step + 1;
+            self.progress.set_position(steps as u64);
             if steps.is_multiple_of(cfg.eval_freq) || steps == cfg.total_timesteps {
                 match self.log(steps / cfg.eval_freq, steps) {
                     Ok(row) => {
@@ -265,6 +269,7 @@ impl<'a> Run<'a> {
                 }
             }
         }
+        self.progress.finish_and_clear();
         self.events.flush()?;
         summary.physics_seconds = self.env.physics_seconds() + self.eval.physics_seconds();
         Ok(summary)
@@ -345,14 +350,34 @@ impl<'a> Run<'a> {
             let path = self.logdir.join(format!("policy_step_{steps}.safetensors"));
             save_actor(&path, &self.agent.actor.to_file(&self.spec.id))?;
         }
-        crate::log::console::line(&format!(
-            "step {steps}: Eval_AverageReturn {:.1} ± {:.1} over {} episodes; \
-             Train_AverageReturn {train_mean:.1}; alpha {:.4}",
-            eval.mean, eval.std, eval.episodes, self.agent.alpha
-        ));
+        self.progress
+            .set_message(format!("Eval_AverageReturn {:.1}", eval.mean));
+        self.progress.suspend(|| {
+            crate::log::console::line(&format!(
+                "step {steps}: Eval_AverageReturn {:.1} ± {:.1} over {} episodes; \
+                 Train_AverageReturn {train_mean:.1}; alpha {:.4}",
+                eval.mean, eval.std, eval.episodes, self.agent.alpha
+            ))
+        });
         if let Some(observe) = self.observer.as_mut() {
             observe(itr, &row)?;
         }
         Ok(row)
     }
+}
+
+/// The run's bar: env steps, steps/s, the last evaluation; hidden unless `verbose`.
+fn progress_bar(verbose: bool, total: u64) -> indicatif::ProgressBar {
+    if !verbose {
+        return indicatif::ProgressBar::hidden();
+    }
+    let pb = indicatif::ProgressBar::new(total);
+    pb.set_style(
+        indicatif::ProgressStyle::with_template(
+            "sac [{bar:30}] {pos}/{len} steps {per_sec} {elapsed} {msg}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    pb
 }
