@@ -13,7 +13,7 @@ use rand_pcg::Pcg64;
 use super::config::SacConfig;
 use super::networks::{Actor, ActorPass};
 use super::replay::{Replay, Sample};
-use super::update::{Agent, Losses, normals};
+use super::update::{Agent, Losses, RngNoise, normals};
 use crate::env::{Env, EnvOptions, EnvSpec, make};
 use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
@@ -242,9 +242,12 @@ impl<'a> Run<'a> {
             if global_step > cfg.learning_starts {
                 self.replay
                     .sample_into(cfg.batch_size, &mut self.rng_batch, &mut self.sample);
-                let l =
-                    self.agent
-                        .update(cfg, global_step, &self.sample.batch(), &mut self.rng_update);
+                let l = self.agent.update(
+                    cfg,
+                    global_step,
+                    &self.sample.batch(),
+                    &mut RngNoise(&mut self.rng_update),
+                );
                 // The actor and α are updated every policy_frequency steps: a row shows their
                 // last losses.
                 self.losses = Losses {

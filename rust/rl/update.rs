@@ -66,6 +66,21 @@ pub fn normals(rng: &mut impl Rng, n: usize, out: &mut Vec<f32>) {
     out.extend((0..n).map(|_| rng.sample::<f32, _>(StandardNormal)));
 }
 
+/// Where an update's standard normal draws come from (the actor's `rsample` noise): a
+/// generator in a run, a reference's recorded draws in its test.
+pub trait Noise {
+    fn normals(&mut self, n: usize, out: &mut Vec<f32>);
+}
+
+/// A generator as the noise source.
+pub struct RngNoise<'a, R>(pub &'a mut R);
+
+impl<R: Rng> Noise for RngNoise<'_, R> {
+    fn normals(&mut self, n: usize, out: &mut Vec<f32>) {
+        normals(self.0, n, out);
+    }
+}
+
 impl Agent {
     /// CleanRL's initialization: the actor, then qf1 and qf2, drawn in that order; the
     /// targets start as copies; log α = 0; Adam for the actor (policy_lr), the two critics
@@ -103,20 +118,20 @@ impl Agent {
         }
     }
 
-    /// The update of `global_step` on `batch`; `rng` draws the actor's noise.
+    /// The update of `global_step` on `batch`; `noise` gives the actor's draws.
     pub fn update(
         &mut self,
         cfg: &SacConfig,
         global_step: usize,
         batch: &Batch<'_>,
-        rng: &mut impl Rng,
+        noise: &mut impl Noise,
     ) -> Losses {
-        let mut losses = self.critic_step(cfg, batch, rng);
+        let mut losses = self.critic_step(cfg, batch, noise);
         if global_step.is_multiple_of(cfg.policy_frequency) {
             for _ in 0..cfg.policy_frequency {
-                losses.actor_loss = Some(self.actor_step(batch, rng));
+                losses.actor_loss = Some(self.actor_step(batch, noise));
                 if cfg.autotune {
-                    losses.alpha_loss = Some(self.alpha_step(batch, rng));
+                    losses.alpha_loss = Some(self.alpha_step(batch, noise));
                 }
             }
         }
@@ -127,10 +142,10 @@ impl Agent {
         losses
     }
 
-    fn critic_step(&mut self, cfg: &SacConfig, b: &Batch<'_>, rng: &mut impl Rng) -> Losses {
+    fn critic_step(&mut self, cfg: &SacConfig, b: &Batch<'_>, noise: &mut impl Noise) -> Losses {
         let (rows, act) = (b.rows, self.actor.act_dim());
         let s = &mut self.scratch;
-        normals(rng, rows * act, &mut s.eps);
+        noise.normals(rows * act, &mut s.eps);
         self.actor.sample(b.next_obs, rows, &s.eps, &mut s.pass);
         // The twin networks are independent: each runs on its own core, each alone
         // sequential, so the numbers do not depend on the thread count.
@@ -159,7 +174,8 @@ impl Agent {
             for (&q, &y) in q.iter().zip(&target) {
                 let e = q - y;
                 sum += (e * e) as f64;
-                d.push(2.0 * e / rows as f32);
+                // torch's mse_loss backward: (q − y) · (2 / n).
+                d.push(e * (2.0 / rows as f64) as f32);
             }
             sum / rows as f64
         };
@@ -186,10 +202,10 @@ impl Agent {
     }
 
     /// The actor toward min(Q1, Q2) − α log π on the batch's observations.
-    fn actor_step(&mut self, b: &Batch<'_>, rng: &mut impl Rng) -> f64 {
+    fn actor_step(&mut self, b: &Batch<'_>, noise: &mut impl Noise) -> f64 {
         let (rows, act) = (b.rows, self.actor.act_dim());
         let s = &mut self.scratch;
-        normals(rng, rows * act, &mut s.eps);
+        noise.normals(rows * act, &mut s.eps);
         self.actor.sample(b.obs, rows, &s.eps, &mut s.pass);
         let pi = &s.pass.action;
         let (qf1, qf2) = (&self.qf1, &self.qf2);
@@ -206,7 +222,7 @@ impl Agent {
         for i in 0..rows {
             let (a, c) = (s.q1.values()[i], s.q2.values()[i]);
             loss += (self.alpha * s.pass.log_pi[i] - a.min(c)) as f64;
-            let g = -1.0 / n;
+            let g = -(1.0 / n);
             let (g1, g2) = if a < c {
                 (g, 0.0)
             } else if c < a {
@@ -225,7 +241,7 @@ impl Agent {
             || qf2.backward(q2, dq2, Some(da2)),
         );
         let d_action: Vec<f32> = s.da1.iter().zip(&s.da2).map(|(a, b)| a + b).collect();
-        let d_log_pi = vec![self.alpha / n; rows];
+        let d_log_pi = vec![(1.0 / n) * self.alpha; rows];
         self.actor.backward(&mut s.pass, &d_action, &d_log_pi);
         self.actor_optimizer.begin_step();
         for (i, (p, g)) in self.actor.params_mut().into_iter().enumerate() {
@@ -235,10 +251,10 @@ impl Agent {
     }
 
     /// log α toward the target entropy, on a fresh sample of the updated actor.
-    fn alpha_step(&mut self, b: &Batch<'_>, rng: &mut impl Rng) -> f64 {
+    fn alpha_step(&mut self, b: &Batch<'_>, noise: &mut impl Noise) -> f64 {
         let (rows, act) = (b.rows, self.actor.act_dim());
         let s = &mut self.scratch;
-        normals(rng, rows * act, &mut s.eps);
+        noise.normals(rows * act, &mut s.eps);
         self.actor.sample(b.obs, rows, &s.eps, &mut s.pass);
         let a = self.log_alpha.exp();
         let n = rows as f32;
