@@ -142,6 +142,27 @@ def test_run_hw1_in_process_returns_the_logdir_and_metrics_and_its_policy_loads(
     assert policy.history_len == 1
 
 
+def test_sac_in_process_gives_the_command_lines_numbers(tmp_path):
+    settings = dict(env_name="HalfCheetah-v4", total_timesteps=600, learning_starts=200,
+                    eval_freq=300, eval_episodes=1, batch_size=32, hidden_size=16, num_threads=1)
+    logdir, metrics = mjil.sac(output_dir=str(tmp_path / "py"), **settings)
+    assert logdir.name.startswith("sac_HalfCheetah-v4_")
+    assert metrics["itr"] == 2 and metrics["Train_EnvstepsSoFar"] == 600
+    assert metrics["qf1_loss"] > 0 and 0 < metrics["alpha"] < 1
+    words = [w for k, v in settings.items() for w in (f"--{k}", str(v))]
+    cli = subprocess.run([str(BIN / "mjil"), "sac", *words, "--output_dir", str(tmp_path / "cli")],
+                         capture_output=True, text=True, env={**os.environ, "RAYON_NUM_THREADS": "1"})
+    assert cli.returncode == 0, cli.stderr
+    lines = (next((tmp_path / "cli").iterdir()) / "metrics.csv").read_text().splitlines()
+    head, row = lines[0].split(","), lines[-1].split(",")
+    for name in ("Eval_AverageReturn", "qf1_loss", "actor_loss", "alpha"):
+        assert float(row[head.index(name)]) == metrics[name], name
+    with pytest.raises(TypeError, match="total_timestep"):
+        mjil.sac(env_name="HalfCheetah-v4", total_timestep=10)
+    with pytest.raises(ValueError, match="gamma"):
+        mjil.sac(env_name="HalfCheetah-v4", gamma=2)
+
+
 def test_run_hw1_takes_the_lab_flags_and_a_history_policy_reads_windows(tmp_path):
     d = need_experts()
     logdir, metrics = mjil.run_hw1(

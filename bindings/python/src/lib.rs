@@ -27,7 +27,7 @@ fn _mjil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<policy::Policy>()?;
     m.add_function(wrap_pyfunction!(policy::load_paths, m)?)?;
     m.add_function(wrap_pyfunction!(policy::save_paths, m)?)?;
-    m.add_function(wrap_pyfunction!(train::run_hw1, m)?)?;
+    m.add_function(wrap_pyfunction!(train::run, m)?)?;
     m.add_function(wrap_pyfunction!(files::write_csv, m)?)?;
     m.add_function(wrap_pyfunction!(files::read_csv, m)?)?;
     m.add_function(wrap_pyfunction!(files::write_atomic, m)?)?;

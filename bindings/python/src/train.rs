@@ -1,6 +1,7 @@
-//! `_mjil.run_hw1`: the command line's trainer, in-process. It runs on a thread of its own
-//! with the GIL released; Ctrl-C in Python asks it to stop at its next step (every file stays
-//! valid, as with the command line) and then raises `KeyboardInterrupt`.
+//! `_mjil.run`: any algorithm of the experiment core (BC/DAgger as `hw1`, `sac`), in-process,
+//! through the same runner as the command line. It runs on a thread of its own with the GIL
+//! released; Ctrl-C in Python asks it to stop at its next step (every file stays valid, as
+//! with the command line) and then raises `KeyboardInterrupt`.
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -11,36 +12,56 @@ use pyo3::types::PyDict;
 use serde_json::{Map, Value};
 
 use mjil::exp::setting::given_from_argv;
-use mjil::exp::{Observer, Stop, configure, run};
-use mjil::il::{Hw1, Hw1Config};
+use mjil::exp::{Algorithm, Observer, Stop, configure};
+use mjil::il::Hw1;
+use mjil::rl::Sac;
 
 use crate::errors::to_py;
 
-/// The settings of a `run_hw1` call: the command line's words `args` (CS285's aliases
-/// included), then `settings` (a JSON object of settings by name, as Python gave them).
-fn given(args: &[String], settings: &str) -> PyResult<Map<String, Value>> {
-    let mut given = given_from_argv(Hw1Config::SETTINGS, args).map_err(to_py)?;
+/// The settings of a call: the command line's words `args` (CS285's aliases included), then
+/// `settings` (a JSON object of settings by name, as Python gave them).
+fn given<A: Algorithm>(args: &[String], settings: &str) -> PyResult<Map<String, Value>> {
+    let mut given = given_from_argv(A::settings(), args).map_err(to_py)?;
     let named: Map<String, Value> = serde_json::from_str(settings)
         .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
     given.extend(named);
     Ok(given)
 }
 
-/// Runs BC/DAgger with the settings `args` (the command line's flags, without the program
-/// name) and `settings` (JSON, by name); returns `(exit_code, logdir)`. A bad value raises
-/// `ValueError`, an unknown setting `TypeError`, each naming it.
-/// `on_iteration(itr, metrics)` is called (with the GIL) after each logged iteration, with
-/// its metrics.csv row as a dict; an exception it raises ends the run there, files valid, and
-/// is raised again here.
+/// Runs `algorithm` (`hw1`: BC/DAgger; `sac`) with the settings `args` (the command line's
+/// flags, without the program name) and `settings` (JSON, by name); returns
+/// `(exit_code, logdir)`. A bad value raises `ValueError`, an unknown setting `TypeError`,
+/// each naming it. `on_iteration(itr, metrics)` is called (with the GIL) after each logged
+/// row, with it as a dict; an exception it raises ends the run there, files valid, and is
+/// raised again here.
 #[pyfunction]
-#[pyo3(signature = (args, settings, on_iteration = None))]
-pub fn run_hw1(
+#[pyo3(signature = (algorithm, args, settings, on_iteration = None))]
+pub fn run(
     py: Python<'_>,
+    algorithm: &str,
     args: Vec<String>,
     settings: &str,
     on_iteration: Option<Py<PyAny>>,
 ) -> PyResult<(i32, Option<PathBuf>)> {
-    let config = configure::<Hw1>(&given(&args, settings)?).map_err(to_py)?;
+    match algorithm {
+        "hw1" => run_algorithm::<Hw1>(py, &args, settings, on_iteration),
+        "sac" => run_algorithm::<Sac>(py, &args, settings, on_iteration),
+        other => Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "unknown algorithm '{other}'; mjil has hw1 (BC/DAgger) and sac"
+        ))),
+    }
+}
+
+fn run_algorithm<A: Algorithm>(
+    py: Python<'_>,
+    args: &[String],
+    settings: &str,
+    on_iteration: Option<Py<PyAny>>,
+) -> PyResult<(i32, Option<PathBuf>)>
+where
+    A::Config: 'static,
+{
+    let config = configure::<A>(&given::<A>(args, settings)?).map_err(to_py)?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     let raised: Arc<Mutex<Option<PyErr>>> = Arc::new(Mutex::new(None));
@@ -64,8 +85,8 @@ pub fn run_hw1(
         ) as Observer<'static>
     });
     let worker = std::thread::Builder::new()
-        .name("mjil-run_hw1".into())
-        .spawn(move || run::<Hw1>(&config, Stop::Flag(flag), observer))
+        .name("mjil-run".into())
+        .spawn(move || mjil::exp::run::<A>(&config, Stop::Flag(flag), observer))
         .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
     let mut interrupt: Option<PyErr> = None;
     while !worker.is_finished() {

@@ -9,6 +9,7 @@
 - ``mjil.load_paths`` / ``mjil.save_paths``: CS285 expert data.
 - ``mjil.Policy.load(path)``: a policy that run_hw1 saved (safetensors).
 - ``mjil.run_hw1(**flags)``: the trainer, in-process.
+- ``mjil.sac(**settings)``: CleanRL's SAC, in-process.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ except ImportError as e:
     # libmujoco the one the extension binds to.
     import mujoco as _mujoco  # noqa: F401
     from . import _mjil
-from ._api import Expert, Policy, load_expert, load_paths, make, run_hw1, save_paths  # noqa: E402
+from ._api import Expert, Policy, load_expert, load_paths, make, run_hw1, sac, save_paths  # noqa: E402
 from ._env import MjilEnv  # noqa: E402
 from ._registration import register_envs  # noqa: E402
 from ._vector import MjilVectorEnv  # noqa: E402
@@ -51,4 +52,4 @@ InputError = _mjil.InputError
 register_envs()
 
 __all__ = ["ENV_IDS", "Expert", "InputError", "MjilEnv", "MjilVectorEnv", "Policy", "load_expert",
-           "load_paths", "make", "run_hw1", "save_paths", "__version__"]
+           "load_paths", "make", "run_hw1", "sac", "save_paths", "__version__"]

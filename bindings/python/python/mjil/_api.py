@@ -155,10 +155,25 @@ def run_hw1(args: list[str] | None = None, *, on_iteration: Callable[[int, dict]
     ``TypeError``, each naming it.
     ``on_iteration(itr, metrics)`` is called after each logged iteration with its metrics.csv
     row (a tuner reports it); an exception it raises stops the run there and is raised."""
+    return _run("hw1", args, on_iteration, flags)
+
+
+def _run(algorithm: str, args, on_iteration, flags: dict[str, Any]) -> Hw1Result:
     argv = [str(a) for a in (args or [])]
     settings = json.dumps({k: v for k, v in flags.items() if v is not None}, default=_setting_json)
-    code, logdir = _mjil.run_hw1(argv, settings, on_iteration)
+    code, logdir = _mjil.run(algorithm, argv, settings, on_iteration)
     if logdir is None:
-        raise RuntimeError(f"run_hw1 ended with exit code {code} before making a log folder")
+        raise RuntimeError(f"{algorithm} ended with exit code {code} before making a log folder")
     logdir = Path(logdir)
     return Hw1Result(logdir, _last_metrics(logdir))
+
+
+def sac(args: list[str] | None = None, *, on_iteration: Callable[[int, dict], Any] | None = None,
+        **settings: Any) -> Hw1Result:
+    """Runs ``mjil sac`` (CleanRL's SAC) in this process, with the GIL released, with the
+    command line's settings by name (``env_name="HalfCheetah-v4", total_timesteps=50000``) or
+    as a list of its words. Returns the log folder and its last ``metrics.csv`` row (one row
+    per evaluation); ``on_iteration(itr, metrics)`` is told each row. Ctrl-C stops it at its
+    next step, with every file valid, and raises ``KeyboardInterrupt``; a bad value raises
+    ``ValueError`` and an unknown setting ``TypeError``, each naming it."""
+    return _run("sac", args, on_iteration, settings)
