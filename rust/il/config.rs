@@ -352,6 +352,17 @@ impl Hw1Config {
                 format!("must be a positive number (got {})", self.learning_rate),
             );
         }
+        self.validate_lab()
+    }
+
+    /// mjil's settings' rules.
+    fn validate_lab(&self) -> Result<()> {
+        let bad = |name: &str, message: String| {
+            Err(Error::Config {
+                name: name.into(),
+                message,
+            })
+        };
         self.beta_schedule().validate()?;
         if !(0.0..1.0).contains(&self.validation_fraction) {
             return bad(
