@@ -196,31 +196,7 @@ pub fn run(args: &TuneArgs) -> Result<i32> {
         "search": args.search, "metric": args.metric, "mode": args.mode,
         "grace_period": args.grace_period, "seed": args.seed, "flags": base,
     });
-    std::fs::create_dir_all(&probe.output_dir)
-        .with_context(|| format!("creating {}", probe.output_dir.display()))?;
-    let dir = if args.resume {
-        // The newest, when there are several.
-        folders_with_spec(&probe.output_dir, "tune_", "tune.json", &spec)
-            .pop()
-            .with_context(|| {
-                format!(
-                    "--resume: no tune of this spec in {} (its tune.json must match)",
-                    probe.output_dir.display()
-                )
-            })?
-    } else {
-        let name = format!(
-            "tune_{}_{}",
-            probe.env_name,
-            chrono::Local::now().format("%d-%m-%Y_%H-%M-%S")
-        );
-        let dir = create_dir_exclusive(&probe.output_dir, &name)?;
-        write_atomic(
-            &dir.join("tune.json"),
-            (serde_json::to_string_pretty(&spec)? + "\n").as_bytes(),
-        )?;
-        dir
-    };
+    let dir = tune_dir(args.resume, &probe, &spec)?;
     let lock = lock_handle(&dir)?;
     if lock.try_lock().is_err() {
         bail!("another mjil tune is running in {}", dir.display());
@@ -244,6 +220,37 @@ pub fn run(args: &TuneArgs) -> Result<i32> {
     figure(&dir, &args.metric)?;
     println!("wrote {}/tune.csv, tune.png", dir.display());
     Ok(if code == 0 { 0 } else { 2 })
+}
+
+/// The tune's folder: with `resume`, the newest one of this spec in `--output_dir`; else a
+/// new one (made exclusively) holding `tune.json`.
+fn tune_dir(resume: bool, probe: &Hw1Config, spec: &serde_json::Value) -> Result<PathBuf> {
+    std::fs::create_dir_all(&probe.output_dir)
+        .with_context(|| format!("creating {}", probe.output_dir.display()))?;
+    let dir = if resume {
+        // The newest, when there are several.
+        folders_with_spec(&probe.output_dir, "tune_", "tune.json", spec)
+            .pop()
+            .with_context(|| {
+                format!(
+                    "--resume: no tune of this spec in {} (its tune.json must match)",
+                    probe.output_dir.display()
+                )
+            })?
+    } else {
+        let name = format!(
+            "tune_{}_{}",
+            probe.env_name,
+            chrono::Local::now().format("%d-%m-%Y_%H-%M-%S")
+        );
+        let dir = create_dir_exclusive(&probe.output_dir, &name)?;
+        write_atomic(
+            &dir.join("tune.json"),
+            (serde_json::to_string_pretty(spec)? + "\n").as_bytes(),
+        )?;
+        dir
+    };
+    Ok(dir)
 }
 
 /// ASHA's `max_t`: the most iterations a trial may run, the largest tuned `n_iter` when it is
