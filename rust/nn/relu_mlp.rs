@@ -140,10 +140,9 @@ pub fn relu_in_place(v: &mut [f32]) {
 
 /// `grad *= (act > 0)`: PyTorch's `threshold_backward` for a ReLU whose output is `act`.
 pub fn relu_backward_in_place(grad: &mut [f32], act: &[f32]) {
+    // A select on every element (not a conditional store), so the loop vectorizes.
     for (g, &a) in grad.iter_mut().zip(act) {
-        if a <= 0.0 {
-            *g = 0.0;
-        }
+        *g = if a <= 0.0 { 0.0 } else { *g };
     }
 }
 
