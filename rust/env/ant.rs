@@ -4,8 +4,8 @@ use mjil_bindings::mujoco::Model;
 
 use super::Version;
 use super::core::{Info, InfoKind};
-use super::facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS};
-use super::mujoco_env::{Sim, Task, np_sum_squares};
+use super::facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS, ObsLayout};
+use super::mujoco_env::{Sim, Task, config_fields, np_sum_squares};
 use super::options::Opt;
 use super::rng::ResetRng;
 use crate::error::{Error, Result};
@@ -38,6 +38,8 @@ const ANT_V4: EnvFacts = EnvFacts {
     max_episode_steps: MAX_EPISODE_STEPS,
     // x and y: the ant walks on the plane.
     excluded_positions: 2,
+    obs_layout: ObsLayout::State,
+    reward: InfoKind::F64,
     info: &[
         ("reward_forward", InfoKind::F64),
         ("reward_ctrl", InfoKind::ActionDtype),
@@ -170,15 +172,7 @@ impl Configurable for Ant {
 }
 
 impl Task for Ant {
-    fn facts(&self) -> &'static EnvFacts {
-        self.facts
-    }
-    fn xml_file(&self) -> &str {
-        &self.xml_file
-    }
-    fn frame_skip(&self) -> usize {
-        self.frame_skip
-    }
+    config_fields!();
     fn bind(&mut self, model: &Model) -> Result<()> {
         // v5's main_body is an int or a body name; v4 tracks the body named 'torso'.
         self.main_body_id = match self.main_body.parse::<usize>() {

@@ -1,4 +1,4 @@
-//! The `Env` interface every locomotion env implements, with its step result, info record and spec.
+//! The `Env` interface every env implements, with its step result, info record and spec.
 
 use crate::error::Result;
 
@@ -51,22 +51,26 @@ impl Info {
 
 /// The Python type Gymnasium's env gives an info value (found by running Gymnasium's envs with
 /// float32 and float64 actions): numpy float64, the action's dtype (numpy computes
-/// `ctrl_cost_weight * np.sum(np.square(action))` in it) or a Python float (where Gymnasium
-/// multiplies a Python bool).
+/// `ctrl_cost_weight * np.sum(np.square(action))` in it), a Python float (where Gymnasium
+/// multiplies a Python bool) or a Python int (InvertedPendulum-v5's `int(not terminated)`).
+/// The same kinds name a step's reward type (`EnvFacts::reward`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InfoKind {
     F64,
     ActionDtype,
     PyFloat,
+    PyInt,
 }
 
 impl InfoKind {
-    /// The name the Python faces use: "float64", "action" (the action's dtype) or "float".
+    /// The name the Python faces use: "float64", "action" (the action's dtype), "float" or
+    /// "int".
     pub fn name(self) -> &'static str {
         match self {
             InfoKind::F64 => "float64",
             InfoKind::ActionDtype => "action",
             InfoKind::PyFloat => "float",
+            InfoKind::PyInt => "int",
         }
     }
 }

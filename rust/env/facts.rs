@@ -15,8 +15,20 @@ pub enum Version {
     V5,
 }
 
-/// Gymnasium's registered `max_episode_steps` for all four envs.
+/// Gymnasium's registered `max_episode_steps` of most of its MuJoCo envs (Reacher's is 50,
+/// Pusher's 100: each env declares its own), and CS285's default episode length.
 pub const MAX_EPISODE_STEPS: usize = 1000;
+
+/// What an env's observation is made of, as far as the data check needs to know.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObsLayout {
+    /// `qpos[k:]` then all of `qvel` (k = `excluded_positions`), maybe followed by more: a
+    /// state can be restored from it.
+    State,
+    /// Functions of the state (sines and cosines of angles, body positions, a part of `qvel`):
+    /// no state can be restored from it.
+    Features,
+}
 
 /// One registered id. A task file declares one per version it reproduces; `registry.rs`
 /// lists them.
@@ -30,9 +42,14 @@ pub struct EnvFacts {
     pub max_episode_steps: usize,
     /// How many leading `qpos` entries the observation leaves out while
     /// `exclude_current_positions_from_observation` is true (its default): the positions the
-    /// dynamics on flat ground do not depend on (x, and y for Ant). After them the observation
-    /// is `qpos[k:]` then `qvel`.
+    /// dynamics on flat ground do not depend on (x, and y for Ant and Swimmer). After them an
+    /// `ObsLayout::State` observation is `qpos[k:]` then `qvel`; 0 for the envs without the
+    /// option.
     pub excluded_positions: usize,
+    pub obs_layout: ObsLayout,
+    /// The Python type of a step's reward (numpy float64 for most; InvertedPendulum's is a
+    /// Python float in v4 and a Python int in v5).
+    pub reward: InfoKind,
     /// The step info's keys in Gymnasium's order, each with the Python type Gymnasium gives its
     /// value under the default options (found by running Gymnasium's envs with float32 and
     /// float64 actions). A task may override a type for other options (`Task::info_kind`).

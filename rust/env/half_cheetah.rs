@@ -3,8 +3,8 @@ use mjil_bindings::mujoco::Model;
 
 use super::Version;
 use super::core::{Info, InfoKind};
-use super::facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS};
-use super::mujoco_env::{Sim, Task};
+use super::facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS, ObsLayout};
+use super::mujoco_env::{Sim, Task, config_fields};
 use super::options::Opt;
 use super::rng::ResetRng;
 
@@ -30,6 +30,8 @@ const V4: EnvFacts = EnvFacts {
     xml_file: "half_cheetah.xml",
     max_episode_steps: MAX_EPISODE_STEPS,
     excluded_positions: 1,
+    obs_layout: ObsLayout::State,
+    reward: InfoKind::F64,
     info: &[
         ("x_position", InfoKind::F64),
         ("x_velocity", InfoKind::F64),
@@ -90,15 +92,7 @@ impl Configurable for HalfCheetah {
 }
 
 impl Task for HalfCheetah {
-    fn facts(&self) -> &'static EnvFacts {
-        self.facts
-    }
-    fn xml_file(&self) -> &str {
-        &self.xml_file
-    }
-    fn frame_skip(&self) -> usize {
-        self.frame_skip
-    }
+    config_fields!();
     fn obs_dim(&self, model: &Model) -> usize {
         let skip = self
             .facts

@@ -1,5 +1,5 @@
 //! Gymnasium's `MujocoEnv` plus `TimeLimit`: one generic env over a `Task` (the per-env
-//! observation, reward and reset noise), so the four envs share stepping, state and limits.
+//! observation, reward and reset noise), so the envs share stepping, state and limits.
 use std::path::Path;
 use std::sync::Arc;
 
@@ -67,8 +67,11 @@ pub trait Task: Send + 'static {
         Ok(())
     }
     fn observe(&mut self, sim: &Sim, obs: &mut Vec<f64>);
-    /// The position whose change over a step gives the velocity (x, y).
-    fn position(&self, sim: &Sim) -> [f64; 2];
+    /// The position whose change over a step gives the velocity (x, y); locomotion tasks
+    /// read it, the others need not say.
+    fn position(&self, _sim: &Sim) -> [f64; 2] {
+        [0.0; 2]
+    }
     /// Reward and `terminated` after a step; fills `info` in Gymnasium's key order.
     fn reward(
         &mut self,
@@ -94,6 +97,23 @@ pub trait Task: Send + 'static {
         self.facts().info_kind(key)
     }
 }
+
+/// The three `Task` methods every config answers from its fields `facts`, `xml_file` and
+/// `frame_skip`, written once (invoked inside each task's `impl Task`).
+macro_rules! config_fields {
+    () => {
+        fn facts(&self) -> &'static EnvFacts {
+            self.facts
+        }
+        fn xml_file(&self) -> &str {
+            &self.xml_file
+        }
+        fn frame_skip(&self) -> usize {
+            self.frame_skip
+        }
+    };
+}
+pub(super) use config_fields;
 
 /// One Gymnasium MuJoCo env wrapped in its `TimeLimit`.
 pub struct MujocoEnv<T: Task> {
@@ -347,6 +367,13 @@ pub fn np_clip(x: f64, low: f64, high: f64) -> f64 {
     } else {
         x
     }
+}
+
+/// A numpy float64 scalar's `x ** 2`: numpy calls libm's `pow(x, 2.0)`, which is not always
+/// `x * x` (they differ in the last bit for 0.08% of values); the exponent is hidden from the
+/// optimizer, which would otherwise turn the call into the multiplication.
+pub fn np_scalar_square(x: f64) -> f64 {
+    x.powf(std::hint::black_box(2.0))
 }
 
 /// `np.sum(np.square(a))` in numpy's summation order (pairwise over the whole array, as

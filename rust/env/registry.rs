@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use super::core::Env;
 use super::facts::EnvFacts;
 use super::options::EnvOptions;
-use super::{ant, half_cheetah, walker};
+use super::{ant, half_cheetah, inverted_pendulum, walker};
 use crate::error::{Error, Result};
 
 /// Every registered env, one line an env (its versions), in the order of `ENV_IDS`.
@@ -15,6 +15,8 @@ const REGISTERED: &[&[EnvFacts]] = &[
     half_cheetah::HALF_CHEETAH,
     walker::HOPPER,
     walker::WALKER2D,
+    inverted_pendulum::INVERTED_PENDULUM,
+    inverted_pendulum::INVERTED_DOUBLE_PENDULUM,
 ];
 
 /// How many ids `REGISTERED` holds.

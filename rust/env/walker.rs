@@ -5,8 +5,8 @@ use mjil_bindings::mujoco::Model;
 
 use super::Version;
 use super::core::{Info, InfoKind};
-use super::facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS};
-use super::mujoco_env::{Sim, Task, np_clip};
+use super::facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS, ObsLayout};
+use super::mujoco_env::{Sim, Task, config_fields, np_clip};
 use super::options::Opt;
 use super::rng::ResetRng;
 
@@ -40,6 +40,8 @@ const HOPPER_V4: EnvFacts = EnvFacts {
     xml_file: "hopper.xml",
     max_episode_steps: MAX_EPISODE_STEPS,
     excluded_positions: 1,
+    obs_layout: ObsLayout::State,
+    reward: InfoKind::F64,
     // v4's info holds only the position and velocity; v5 adds the reward terms.
     info: &[("x_position", InfoKind::F64), ("x_velocity", InfoKind::F64)],
     task: &Ctor(Walker::hopper),
@@ -165,15 +167,7 @@ impl Configurable for Walker {
 }
 
 impl Task for Walker {
-    fn facts(&self) -> &'static EnvFacts {
-        self.facts
-    }
-    fn xml_file(&self) -> &str {
-        &self.xml_file
-    }
-    fn frame_skip(&self) -> usize {
-        self.frame_skip
-    }
+    config_fields!();
     fn obs_dim(&self, model: &Model) -> usize {
         let skip = self
             .facts

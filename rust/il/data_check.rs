@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use super::paths::Trajectory;
-use crate::env::{EnvOptions, facts, make, registered};
+use crate::env::{EnvOptions, ObsLayout, facts, make, registered};
 use crate::error::{Error, Result};
 
 /// Transitions replayed from the first path (or fewer, when it is shorter).
@@ -17,13 +17,18 @@ const TRANSITIONS: usize = 50;
 pub const MISMATCH: f64 = 0.2;
 
 /// How far the data's transitions are from this env's physics (see `MISMATCH`); `None` when
-/// the env's observation is not `qpos[k:]` then `qvel` (nothing to restore a state from).
+/// the env declares its observation is not `qpos[k:]` then `qvel` (nothing to restore a state
+/// from).
 pub fn physics_mismatch(env_id: &str, paths: &[Trajectory]) -> Result<Option<f64>> {
+    let facts = facts(env_id)?;
+    if facts.obs_layout != ObsLayout::State {
+        return Ok(None);
+    }
     let mut env = make(env_id, &EnvOptions::default())?;
     let spec = env.spec().clone();
     // The positions the observation leaves out (x, and y for Ant), which the dynamics on flat
     // ground do not depend on: restored as any value, they change nothing.
-    let skipped = facts(env_id)?.excluded_positions;
+    let skipped = facts.excluded_positions;
     let Some(npos) = spec.nq.checked_sub(skipped) else {
         return Ok(None);
     };

@@ -1,7 +1,7 @@
 //! Each env's declared facts (`mjil::env::EnvFacts`) against the env `make` builds and against
 //! Gymnasium's own registration and constructor signatures: info keys and types, options and
 //! their defaults, the excluded positions the data check restores around, XML and time limit.
-use mjil::env::{ENV_IDS, EnvFacts, EnvOptions, InfoKind, Version, make, registered};
+use mjil::env::{ENV_IDS, EnvFacts, EnvOptions, InfoKind, ObsLayout, Version, make, registered};
 use mjil::error::Error;
 
 use crate::common::run_python;
@@ -30,7 +30,11 @@ fn the_registry_lists_each_declared_id_once() {
             "Hopper-v4",
             "Hopper-v5",
             "Walker2d-v4",
-            "Walker2d-v5"
+            "Walker2d-v5",
+            "InvertedPendulum-v4",
+            "InvertedPendulum-v5",
+            "InvertedDoublePendulum-v4",
+            "InvertedDoublePendulum-v5"
         ]
     );
     for f in registered() {
@@ -105,12 +109,16 @@ fn every_declared_option_is_accepted_with_its_default_and_unknown_ones_refused()
     for f in registered() {
         let options = f.options();
         let names: Vec<&str> = options.iter().map(|o| o.0).collect();
-        for common in [
-            "ctrl_cost_weight",
-            "reset_noise_scale",
-            "exclude_current_positions_from_observation",
-        ] {
-            assert!(names.contains(&common), "{}: {names:?}", f.id);
+        // The locomotion envs share these (the others' are checked against Gymnasium's
+        // signatures in `declared_defaults_are_gymnasiums`).
+        if f.excluded_positions > 0 {
+            for common in [
+                "ctrl_cost_weight",
+                "reset_noise_scale",
+                "exclude_current_positions_from_observation",
+            ] {
+                assert!(names.contains(&common), "{}: {names:?}", f.id);
+            }
         }
         if f.version == Version::V5 {
             assert!(
@@ -147,12 +155,33 @@ fn every_declared_option_is_accepted_with_its_default_and_unknown_ones_refused()
 
 #[test]
 fn excluded_positions_are_the_leading_qpos_the_observation_leaves_out() {
+    let mut states = 0;
     for f in registered() {
         let k = f.excluded_positions;
         let mut env = make(f.id, &EnvOptions::default()).unwrap();
         let obs = env.reset(Some(1)).to_vec();
         let (nq, qpos) = (env.spec().nq, env.qpos().to_vec());
+        if f.obs_layout == ObsLayout::Features {
+            // No position is left out of a features observation, and it is not qpos then qvel.
+            assert_eq!(k, 0, "{}", f.id);
+            let mut state = qpos.clone();
+            state.extend_from_slice(env.qvel());
+            assert_ne!(obs.get(..nq + env.spec().nv), Some(&state[..]), "{}", f.id);
+            continue;
+        }
+        states += 1;
         assert_eq!(obs[..nq - k], qpos[k..], "{}", f.id);
+        assert_eq!(obs[nq - k..nq - k + env.spec().nv], *env.qvel(), "{}", f.id);
+        if k == 0 {
+            // Nothing to exclude: no option to exclude it by.
+            let names: Vec<&str> = f.options().iter().map(|o| o.0).collect();
+            assert!(
+                !names.contains(&"exclude_current_positions_from_observation"),
+                "{}",
+                f.id
+            );
+            continue;
+        }
         let full = make(
             f.id,
             &opts(&[("exclude_current_positions_from_observation", "false")]),
@@ -160,6 +189,7 @@ fn excluded_positions_are_the_leading_qpos_the_observation_leaves_out() {
         .unwrap();
         assert_eq!(full.spec().obs_dim, env.spec().obs_dim + k, "{}", f.id);
     }
+    assert_eq!(states, 10, "the envs observing qpos then qvel");
 }
 
 #[test]
@@ -169,13 +199,18 @@ fn the_data_check_restores_states_around_the_declared_exclusion() {
     for f in registered() {
         let mut env = make(f.id, &EnvOptions::default()).unwrap();
         let spec = env.spec().clone();
+        let restorable = f.obs_layout == ObsLayout::State;
         let mut path = Trajectory::new(spec.obs_dim, spec.act_dim);
         let mut obs = env.reset(Some(2)).to_vec();
-        for t in 0..20 {
+        // 15 steps: InvertedPendulum's pole falls at the 20th under these actions.
+        for t in 0..15 {
             let a: Vec<f64> = (0..spec.act_dim)
                 .map(|j| 0.05 * ((t * 7 + j * 3) as f64).sin())
                 .collect();
             let step = env.step(&a).unwrap();
+            if step.terminated && !restorable {
+                break; // InvertedDoublePendulum falls at once: its path is only declined
+            }
             assert!(!step.terminated, "{}: terminated at {t}", f.id);
             path.observation.extend_from_slice(&obs);
             path.action.extend_from_slice(&a);
@@ -186,7 +221,14 @@ fn the_data_check_restores_states_around_the_declared_exclusion() {
             // Precondition: the observation holds the whole velocity (Walker2d's and Hopper's
             // clip qvel to ±10, which no restore could undo).
             let npos = spec.nq - f.excluded_positions;
-            assert_eq!(obs[npos..npos + spec.nv], *env.qvel(), "{} at {t}", f.id);
+            if restorable {
+                assert_eq!(obs[npos..npos + spec.nv], *env.qvel(), "{} at {t}", f.id);
+            }
+        }
+        if !restorable {
+            // Nothing to restore a state from: the check declines rather than guesses.
+            assert_eq!(physics_mismatch(f.id, &[path]).unwrap(), None, "{}", f.id);
+            continue;
         }
         // The env's own transitions: restored around the right positions they replay to
         // rounding (Ant restored around one position instead of two would miss by far more).
@@ -246,7 +288,16 @@ fn declared_defaults_are_gymnasiums() {
         };
         assert_eq!(get("max_episode_steps"), f.max_episode_steps.to_string());
         let options = f.options();
-        assert!(options.len() >= 4, "{}: {options:?}", f.id);
+        // Every constructor argument Gymnasium's env has, but the camera's (a render setting).
+        let mut ours: Vec<&str> = options.iter().map(|o| o.0).collect();
+        let mut theirs: Vec<&str> = gym
+            .iter()
+            .map(|(k, _)| k.as_str())
+            .filter(|k| !matches!(*k, "max_episode_steps" | "default_camera_config"))
+            .collect();
+        ours.sort();
+        theirs.sort();
+        assert_eq!(ours, theirs, "{}: constructor arguments", f.id);
         for (name, ours) in &options {
             let theirs = get(name);
             assert!(

@@ -15,6 +15,15 @@ use crate::common::{ran_under_kernel, run_python, tempdir};
 const TOL: f64 = 0.0;
 const MAX_STEPS: usize = 250;
 
+/// The time limit the parity episodes run under: `MAX_STEPS`, or the env's own where shorter
+/// (Reacher's 50, Pusher's 100), so the truncations are Gymnasium's.
+fn max_steps(id: &str) -> usize {
+    mjil::env::facts(id)
+        .unwrap()
+        .max_episode_steps
+        .min(MAX_STEPS)
+}
+
 /// One episode as the Rust env ran it.
 struct Episode {
     qpos: Vec<f64>,
@@ -113,7 +122,7 @@ fn check_against_gymnasium(id: &str, episodes: &[Episode], dir: &Path) {
     run_python(&[
         script.to_str().unwrap(),
         id,
-        &MAX_STEPS.to_string(),
+        &max_steps(id).to_string(),
         inp.to_str().unwrap(),
         out.to_str().unwrap(),
     ]);
@@ -166,7 +175,7 @@ fn check_against_gymnasium(id: &str, episodes: &[Episode], dir: &Path) {
 
 /// Random episodes (half within bounds, half at 5× the bounds) until ≥ 1000 steps.
 fn random_episodes(id: &str) -> Vec<Episode> {
-    let mut env = make(id, &EnvOptions::with_max_episode_steps(Some(MAX_STEPS))).unwrap();
+    let mut env = make(id, &EnvOptions::with_max_episode_steps(Some(max_steps(id)))).unwrap();
     let spec = env.spec().clone();
     let mut rng = Pcg64::seed_from_u64(7);
     let mut episodes = Vec::new();
@@ -190,7 +199,7 @@ fn random_episodes(id: &str) -> Vec<Episode> {
 /// The expert's actions (as a homework rollout has them), for 1000 steps (the expert data
 /// episodes' length; 300 per episode here, so through several resets).
 fn expert_episodes(id: &str, expert: &mjil::il::ExpertPolicy) -> Vec<Episode> {
-    let mut env = make(id, &EnvOptions::with_max_episode_steps(Some(MAX_STEPS))).unwrap();
+    let mut env = make(id, &EnvOptions::with_max_episode_steps(Some(max_steps(id)))).unwrap();
     let mut episodes = Vec::new();
     let mut total = 0;
     let mut k = 100u64;
@@ -206,7 +215,7 @@ fn expert_episodes(id: &str, expert: &mjil::il::ExpertPolicy) -> Vec<Episode> {
 }
 
 #[test]
-fn expert_actions_match_gymnasium_for_all_eight_ids() {
+fn expert_actions_match_gymnasium_for_every_id() {
     ran_under_kernel("env parity, expert actions", OpenBlasKernel::numpy());
     let dir = tempdir();
     for id in ENV_IDS {
@@ -221,20 +230,51 @@ fn expert_actions_match_gymnasium_for_all_eight_ids() {
 }
 
 #[test]
-fn random_and_out_of_bounds_actions_match_gymnasium_for_all_eight_ids() {
+fn random_and_out_of_bounds_actions_match_gymnasium_for_every_id() {
     ran_under_kernel("env parity, random actions", OpenBlasKernel::numpy());
     let dir = tempdir();
     for id in ENV_IDS {
         let episodes = random_episodes(id);
-        let ended: usize = episodes
-            .iter()
-            .map(|e| e.terminated.iter().sum::<f64>() as usize)
-            .sum();
+        let count = |flags: fn(&Episode) -> &Vec<f64>| -> usize {
+            episodes
+                .iter()
+                .map(|e| flags(e).iter().sum::<f64>() as usize)
+                .sum()
+        };
+        let (ended, truncated) = (count(|e| &e.terminated), count(|e| &e.truncated));
         eprintln!(
-            "{id}: {} episodes, {} steps, {ended} terminations",
+            "{id}: {} episodes, {} steps, {ended} terminations, {truncated} truncations",
             episodes.len(),
             episodes.iter().map(|e| e.reward.len()).sum::<usize>()
         );
+        // Each episode ends, terminated or at the time limit (under the 300 steps run).
+        let ends =
+            |e: &Episode| e.terminated.last() == Some(&1.0) || e.truncated.last() == Some(&1.0);
+        assert!(episodes.iter().all(ends), "{id}: an episode did not end");
+        check_against_gymnasium(id, &episodes, dir.path());
+    }
+}
+
+/// InvertedPendulum held up by a PD controller on its observation (x, angle, their rates) to
+/// the time limit: random actions topple it within a few steps, so the tests above never see
+/// it balanced nor truncated.
+#[test]
+fn a_balanced_pendulum_matches_gymnasium_to_its_time_limit() {
+    let dir = tempdir();
+    for id in ["InvertedPendulum-v4", "InvertedPendulum-v5"] {
+        let options = EnvOptions::with_max_episode_steps(Some(max_steps(id)));
+        let mut env = make(id, &options).unwrap();
+        let episodes: Vec<Episode> = (0..4)
+            .map(|k| {
+                run_episode(env.as_mut(), k, |o, a| {
+                    a[0] = o[0] + o[2] + 10.0 * o[1] + 2.0 * o[3];
+                })
+            })
+            .collect();
+        for ep in &episodes {
+            assert_eq!(ep.reward.len(), max_steps(id), "{id}: the pole fell");
+            assert_eq!(ep.truncated.last(), Some(&1.0), "{id}");
+        }
         check_against_gymnasium(id, &episodes, dir.path());
     }
 }
@@ -260,8 +300,8 @@ fn parity_holds_under_the_other_openblas_kernels() {
     for kernel in others {
         let out = std::process::Command::new(std::env::current_exe().unwrap())
             .args(["--exact", "--nocapture", "--test-threads", "2"])
-            .arg("env_parity::random_and_out_of_bounds_actions_match_gymnasium_for_all_eight_ids")
-            .arg("env_parity::expert_actions_match_gymnasium_for_all_eight_ids")
+            .arg("env_parity::random_and_out_of_bounds_actions_match_gymnasium_for_every_id")
+            .arg("env_parity::expert_actions_match_gymnasium_for_every_id")
             .env("OPENBLAS_CORETYPE", kernel.coretype())
             .output()
             .expect("run this test binary again");
@@ -296,6 +336,10 @@ fn observation_sizes_are_gymnasiums() {
         ("Hopper-v5", 11, 3),
         ("Walker2d-v4", 17, 6),
         ("Walker2d-v5", 17, 6),
+        ("InvertedPendulum-v4", 4, 1),
+        ("InvertedPendulum-v5", 4, 1),
+        ("InvertedDoublePendulum-v4", 11, 1),
+        ("InvertedDoublePendulum-v5", 9, 1),
     ];
     assert_eq!(dims, expected);
     let opts = EnvOptions {

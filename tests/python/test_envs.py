@@ -64,7 +64,8 @@ def test_spaces_spec_and_unwrapped_are_gymnasiums():
         a, b = gym.make(env_id), mjil.make(env_id)
         assert a.observation_space == b.observation_space, env_id
         assert a.action_space == b.action_space, env_id
-        assert b.spec.id == "mjil/" + env_id and b.spec.max_episode_steps == 1000
+        assert b.spec.id == "mjil/" + env_id
+        assert b.spec.max_episode_steps == a.spec.max_episode_steps, env_id
         assert isinstance(b.unwrapped, mjil.MjilEnv)
         assert b.unwrapped.dt == a.unwrapped.dt
         assert b.metadata["render_fps"] == a.metadata["render_fps"]
@@ -97,6 +98,8 @@ def test_time_limit_truncates_at_max_episode_steps():
     ("Hopper-v5", {"terminate_when_unhealthy": False, "healthy_z_range": (0.5, 3.0)}),
     ("Walker2d-v5", {"frame_skip": 2, "forward_reward_weight": 2.0}),
     ("HalfCheetah-v4", {"exclude_current_positions_from_observation": False}),
+    ("InvertedPendulum-v5", {"reset_noise_scale": 0.05}),  # int rewards, batched as int64
+    ("InvertedDoublePendulum-v5", {"healthy_reward": 5.0, "frame_skip": 3}),
 ])
 def test_constructor_arguments_match_gymnasium(env_id, kwargs):
     a, b = gym.make(env_id, **kwargs), gym.make("mjil/" + env_id, **kwargs)
@@ -148,15 +151,19 @@ def test_declared_facts_are_gymnasiums(env_id):
     assert gym.spec("mjil/" + env_id).max_episode_steps == facts["max_episode_steps"]
     theirs = gym.make(env_id)
     theirs.reset(seed=0)
-    info = theirs.step(np.zeros(theirs.action_space.shape, np.float32))[4]
-    # The declared info keys in order, each of the declared type under a float32 action.
-    python_type = {"float64": np.float64, "action": np.float32, "float": float}
+    _, reward, _, _, info = theirs.step(np.zeros(theirs.action_space.shape, np.float32))
+    # The declared info keys in order, each of the declared type under a float32 action, and
+    # the reward's type.
+    python_type = {"float64": np.float64, "action": np.float32, "float": float, "int": int}
     assert [(k, type(v)) for k, v in info.items()] == \
         [(k, python_type[kind]) for k, kind in facts["info"].items()]
+    assert type(reward) is python_type[facts["reward"]]
     assert theirs.unwrapped.fullpath.endswith("/" + facts["xml_file"])
     # The options are Gymnasium's constructor arguments; the excluded positions its qpos[k:].
     args = inspect.signature(type(theirs.unwrapped).__init__).parameters
     assert set(facts["options"]) <= set(args)
-    obs, qpos = theirs.unwrapped._get_obs(), theirs.unwrapped.data.qpos
+    obs, qpos, qvel = theirs.unwrapped._get_obs(), theirs.unwrapped.data.qpos, theirs.unwrapped.data.qvel
     k = facts["excluded_positions"]
-    assert np.array_equal(obs[:len(qpos) - k], qpos[k:])
+    state = np.concatenate([qpos[k:], qvel])
+    assert np.array_equal(obs[:len(state)], state) == (facts["obs_layout"] == "state")
+    assert facts["obs_layout"] == "state" or k == 0

@@ -89,7 +89,8 @@ pub fn py_check_seed(seed: &Bound<'_, PyAny>, what: &str, offset: u64) -> PyResu
 
 /// What mjil declares about env `id` (its `EnvFacts`) as a dict: `id`, `version` (4 or 5),
 /// `xml_file`, `max_episode_steps`, `excluded_positions`, `options` (name to default, as
-/// `make` parses it) and `info` (key to type: "float64", "action" or "float"), both in order.
+/// `make` parses it), `info` (key to type: "float64", "action", "float" or "int"), both in
+/// order, `obs_layout` ("state" or "features") and `reward` (the reward's type, as `info`'s).
 #[pyfunction]
 pub fn env_facts<'py>(py: Python<'py>, id: &str) -> PyResult<Bound<'py, PyDict>> {
     let facts = mjil::env::facts(id).map_err(to_py)?;
@@ -113,6 +114,12 @@ pub fn env_facts<'py>(py: Python<'py>, id: &str) -> PyResult<Bound<'py, PyDict>>
         info.set_item(key, kind.name())?;
     }
     d.set_item("info", info)?;
+    let layout = match facts.obs_layout {
+        mjil::env::ObsLayout::State => "state",
+        mjil::env::ObsLayout::Features => "features",
+    };
+    d.set_item("obs_layout", layout)?;
+    d.set_item("reward", facts.reward.name())?;
     Ok(d)
 }
 
@@ -227,6 +234,8 @@ pub struct Env {
     /// The keys of the last info built, with their kinds and Python strings (one cache for
     /// step and reset infos: it is rebuilt when the keys differ).
     info_keys: Mutex<Vec<(&'static str, Kind, Py<PyString>)>>,
+    /// The Python type of a step's reward (`EnvFacts::reward`).
+    reward_kind: Kind,
 }
 
 type StepOut<'py> = (
@@ -257,6 +266,22 @@ fn np_scalar<'py, T: numpy::Element + Copy>(
         );
         Bound::from_owned_ptr_or_err(py, ptr)
     }
+}
+
+/// `value` as the Python type Gymnasium gives it (`f32`: the action was float32).
+fn py_value<'py>(
+    py: Python<'py>,
+    kind: Kind,
+    value: f64,
+    f32: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match kind {
+        Kind::PyFloat => value.into_pyobject(py)?.into_any(),
+        // Gymnasium's ints here are 0 or 1 (`int(not terminated)`).
+        Kind::PyInt => (value as i64).into_pyobject(py)?.into_any(),
+        Kind::ActionDtype if f32 => np_scalar(py, value as f32)?,
+        Kind::ActionDtype | Kind::F64 => np_scalar(py, value)?,
+    })
 }
 
 impl Env {
@@ -290,12 +315,7 @@ impl Env {
         }
         let d = PyDict::new(py);
         for ((_, kind, name), &(_, value)) in cache.iter().zip(info.entries()) {
-            let v = match kind {
-                Kind::PyFloat => value.into_pyobject(py)?.into_any(),
-                Kind::ActionDtype if f32 => np_scalar(py, value as f32)?,
-                _ => np_scalar(py, value)?,
-            };
-            d.set_item(name.bind(py), v)?;
+            d.set_item(name.bind(py), py_value(py, *kind, value, f32)?)?;
         }
         Ok(d)
     }
@@ -320,6 +340,7 @@ impl Env {
             needs_reset: AtomicBool::new(true),
             renderer: Mutex::new(None),
             info_keys: Mutex::new(Vec::new()),
+            reward_kind: mjil::env::facts(id).map_err(to_py)?.reward,
         })
     }
 
@@ -378,7 +399,7 @@ impl Env {
         }
         Ok((
             PyArray1::from_slice(py, env.obs()),
-            np_scalar(py, reward)?,
+            py_value(py, self.reward_kind, reward, f32)?,
             terminated,
             truncated,
             self.info_dict(py, env, env.last_info(), f32)?,

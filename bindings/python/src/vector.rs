@@ -188,7 +188,7 @@ impl VecEnv {
     }
 
     /// The Python type of each info key's values, in `info_keys` order: "float64", "action"
-    /// (the action's dtype) or "float" (env.rs has the same rule for one env).
+    /// (the action's dtype), "float" or "int" (env.rs has the same rule for one env).
     fn info_kinds(&self) -> Vec<&'static str> {
         self.lock()
             .venv

@@ -139,6 +139,9 @@ impl Model {
     pub fn nbody(&self) -> usize {
         self.raw().nbody as usize
     }
+    pub fn nsite(&self) -> usize {
+        self.raw().nsite as usize
+    }
     /// `opt.timestep`, seconds per `mj_step`.
     pub fn timestep(&self) -> f64 {
         self.raw().opt.timestep
@@ -201,6 +204,20 @@ macro_rules! state_view {
             let len = $len(&*self.model);
             // SAFETY: as above; &mut self gives exclusive access.
             unsafe { std::slice::from_raw_parts_mut(self.raw().$field, len) }
+        }
+    };
+}
+
+/// A read-only view of a quantity MuJoCo computes from the state (writing it would change
+/// nothing the next step reads, so no `_mut` is offered).
+macro_rules! derived_view {
+    ($get:ident, $field:ident, $len:expr, $doc:literal) => {
+        #[doc = $doc]
+        pub fn $get(&self) -> &[f64] {
+            let len = $len(&*self.model);
+            // SAFETY: mj_makeData allocates the field as `len` doubles inside the live mjData,
+            // which &self keeps alive and unaliased by writers for the slice's lifetime.
+            unsafe { std::slice::from_raw_parts(self.raw().$field, len) }
         }
     };
 }
@@ -278,6 +295,19 @@ impl Data {
         cfrc_ext,
         |m: &Model| m.nbody() * 6,
         "`cfrc_ext`, external contact forces per body (`nbody × 6`), valid after `rne_post_constraint`."
+    );
+
+    derived_view!(
+        site_xpos,
+        site_xpos,
+        |m: &Model| m.nsite() * 3,
+        "`site_xpos`, site positions in the world frame (`nsite × 3`)."
+    );
+    derived_view!(
+        qfrc_constraint,
+        qfrc_constraint,
+        Model::nv,
+        "`qfrc_constraint`, the constraint force in joint space (`nv`)."
     );
 
     /// `time`, simulated seconds.

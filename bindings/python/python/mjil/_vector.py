@@ -67,18 +67,21 @@ class MjilVectorEnv(VectorEnv):
         self._keys = self._venv.info_keys()
         # Which values numpy computes in the action's dtype: the Rust env's rule (one rule for
         # the single and the vector env).
-        self._action_dtype = [k == "action" for k in self._venv.info_kinds()]
+        self._kinds = self._venv.info_kinds()
 
     def _infos(self, values: np.ndarray, mask: np.ndarray, f32: bool) -> dict[str, Any]:
         # As SyncVectorEnv's `_add_info` builds them: one array per key (zeros where an env
         # lacks it; the Rust side writes them so) and its `_key` mask; keys no env has are left
-        # out. numpy computes the control cost in the action's dtype; every other value (numpy
-        # or Python floats) batches as float64.
+        # out. numpy computes the control cost in the action's dtype; Python ints batch as
+        # int64; every other value (numpy or Python floats) as float64.
         infos: dict[str, Any] = {}
         cols, masks = values.T.copy(), mask.T.copy()
         for j in np.flatnonzero(masks.any(axis=1)):
-            k = self._keys[j]
-            infos[k] = cols[j].astype(np.float32) if (f32 and self._action_dtype[j]) else cols[j]
+            k, kind = self._keys[j], self._kinds[j]
+            if kind == "int":
+                infos[k] = cols[j].astype(np.int64)
+            else:
+                infos[k] = cols[j].astype(np.float32) if (f32 and kind == "action") else cols[j]
             infos["_" + k] = masks[j]
         return infos
 
