@@ -41,36 +41,24 @@ const V4: EnvFacts = EnvFacts {
     task: &Ctor(HalfCheetah::new),
 };
 
-/// HalfCheetah's constructor arguments with Gymnasium's defaults.
+/// The arguments HalfCheetah and Swimmer both take (all they take but v5's `xml_file` and
+/// `frame_skip`), by Gymnasium's names.
 #[derive(Debug, Clone, PartialEq)]
-pub struct HalfCheetah {
-    facts: &'static EnvFacts,
-    pub version: Version,
-    pub xml_file: String,
-    pub frame_skip: usize,
+pub struct ForwardArgs {
     pub forward_reward_weight: f64,
     pub ctrl_cost_weight: f64,
     pub reset_noise_scale: f64,
     pub exclude_current_positions_from_observation: bool,
 }
 
-impl HalfCheetah {
-    pub fn new(facts: &'static EnvFacts) -> HalfCheetah {
-        HalfCheetah {
-            facts,
-            version: facts.version,
-            xml_file: facts.xml_file.into(),
-            frame_skip: 5,
-            forward_reward_weight: 1.0,
-            ctrl_cost_weight: 0.1,
-            reset_noise_scale: 0.1,
-            exclude_current_positions_from_observation: true,
-        }
-    }
-}
-
-impl Configurable for HalfCheetah {
-    fn options(&mut self) -> Vec<(&'static str, Opt<'_>)> {
+impl ForwardArgs {
+    /// Each argument bound to its field, then v5's `xml_file` and `frame_skip`.
+    pub fn options<'a>(
+        &'a mut self,
+        version: Version,
+        xml_file: &'a mut String,
+        frame_skip: &'a mut usize,
+    ) -> Vec<(&'static str, Opt<'a>)> {
         let mut options = vec![
             (
                 "forward_reward_weight",
@@ -83,11 +71,45 @@ impl Configurable for HalfCheetah {
                 Opt::Bool(&mut self.exclude_current_positions_from_observation),
             ),
         ];
-        if self.version == Version::V5 {
-            options.push(("xml_file", Opt::Str(&mut self.xml_file)));
-            options.push(("frame_skip", Opt::Usize(&mut self.frame_skip)));
+        if version == Version::V5 {
+            options.push(("xml_file", Opt::Str(xml_file)));
+            options.push(("frame_skip", Opt::Usize(frame_skip)));
         }
         options
+    }
+}
+
+/// HalfCheetah's constructor arguments with Gymnasium's defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HalfCheetah {
+    facts: &'static EnvFacts,
+    pub version: Version,
+    pub xml_file: String,
+    pub frame_skip: usize,
+    pub args: ForwardArgs,
+}
+
+impl HalfCheetah {
+    pub fn new(facts: &'static EnvFacts) -> HalfCheetah {
+        HalfCheetah {
+            facts,
+            version: facts.version,
+            xml_file: facts.xml_file.into(),
+            frame_skip: 5,
+            args: ForwardArgs {
+                forward_reward_weight: 1.0,
+                ctrl_cost_weight: 0.1,
+                reset_noise_scale: 0.1,
+                exclude_current_positions_from_observation: true,
+            },
+        }
+    }
+}
+
+impl Configurable for HalfCheetah {
+    fn options(&mut self) -> Vec<(&'static str, Opt<'_>)> {
+        self.args
+            .options(self.version, &mut self.xml_file, &mut self.frame_skip)
     }
 }
 
@@ -96,14 +118,14 @@ impl Task for HalfCheetah {
     fn obs_dim(&self, model: &Model) -> usize {
         let skip = self
             .facts
-            .skipped(self.exclude_current_positions_from_observation);
+            .skipped(self.args.exclude_current_positions_from_observation);
         model.nq() + model.nv() - skip
     }
     fn observe(&mut self, sim: &Sim, obs: &mut Vec<f64>) {
         obs.clear();
         let skip = self
             .facts
-            .skipped(self.exclude_current_positions_from_observation);
+            .skipped(self.args.exclude_current_positions_from_observation);
         obs.extend_from_slice(&sim.qpos()[skip..]);
         obs.extend_from_slice(sim.qvel());
     }
@@ -119,8 +141,8 @@ impl Task for HalfCheetah {
         info: &mut Info,
     ) -> (f64, bool) {
         let x_velocity = (after[0] - before[0]) / sim.dt;
-        let ctrl_cost = sim.ctrl_cost(self.ctrl_cost_weight, action);
-        let forward_reward = self.forward_reward_weight * x_velocity;
+        let ctrl_cost = sim.ctrl_cost(self.args.ctrl_cost_weight, action);
+        let forward_reward = self.args.forward_reward_weight * x_velocity;
         let reward = forward_reward - ctrl_cost;
         info.set("x_position", after[0]);
         info.set("x_velocity", x_velocity);
@@ -132,7 +154,7 @@ impl Task for HalfCheetah {
         (reward, false)
     }
     fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]) {
-        let s = self.reset_noise_scale;
+        let s = self.args.reset_noise_scale;
         qpos.iter_mut().for_each(|q| *q += rng.uniform(-s, s));
         qvel.iter_mut()
             .for_each(|q| *q += s * rng.standard_normal());

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use super::core::Env;
 use super::facts::EnvFacts;
 use super::options::EnvOptions;
-use super::{ant, half_cheetah, inverted_pendulum, walker};
+use super::{ant, half_cheetah, inverted_pendulum, swimmer, walker};
 use crate::error::{Error, Result};
 
 /// Every registered env, one line an env (its versions), in the order of `ENV_IDS`.
@@ -17,6 +17,7 @@ const REGISTERED: &[&[EnvFacts]] = &[
     walker::WALKER2D,
     inverted_pendulum::INVERTED_PENDULUM,
     inverted_pendulum::INVERTED_DOUBLE_PENDULUM,
+    swimmer::SWIMMER,
 ];
 
 /// How many ids `REGISTERED` holds.

@@ -34,7 +34,9 @@ fn the_registry_lists_each_declared_id_once() {
             "InvertedPendulum-v4",
             "InvertedPendulum-v5",
             "InvertedDoublePendulum-v4",
-            "InvertedDoublePendulum-v5"
+            "InvertedDoublePendulum-v5",
+            "Swimmer-v4",
+            "Swimmer-v5"
         ]
     );
     for f in registered() {
@@ -189,7 +191,7 @@ fn excluded_positions_are_the_leading_qpos_the_observation_leaves_out() {
         .unwrap();
         assert_eq!(full.spec().obs_dim, env.spec().obs_dim + k, "{}", f.id);
     }
-    assert_eq!(states, 10, "the envs observing qpos then qvel");
+    assert_eq!(states, 12, "the envs observing qpos then qvel");
 }
 
 #[test]

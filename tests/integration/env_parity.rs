@@ -340,6 +340,8 @@ fn observation_sizes_are_gymnasiums() {
         ("InvertedPendulum-v5", 4, 1),
         ("InvertedDoublePendulum-v4", 11, 1),
         ("InvertedDoublePendulum-v5", 9, 1),
+        ("Swimmer-v4", 8, 2),
+        ("Swimmer-v5", 8, 2),
     ];
     assert_eq!(dims, expected);
     let opts = EnvOptions {
