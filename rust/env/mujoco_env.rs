@@ -41,6 +41,11 @@ impl Sim {
     pub fn qvel(&self) -> &[f64] {
         self.data.qvel()
     }
+    /// Gymnasium's `get_body_com(name)` of body `id`: its `xpos` (the body frame's origin).
+    pub fn body_com(&self, id: usize) -> [f64; 3] {
+        let xpos = self.data.xpos();
+        [xpos[3 * id], xpos[3 * id + 1], xpos[3 * id + 2]]
+    }
     /// `cfrc_ext` as Gymnasium's `contact_forces`: clipped to `range`, into `out` (nbody × 6).
     pub fn contact_forces_into(&self, range: (f64, f64), out: &mut Vec<f64>) {
         out.clear();
@@ -72,6 +77,9 @@ pub trait Task: Send + 'static {
     fn position(&self, _sim: &Sim) -> [f64; 2] {
         [0.0; 2]
     }
+    /// What a task computes before the physics steps (Reacher-v4's reward reads the state
+    /// before the step); `sim.action32` holds a float32 action already.
+    fn pre_step(&mut self, _sim: &Sim, _action: &[f64]) {}
     /// Reward and `terminated` after a step; fills `info` in Gymnasium's key order.
     fn reward(
         &mut self,
@@ -114,6 +122,27 @@ macro_rules! config_fields {
     };
 }
 pub(super) use config_fields;
+
+/// The ids of the bodies a task reads by name (Gymnasium's `data.body(name)`); a model
+/// without one is refused as a bad `xml_file` (`expected` says which names it needs).
+pub fn body_ids<const N: usize>(
+    env: &str,
+    model: &Model,
+    xml_file: &str,
+    names: [&str; N],
+    expected: &'static str,
+) -> Result<[usize; N]> {
+    let mut ids = [0; N];
+    for (id, name) in ids.iter_mut().zip(names) {
+        *id = model.body_id(name).ok_or_else(|| Error::BadOption {
+            env: env.into(),
+            name: "xml_file".into(),
+            expected,
+            value: xml_file.into(),
+        })?;
+    }
+    Ok(ids)
+}
 
 /// One Gymnasium MuJoCo env wrapped in its `TimeLimit`.
 pub struct MujocoEnv<T: Task> {
@@ -225,6 +254,7 @@ impl<T: Task> MujocoEnv<T> {
             });
         }
         let before = self.task.position(&self.sim);
+        self.task.pre_step(&self.sim, action);
         // Gymnasium's _step_mujoco_simulation: ctrl unclipped (MuJoCo clamps to ctrlrange),
         // frame_skip mj_steps, then one mj_rnePostConstraint for cfrc_ext (when read).
         self.sim.data.ctrl_mut().copy_from_slice(action);

@@ -157,7 +157,7 @@ impl OpenBlasKernel {
 /// `get_coretype` where it differs from the feature chain: Cannon Lake (family 6, model 0x66)
 /// has AVX-512 but is given Haswell's table, and the Pentium 4 family the Prescott one.
 /// (Pre-AVX CPUs get Nehalem or Core2 tables by model there and Prescott here: the same sums
-/// for n = 2, the only length Gymnasium's envs take a norm of.)
+/// for n = 2, Ant's and Swimmer's norms, but not for Reacher's and Pusher's 3-vectors.)
 fn detected(cpu: &CpuFeatures) -> OpenBlasKernel {
     if cpu.intel && cpu.family == 6 && cpu.model == 0x66 && cpu.avx2 {
         return OpenBlasKernel::Haswell;

@@ -36,7 +36,9 @@ fn the_registry_lists_each_declared_id_once() {
             "InvertedDoublePendulum-v4",
             "InvertedDoublePendulum-v5",
             "Swimmer-v4",
-            "Swimmer-v5"
+            "Swimmer-v5",
+            "Reacher-v4",
+            "Reacher-v5"
         ]
     );
     for f in registered() {

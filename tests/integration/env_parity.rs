@@ -342,6 +342,8 @@ fn observation_sizes_are_gymnasiums() {
         ("InvertedDoublePendulum-v5", 9, 1),
         ("Swimmer-v4", 8, 2),
         ("Swimmer-v5", 8, 2),
+        ("Reacher-v4", 11, 2),
+        ("Reacher-v5", 10, 2),
     ];
     assert_eq!(dims, expected);
     let opts = EnvOptions {
