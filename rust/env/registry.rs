@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use super::core::Env;
 use super::facts::EnvFacts;
 use super::options::EnvOptions;
-use super::{ant, half_cheetah, inverted_pendulum, reacher, swimmer, walker};
+use super::{ant, half_cheetah, inverted_pendulum, pusher, reacher, swimmer, walker};
 use crate::error::{Error, Result};
 
 /// Every registered env, one line an env (its versions), in the order of `ENV_IDS`.
@@ -19,6 +19,7 @@ const REGISTERED: &[&[EnvFacts]] = &[
     inverted_pendulum::INVERTED_DOUBLE_PENDULUM,
     swimmer::SWIMMER,
     reacher::REACHER,
+    pusher::PUSHER,
 ];
 
 /// How many ids `REGISTERED` holds.

@@ -38,7 +38,8 @@ fn the_registry_lists_each_declared_id_once() {
             "Swimmer-v4",
             "Swimmer-v5",
             "Reacher-v4",
-            "Reacher-v5"
+            "Reacher-v5",
+            "Pusher-v5"
         ]
     );
     for f in registered() {

@@ -344,6 +344,7 @@ fn observation_sizes_are_gymnasiums() {
         ("Swimmer-v5", 8, 2),
         ("Reacher-v4", 11, 2),
         ("Reacher-v5", 10, 2),
+        ("Pusher-v5", 23, 7),
     ];
     assert_eq!(dims, expected);
     let opts = EnvOptions {

@@ -102,6 +102,7 @@ def test_time_limit_truncates_at_max_episode_steps():
     ("InvertedDoublePendulum-v5", {"healthy_reward": 5.0, "frame_skip": 3}),
     ("Swimmer-v5", {"exclude_current_positions_from_observation": False, "ctrl_cost_weight": 0.01}),
     ("Reacher-v5", {"reward_dist_weight": 2.0, "reward_control_weight": 0.5}),
+    ("Pusher-v5", {"reward_near_weight": 1.0, "reward_control_weight": 0.2}),
 ])
 def test_constructor_arguments_match_gymnasium(env_id, kwargs):
     a, b = gym.make(env_id, **kwargs), gym.make("mjil/" + env_id, **kwargs)
