@@ -214,19 +214,29 @@ fn expert_episodes(id: &str, expert: &mjil::il::ExpertPolicy) -> Vec<Episode> {
     episodes
 }
 
+/// The envs CS285 ships an expert for (`experts/README.md`); the others have none to miss.
+const COURSE_EXPERTS: [&str; 5] = ["Ant", "HalfCheetah", "Hopper", "Humanoid", "Walker2d"];
+
 #[test]
 fn expert_actions_match_gymnasium_for_every_id() {
     ran_under_kernel("env parity, expert actions", OpenBlasKernel::numpy());
     let dir = tempdir();
+    let mut ran = 0;
     for id in ENV_IDS {
         let name = id.split('-').next().unwrap();
+        if !COURSE_EXPERTS.contains(&name) {
+            continue;
+        }
         let Some(file) = crate::common::expert(&format!("{name}.pkl")) else {
             continue; // this env is skipped (recorded); the others still run
         };
         let expert = mjil::il::ExpertPolicy::load(&file).unwrap();
+        ran += 1;
         let episodes = expert_episodes(id, &expert);
         check_against_gymnasium(id, &episodes, dir.path());
     }
+    // Ant, HalfCheetah, Hopper and Walker2d, v4 and v5, when the experts are found.
+    eprintln!("expert parity ran on {ran} ids");
 }
 
 #[test]
