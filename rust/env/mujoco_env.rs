@@ -410,44 +410,49 @@ pub fn np_scalar_square(x: f64) -> f64 {
 /// numpy 2.4 sums a contiguous array: checked bit for bit on 3000 random arrays each of 3, 6,
 /// 8, 84 and 105 values), so costs match Gymnasium to the last bit.
 pub fn np_sum_squares(a: &[f64]) -> f64 {
-    pairwise_squares(a)
+    pairwise(a, |x| x * x)
 }
 
 /// The same for a float32 array, summed in float32 as numpy does.
 pub fn np_sum_squares_f32(a: &[f32]) -> f32 {
-    pairwise_squares(a)
+    pairwise(a, |x| x * x)
 }
 
-/// numpy's `pairwise_sum` of the squares: a plain loop under 8 values, 8 accumulators up to
-/// 128, halves above.
-fn pairwise_squares<T>(a: &[T]) -> T
+/// `np.sum(a)` of a contiguous float64 array (Humanoid's total body mass).
+pub fn np_sum(a: &[f64]) -> f64 {
+    pairwise(a, |x| x)
+}
+
+/// numpy's `pairwise_sum` of `f` of each value: a plain loop under 8 values, 8 accumulators up
+/// to 128, halves above.
+fn pairwise<T>(a: &[T], f: impl Fn(T) -> T + Copy) -> T
 where
-    T: Copy + Default + std::ops::Add<Output = T> + std::ops::Mul<Output = T> + std::ops::AddAssign,
+    T: Copy + Default + std::ops::Add<Output = T> + std::ops::AddAssign,
 {
     let n = a.len();
     if n < 8 {
-        a.iter().fold(T::default(), |acc, &x| acc + x * x)
+        a.iter().fold(T::default(), |acc, &x| acc + f(x))
     } else if n <= 128 {
         let mut r = [T::default(); 8];
         for (j, r) in r.iter_mut().enumerate() {
-            *r = a[j] * a[j];
+            *r = f(a[j]);
         }
         let full = n - n % 8;
         let mut i = 8;
         while i < full {
             for (j, r) in r.iter_mut().enumerate() {
-                *r += a[i + j] * a[i + j];
+                *r += f(a[i + j]);
             }
             i += 8;
         }
         let mut res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
         for &x in &a[full..] {
-            res += x * x;
+            res += f(x);
         }
         res
     } else {
         let mut n2 = n / 2;
         n2 -= n2 % 8;
-        pairwise_squares(&a[..n2]) + pairwise_squares(&a[n2..])
+        pairwise(&a[..n2], f) + pairwise(&a[n2..], f)
     }
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use super::core::Env;
 use super::facts::EnvFacts;
 use super::options::EnvOptions;
-use super::{ant, half_cheetah, inverted_pendulum, pusher, reacher, swimmer, walker};
+use super::{ant, half_cheetah, humanoid, inverted_pendulum, pusher, reacher, swimmer, walker};
 use crate::error::{Error, Result};
 
 /// Every registered env, one line an env (its versions), in the order of `ENV_IDS`.
@@ -20,6 +20,8 @@ const REGISTERED: &[&[EnvFacts]] = &[
     swimmer::SWIMMER,
     reacher::REACHER,
     pusher::PUSHER,
+    humanoid::HUMANOID,
+    humanoid::HUMANOID_STANDUP,
 ];
 
 /// How many ids `REGISTERED` holds.

@@ -39,7 +39,9 @@ fn the_registry_lists_each_declared_id_once() {
             "Swimmer-v5",
             "Reacher-v4",
             "Reacher-v5",
-            "Pusher-v5"
+            "Pusher-v5",
+            "Humanoid-v4",
+            "HumanoidStandup-v4"
         ]
     );
     for f in registered() {
@@ -50,7 +52,7 @@ fn the_registry_lists_each_declared_id_once() {
         assert!(f.id.ends_with(suffix), "{} declares {:?}", f.id, f.version);
         assert_eq!(mjil::env::facts(f.id).unwrap().id, f.id);
     }
-    let err = mjil::env::facts("Humanoid-v4").unwrap_err();
+    let err = mjil::env::facts("Humanoid-v5").unwrap_err();
     assert!(
         matches!(&err, Error::UnknownEnv { known, .. } if *known == ENV_IDS.join(", ")),
         "{err}"
@@ -116,7 +118,7 @@ fn every_declared_option_is_accepted_with_its_default_and_unknown_ones_refused()
         let names: Vec<&str> = options.iter().map(|o| o.0).collect();
         // The locomotion envs share these (the others' are checked against Gymnasium's
         // signatures in `declared_defaults_are_gymnasiums`).
-        if f.excluded_positions > 0 {
+        if names.contains(&"exclude_current_positions_from_observation") {
             for common in [
                 "ctrl_cost_weight",
                 "reset_noise_scale",
@@ -177,14 +179,10 @@ fn excluded_positions_are_the_leading_qpos_the_observation_leaves_out() {
         states += 1;
         assert_eq!(obs[..nq - k], qpos[k..], "{}", f.id);
         assert_eq!(obs[nq - k..nq - k + env.spec().nv], *env.qvel(), "{}", f.id);
-        if k == 0 {
-            // Nothing to exclude: no option to exclude it by.
-            let names: Vec<&str> = f.options().iter().map(|o| o.0).collect();
-            assert!(
-                !names.contains(&"exclude_current_positions_from_observation"),
-                "{}",
-                f.id
-            );
+        let names: Vec<&str> = f.options().iter().map(|o| o.0).collect();
+        if !names.contains(&"exclude_current_positions_from_observation") {
+            // Nothing to exclude (the pendulum), or v4's fixed choice (HumanoidStandup-v4).
+            assert!(k == 0 || f.options().is_empty(), "{}", f.id);
             continue;
         }
         let full = make(
@@ -194,7 +192,7 @@ fn excluded_positions_are_the_leading_qpos_the_observation_leaves_out() {
         .unwrap();
         assert_eq!(full.spec().obs_dim, env.spec().obs_dim + k, "{}", f.id);
     }
-    assert_eq!(states, 12, "the envs observing qpos then qvel");
+    assert_eq!(states, 14, "the envs observing qpos then qvel");
 }
 
 #[test]

@@ -235,7 +235,7 @@ fn expert_actions_match_gymnasium_for_every_id() {
         let episodes = expert_episodes(id, &expert);
         check_against_gymnasium(id, &episodes, dir.path());
     }
-    // Ant, HalfCheetah, Hopper and Walker2d, v4 and v5, when the experts are found.
+    // Ant, HalfCheetah, Hopper and Walker2d v4 and v5, Humanoid-v4, when the experts are found.
     eprintln!("expert parity ran on {ran} ids");
 }
 
@@ -355,6 +355,8 @@ fn observation_sizes_are_gymnasiums() {
         ("Reacher-v4", 11, 2),
         ("Reacher-v5", 10, 2),
         ("Pusher-v5", 23, 7),
+        ("Humanoid-v4", 376, 17),
+        ("HumanoidStandup-v4", 376, 17),
     ];
     assert_eq!(dims, expected);
     let opts = EnvOptions {
@@ -458,12 +460,12 @@ fn bad_actions_are_errors_and_the_env_stays_usable() {
 
 #[test]
 fn unknown_ids_and_options_list_the_known_ones() {
-    let err = make("Humanoid-v4", &EnvOptions::default())
+    let err = make("Humanoid-v5", &EnvOptions::default())
         .err()
         .unwrap()
         .to_string();
     assert!(
-        err.contains("Humanoid-v4") && err.contains("Walker2d-v5"),
+        err.contains("Humanoid-v5") && err.contains("Walker2d-v5"),
         "{err}"
     );
     let opts = EnvOptions {

@@ -156,6 +156,12 @@ impl Model {
         // SAFETY: actuator_ctrlrange holds nu*2 doubles owned by the model.
         unsafe { std::slice::from_raw_parts(self.raw().actuator_ctrlrange, self.nu() * 2) }
     }
+    /// `body_mass`, each body's mass (`nbody`).
+    pub fn body_mass(&self) -> &[f64] {
+        // SAFETY: body_mass holds nbody doubles owned by the model, which nothing mutates
+        // after loading (see `Sync` above) and which lives as long as &self.
+        unsafe { std::slice::from_raw_parts(self.raw().body_mass, self.nbody()) }
+    }
     /// The id of the body called `name`, if any.
     pub fn body_id(&self, name: &str) -> Option<usize> {
         let c_name = CString::new(name).ok()?;
@@ -302,6 +308,30 @@ impl Data {
         site_xpos,
         |m: &Model| m.nsite() * 3,
         "`site_xpos`, site positions in the world frame (`nsite × 3`)."
+    );
+    derived_view!(
+        xipos,
+        xipos,
+        |m: &Model| m.nbody() * 3,
+        "`xipos`, body centres of mass in the world frame (`nbody × 3`)."
+    );
+    derived_view!(
+        cinert,
+        cinert,
+        |m: &Model| m.nbody() * 10,
+        "`cinert`, body inertias about the subtree's centre of mass (`nbody × 10`)."
+    );
+    derived_view!(
+        cvel,
+        cvel,
+        |m: &Model| m.nbody() * 6,
+        "`cvel`, body velocities about the subtree's centre of mass (`nbody × 6`)."
+    );
+    derived_view!(
+        qfrc_actuator,
+        qfrc_actuator,
+        Model::nv,
+        "`qfrc_actuator`, the actuators' force in joint space (`nv`)."
     );
     derived_view!(
         qfrc_constraint,
