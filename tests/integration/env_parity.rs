@@ -214,19 +214,29 @@ fn expert_episodes(id: &str, expert: &mjil::il::ExpertPolicy) -> Vec<Episode> {
     episodes
 }
 
+/// The envs CS285 ships an expert for (`experts/README.md`); the others have none to miss.
+const COURSE_EXPERTS: [&str; 5] = ["Ant", "HalfCheetah", "Hopper", "Humanoid", "Walker2d"];
+
 #[test]
 fn expert_actions_match_gymnasium_for_every_id() {
     ran_under_kernel("env parity, expert actions", OpenBlasKernel::numpy());
     let dir = tempdir();
+    let mut ran = 0;
     for id in ENV_IDS {
         let name = id.split('-').next().unwrap();
+        if !COURSE_EXPERTS.contains(&name) {
+            continue;
+        }
         let Some(file) = crate::common::expert(&format!("{name}.pkl")) else {
             continue; // this env is skipped (recorded); the others still run
         };
         let expert = mjil::il::ExpertPolicy::load(&file).unwrap();
+        ran += 1;
         let episodes = expert_episodes(id, &expert);
         check_against_gymnasium(id, &episodes, dir.path());
     }
+    // Ant, HalfCheetah, Hopper and Walker2d v4 and v5, Humanoid-v4, when the experts are found.
+    eprintln!("expert parity ran on {ran} ids");
 }
 
 #[test]
@@ -345,6 +355,8 @@ fn observation_sizes_are_gymnasiums() {
         ("Reacher-v4", 11, 2),
         ("Reacher-v5", 10, 2),
         ("Pusher-v5", 23, 7),
+        ("Humanoid-v4", 376, 17),
+        ("HumanoidStandup-v4", 376, 17),
     ];
     assert_eq!(dims, expected);
     let opts = EnvOptions {
@@ -448,12 +460,12 @@ fn bad_actions_are_errors_and_the_env_stays_usable() {
 
 #[test]
 fn unknown_ids_and_options_list_the_known_ones() {
-    let err = make("Humanoid-v4", &EnvOptions::default())
+    let err = make("Humanoid-v5", &EnvOptions::default())
         .err()
         .unwrap()
         .to_string();
     assert!(
-        err.contains("Humanoid-v4") && err.contains("Walker2d-v5"),
+        err.contains("Humanoid-v5") && err.contains("Walker2d-v5"),
         "{err}"
     );
     let opts = EnvOptions {
