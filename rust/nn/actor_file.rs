@@ -25,14 +25,35 @@ pub struct ActorFile {
 }
 
 /// Whether `path` is an actor file (a safetensors file whose metadata names this format).
+/// Only the header is read: a course pickle (or anything else) is not loaded twice, and a
+/// huge file costs nothing here.
 pub fn is_actor_file(path: &Path) -> bool {
-    let Ok(raw) = std::fs::read(path) else {
+    use std::io::Read;
+    let Ok(mut f) = std::fs::File::open(path) else {
         return false;
     };
-    SafeTensors::read_metadata(&raw)
+    let mut len = [0u8; 8];
+    if f.read_exact(&mut len).is_err() {
+        return false;
+    }
+    // safetensors' own bound on a header (100 MB); an actor's is a few hundred bytes.
+    let len = u64::from_le_bytes(len);
+    if len > 100_000_000 {
+        return false;
+    }
+    let mut header = Vec::new();
+    if f.take(len).read_to_end(&mut header).is_err() || header.len() as u64 != len {
+        return false;
+    }
+    serde_json::from_slice::<serde_json::Value>(&header)
         .ok()
-        .and_then(|(_, h)| h.metadata().as_ref()?.get("format").cloned())
-        .is_some_and(|f| f == FORMAT)
+        .and_then(|h| {
+            h.get("__metadata__")?
+                .get("format")?
+                .as_str()
+                .map(|f| f == FORMAT)
+        })
+        .unwrap_or(false)
 }
 
 pub fn save_actor(path: &Path, a: &ActorFile) -> Result<()> {
