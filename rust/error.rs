@@ -44,6 +44,13 @@ pub enum Error {
         expected: usize,
         actual: usize,
     },
+    #[error("{env}: a saved env state's {field} is '{actual}', this env expects {expected}")]
+    StateMismatch {
+        env: String,
+        field: &'static str,
+        expected: String,
+        actual: String,
+    },
     #[error("gymnasium's MuJoCo assets not found at {path}: run ./scripts/setup")]
     MissingAssets { path: PathBuf },
     #[error("{path}: field '{field}': {message}")]

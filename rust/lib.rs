@@ -1,4 +1,5 @@
 //! mjil: behaviour cloning and DAgger on Gymnasium's MuJoCo locomotion envs.
+pub mod bits;
 #[cfg(feature = "cli")]
 pub mod cli;
 pub mod env;

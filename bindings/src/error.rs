@@ -20,6 +20,14 @@ pub enum MujocoError {
     MakeData { path: PathBuf },
     #[error("MuJoCo error: {message}")]
     Engine { message: String },
+    #[error(
+        "a MuJoCo state for the model of {path} holds {expected} values (mjSTATE_INTEGRATION), got {actual}"
+    )]
+    StateSize {
+        path: PathBuf,
+        expected: usize,
+        actual: usize,
+    },
 }
 
 #[derive(Debug, Clone, thiserror::Error)]

@@ -1,5 +1,6 @@
 //! The `Env` interface every env implements, with its step result, info record and spec.
 
+use super::state::EnvState;
 use crate::error::Result;
 
 /// Static facts about an env, as Gymnasium's spaces and `MujocoEnv` attributes state them.
@@ -108,6 +109,11 @@ pub trait Env: Send {
     /// Gymnasium's `set_state`: writes `qpos` and `qvel`, then `mj_forward`, and refreshes the
     /// observation. Does not touch the step counter.
     fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()>;
+    /// The whole state between steps, for a copy or a checkpoint (see `EnvState`).
+    fn state(&self) -> EnvState;
+    /// Continues from `state` (taken from an env of the same id and options): the steps
+    /// that follow are those the saved env would have taken.
+    fn restore(&mut self, state: &EnvState) -> Result<()>;
     /// Steps taken since the last reset (Gymnasium's `TimeLimit._elapsed_steps`).
     fn elapsed_steps(&self) -> usize;
     /// CPU seconds (of the thread stepping it) inside MuJoCo's stepping (`mj_step`, and

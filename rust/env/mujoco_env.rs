@@ -8,6 +8,7 @@ use mjil_bindings::mujoco::{Data, Model};
 use super::core::{Env, EnvSpec, Info, InfoKind, Step};
 use super::facts::EnvFacts;
 use super::rng::ResetRng;
+use super::state::{EnvState, info_from_pairs, info_pairs};
 use crate::error::{Error, Result};
 
 /// The simulation a task reads: MuJoCo data plus Gymnasium's `init_qpos`/`init_qvel`.
@@ -176,6 +177,15 @@ impl<T: Task> MujocoEnv<T> {
         task.bind(&model)?;
         let data = Data::new(model.clone())?;
         let frame_skip = task.frame_skip();
+        if frame_skip == 0 {
+            // Gymnasium fails too (its render_fps is 1 / dt).
+            return Err(Error::BadOption {
+                env: id.to_string(),
+                name: "frame_skip".into(),
+                expected: "a positive number of MuJoCo steps per env step",
+                value: "0".into(),
+            });
+        }
         let ctrlrange = model.actuator_ctrlrange();
         // Gymnasium's action_space bounds are float32.
         let action_low = (0..model.nu())
@@ -377,6 +387,75 @@ impl<T: Task> Env for MujocoEnv<T> {
         self.scratch_qpos.copy_from_slice(qpos);
         self.scratch_qvel.copy_from_slice(qvel);
         self.write_state(true)
+    }
+
+    fn state(&self) -> EnvState {
+        let (reward, terminated, truncated) = self.last;
+        EnvState {
+            id: self.spec.id.clone(),
+            physics: {
+                let mut v = Vec::new();
+                self.sim.data.integration_state_into(&mut v);
+                v
+            },
+            xpos: self.sim.data.xpos().to_vec(),
+            xipos: self.sim.data.xipos().to_vec(),
+            rng: self.rng.clone(),
+            elapsed_steps: self.elapsed,
+            obs: self.obs.clone(),
+            reward,
+            terminated,
+            truncated,
+            info: info_pairs(&self.info),
+            reset_info: info_pairs(&self.reset_info),
+        }
+    }
+
+    fn restore(&mut self, state: &EnvState) -> Result<()> {
+        let id = &self.spec.id;
+        if &state.id != id {
+            return Err(Error::StateMismatch {
+                env: id.clone(),
+                field: "id",
+                expected: id.clone(),
+                actual: state.id.clone(),
+            });
+        }
+        if state.obs.len() != self.spec.obs_dim {
+            return Err(Error::StateLength {
+                env: id.clone(),
+                field: "obs",
+                expected: self.spec.obs_dim,
+                actual: state.obs.len(),
+            });
+        }
+        let keys: Vec<&'static str> = self.task.facts().info_keys().collect();
+        let info = info_from_pairs(id, &state.info, &keys)?;
+        let reset_info = info_from_pairs(id, &state.reset_info, &keys)?;
+        let bodies = self.sim.data.xpos().len();
+        for (field, v) in [("xpos", &state.xpos), ("xipos", &state.xipos)] {
+            if v.len() != bodies {
+                return Err(Error::StateLength {
+                    env: id.clone(),
+                    field,
+                    expected: bodies,
+                    actual: v.len(),
+                });
+            }
+        }
+        self.sim.data.set_integration_state(&state.physics)?;
+        // Derived quantities follow the state (for whoever reads them: a render), but for the
+        // body positions, which are the saved env's (see EnvState::xpos).
+        self.sim.data.forward()?;
+        self.sim.data.xpos_mut().copy_from_slice(&state.xpos);
+        self.sim.data.xipos_mut().copy_from_slice(&state.xipos);
+        self.rng = state.rng.clone();
+        self.elapsed = state.elapsed_steps;
+        self.obs.clone_from(&state.obs);
+        self.last = (state.reward, state.terminated, state.truncated);
+        self.info = info;
+        self.reset_info = reset_info;
+        Ok(())
     }
 
     fn elapsed_steps(&self) -> usize {

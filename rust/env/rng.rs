@@ -70,7 +70,7 @@ pub fn seed_sequence_state(seed: u64) -> [u64; 4] {
 }
 
 /// numpy's `Generator(PCG64(SeedSequence(seed)))`, for the draws the envs make.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ResetRng {
     inner: Pcg64,
 }

@@ -3,6 +3,7 @@ mod alloc;
 mod common;
 mod env_facts;
 mod env_parity;
+mod env_state;
 mod experts;
 mod figures;
 mod hostile;

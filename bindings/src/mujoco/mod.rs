@@ -296,6 +296,13 @@ impl Data {
         "`xpos`, body positions in the world frame (`nbody × 3`)."
     );
     state_view!(
+        xipos,
+        xipos_mut,
+        xipos,
+        |m: &Model| m.nbody() * 3,
+        "`xipos`, body centres of mass in the world frame (`nbody × 3`)."
+    );
+    state_view!(
         cfrc_ext,
         cfrc_ext_mut,
         cfrc_ext,
@@ -309,12 +316,7 @@ impl Data {
         |m: &Model| m.nsite() * 3,
         "`site_xpos`, site positions in the world frame (`nsite × 3`)."
     );
-    derived_view!(
-        xipos,
-        xipos,
-        |m: &Model| m.nbody() * 3,
-        "`xipos`, body centres of mass in the world frame (`nbody × 3`)."
-    );
+
     derived_view!(
         cinert,
         cinert,
@@ -362,6 +364,42 @@ impl Data {
     /// `mj_rnePostConstraint`: fills `cfrc_ext` and the other post-constraint quantities.
     pub fn rne_post_constraint(&mut self) -> Result<(), MujocoError> {
         self.call(unwinding::mj_rnePostConstraint)
+    }
+
+    /// `mj_getState` of `mjSTATE_INTEGRATION` into `state` (resized to fit): everything the
+    /// next `mj_step` reads (time, qpos, qvel, act, history, warm start, controls, applied
+    /// forces, mocap, userdata, plugin state), so a `Data` given it by
+    /// `set_integration_state` steps on bit for bit.
+    pub fn integration_state_into(&self, state: &mut Vec<f64>) {
+        let sig = ffi::mjtState::mjSTATE_INTEGRATION as c_int;
+        let m = self.model.ptr.as_ptr();
+        // SAFETY: m is a live mjModel; mj_stateSize only reads its sizes.
+        let n = unsafe { ffi::mj_stateSize(m, sig) } as usize;
+        state.resize(n, 0.0);
+        // SAFETY: model and data are live and belong together; `state` holds exactly
+        // mj_stateSize(m, sig) values, which is what mj_getState writes for this signature.
+        unsafe { ffi::mj_getState(m, self.ptr.as_ptr(), state.as_mut_ptr(), sig) };
+    }
+
+    /// `mj_setState` of `mjSTATE_INTEGRATION` from `integration_state`'s values; derived
+    /// quantities stay stale until the next `forward` or `step`.
+    pub fn set_integration_state(&mut self, state: &[f64]) -> Result<(), MujocoError> {
+        let sig = ffi::mjtState::mjSTATE_INTEGRATION as c_int;
+        let m = self.model.ptr.as_ptr();
+        // SAFETY: as in integration_state.
+        let n = unsafe { ffi::mj_stateSize(m, sig) } as usize;
+        if state.len() != n {
+            return Err(MujocoError::StateSize {
+                path: self.model.path.clone(),
+                expected: n,
+                actual: state.len(),
+            });
+        }
+        // SAFETY: model and data are live and belong together, &mut self is exclusive, and
+        // `state` holds the mj_stateSize(m, sig) values mj_setState reads for this signature
+        // (a valid signature: mj_setState raises no error for it).
+        unsafe { ffi::mj_setState(m, self.ptr.as_ptr(), state.as_ptr(), sig) };
+        Ok(())
     }
 
     /// `mj_resetData`: back to `qpos0`, zero velocity, time 0, warm start cleared.
