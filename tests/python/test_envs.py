@@ -170,3 +170,40 @@ def test_declared_facts_are_gymnasiums(env_id):
     state = np.concatenate([qpos[k:], qvel])
     assert np.array_equal(obs[:len(state)], state) == (facts["obs_layout"] == "state")
     assert facts["obs_layout"] == "state" or k == 0
+
+
+@pytest.mark.parametrize("env_id", ["HalfCheetah-v4", "Ant-v5", "Swimmer-v4"])
+def test_a_deepcopy_or_pickle_of_a_stepped_env_continues_identically(env_id):
+    import copy
+    import pickle
+
+    env = gym.make("mjil/" + env_id)
+    env.reset(seed=5)
+    env.action_space.seed(1)
+    for _ in range(10):
+        env.step(env.action_space.sample())
+    copies = [copy.deepcopy(env), pickle.loads(pickle.dumps(env))]
+    actions = [env.action_space.sample() for _ in range(30)]
+    # The original, then each copy, over the same actions and the reset after them (the
+    # reset-noise generator carries on; so does the TimeLimit's count).
+    runs = []
+    for e in [env] + copies:
+        steps = [e.step(a) for a in actions]
+        runs.append((steps, e.reset(), e.unwrapped._env.elapsed_steps()))
+    for other in runs[1:]:
+        assert data_equivalence(runs[0], other, exact=True)
+    # A stepped copy leaves the original where it was.
+    c = copy.deepcopy(env)
+    c.step(actions[0])
+    assert env.unwrapped._env.elapsed_steps() == 0 and c.unwrapped._env.elapsed_steps() == 1
+
+
+def test_a_copy_before_reset_still_needs_a_reset():
+    import copy
+
+    env = mjil.MjilEnv("Hopper-v4")
+    c = copy.deepcopy(env)
+    with pytest.raises(gym.error.ResetNeeded):
+        c.step(np.zeros(3, np.float32))
+    with pytest.raises(ValueError, match="not a saved mjil env state"):
+        env._env.load_state("{")

@@ -321,6 +321,13 @@ impl Env {
     }
 }
 
+/// What `save_state` writes.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Saved {
+    env: mjil::env::EnvState,
+    needs_reset: bool,
+}
+
 #[pymethods]
 impl Env {
     #[new]
@@ -414,6 +421,25 @@ impl Env {
         self.lock()
             .set_state(qpos.as_slice()?, qvel.as_slice()?)
             .map_err(to_py)
+    }
+
+    /// The env's whole state as JSON (`mjil::env::EnvState` and Gymnasium's reset flag):
+    /// what a pickle or a `copy.deepcopy` of the Gymnasium env carries.
+    fn save_state(&self) -> String {
+        let saved = Saved {
+            env: self.lock().state(),
+            needs_reset: self.needs_reset.load(Ordering::Relaxed),
+        };
+        serde_json::to_string(&saved).expect("a state serializes")
+    }
+
+    /// Continues from `save_state`'s text, taken from an env of the same id and options.
+    fn load_state(&self, text: &str) -> PyResult<()> {
+        let saved: Saved = serde_json::from_str(text)
+            .map_err(|e| PyValueError::new_err(format!("not a saved mjil env state: {e}")))?;
+        self.lock().restore(&saved.env).map_err(to_py)?;
+        self.needs_reset.store(saved.needs_reset, Ordering::Relaxed);
+        Ok(())
     }
 
     fn qpos<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {

@@ -27,6 +27,8 @@ pub fn to_py(e: Error) -> PyErr {
         | Error::ActionLength { .. }
         | Error::NonFiniteAction { .. }
         | Error::StateLength { .. }
+        | Error::StateMismatch { .. }
+        | Error::Mujoco(mjil::error::MujocoError::StateSize { .. })
         | Error::Config { .. }
         | Error::UnknownEnv { .. } => PyValueError::new_err(text),
         Error::Interrupted => PyKeyboardInterrupt::new_err(text),

@@ -60,7 +60,8 @@ class MjilEnv(gym.Env):
             raise error.UnregisteredEnv(f"No mjil env {env_id!r}; mjil has {', '.join(_mjil.ENV_IDS)}")
         if render_mode is not None and render_mode not in _RENDER_MODES:
             raise ValueError(f"render_mode must be one of {_RENDER_MODES} or None, got {render_mode!r}")
-        self._env = _mjil.Env(env_id, options(kwargs), sys.maxsize)
+        self._options = options(kwargs)
+        self._env = _mjil.Env(env_id, self._options, sys.maxsize)
         spec = self._env.spec()
         self.env_id = env_id
         self.frame_skip = spec["frame_skip"]
@@ -73,6 +74,22 @@ class MjilEnv(gym.Env):
                                        np.array(spec["action_high"], np.float32), dtype=np.float32)
         # Gymnasium's step, done in Rust: shape and dtype checks, ResetNeeded, the step with the
         # GIL released, and the result with Gymnasium's types (see env.rs).
+        self.step = self._env.step
+
+    def __getstate__(self) -> dict[str, Any]:
+        """A pickle or ``copy.deepcopy`` holds the Rust env's whole state (MuJoCo's integration
+        state, the reset-noise generator, the step counter): the copy continues the same
+        trajectory. The render worker is not copied; the copy starts its own."""
+        state = self.__dict__.copy()
+        del state["step"]
+        state["_env"] = self._env.save_state()
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        saved = state.pop("_env")
+        self.__dict__.update(state)
+        self._env = _mjil.Env(self.env_id, self._options, sys.maxsize)
+        self._env.load_state(saved)
         self.step = self._env.step
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
