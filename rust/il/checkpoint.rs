@@ -54,8 +54,8 @@ pub fn paths_file(logdir: &Path, itr: usize) -> PathBuf {
 const COMPLETE: &str = "complete";
 
 /// A run that finished all its `n_iter` iterations keeps only the marker: the state and the
-/// DAgger paths (megabytes: a default Ant DAgger run's are 4.2 MB) would otherwise stay in
-/// every log folder, and in the homework's submission. The marker is written first, so a stop
+/// DAgger paths (megabytes: a default Ant DAgger run's are 4.2 MB) or SAC's replay chunks would
+/// otherwise stay in every log folder, and in the homework's submission. The marker is written first, so a stop
 /// in between leaves a run that still reads as finished.
 pub fn finish(logdir: &Path, n_iter: usize) -> Result<()> {
     let dir = logdir.join(DIR);
@@ -66,7 +66,9 @@ pub fn finish(logdir: &Path, n_iter: usize) -> Result<()> {
     {
         let name = entry.file_name();
         let name = name.to_string_lossy();
-        if name == STATE || (name.starts_with("paths_itr_") && name.ends_with(".npz")) {
+        // Everything but the marker: the state and what it refers to (DAgger's paths, SAC's
+        // replay chunks).
+        if name != COMPLETE {
             std::fs::remove_file(entry.path()).map_err(|e| Error::io(entry.path(), e))?;
         }
     }

@@ -5,13 +5,35 @@ use rand::{Rng, RngExt};
 
 use super::update::Batch;
 
+/// Transitions `start..start + len` (global indices) in float32, as a checkpoint keeps them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Chunk {
+    pub start: usize,
+    pub obs: Vec<f32>,
+    pub next_obs: Vec<f32>,
+    pub actions: Vec<f32>,
+    pub rewards: Vec<f32>,
+    pub terminations: Vec<f32>,
+}
+
+impl Chunk {
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct Replay {
     obs_dim: usize,
     act_dim: usize,
     capacity: usize,
     len: usize,
-    next: usize,
+    /// Transitions ever added: transition `t` lives at `t % capacity` while it is kept.
+    total: usize,
     obs: Vec<f32>,
     next_obs: Vec<f32>,
     actions: Vec<f32>,
@@ -51,7 +73,7 @@ impl Replay {
             act_dim,
             capacity,
             len: 0,
-            next: 0,
+            total: 0,
             obs: Vec::new(),
             next_obs: Vec::new(),
             actions: Vec::new(),
@@ -68,6 +90,23 @@ impl Replay {
         self.len == 0
     }
 
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    pub fn act_dim(&self) -> usize {
+        self.act_dim
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Transitions ever added (the buffer keeps the last `capacity` of them).
+    pub fn total(&self) -> usize {
+        self.total
+    }
+
     /// Adds one transition; when full, it replaces the oldest.
     pub fn add(
         &mut self,
@@ -77,41 +116,77 @@ impl Replay {
         reward: f64,
         terminated: bool,
     ) {
-        let (o, a) = (self.obs_dim, self.act_dim);
-        let put =
-            |v: &mut Vec<f32>, at: usize, width: usize, src: &mut dyn Iterator<Item = f32>| {
-                if v.len() < (at + 1) * width {
-                    v.extend(src);
-                } else {
-                    v[at * width..(at + 1) * width]
-                        .iter_mut()
-                        .zip(src)
-                        .for_each(|(d, s)| *d = s);
-                }
-            };
-        let at = self.next;
-        put(&mut self.obs, at, o, &mut obs.iter().map(|&x| x as f32));
-        put(
-            &mut self.next_obs,
-            at,
-            o,
-            &mut next_obs.iter().map(|&x| x as f32),
+        let o: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
+        let n: Vec<f32> = next_obs.iter().map(|&x| x as f32).collect();
+        self.push(
+            &o,
+            &n,
+            action,
+            reward as f32,
+            if terminated { 1.0 } else { 0.0 },
         );
-        put(&mut self.actions, at, a, &mut action.iter().copied());
-        put(
-            &mut self.rewards,
-            at,
-            1,
-            &mut std::iter::once(reward as f32),
-        );
-        put(
-            &mut self.terminations,
-            at,
-            1,
-            &mut std::iter::once(if terminated { 1.0 } else { 0.0 }),
-        );
-        self.next = (self.next + 1) % self.capacity;
+    }
+
+    fn push(&mut self, obs: &[f32], next_obs: &[f32], action: &[f32], reward: f32, term: f32) {
+        let at = self.total % self.capacity;
+        let put = |v: &mut Vec<f32>, src: &[f32]| {
+            let w = src.len();
+            if v.len() < (at + 1) * w {
+                v.resize((at + 1) * w, 0.0);
+            }
+            v[at * w..(at + 1) * w].copy_from_slice(src);
+        };
+        put(&mut self.obs, obs);
+        put(&mut self.next_obs, next_obs);
+        put(&mut self.actions, action);
+        put(&mut self.rewards, &[reward]);
+        put(&mut self.terminations, &[term]);
+        self.total += 1;
         self.len = (self.len + 1).min(self.capacity);
+    }
+
+    /// The transitions added from `from` (a global index) on that the buffer still holds.
+    pub fn chunk_since(&self, from: usize) -> Chunk {
+        let start = from.max(self.total - self.len);
+        let (o, a) = (self.obs_dim, self.act_dim);
+        let mut c = Chunk {
+            start,
+            ..Chunk::default()
+        };
+        for t in start..self.total {
+            let i = t % self.capacity;
+            c.obs.extend_from_slice(&self.obs[i * o..(i + 1) * o]);
+            c.next_obs
+                .extend_from_slice(&self.next_obs[i * o..(i + 1) * o]);
+            c.actions
+                .extend_from_slice(&self.actions[i * a..(i + 1) * a]);
+            c.rewards.push(self.rewards[i]);
+            c.terminations.push(self.terminations[i]);
+        }
+        c
+    }
+
+    /// Adds a chunk's transitions back at their places. Chunks come in order, each starting
+    /// where the last ended (the first anywhere in an empty buffer); otherwise the start the
+    /// buffer expected is returned.
+    pub fn restore_chunk(&mut self, c: &Chunk) -> Result<(), usize> {
+        if self.total == 0 && self.len == 0 {
+            self.total = c.start;
+        }
+        if c.start != self.total {
+            return Err(self.total);
+        }
+        let (o, a) = (self.obs_dim, self.act_dim);
+        for k in 0..c.len() {
+            self.push(
+                &c.obs[k * o..(k + 1) * o],
+                &c.next_obs[k * o..(k + 1) * o],
+                &c.actions[k * a..(k + 1) * a],
+                c.rewards[k],
+                c.terminations[k],
+            );
+        }
+        Ok(())
     }
 
     /// `rows` transitions drawn uniformly (with replacement) into `out`.

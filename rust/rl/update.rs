@@ -21,13 +21,19 @@ pub struct Batch<'a> {
 }
 
 /// What an update measured (the last actor step's values where there were several).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct Losses {
+    #[serde(with = "crate::bits::one")]
     pub qf1_loss: f64,
+    #[serde(with = "crate::bits::one")]
     pub qf2_loss: f64,
+    #[serde(with = "crate::bits::one")]
     pub qf1_values: f64,
+    #[serde(with = "crate::bits::one")]
     pub qf2_values: f64,
+    #[serde(with = "crate::bits::optional")]
     pub actor_loss: Option<f64>,
+    #[serde(with = "crate::bits::optional")]
     pub alpha_loss: Option<f64>,
 }
 
