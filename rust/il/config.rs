@@ -355,6 +355,30 @@ impl Hw1Config {
         self.validate_lab()
     }
 
+    /// β mixes the expert into DAgger's data collection; behaviour cloning collects none, so
+    /// a β setting on it would be ignored: it is refused instead. (params.json records the
+    /// resolved schedule, constant:0 for BC, which a resume passes back.)
+    fn refuse_beta_on_bc(&self) -> Result<()> {
+        let given = [
+            (
+                "dagger_beta_schedule",
+                self.dagger_beta_schedule
+                    .is_some_and(|s| s != BetaSchedule::default()),
+            ),
+            ("dagger_beta", self.dagger_beta.is_some()),
+            ("dagger_beta_decay", self.dagger_beta_decay.is_some()),
+        ];
+        match given.iter().find(|(_, on)| *on) {
+            Some((name, _)) if !self.do_dagger => Err(Error::Config {
+                name: name.to_string(),
+                message: "only DAgger reads it (β sets who acts while DAgger collects \
+                          data); behaviour cloning collects none: add --do_dagger, or drop it"
+                    .into(),
+            }),
+            _ => Ok(()),
+        }
+    }
+
     /// mjil's settings' rules.
     fn validate_lab(&self) -> Result<()> {
         let bad = |name: &str, message: String| {
@@ -364,6 +388,7 @@ impl Hw1Config {
             })
         };
         self.beta_schedule().validate()?;
+        self.refuse_beta_on_bc()?;
         if !(0.0..1.0).contains(&self.validation_fraction) {
             return bad(
                 "validation_fraction",

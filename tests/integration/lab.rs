@@ -668,6 +668,19 @@ fn bad_lab_values_exit_2_naming_the_flag() {
             vec!["--dagger_beta_schedule", "linear:3", "--dagger_beta", "0.5"],
             "dagger_beta",
         ),
+        // β settings on behaviour cloning would be ignored: refused.
+        (
+            vec!["--dagger_beta", "0.5"],
+            "dagger_beta: only DAgger reads it",
+        ),
+        (
+            vec!["--dagger_beta_schedule", "constant:0.3"],
+            "dagger_beta_schedule: only DAgger reads it",
+        ),
+        (
+            vec!["--dagger_beta_decay", "0.9"],
+            "add --do_dagger, or drop it",
+        ),
         (vec!["--num_expert_trajs", "5"], "num_expert_trajs"),
         (vec!["--num_expert_trajs", "0"], "num_expert_trajs"),
         (vec!["--dropout", "1"], "dropout"),
