@@ -34,6 +34,11 @@ pub fn command(name: &'static str, about: &'static str, settings: &'static [Sett
     cmd
 }
 
+/// Algorithm `A`'s command line (`run_hw1`, `mjil sac`).
+pub fn command_of<A: Algorithm>() -> Command {
+    command(A::command(), A::ABOUT, A::settings())
+}
+
 /// The settings given on a parsed command line, typed.
 pub fn given(settings: &[Setting], m: &ArgMatches) -> Map<String, Value> {
     settings

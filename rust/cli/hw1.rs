@@ -9,11 +9,7 @@ use crate::il::{Hw1, Hw1Config};
 
 /// run_hw1's command line.
 pub fn hw1_command() -> Command {
-    super::experiment::command(
-        "run_hw1",
-        "Behaviour cloning and DAgger, with CS285 hw1's flags",
-        Hw1Config::SETTINGS,
-    )
+    super::experiment::command_of::<Hw1>()
 }
 
 /// The run_hw1 settings in `argv` (the program name first, CS285's aliases included).

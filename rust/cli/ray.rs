@@ -8,6 +8,7 @@ use std::process::Command;
 use anyhow::{Context, Result, bail};
 
 use super::sweep::Job;
+use crate::exp::Algorithm;
 use crate::outputs::write_atomic;
 
 /// The wheel Ray ships to the workers: `MJIL_WHEEL`, else the one `scripts/build-wheel` made.
@@ -38,8 +39,13 @@ pub fn wheel() -> Result<PathBuf> {
     }
 }
 
-/// Runs `todo` on the Ray cluster at `address`; returns the driver's exit code.
-pub(crate) fn run_sweep(address: &str, dir: &Path, todo: &[&Job]) -> Result<i32> {
+/// Runs `todo` (runs of algorithm `A`) on the Ray cluster at `address`; returns the driver's
+/// exit code.
+pub(crate) fn run_sweep<A: Algorithm>(
+    address: &str,
+    dir: &Path,
+    todo: &[&Job<A::Config>],
+) -> Result<i32> {
     let wheel = wheel()?;
     let jobs: Vec<serde_json::Value> = todo
         .iter()
@@ -50,10 +56,12 @@ pub(crate) fn run_sweep(address: &str, dir: &Path, todo: &[&Job]) -> Result<i32>
                 .expect("a run folder's name")
                 .to_string_lossy()
                 .into_owned();
-            let c = &j.config;
-            let mut inputs = vec![c.expert_policy_file.clone(), c.expert_data.clone()];
-            inputs.extend(c.init_policy.clone());
-            serde_json::json!({ "name": name, "config": c, "inputs": inputs })
+            serde_json::json!({
+                "name": name,
+                "algorithm": A::NAME,
+                "config": j.config,
+                "inputs": A::input_files(&j.config),
+            })
         })
         .collect();
     let spec = serde_json::json!({

@@ -2,15 +2,11 @@
 //! declaration, onto the experiment runner.
 use clap::Command;
 
-use crate::rl::{Sac, SacConfig};
+use crate::rl::Sac;
 
 /// `mjil sac`'s command line.
 pub fn sac_command() -> Command {
-    super::experiment::command(
-        "mjil sac",
-        "Soft actor-critic (CleanRL's sac_continuous_action.py) on a MuJoCo env",
-        SacConfig::SETTINGS,
-    )
+    super::experiment::command_of::<Sac>()
 }
 
 /// `mjil sac ARGS...` (`argv` starts with the program name); returns the exit code.

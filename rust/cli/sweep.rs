@@ -1,6 +1,7 @@
-//! `mjil sweep`: one run_hw1 flag over several values and seeds, runs in parallel (each
-//! single-threaded, so results match a lone run), resumable; writes sweep.csv, sweep.png and
-//! sweep.svg.
+//! `mjil sweep`: one setting of an algorithm (run_hw1's BC/DAgger by default, or
+//! `--algorithm sac`) over several values and seeds, runs in parallel (each single-threaded,
+//! so results match a lone run), resumable; writes sweep.csv, sweep.png and sweep.svg. It
+//! reaches the algorithm only through the experiment core's `Algorithm` trait.
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -9,36 +10,49 @@ use rayon::prelude::*;
 
 use serde_json::{Map, Value};
 
-use super::hw1::expand_aliases;
+use super::experiment::expand_aliases;
 pub use super::sweep_figure::{FigureOptions, redraw};
 use crate::exp::runner::write_params;
-use crate::exp::{Algorithm, RunDir, Setting, Signals};
-use crate::il::{COLUMNS, Hw1, Hw1Config};
+use crate::exp::{ALGORITHMS, Algorithm, RunDir, Setting, Signals};
 use crate::log::read_metrics_csv;
 use crate::outputs::{create_dir_exclusive, write_atomic};
 
 pub use crate::exp::SweepKind as Kind;
 
-/// The run_hw1 settings a sweep (and a tune) may vary, in the declaration's order.
-pub fn params() -> impl Iterator<Item = &'static Setting> {
-    Hw1Config::SETTINGS.iter().filter(|s| s.meta.sweep)
+/// The settings a sweep (and a tune) may vary, in the declaration's order.
+pub fn params(settings: &'static [Setting]) -> impl Iterator<Item = &'static Setting> {
+    settings.iter().filter(|s| s.meta.sweep)
 }
 
-/// The setting a `--param` names, by its name or run_hw1's alias (`lr`, `n`).
-pub fn param_kind(name: &str) -> Option<(&'static str, Kind)> {
-    crate::exp::setting::find(Hw1Config::SETTINGS, name)
+/// The setting a `--param` names, by its name or an alias (run_hw1's `lr`, `n`).
+pub fn param_kind(settings: &'static [Setting], name: &str) -> Option<(&'static str, Kind)> {
+    crate::exp::setting::find(settings, name)
         .filter(|s| s.meta.sweep)
         .and_then(|s| Some((s.name, s.sweep_kind?)))
 }
 
 /// The names a sweep may vary, for messages.
-pub fn param_names() -> String {
-    params().map(|s| s.name).collect::<Vec<_>>().join(", ")
+pub fn param_names(settings: &'static [Setting]) -> String {
+    params(settings)
+        .map(|s| s.name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The algorithm named by `--algorithm`, or an error listing them.
+pub(crate) fn unknown_algorithm(name: &str) -> anyhow::Error {
+    anyhow::anyhow!(
+        "unknown algorithm '{name}'; mjil has {} (hw1 is run_hw1's BC and DAgger)",
+        ALGORITHMS.join(", ")
+    )
 }
 
 #[derive(Debug, clap::Args)]
 pub struct SweepArgs {
-    /// The run_hw1 flag to vary, e.g. learning_rate.
+    /// The algorithm whose runs the sweep makes: hw1 (run_hw1's BC and DAgger) or sac.
+    #[arg(long, default_value = "hw1")]
+    pub algorithm: String,
+    /// The setting to vary, e.g. learning_rate.
     #[arg(long)]
     pub param: String,
     /// Comma-separated values (';'-separated for --param dagger_beta_schedule, whose values
@@ -68,7 +82,7 @@ pub struct SweepArgs {
     /// come back to this machine's sweep folder.
     #[arg(long, conflicts_with = "jobs")]
     pub ray: Option<String>,
-    /// run_hw1's flags, after `--`.
+    /// The algorithm's flags (run_hw1's by default), after `--`.
     #[arg(last = true, required = true)]
     pub flags: Vec<String>,
 }
@@ -94,10 +108,10 @@ pub(crate) fn without(flags: &[String], names: &[&str]) -> Vec<String> {
     out
 }
 
-pub(crate) struct Job {
+pub(crate) struct Job<C> {
     pub(crate) value: String,
     pub(crate) seed: u64,
-    pub(crate) config: Hw1Config,
+    pub(crate) config: C,
     pub(crate) logdir: PathBuf,
 }
 
@@ -238,20 +252,21 @@ fn sweep_dir(output_dir: &Path, prefix: &str, spec: &serde_json::Value) -> Resul
     Ok(dir)
 }
 
-/// The run_hw1 settings of the flags after `--`.
-pub(crate) fn given_flags(flags: &[String]) -> Result<Map<String, Value>> {
-    super::hw1::parse(std::iter::once("run_hw1".to_string()).chain(flags.iter().cloned()))
-        .map_err(|e| anyhow::anyhow!("run_hw1 flags after --: {e}"))
+/// The settings of `A` in the flags after `--`.
+pub(crate) fn given_flags<A: Algorithm>(flags: &[String]) -> Result<Map<String, Value>> {
+    let argv = std::iter::once(A::command().to_string()).chain(flags.iter().cloned());
+    super::experiment::parse(super::experiment::command_of::<A>(), A::settings(), argv)
+        .map_err(|e| anyhow::anyhow!("{} flags after --: {e}", A::command()))
 }
 
 /// Every run of the sweep, its config checked (the files are not looked for yet).
-fn plan(
+fn plan<A: Algorithm>(
     args: &SweepArgs,
     param: &'static str,
     values: &[String],
     base: &Map<String, Value>,
-) -> Result<Vec<Job>> {
-    let setting = crate::exp::setting::find(Hw1Config::SETTINGS, param).expect("a setting");
+) -> Result<Vec<Job<A::Config>>> {
+    let setting = crate::exp::setting::find(A::settings(), param).expect("a setting");
     let mut jobs = Vec::new();
     for value in values {
         let value = value.trim();
@@ -262,18 +277,13 @@ fn plan(
             given.insert(param.into(), v);
             given.insert("seed".into(), seed.into());
             given.insert("num_threads".into(), 1.into());
-            let config: Hw1Config = crate::exp::setting::from_given(Hw1Config::SETTINGS, &given)
+            let config: A::Config = crate::exp::setting::from_given(A::settings(), &given)
                 .with_context(|| format!("--{param} {value}"))?;
-            Hw1::validate(&config).with_context(|| format!("--{param} {value}"))?;
-            let prefix = if config.do_dagger { "q2_" } else { "q1_" };
-            let name = format!(
-                "{prefix}{}_{}_{param}{value}_seed{seed}",
-                config.exp_name, config.env_name
-            );
+            A::validate(&config).with_context(|| format!("--{param} {value}"))?;
             jobs.push(Job {
                 value: value.to_string(),
                 seed,
-                logdir: PathBuf::from(name),
+                logdir: PathBuf::from(A::sweep_run_name(&config, param, value, seed)),
                 config,
             });
         }
@@ -283,11 +293,16 @@ fn plan(
 
 /// Runs the sweep; returns the exit code (130 or 143 when stopped: rerun to finish).
 pub fn run(args: &SweepArgs) -> Result<i32> {
-    let Some((param, kind)) = param_kind(&args.param) else {
+    crate::with_algorithm!(args.algorithm.as_str(), A => run_with::<A>(args), other => Err(unknown_algorithm(other)))
+}
+
+fn run_with<A: Algorithm>(args: &SweepArgs) -> Result<i32> {
+    let Some((param, kind)) = param_kind(A::settings(), &args.param) else {
         bail!(
-            "unknown sweep parameter '{}'; run_hw1 flags a sweep can vary: {} (aliases lr, n)",
+            "unknown sweep parameter '{}'; {} flags a sweep can vary: {}",
             args.param,
-            param_names()
+            A::command(),
+            param_names(A::settings())
         );
     };
     let values = split_values(kind, &args.values);
@@ -301,31 +316,30 @@ pub fn run(args: &SweepArgs) -> Result<i32> {
             values[i]
         );
     }
-    let flags = expand_aliases(Hw1Config::SETTINGS, args.flags.iter().cloned());
+    let flags = expand_aliases(A::settings(), args.flags.iter().cloned());
     let base = without(&flags, &[param, "seed", "num_threads"]);
-    let given = given_flags(&base)?;
-    let probe: Hw1Config = crate::exp::setting::from_given(Hw1Config::SETTINGS, &given)?;
-    crate::il::check_exp_name(&probe.exp_name)?;
-    if probe.video_log_freq != -1 {
-        eprintln!(
-            "note: video logging is on (--video_log_freq {}): every run renders two rollouts per \
-             video iteration (about 20 s each on a CPU); add --video_log_freq -1 to skip it",
-            probe.video_log_freq
-        );
-    }
+    let given = given_flags::<A>(&base)?;
     // Every run's settings are checked before any folder is made, and every value before
-    // the expert files are looked for.
-    let mut jobs = plan(args, param, &values, &given)?;
+    // the input files are looked for.
+    let mut jobs = plan::<A>(args, param, &values, &given)?;
+    for note in A::sweep_notes(&jobs[0].config) {
+        eprintln!("{note}");
+    }
     for job in &mut jobs {
-        Hw1::resolve_paths(&mut job.config)?;
+        A::resolve_paths(&mut job.config)?;
     }
     let signals = Signals::install()?;
-    // The sweep folder: an earlier one with the same spec is resumed.
-    let spec =
+    // The sweep folder: an earlier one with the same spec is resumed. (run_hw1's sweeps keep
+    // the spec they had before other algorithms could be swept.)
+    let mut spec =
         serde_json::json!({ "param": param, "values": values, "seeds": args.seeds, "flags": base });
+    if A::NAME != "hw1" {
+        spec["algorithm"] = A::NAME.into();
+    }
+    let probe = &jobs[0].config;
     let dir = sweep_dir(
-        &probe.output_dir,
-        &format!("sweep_{param}_{}_", probe.env_name),
+        A::place(probe).output_dir,
+        &format!("sweep_{param}_{}_", A::env_name(probe)),
         &spec,
     )?;
     // One sweep at a time in a folder: a second identical one waits, then finds the first's
@@ -343,7 +357,7 @@ pub fn run(args: &SweepArgs) -> Result<i32> {
     for job in &mut jobs {
         job.logdir = dir.join(&job.logdir);
     }
-    let todo: Vec<&Job> = jobs
+    let todo: Vec<&Job<A::Config>> = jobs
         .iter()
         .filter(|j| !j.logdir.join("done").is_file())
         .collect();
@@ -355,8 +369,8 @@ pub fn run(args: &SweepArgs) -> Result<i32> {
         todo.len()
     );
     let code = match &args.ray {
-        Some(address) => super::ray::run_sweep(address, &dir, &todo)?,
-        None => run_local(args, &todo, &signals)?,
+        Some(address) => super::ray::run_sweep::<A>(address, &dir, &todo)?,
+        None => run_local::<A>(args, &todo, &signals)?,
     };
     if code != 0 {
         if args.ray.is_some() {
@@ -372,13 +386,17 @@ pub fn run(args: &SweepArgs) -> Result<i32> {
         );
         return Ok(code);
     }
-    write_outputs(&dir, param, &jobs, args)?;
+    write_outputs::<A>(&dir, param, &jobs, args)?;
     Ok(0)
 }
 
 /// The runs on this machine's cores, each single-threaded; the exit code (0, or the
 /// signal's when stopped).
-fn run_local(args: &SweepArgs, todo: &[&Job], signals: &Signals) -> Result<i32> {
+fn run_local<A: Algorithm>(
+    args: &SweepArgs,
+    todo: &[&Job<A::Config>],
+    signals: &Signals,
+) -> Result<i32> {
     let threads = args
         .jobs
         .unwrap_or_else(super::expert::default_threads)
@@ -397,7 +415,7 @@ fn run_local(args: &SweepArgs, todo: &[&Job], signals: &Signals) -> Result<i32> 
         todo.par_iter()
             .map(|job| {
                 // The runs' notes were the user's to read once, before the sweep.
-                let (inputs, _notes) = Hw1::load(&job.config)?;
+                let (inputs, _notes) = A::load(&job.config)?;
                 // A folder without `done` is what an interrupted run left: start it afresh.
                 // The sweep lock makes sure no other sweep is writing into it.
                 if job.logdir.exists() {
@@ -406,13 +424,13 @@ fn run_local(args: &SweepArgs, todo: &[&Job], signals: &Signals) -> Result<i32> 
                 }
                 std::fs::create_dir(&job.logdir)
                     .with_context(|| format!("creating {}", job.logdir.display()))?;
-                write_params(&Hw1::record(&job.config), &job.logdir)?;
+                write_params(&A::record(&job.config), &job.logdir)?;
                 let dir = RunDir {
                     logdir: job.logdir.clone(),
                     resume: false,
                     verbose: false,
                 };
-                let summary = Hw1::train(&job.config, inputs, &dir, stop, None)?;
+                let summary = A::train(&job.config, inputs, &dir, stop, None)?;
                 if !summary.interrupted {
                     write_atomic(&job.logdir.join("done"), b"")?;
                 }
@@ -430,8 +448,17 @@ fn run_local(args: &SweepArgs, todo: &[&Job], signals: &Signals) -> Result<i32> 
 }
 
 /// sweep.csv (value, seed, the last row of each run's metrics) and the sweep figures.
-fn write_outputs(dir: &Path, param: &str, jobs: &[Job], args: &SweepArgs) -> Result<()> {
-    let header: Vec<&str> = [param, "seed"].into_iter().chain(COLUMNS).collect();
+fn write_outputs<A: Algorithm>(
+    dir: &Path,
+    param: &str,
+    jobs: &[Job<A::Config>],
+    args: &SweepArgs,
+) -> Result<()> {
+    let columns = A::columns();
+    let header: Vec<&str> = [param, "seed"]
+        .into_iter()
+        .chain(columns.iter().copied())
+        .collect();
     let mut rows = Vec::new();
     for job in jobs {
         let (header, metrics) = read_metrics_csv(&job.logdir.join("metrics.csv"))?;
@@ -445,7 +472,7 @@ fn write_outputs(dir: &Path, param: &str, jobs: &[Job], args: &SweepArgs) -> Res
                 .map_or(f64::NAN, |i| last[i])
         };
         let mut row = vec![job.value.clone(), job.seed.to_string()];
-        row.extend(COLUMNS.iter().map(|c| format!("{:?}", get(c))));
+        row.extend(columns.iter().map(|c| format!("{:?}", get(c))));
         rows.push(row);
     }
     let csv = crate::log::csv_file::table_bytes(&header, &rows);

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 
-use super::sweep::{Kind, param_kind, value_positions};
-use crate::il::Hw1Config;
+use super::sweep::{Kind, given_flags, param_kind, unknown_algorithm, value_positions};
+use crate::exp::Algorithm;
 use crate::log::{Curve, Figure, RefLine, Spread, XAxis, draw, value_label};
 
 /// The figure's texts, as run_hw1's homework scripts name them.
@@ -20,8 +20,10 @@ pub struct FigureOptions {
     pub metric: Option<String>,
 }
 
-/// A sweep folder's sweep.json: the swept flag, its values as given, run_hw1's other flags.
+/// A sweep folder's sweep.json: the algorithm (`hw1` when it names none), the swept flag,
+/// its values as given, the algorithm's other flags.
 pub struct SweepSpec {
+    pub algorithm: String,
     pub param: String,
     pub values: Vec<String>,
     pub flags: Vec<String>,
@@ -45,6 +47,7 @@ impl SweepSpec {
                 .unwrap_or_default()
         };
         Ok(SweepSpec {
+            algorithm: spec["algorithm"].as_str().unwrap_or("hw1").to_string(),
             param: spec["param"].as_str().unwrap_or_default().to_string(),
             values: strings("values"),
             flags: strings("flags"),
@@ -52,25 +55,14 @@ impl SweepSpec {
     }
 }
 
-/// run_hw1's default of a flag (what CS285's parser would use), as written in its help.
-fn default_of(param: &str) -> Option<String> {
+/// The default of `A`'s setting `param`, as written in its help (run_hw1's `ep_len` is the
+/// env's episode limit).
+fn default_of<A: Algorithm>(param: &str) -> Option<String> {
     if param == "ep_len" {
         return Some(crate::env::MAX_EPISODE_STEPS.to_string());
     }
-    let s = crate::exp::setting::find(Hw1Config::SETTINGS, param)?;
+    let s = crate::exp::setting::find(A::settings(), param)?;
     crate::exp::setting::value_text(&(s.default)())
-}
-
-/// The value after `--name` in a flag list (`--name v` or `--name=v`).
-fn flag<'a>(flags: &'a [String], name: &str) -> Option<&'a str> {
-    let long = format!("--{name}");
-    flags.iter().enumerate().find_map(|(i, f)| {
-        if *f == long {
-            flags.get(i + 1).map(String::as_str)
-        } else {
-            f.strip_prefix(&format!("{long}="))
-        }
-    })
 }
 
 /// Sample standard deviation (n − 1), as a report states it over seeds.
@@ -83,43 +75,27 @@ fn sample_std(v: &[f64]) -> f64 {
 /// Draws the sweep in `dir` into `out` (.png, .svg or .pdf).
 pub fn redraw(dir: &Path, opts: &FigureOptions, out: &Path) -> Result<()> {
     let spec = SweepSpec::read(dir)?;
-    let Some((param, kind)) = param_kind(&spec.param) else {
-        bail!(
-            "{}/sweep.json: unknown param '{}'",
-            dir.display(),
-            spec.param
-        );
-    };
-    let (values, flags) = (spec.values, spec.flags);
-    let method = if flags.iter().any(|f| f == "--do_dagger") {
-        "DAgger"
-    } else {
-        "BC"
-    };
-    let env = flag(&flags, "env_name")
-        .or_else(|| flag(&flags, "env"))
-        .unwrap_or("")
-        .to_string();
-    let (header, rows) = read_sweep_csv(&dir.join("sweep.csv"))?;
-    let col = |name: &str| header.iter().position(|h| h == name);
-    let metric = opts.metric.as_deref().unwrap_or("Eval_AverageReturn");
-    let returns = metric == "Eval_AverageReturn";
-    let (Some(ret), Some(expert_col)) = (col(metric), col("Initial_DataCollection_AverageReturn"))
-    else {
-        bail!(
-            "{}/sweep.csv lacks {metric}; its columns: {}",
-            dir.display(),
-            header.join(", ")
-        );
-    };
+    crate::with_algorithm!(
+        spec.algorithm.as_str(),
+        A => redraw_with::<A>(dir, &spec, opts, out),
+        other => Err(unknown_algorithm(other))
+    )
+}
+
+/// The sweep's points, (x, mean, sample std) per value, and the most seeds of any value.
+fn points(
+    values: &[String],
+    positions: &[f64],
+    rows: &SweepRows,
+    col: usize,
+) -> (Vec<(f64, f64, f64)>, usize) {
     let mut points = Vec::new();
     let mut seeds = 0;
-    let positions = value_positions(param, kind, &values)?;
-    for (v, &x) in values.iter().zip(&positions) {
+    for (v, &x) in values.iter().zip(positions) {
         let ys: Vec<f64> = rows
             .iter()
             .filter(|(value, _)| value == v)
-            .map(|(_, r)| r[ret])
+            .map(|(_, r)| r[col])
             .collect();
         if ys.is_empty() {
             continue;
@@ -129,17 +105,49 @@ pub fn redraw(dir: &Path, opts: &FigureOptions, out: &Path) -> Result<()> {
         let spread = if ys.len() > 1 { sample_std(&ys) } else { 0.0 };
         points.push((x, mean, spread));
     }
-    // The expert's return is a reference for returns only.
-    let experts: Vec<f64> = rows
-        .iter()
-        .map(|(_, r)| r[expert_col])
-        .filter(|e| e.is_finite() && returns)
-        .collect();
-    let name = if env.is_empty() {
-        method.to_string()
-    } else {
-        format!("{method} ({env})")
+    (points, seeds)
+}
+
+fn redraw_with<A: Algorithm>(
+    dir: &Path,
+    spec: &SweepSpec,
+    opts: &FigureOptions,
+    out: &Path,
+) -> Result<()> {
+    let Some((param, kind)) = param_kind(A::settings(), &spec.param) else {
+        bail!(
+            "{}/sweep.json: unknown param '{}'",
+            dir.display(),
+            spec.param
+        );
     };
+    let values = &spec.values;
+    let cfg: A::Config =
+        crate::exp::setting::from_given(A::settings(), &given_flags::<A>(&spec.flags)?)
+            .with_context(|| format!("{}/sweep.json: flags", dir.display()))?;
+    let (method, env) = (A::method(&cfg), A::env_name(&cfg));
+    let (header, rows) = read_sweep_csv(&dir.join("sweep.csv"))?;
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let metric = opts.metric.as_deref().unwrap_or("Eval_AverageReturn");
+    let Some(ret) = col(metric) else {
+        bail!(
+            "{}/sweep.csv lacks {metric}; its columns: {}",
+            dir.display(),
+            header.join(", ")
+        );
+    };
+    let positions = value_positions(param, kind, values)?;
+    let (points, seeds) = points(values, &positions, &rows, ret);
+    // The expert's return (BC's and DAgger's data) is a reference for returns only.
+    let experts: Vec<f64> = col("Initial_DataCollection_AverageReturn")
+        .filter(|_| metric == "Eval_AverageReturn")
+        .map(|c| {
+            rows.iter()
+                .map(|(_, r)| r[c])
+                .filter(|e| e.is_finite())
+                .collect()
+        })
+        .unwrap_or_default();
     let title = opts
         .title
         .clone()
@@ -158,7 +166,7 @@ pub fn redraw(dir: &Path, opts: &FigureOptions, out: &Path) -> Result<()> {
     });
     let xs: Vec<f64> = points.iter().map(|p| p.0).collect();
     fig.curves.push(Curve {
-        name,
+        name: format!("{method} ({env})"),
         points,
         color: None,
         spread: if seeds > 1 {
@@ -169,15 +177,25 @@ pub fn redraw(dir: &Path, opts: &FigureOptions, out: &Path) -> Result<()> {
     });
     if !experts.is_empty() {
         fig.lines.push(RefLine {
-            name: if env.is_empty() {
-                "Expert".into()
-            } else {
-                format!("Expert ({env})")
-            },
+            name: format!("Expert ({env})"),
             y: experts.iter().sum::<f64>() / experts.len() as f64,
         });
     }
-    let default = default_of(param);
+    set_x_axis(&mut fig, kind, param, values, &xs, default_of::<A>(param));
+    draw(&fig, out)?;
+    Ok(())
+}
+
+/// The x axis of a sweep of `param`: its choices or free-text values as categories, or its
+/// numbers (a log axis past a factor of 10), with the default marked where it lies.
+fn set_x_axis(
+    fig: &mut Figure,
+    kind: Kind,
+    param: &str,
+    values: &[String],
+    xs: &[f64],
+    default: Option<String>,
+) {
     match kind {
         Kind::Choice(names) => {
             fig.x_axis = XAxis::Categories(names.iter().map(|s| s.to_string()).collect());
@@ -188,7 +206,7 @@ pub fn redraw(dir: &Path, opts: &FigureOptions, out: &Path) -> Result<()> {
             }
         }
         Kind::Text => {
-            fig.x_axis = XAxis::Categories(values.clone());
+            fig.x_axis = XAxis::Categories(values.to_vec());
         }
         Kind::Float | Kind::Int => {
             let (lo, hi) = xs
@@ -199,7 +217,7 @@ pub fn redraw(dir: &Path, opts: &FigureOptions, out: &Path) -> Result<()> {
             if lo > 0.0 && hi / lo > 10.0 {
                 fig.x_axis = XAxis::Log;
             }
-            fig.x_ticks = Some(xs.clone());
+            fig.x_ticks = Some(xs.to_vec());
             if let Some(d) = default.as_deref().and_then(|d| d.parse::<f64>().ok()) {
                 // Marked when it lies within the swept range.
                 if d >= lo && d <= hi {
@@ -208,8 +226,6 @@ pub fn redraw(dir: &Path, opts: &FigureOptions, out: &Path) -> Result<()> {
             }
         }
     }
-    draw(&fig, out)?;
-    Ok(())
 }
 
 /// sweep.csv's rows: the value (a string, as given) and the row's numbers.

@@ -1,4 +1,4 @@
-//! `mjil tune`: run_hw1's flags tuned on Ray Tune. The flags, their distributions and the
+//! `mjil tune`: an algorithm's flags (run_hw1's by default) tuned on Ray Tune. The flags, their distributions and the
 //! folder are decided and checked here; the Python package's driver (`python -m mjil._ray
 //! tune`) runs Tune (random search or Optuna's TPE, ASHA or FIFO), each trial a normal log
 //! folder reporting every iteration; then `tune.csv` and `tune.png` (the best trials' curves).
@@ -8,17 +8,20 @@ use anyhow::{Context, Result, bail};
 use clap::Parser;
 use serde_json::Value;
 
-use super::hw1::expand_aliases;
+use super::experiment::expand_aliases;
 use super::sweep::{
-    Kind, folders_with_spec, given_flags, lock_handle, param_kind, parse_value, without,
+    Kind, folders_with_spec, given_flags, lock_handle, param_kind, parse_value, unknown_algorithm,
+    without,
 };
-use crate::exp::Algorithm;
 use crate::exp::setting::{find, from_given};
-use crate::il::{Hw1, Hw1Config};
+use crate::exp::{Algorithm, Setting};
 use crate::outputs::{create_dir_exclusive, write_atomic};
 
 #[derive(Debug, clap::Args)]
 pub struct TuneArgs {
+    /// The algorithm whose runs are tuned: hw1 (run_hw1's BC and DAgger) or sac.
+    #[arg(long, default_value = "hw1")]
+    pub algorithm: String,
     /// NAME=DIST: loguniform:LO,HI, uniform:LO,HI, randint:LO,HI (both ends included) or
     /// choice:A,B,...; NAME is a flag `mjil sweep` can vary. Repeat for each flag.
     #[arg(long = "param", required = true)]
@@ -50,7 +53,7 @@ pub struct TuneArgs {
     /// Continue the interrupted tune of this same spec in --output_dir (Tune's restore).
     #[arg(long)]
     pub resume: bool,
-    /// run_hw1's flags, after `--`.
+    /// The algorithm's flags (run_hw1's by default), after `--`.
     #[arg(last = true, required = true)]
     pub flags: Vec<String>,
 }
@@ -63,17 +66,17 @@ pub struct Param {
     pub args: Vec<String>,
 }
 
-/// `NAME=DIST:ARGS`, checked against the flag's kind.
-pub fn parse_param(s: &str) -> Result<Param> {
+/// `NAME=DIST:ARGS`, checked against the kind of the setting of `settings` it names.
+pub fn parse_param(settings: &'static [Setting], s: &str) -> Result<Param> {
     let expected = "NAME=loguniform:LO,HI, uniform:LO,HI, randint:LO,HI or choice:A,B,...";
     let (name, rest) = s
         .split_once('=')
         .with_context(|| format!("--param '{s}': expected {expected}"))?;
-    let Some((name, kind)) = param_kind(name.trim()) else {
+    let Some((name, kind)) = param_kind(settings, name.trim()) else {
         bail!(
             "--param '{s}': '{}' is not a flag mjil tune can vary; those are {}",
             name.trim(),
-            super::sweep::param_names()
+            super::sweep::param_names(settings)
         );
     };
     let (dist, args) = rest
@@ -132,82 +135,98 @@ pub fn parse_param(s: &str) -> Result<Param> {
 }
 
 pub fn run(args: &TuneArgs) -> Result<i32> {
+    crate::with_algorithm!(args.algorithm.as_str(), A => run_with::<A>(args), other => Err(unknown_algorithm(other)))
+}
+
+fn run_with<A: Algorithm>(args: &TuneArgs) -> Result<i32> {
     let params = args
         .param
         .iter()
-        .map(|p| parse_param(p))
+        .map(|p| parse_param(A::settings(), p))
         .collect::<Result<Vec<_>>>()?;
     for (i, p) in params.iter().enumerate() {
         if params[..i].iter().any(|q| q.name == p.name) {
             bail!("--param {} is given twice", p.name);
         }
     }
-    let flags = expand_aliases(Hw1Config::SETTINGS, args.flags.iter().cloned());
+    let flags = expand_aliases(A::settings(), args.flags.iter().cloned());
     let names: Vec<&str> = params.iter().map(|p| p.name.as_str()).collect();
     let base = without(
         &flags,
         &[names.as_slice(), &["num_threads", "logdir"]].concat(),
     );
-    let given = given_flags(&base)?;
+    let given = given_flags::<A>(&base)?;
     // A tuned flag is left out of the base flags, so each check takes the other tuned flags at
     // their first value (a tuned n_iter of a DAgger run must not fall back to BC's 1).
-    let config = |values: &[(&str, &str)]| -> Result<Hw1Config> {
+    let config = |values: &[(&str, &str)]| -> Result<A::Config> {
         let mut given = given.clone();
         for q in &params {
             let v = values
                 .iter()
                 .find(|(n, _)| *n == q.name)
                 .map_or(q.args[0].as_str(), |(_, v)| *v);
-            let s = find(Hw1Config::SETTINGS, &q.name).expect("a tunable setting");
+            let s = find(A::settings(), &q.name).expect("a tunable setting");
             let v = (s.parse)(v).map_err(|e| anyhow::anyhow!("--param {}: {v}: {e}", q.name))?;
             given.insert(q.name.clone(), v);
         }
-        Ok(from_given(Hw1Config::SETTINGS, &given)?)
+        Ok(from_given(A::settings(), &given)?)
     };
     let mut probe = config(&[])?;
-    crate::il::check_exp_name(&probe.exp_name)?;
-    // Every end of every range and every choice must make a valid run.
+    A::validate(&probe)?;
+    // Every end of every range and every choice must make a valid run; ASHA's `max_t` is the
+    // most rows any of them logs.
+    let mut max_t = A::iterations(&probe);
     for p in &params {
         for v in &p.args {
             let cfg = config(&[(p.name.as_str(), v.as_str())])?;
-            Hw1::validate(&cfg).with_context(|| format!("--param {}: the value {v}", p.name))?;
+            A::validate(&cfg).with_context(|| format!("--param {}: the value {v}", p.name))?;
+            max_t = max_t.max(A::iterations(&cfg));
         }
     }
-    if !args.metric.is_empty() && !crate::il::COLUMNS.contains(&args.metric.as_str()) {
+    if !args.metric.is_empty() && !A::columns().contains(&args.metric.as_str()) {
         bail!(
             "--metric {}: not a metrics.csv column; those are {}",
             args.metric,
-            crate::il::COLUMNS.join(", ")
+            A::columns().join(", ")
         );
     }
-    Hw1::resolve_paths(&mut probe)?;
-    probe.num_threads = 1;
-    let mut inputs = vec![probe.expert_policy_file.clone(), probe.expert_data.clone()];
-    inputs.extend(probe.init_policy.clone());
-    // The trials' config: the tuned settings are Tune's to give.
+    A::resolve_paths(&mut probe)?;
+    let inputs = A::input_files(&probe);
+    // The trials' config: the tuned settings are Tune's to give; each trial one thread.
     let mut trial = serde_json::to_value(&probe)?;
+    trial["num_threads"] = 1.into();
     if let Value::Object(m) = &mut trial {
         for n in &names {
             m.remove(*n);
         }
     }
-    let spec = serde_json::json!({
+    let mut spec = serde_json::json!({
         "params": params, "num_samples": args.num_samples, "scheduler": args.scheduler,
         "search": args.search, "metric": args.metric, "mode": args.mode,
         "grace_period": args.grace_period, "seed": args.seed, "flags": base,
     });
-    let dir = tune_dir(args.resume, &probe, &spec)?;
+    // run_hw1's tunes keep the spec they had before other algorithms could be tuned.
+    if A::NAME != "hw1" {
+        spec["algorithm"] = A::NAME.into();
+    }
+    let dir = tune_dir(
+        args.resume,
+        A::place(&probe).output_dir,
+        A::env_name(&probe),
+        &spec,
+    )?;
     let lock = lock_handle(&dir)?;
     if lock.try_lock().is_err() {
         bail!("another mjil tune is running in {}", dir.display());
     }
     println!("tune {}: {} trials", dir.display(), args.num_samples);
     let driver = serde_json::json!({
-        "address": args.ray, "wheel": super::ray::wheel()?, "dir": dir, "config": trial,
+        "address": args.ray, "wheel": super::ray::wheel()?, "dir": dir,
+        "algorithm": A::NAME, "config": trial,
         "inputs": inputs, "params": params, "num_samples": args.num_samples,
         "scheduler": args.scheduler, "search": args.search, "metric": args.metric,
         "mode": args.mode, "grace_period": args.grace_period, "seed": args.seed,
-        "max_t": max_iterations(&params, probe.n_iter), "n_iter": probe.n_iter,
+        "max_t": max_t, "n_iter": A::iterations(&probe),
         "resume": args.resume,
     });
     let code = super::ray::driver("tune", &driver, &dir.join(".tune_driver.json"))?;
@@ -224,26 +243,30 @@ pub fn run(args: &TuneArgs) -> Result<i32> {
 
 /// The tune's folder: with `resume`, the newest one of this spec in `--output_dir`; else a
 /// new one (made exclusively) holding `tune.json`.
-fn tune_dir(resume: bool, probe: &Hw1Config, spec: &serde_json::Value) -> Result<PathBuf> {
-    std::fs::create_dir_all(&probe.output_dir)
-        .with_context(|| format!("creating {}", probe.output_dir.display()))?;
+fn tune_dir(
+    resume: bool,
+    output_dir: &Path,
+    env_name: &str,
+    spec: &serde_json::Value,
+) -> Result<PathBuf> {
+    std::fs::create_dir_all(output_dir)
+        .with_context(|| format!("creating {}", output_dir.display()))?;
     let dir = if resume {
         // The newest, when there are several.
-        folders_with_spec(&probe.output_dir, "tune_", "tune.json", spec)
+        folders_with_spec(output_dir, "tune_", "tune.json", spec)
             .pop()
             .with_context(|| {
                 format!(
                     "--resume: no tune of this spec in {} (its tune.json must match)",
-                    probe.output_dir.display()
+                    output_dir.display()
                 )
             })?
     } else {
         let name = format!(
-            "tune_{}_{}",
-            probe.env_name,
+            "tune_{env_name}_{}",
             chrono::Local::now().format("%d-%m-%Y_%H-%M-%S")
         );
-        let dir = create_dir_exclusive(&probe.output_dir, &name)?;
+        let dir = create_dir_exclusive(output_dir, &name)?;
         write_atomic(
             &dir.join("tune.json"),
             (serde_json::to_string_pretty(spec)? + "\n").as_bytes(),
@@ -251,16 +274,6 @@ fn tune_dir(resume: bool, probe: &Hw1Config, spec: &serde_json::Value) -> Result
         dir
     };
     Ok(dir)
-}
-
-/// ASHA's `max_t`: the most iterations a trial may run, the largest tuned `n_iter` when it is
-/// tuned (randint's ends are both included).
-fn max_iterations(params: &[Param], n_iter: usize) -> usize {
-    params
-        .iter()
-        .find(|p| p.name == "n_iter")
-        .and_then(|p| p.args.iter().filter_map(|a| a.parse().ok()).max())
-        .unwrap_or(n_iter)
 }
 
 /// A trial of `tune.csv` that has a log folder: its legend and folder.
@@ -378,19 +391,5 @@ mod tests {
                 },
             ]
         );
-    }
-
-    #[test]
-    fn asha_max_t_is_the_largest_tuned_n_iter() {
-        let p = |name: &str, dist: &str, args: &[&str]| Param {
-            name: name.into(),
-            dist: dist.into(),
-            args: args.iter().map(|a| a.to_string()).collect(),
-        };
-        let lr = p("learning_rate", "loguniform", &["1e-4", "1e-2"]);
-        assert_eq!(max_iterations(std::slice::from_ref(&lr), 5), 5);
-        let choice = p("n_iter", "choice", &["4", "12", "8"]);
-        assert_eq!(max_iterations(&[lr.clone(), choice], 5), 12);
-        assert_eq!(max_iterations(&[p("n_iter", "randint", &["2", "9"])], 5), 9);
     }
 }

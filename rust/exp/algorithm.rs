@@ -58,10 +58,40 @@ pub trait Algorithm {
     /// What its run needs, read and checked before the run's folder is made.
     type Inputs: Send;
 
+    /// Its name where a sweep, Ray or Python choose an algorithm (`hw1`, `sac`; see
+    /// `with_algorithm!`).
+    const NAME: &'static str;
+    /// One line on what it does (its command line's about).
+    const ABOUT: &'static str;
+
     /// The config's settings.
     fn settings() -> &'static [Setting];
     /// The command that runs it (for messages: how to continue a stopped run).
     fn command() -> &'static str;
+    /// metrics.csv's columns after `itr`, in order.
+    fn columns() -> &'static [&'static str];
+    /// The env a run is on.
+    fn env_name(cfg: &Self::Config) -> &str;
+    /// The rows a whole run writes to metrics.csv (a tuner's longest trial).
+    fn iterations(cfg: &Self::Config) -> usize;
+    /// What a figure calls the method (`BC`, `DAgger`, `SAC`).
+    fn method(cfg: &Self::Config) -> &'static str;
+    /// The files a run reads (what Ray ships to a worker).
+    fn input_files(_cfg: &Self::Config) -> Vec<PathBuf> {
+        Vec::new()
+    }
+    /// The folder name of a sweep's run of `param` = `value` with `seed`.
+    fn sweep_run_name(cfg: &Self::Config, param: &str, value: &str, seed: u64) -> String {
+        format!(
+            "{}_{}_{param}{value}_seed{seed}",
+            Self::NAME,
+            Self::env_name(cfg)
+        )
+    }
+    /// What a sweep says before it starts runs of `cfg` (their cost), one line each.
+    fn sweep_notes(_cfg: &Self::Config) -> Vec<String> {
+        Vec::new()
+    }
     /// Where the config says the run goes.
     fn place(cfg: &Self::Config) -> Place<'_>;
     /// Points the config at a stopped run's folder.
@@ -85,4 +115,27 @@ pub trait Algorithm {
         stop: &AtomicBool,
         observer: Option<Observer<'_>>,
     ) -> Result<RunSummary>;
+}
+
+/// The algorithms by name (`Algorithm::NAME`), for messages.
+pub const ALGORITHMS: &[&str] = &["hw1", "sac"];
+
+/// `with_algorithm!(name, A => expr, other => fallback)`: `expr` with the type `A` bound to the
+/// algorithm named `name` (the one list of them: the sweep, tune and Python dispatch through
+/// it), or `fallback` with the unknown name bound to `other`.
+#[macro_export]
+macro_rules! with_algorithm {
+    ($name:expr, $a:ident => $body:expr, $other:ident => $unknown:expr) => {
+        match $name {
+            "hw1" => {
+                type $a = $crate::il::Hw1;
+                $body
+            }
+            "sac" => {
+                type $a = $crate::rl::Sac;
+                $body
+            }
+            $other => $unknown,
+        }
+    };
 }

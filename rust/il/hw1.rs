@@ -17,12 +17,57 @@ impl Algorithm for Hw1 {
     type Config = Hw1Config;
     type Inputs = Inputs;
 
+    const NAME: &'static str = "hw1";
+    const ABOUT: &'static str = "Behaviour cloning and DAgger, with CS285 hw1's flags";
+
     fn settings() -> &'static [Setting] {
         Hw1Config::SETTINGS
     }
 
     fn command() -> &'static str {
         "run_hw1"
+    }
+
+    fn columns() -> &'static [&'static str] {
+        &super::COLUMNS
+    }
+
+    fn env_name(cfg: &Hw1Config) -> &str {
+        &cfg.env_name
+    }
+
+    fn iterations(cfg: &Hw1Config) -> usize {
+        cfg.n_iter
+    }
+
+    fn method(cfg: &Hw1Config) -> &'static str {
+        if cfg.do_dagger { "DAgger" } else { "BC" }
+    }
+
+    fn input_files(cfg: &Hw1Config) -> Vec<PathBuf> {
+        let mut files = vec![cfg.expert_policy_file.clone(), cfg.expert_data.clone()];
+        files.extend(cfg.init_policy.clone());
+        files
+    }
+
+    /// The homework's names: `q1_` for BC, `q2_` for DAgger, then the experiment and env.
+    fn sweep_run_name(cfg: &Hw1Config, param: &str, value: &str, seed: u64) -> String {
+        let prefix = if cfg.do_dagger { "q2_" } else { "q1_" };
+        format!(
+            "{prefix}{}_{}_{param}{value}_seed{seed}",
+            cfg.exp_name, cfg.env_name
+        )
+    }
+
+    fn sweep_notes(cfg: &Hw1Config) -> Vec<String> {
+        if cfg.video_log_freq == -1 {
+            return Vec::new();
+        }
+        vec![format!(
+            "note: video logging is on (--video_log_freq {}): every run renders two rollouts per \
+             video iteration (about 20 s each on a CPU); add --video_log_freq -1 to skip it",
+            cfg.video_log_freq
+        )]
     }
 
     fn place(cfg: &Hw1Config) -> Place<'_> {

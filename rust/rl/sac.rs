@@ -10,6 +10,7 @@ use std::time::Instant;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
+use super::checkpoint::{self, Chunks, LoopState};
 use super::config::SacConfig;
 use super::networks::{Actor, ActorPass};
 use super::replay::{Replay, Sample};
@@ -62,12 +63,32 @@ impl Algorithm for Sac {
     type Config = SacConfig;
     type Inputs = SacInputs;
 
+    const NAME: &'static str = "sac";
+    const ABOUT: &'static str =
+        "Soft actor-critic (CleanRL's sac_continuous_action.py) on a MuJoCo env";
+
     fn settings() -> &'static [Setting] {
         SacConfig::SETTINGS
     }
 
     fn command() -> &'static str {
         "mjil sac"
+    }
+
+    fn columns() -> &'static [&'static str] {
+        &COLUMNS
+    }
+
+    fn env_name(cfg: &SacConfig) -> &str {
+        &cfg.env_name
+    }
+
+    fn iterations(cfg: &SacConfig) -> usize {
+        rows_after(cfg, cfg.total_timesteps)
+    }
+
+    fn method(_cfg: &SacConfig) -> &'static str {
+        "SAC"
     }
 
     fn place(cfg: &SacConfig) -> Place<'_> {
@@ -96,14 +117,6 @@ impl Algorithm for Sac {
     }
 
     fn load(cfg: &SacConfig) -> Result<(SacInputs, Vec<String>)> {
-        if cfg.resume.is_some() {
-            // A SAC checkpoint must hold the replay buffer; until it does, say so rather than
-            // start over in the stopped run's folder.
-            return Err(Error::Config {
-                name: "resume".into(),
-                message: "SAC runs cannot be resumed yet; start a new run".into(),
-            });
-        }
         let env = make(&cfg.env_name, &EnvOptions::default())?;
         let eval = Roller::new(&cfg.env_name, &EnvOptions::default(), cfg.num_threads)?;
         Ok((SacInputs { env, eval }, Vec::new()))
@@ -160,8 +173,15 @@ struct Run<'a> {
     csv: MetricsCsv,
     events: EventWriter,
     start: Instant,
-    /// Returns of the episodes finished since the last row.
+    /// Returns of the episodes finished since the last row, and of the one under way.
     episode_returns: Vec<f64>,
+    episode_return: f64,
+    /// Env steps taken (by this process and, resumed, the stopped one).
+    steps_done: usize,
+    /// The replay chunks the checkpoint has written.
+    chunks: Chunks,
+    /// The run had finished all its steps before this process (a resume of a done run).
+    finished: bool,
     losses: Losses,
     logdir: PathBuf,
     /// Steps, steps/s and the last evaluation (drawn only on a terminal).
@@ -186,11 +206,30 @@ impl<'a> Run<'a> {
             &mut rng_init,
         );
         let stream = |s| Pcg64::seed_from_u64(derive_seed(cfg.seed, s, 0));
-        Ok(Run {
+        let replay = Replay::new(spec.obs_dim, spec.act_dim, cfg.buffer_size);
+        let finished = dir.resume && crate::il::checkpoint::finished(&dir.logdir)?.is_some();
+        let loaded = if dir.resume && !finished {
+            checkpoint::load(&dir.logdir, agent.clone(), replay.clone())?
+        } else {
+            None
+        };
+        // A finished run keeps every row: its steps were all done.
+        let steps_done = match &loaded {
+            Some(l) => l.state.steps_done,
+            None if finished => cfg.total_timesteps,
+            None => 0,
+        };
+        let csv_path = dir.logdir.join("metrics.csv");
+        let csv = if dir.resume {
+            MetricsCsv::resume(&csv_path, &COLUMNS, rows_after(cfg, steps_done))?
+        } else {
+            MetricsCsv::create(&csv_path, &COLUMNS)?
+        };
+        let mut run = Run {
             cfg,
             stop,
             observer,
-            replay: Replay::new(spec.obs_dim, spec.act_dim, cfg.buffer_size),
+            replay,
             spec,
             env: inputs.env,
             eval: inputs.eval,
@@ -199,69 +238,100 @@ impl<'a> Run<'a> {
             rng_explore: stream(STREAM_EXPLORE),
             rng_batch: stream(STREAM_BATCH),
             rng_update: stream(STREAM_UPDATE),
-            csv: MetricsCsv::create(&dir.logdir.join("metrics.csv"), &COLUMNS)?,
+            csv,
             events: EventWriter::create(&dir.logdir)?,
             start: Instant::now(),
             episode_returns: Vec::new(),
+            episode_return: 0.0,
+            steps_done,
+            chunks: Chunks::default(),
+            finished,
             losses: Losses::default(),
             logdir: dir.logdir.clone(),
             progress: progress_bar(dir.verbose, cfg.total_timesteps as u64),
-        })
+        };
+        match loaded {
+            Some(l) => run.restore(l)?,
+            None if !finished => {
+                run.env.reset(Some(derive_seed(cfg.seed, STREAM_RESET, 0)));
+            }
+            None => {}
+        }
+        Ok(run)
+    }
+
+    /// Continues from a checkpoint.
+    fn restore(&mut self, l: checkpoint::Loaded) -> Result<()> {
+        let s = l.state;
+        self.env.restore(&s.env)?;
+        self.agent = l.agent;
+        self.replay = l.replay;
+        self.chunks = l.chunks;
+        self.rng_explore = s.rng_explore;
+        self.rng_batch = s.rng_batch;
+        self.rng_update = s.rng_update;
+        self.episode_return = s.episode_return;
+        self.episode_returns = s.episode_returns;
+        self.losses = s.losses;
+        self.steps_done = s.steps_done;
+        self.start = Instant::now()
+            .checked_sub(std::time::Duration::from_secs_f64(s.seconds.max(0.0)))
+            .unwrap_or_else(Instant::now);
+        Ok(())
+    }
+
+    /// What the checkpoint keeps besides the agent and the buffer.
+    fn loop_state(&self) -> LoopState {
+        LoopState {
+            steps_done: self.steps_done,
+            rng_explore: self.rng_explore.clone(),
+            rng_batch: self.rng_batch.clone(),
+            rng_update: self.rng_update.clone(),
+            env: self.env.state(),
+            episode_return: self.episode_return,
+            episode_returns: self.episode_returns.clone(),
+            losses: self.losses,
+            seconds: self.start.elapsed().as_secs_f64(),
+        }
     }
 
     /// CleanRL's loop, one env step per iteration.
     fn run(mut self) -> Result<RunSummary> {
         let cfg = self.cfg;
-        let mut summary = RunSummary::default();
-        let mut obs = self
-            .env
-            .reset(Some(derive_seed(cfg.seed, STREAM_RESET, 0)))
-            .to_vec();
-        let mut episode_return = 0.0;
-        for global_step in 0..cfg.total_timesteps {
+        let mut summary = RunSummary {
+            iterations_done: rows_after(cfg, self.steps_done),
+            ..RunSummary::default()
+        };
+        if self.finished {
+            self.say(format!(
+                "{} finished all {} steps already",
+                self.logdir.display(),
+                cfg.total_timesteps
+            ));
+            return Ok(summary);
+        }
+        if self.steps_done > 0 {
+            self.say(format!(
+                "resuming {}: {} of {} steps were done",
+                self.logdir.display(),
+                self.steps_done,
+                cfg.total_timesteps
+            ));
+        }
+        self.progress.set_position(self.steps_done as u64);
+        for global_step in self.steps_done..cfg.total_timesteps {
             if self.stop.load(Ordering::Relaxed) || crate::log::console::closed() {
                 summary.interrupted = true;
                 break;
             }
-            let action = self.act(global_step, &obs);
-            let step = self.env.step_f32(&action)?;
-            let (next_obs, reward) = (step.obs.to_vec(), step.reward);
-            let (terminated, truncated) = (step.terminated, step.truncated);
-            // The next observation as the env gave it, the final one of a truncated episode
-            // included (CleanRL's `real_next_obs`).
-            self.replay
-                .add(&obs, &next_obs, &action, reward, terminated);
-            episode_return += reward;
-            obs = if terminated || truncated {
-                self.episode_returns.push(episode_return);
-                episode_return = 0.0;
-                self.env.reset(None).to_vec()
-            } else {
-                next_obs
-            };
-            if global_step > cfg.learning_starts {
-                self.replay
-                    .sample_into(cfg.batch_size, &mut self.rng_batch, &mut self.sample);
-                let l = self.agent.update(
-                    cfg,
-                    global_step,
-                    &self.sample.batch(),
-                    &mut RngNoise(&mut self.rng_update),
-                );
-                // The actor and α are updated every policy_frequency steps: a row shows their
-                // last losses.
-                self.losses = Losses {
-                    actor_loss: l.actor_loss.or(self.losses.actor_loss),
-                    alpha_loss: l.alpha_loss.or(self.losses.alpha_loss),
-                    ..l
-                };
-            }
+            self.step(global_step)?;
             let steps = global_step + 1;
+            self.steps_done = steps;
             self.progress.set_position(steps as u64);
             if steps.is_multiple_of(cfg.eval_freq) || steps == cfg.total_timesteps {
-                match self.log(steps / cfg.eval_freq, steps) {
+                match self.log(rows_after(cfg, steps) - 1, steps) {
                     Ok(row) => {
-                        summary.iterations_done = steps / cfg.eval_freq;
+                        summary.iterations_done = rows_after(cfg, steps);
                         summary.last_metrics = Some(row);
                     }
                     Err(Error::Interrupted) => {
@@ -274,8 +344,55 @@ impl<'a> Run<'a> {
         }
         self.progress.finish_and_clear();
         self.events.flush()?;
+        if !summary.interrupted && self.steps_done == cfg.total_timesteps {
+            crate::il::checkpoint::finish(&self.logdir, cfg.total_timesteps)?;
+        }
         summary.physics_seconds = self.env.physics_seconds() + self.eval.physics_seconds();
         Ok(summary)
+    }
+
+    /// Env step `global_step`: act, store the transition, and one update after
+    /// `learning_starts`.
+    fn step(&mut self, global_step: usize) -> Result<()> {
+        let cfg = self.cfg;
+        let obs = self.env.obs().to_vec();
+        let action = self.act(global_step, &obs);
+        let step = self.env.step_f32(&action)?;
+        let (next_obs, reward) = (step.obs.to_vec(), step.reward);
+        let (terminated, truncated) = (step.terminated, step.truncated);
+        // The next observation as the env gave it, the final one of a truncated episode
+        // included (CleanRL's `real_next_obs`).
+        self.replay
+            .add(&obs, &next_obs, &action, reward, terminated);
+        self.episode_return += reward;
+        if terminated || truncated {
+            self.episode_returns.push(self.episode_return);
+            self.episode_return = 0.0;
+            self.env.reset(None);
+        }
+        if global_step > cfg.learning_starts {
+            self.replay
+                .sample_into(cfg.batch_size, &mut self.rng_batch, &mut self.sample);
+            let l = self.agent.update(
+                cfg,
+                global_step,
+                &self.sample.batch(),
+                &mut RngNoise(&mut self.rng_update),
+            );
+            // The actor and α are updated every policy_frequency steps: a row shows their
+            // last losses.
+            self.losses = Losses {
+                actor_loss: l.actor_loss.or(self.losses.actor_loss),
+                alpha_loss: l.alpha_loss.or(self.losses.alpha_loss),
+                ..l
+            };
+        }
+        Ok(())
+    }
+
+    /// A line of the run's log (stdout, above the progress bar).
+    fn say(&self, line: String) {
+        self.progress.suspend(|| crate::log::console::line(&line));
     }
 
     /// Uniform random actions until `learning_starts`, then the actor's sample.
@@ -312,7 +429,8 @@ impl<'a> Run<'a> {
             self.cfg.eval_episodes,
             self.spec.max_episode_steps,
             self.cfg.seed,
-            STREAM_EVAL + itr as u64,
+            // Row itr's evaluation episodes (the stream numbers start at 1).
+            STREAM_EVAL + itr as u64 + 1,
         )?;
         let eval = return_stats(&paths);
         let train_mean = if self.episode_returns.is_empty() {
@@ -349,6 +467,12 @@ impl<'a> Run<'a> {
         }
         self.csv.row(itr, &row)?;
         self.events.flush()?;
+        // The last row needs no checkpoint: the run then finishes, which removes it.
+        if steps < self.cfg.total_timesteps {
+            let state = self.loop_state();
+            self.chunks
+                .save(&self.logdir, &self.agent, &self.replay, &state)?;
+        }
         if self.cfg.save_params {
             let path = self.logdir.join(format!("policy_step_{steps}.safetensors"));
             save_actor(&path, &self.agent.actor.to_file(&self.spec.id))?;
@@ -367,6 +491,13 @@ impl<'a> Run<'a> {
         }
         Ok(row)
     }
+}
+
+/// metrics.csv's rows after `steps` env steps: one per `eval_freq` steps, and one more at the
+/// end after a `total_timesteps` that is no multiple of it. Row `itr` (0-based, as run_hw1's
+/// iterations) is the evaluation after `(itr + 1) · eval_freq` steps.
+fn rows_after(cfg: &SacConfig, steps: usize) -> usize {
+    steps.div_ceil(cfg.eval_freq)
 }
 
 /// The run's bar: env steps, steps/s, the last evaluation; hidden unless `verbose`.

@@ -1,6 +1,7 @@
 //! `mjil sac`: a short run writes one metrics.csv row per evaluation with the losses and α
-//! once learning starts, its numbers do not depend on the thread count, and bad settings are
-//! refused naming them.
+//! once learning starts, its numbers do not depend on the thread count, a run killed with
+//! kill -9 resumes to the uninterrupted run's numbers, and bad settings are refused naming
+//! them.
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -158,7 +159,7 @@ fn bad_sac_settings_exit_2_naming_them_and_leave_nothing() {
         (&["--gamma", "2"][..], "gamma"),
         (&["--batch_size", "0"][..], "batch_size"),
         (&["--autotune", "maybe"][..], "autotune"),
-        (&["--resume", "nowhere"][..], "resume"),
+        (&["--resume", "nowhere"][..], "nowhere"),
     ] {
         let o = sac(dir.path(), "1", extra);
         assert_eq!(o.status.code(), Some(2), "{extra:?}");
@@ -336,4 +337,194 @@ fn sac_updates_match_cleanrls_pytorch_update() {
         }
     }
     eprintln!("worst relative difference from PyTorch over {steps} updates: {worst:.2e}");
+}
+
+/// Metrics rows without `TimeSinceStart` (wall time differs between runs), NaN as its bits.
+fn numbers(run: &Path) -> (Vec<String>, Vec<Vec<u64>>) {
+    let (header, rows) = read_metrics_csv(&run.join("metrics.csv")).unwrap();
+    let t = header.iter().position(|h| h == "TimeSinceStart").unwrap();
+    let rows = rows
+        .iter()
+        .map(|r| {
+            r.iter()
+                .enumerate()
+                .filter(|&(c, _)| c != t)
+                .map(|(_, v)| if v.is_nan() { u64::MAX } else { v.to_bits() })
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn a_sac_run_killed_with_kill_9_resumes_to_the_uninterrupted_runs_numbers() {
+    // A buffer smaller than the run, so the resumed buffer has wrapped and old chunks go.
+    let extra = ["--total_timesteps", "4000", "--buffer_size", "700"];
+    let command = |out: &Path| {
+        let mut c = Command::new(mjil_bin());
+        c.arg("sac")
+            .args(["--env_name", "HalfCheetah-v4", "--learning_starts", "400"])
+            .args(["--eval_freq", "400", "--eval_episodes", "2"])
+            .args([
+                "--batch_size",
+                "64",
+                "--hidden_size",
+                "32",
+                "--num_threads",
+                "2",
+            ])
+            .args(extra)
+            .arg("--output_dir")
+            .arg(out)
+            .stdout(std::process::Stdio::null());
+        c
+    };
+    let whole = tempdir();
+    let o = command(whole.path()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let whole_run = only_logdir(whole.path());
+    assert_eq!(
+        std::fs::read_dir(whole_run.join("checkpoint"))
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect::<Vec<_>>(),
+        ["complete"],
+        "a finished run keeps only its marker"
+    );
+
+    let out = tempdir();
+    let mut child = command(out.path()).spawn().unwrap();
+    // Kill once the checkpoint of the second evaluation (past the buffer's wrap) is there.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    let run = loop {
+        let state = std::fs::read_dir(out.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .find(|d| d.join("checkpoint/replay_400.safetensors").exists());
+        if let Some(run) = state {
+            break run;
+        }
+        assert!(std::time::Instant::now() < deadline, "no second checkpoint");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    };
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let rows_before = read_metrics_csv(&run.join("metrics.csv")).unwrap().1.len();
+    assert!(
+        (2..10).contains(&rows_before) && !run.join("checkpoint/complete").exists(),
+        "the kill landed mid-run ({rows_before} rows)"
+    );
+    let resume = || {
+        let o = Command::new(mjil_bin())
+            .args(["sac", "--resume"])
+            .arg(&run)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let said = resume();
+    assert!(
+        said.contains("resuming") && said.contains("of 4000 steps were done"),
+        "{said}"
+    );
+    assert_eq!(
+        numbers(&run),
+        numbers(&whole_run),
+        "resumed vs uninterrupted"
+    );
+    // Resuming a finished run does nothing and says so.
+    assert!(resume().contains("finished all 4000 steps already"));
+    assert_eq!(numbers(&run), numbers(&whole_run));
+}
+
+#[test]
+fn a_sac_sweep_runs_through_the_core_and_each_run_equals_a_lone_run() {
+    let out = tempdir();
+    let run_flags = [
+        "--env_name",
+        "HalfCheetah-v4",
+        "--total_timesteps",
+        "800",
+        "--learning_starts",
+        "400",
+        "--eval_freq",
+        "400",
+        "--eval_episodes",
+        "1",
+        "--batch_size",
+        "32",
+        "--hidden_size",
+        "16",
+    ];
+    let o = Command::new(mjil_bin())
+        .args(["sweep", "--algorithm", "sac", "--param", "q_lr"])
+        .args([
+            "--values",
+            "1e-3,3e-3",
+            "--seeds",
+            "1,2",
+            "--jobs",
+            "2",
+            "--",
+        ])
+        .args(run_flags)
+        .arg("--output_dir")
+        .arg(out.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = only_logdir(out.path());
+    assert!(
+        dir.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("sweep_q_lr_HalfCheetah-v4_")
+    );
+    let spec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(spec["algorithm"], "sac");
+    let (header, rows) = read_metrics_csv(&dir.join("sweep.csv")).unwrap();
+    let want: Vec<&str> = ["q_lr", "seed"]
+        .into_iter()
+        .chain(mjil::rl::sac::COLUMNS)
+        .collect();
+    assert_eq!(header, want);
+    assert_eq!(rows.len(), 4);
+    for name in ["sweep.png", "sweep.svg"] {
+        assert!(dir.join(name).is_file(), "{name}");
+    }
+    // Run q_lr 3e-3, seed 2 alone, single-threaded as a sweep's runs are: the same row.
+    let lone = tempdir();
+    let o = Command::new(mjil_bin())
+        .arg("sac")
+        .args(run_flags)
+        .args(["--q_lr", "3e-3", "--seed", "2", "--num_threads", "1"])
+        .arg("--output_dir")
+        .arg(lone.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let member = dir.join("sac_HalfCheetah-v4_q_lr3e-3_seed2");
+    assert_eq!(numbers(&member), numbers(&only_logdir(lone.path())));
+    let err = Command::new(mjil_bin())
+        .args([
+            "sweep",
+            "--algorithm",
+            "ppo",
+            "--param",
+            "q_lr",
+            "--values",
+            "1",
+            "--",
+        ])
+        .args(run_flags)
+        .output()
+        .unwrap();
+    assert_eq!(err.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&err.stderr).contains("unknown algorithm 'ppo'; mjil has hw1, sac")
+    );
 }

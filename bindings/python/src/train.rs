@@ -13,8 +13,6 @@ use serde_json::{Map, Value};
 
 use mjil::exp::setting::given_from_argv;
 use mjil::exp::{Algorithm, Observer, Stop, configure};
-use mjil::il::Hw1;
-use mjil::rl::Sac;
 
 use crate::errors::to_py;
 
@@ -43,13 +41,14 @@ pub fn run(
     settings: &str,
     on_iteration: Option<Py<PyAny>>,
 ) -> PyResult<(i32, Option<PathBuf>)> {
-    match algorithm {
-        "hw1" => run_algorithm::<Hw1>(py, &args, settings, on_iteration),
-        "sac" => run_algorithm::<Sac>(py, &args, settings, on_iteration),
+    mjil::with_algorithm!(
+        algorithm,
+        A => run_algorithm::<A>(py, &args, settings, on_iteration),
         other => Err(pyo3::exceptions::PyValueError::new_err(format!(
-            "unknown algorithm '{other}'; mjil has hw1 (BC/DAgger) and sac"
-        ))),
-    }
+            "unknown algorithm '{other}'; mjil has {} (hw1 is BC and DAgger)",
+            mjil::exp::ALGORITHMS.join(", ")
+        )))
+    )
 }
 
 fn run_algorithm<A: Algorithm>(

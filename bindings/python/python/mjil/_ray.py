@@ -1,9 +1,9 @@
 """``mjil sweep --ray`` and ``mjil tune``: a sweep's runs as Ray tasks, one CPU each, and a
-tuning of run_hw1's flags on Ray Tune.
+tuning of an algorithm's flags (run_hw1's by default) on Ray Tune.
 
-``mjil sweep`` (Rust) decides the runs, their flags and their folders; this module only
-carries them out on a Ray cluster: every run is a task that runs ``mjil.run_hw1`` in its
-worker (single-threaded, so its numbers equal a lone run's) in a scratch folder and sends the
+``mjil sweep`` (Rust) decides the runs, their algorithm, flags and folders; this module only
+carries them out on a Ray cluster: every run is a task that runs the algorithm (``hw1``:
+``mjil.run_hw1``; ``sac``) in its worker (single-threaded, so its numbers equal a lone run's) in a scratch folder and sends the
 finished log folder back as a tar, which is unpacked into the sweep folder on this machine and
 renamed into place whole. Nothing depends on a shared disk: the expert files travel through
 Ray's object store, mjil itself through ``runtime_env`` (``py_modules`` with the wheel this
@@ -11,7 +11,7 @@ repository builds). A task lost with its node is retried by Ray (``max_retries``
 fails is reported and the others go on. Run as ``python -m mjil._ray sweep SPEC.json``.
 
 ``mjil tune`` (``python -m mjil._ray tune SPEC.json``): Tune's search algorithm (random, or
-Optuna's TPE through Tune) picks each trial's flags; the trial runs ``mjil.run_hw1`` with
+Optuna's TPE through Tune) picks each trial's flags; the trial runs the algorithm with
 ``on_iteration`` reporting every logged iteration's metrics to Tune, so ASHA can stop a bad
 trial after any iteration. Each trial is a normal log folder in the tune folder's
 ``trials/``, which must be on a disk every node sees (Tune's own rule for its storage);
@@ -53,9 +53,10 @@ def _settings(config: dict, local: dict) -> dict:
             for k, v in config.items() if v is not None}
 
 
-def _run(name: str, config: dict, paths: list[str], *datas: bytes) -> tuple[bytes, dict]:
-    """One run in this worker: its inputs written to a scratch folder, ``mjil.run_hw1`` of
-    its config, the ``done`` marker, and the folder as an uncompressed tar."""
+def _run(name: str, algorithm: str, config: dict, paths: list[str], *datas: bytes) -> tuple[bytes, dict]:
+    """One run in this worker: its inputs written to a scratch folder, the run of
+    ``algorithm`` (``hw1``: ``mjil.run_hw1``; ``sac``) with its config, the ``done`` marker,
+    and the folder as an uncompressed tar."""
     t0 = time.perf_counter()
     import mjil
 
@@ -65,7 +66,7 @@ def _run(name: str, config: dict, paths: list[str], *datas: bytes) -> tuple[byte
         local = _write_inputs(tmp, zip(paths, datas))
         logdir = os.path.join(tmp, name)
         t1 = time.perf_counter()
-        result = mjil.run_hw1(**{**_settings(config, local), "logdir": logdir})
+        result = mjil._api._run(algorithm, None, None, {**_settings(config, local), "logdir": logdir})
         t2 = time.perf_counter()
         open(os.path.join(logdir, "done"), "wb").close()
         buf = io.BytesIO()
@@ -132,7 +133,7 @@ def _sweep(ray, spec: dict, sweep_dir: Path) -> int:
     running = {}
     for j in jobs:
         paths = sorted(j["inputs"])
-        running[task.remote(j["name"], j["config"], paths, *[refs[p] for p in paths])] = j
+        running[task.remote(j["name"], j["algorithm"], j["config"], paths, *[refs[p] for p in paths])] = j
     cpus = int(ray.cluster_resources().get("CPU", 1))
     print(f"ray: {len(jobs)} runs on {cpus} CPUs of {len(ray.nodes())} node(s)", flush=True)
     done, failed, timings, unpacking = 0, [], [], 0.0
@@ -195,8 +196,8 @@ def _init(ray, address: str, py_module: str) -> None:
 
 
 def _trial(config: dict, spec: dict, inputs: dict) -> None:
-    """One Tune trial: run_hw1 with the sampled flags into trials/<trial name>, reporting each
-    logged iteration."""
+    """One Tune trial: the run of ``spec["algorithm"]`` (``hw1``: run_hw1) with the sampled
+    flags into trials/<trial name>, reporting each logged iteration."""
     from ray import tune
 
     import mjil
@@ -216,7 +217,7 @@ def _trial(config: dict, spec: dict, inputs: dict) -> None:
             # --scalar_log_freq > 1 not every iteration reports.
             tune.report({**m, "mjil_iteration": itr + 1, "mjil_logdir": str(trial_dir)})
 
-        mjil.run_hw1(**{**settings, "logdir": str(trial_dir)}, on_iteration=report)
+        mjil._api._run(spec["algorithm"], None, report, {**settings, "logdir": str(trial_dir)})
     (trial_dir / "done").touch()
 
 
