@@ -59,6 +59,8 @@ const COMPLETE: &str = "complete";
 /// in between leaves a run that still reads as finished.
 pub fn finish(logdir: &Path, n_iter: usize) -> Result<()> {
     let dir = logdir.join(DIR);
+    // A run whose only checkpoint would have been its last (SAC with one evaluation) has none.
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     write_atomic(&dir.join(COMPLETE), format!("{n_iter}\n").as_bytes())?;
     for entry in std::fs::read_dir(&dir)
         .map_err(|e| Error::io(&dir, e))?

@@ -153,6 +153,32 @@ fn a_saved_actor_is_an_expert_that_acts_as_the_run_evaluated_it() {
 }
 
 #[test]
+fn a_run_with_one_evaluation_finishes_with_its_marker() {
+    let dir = tempdir();
+    let o = Command::new(mjil_bin())
+        .args(["sac", "--env_name", "Hopper-v4", "--total_timesteps", "600"])
+        .args([
+            "--learning_starts",
+            "300",
+            "--eval_freq",
+            "600",
+            "--eval_episodes",
+            "1",
+        ])
+        .args(["--batch_size", "32", "--hidden_size", "16", "--output_dir"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = only_logdir(dir.path());
+    assert_eq!(
+        read_metrics_csv(&run.join("metrics.csv")).unwrap().1.len(),
+        1
+    );
+    assert!(run.join("checkpoint/complete").is_file());
+}
+
+#[test]
 fn bad_sac_settings_exit_2_naming_them_and_leave_nothing() {
     let dir = tempdir();
     for (extra, name) in [
