@@ -166,8 +166,11 @@ pub fn run(args: &PlotArgs) -> Result<()> {
             x_label_name: args.x_label_name.clone(),
             y_label_name: args.y_label_name.clone(),
             metric: args.data_key.first().cloned(),
-        };
-        return super::sweep::redraw(one, &opts, &args.output_file);
+        }
+        .or_sweeps(one);
+        super::sweep::redraw(one, &opts, &args.output_file)?;
+        eprintln!("plot: wrote {}", args.output_file.display());
+        return Ok(());
     }
     let runs: Vec<Run> = inputs
         .iter()

@@ -483,6 +483,12 @@ fn write_outputs<A: Algorithm>(
         y_label_name: args.y_label_name.clone(),
         metric: None,
     };
+    // The figure's texts stay with the sweep, for `mjil plot SWEEPDIR` (beside sweep.json,
+    // which is the spec a rerun matches and must not change with a title).
+    write_atomic(
+        &dir.join(super::sweep_figure::FIGURE_FILE),
+        (serde_json::to_string_pretty(&opts.texts())? + "\n").as_bytes(),
+    )?;
     for name in ["sweep.png", "sweep.svg"] {
         redraw(dir, &opts, &dir.join(name))?;
     }

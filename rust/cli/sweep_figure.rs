@@ -20,6 +20,33 @@ pub struct FigureOptions {
     pub metric: Option<String>,
 }
 
+/// The sweep folder's file holding the figure's texts the sweep was given.
+pub const FIGURE_FILE: &str = "figure.json";
+
+impl FigureOptions {
+    /// The title and axis names as figure.json keeps them.
+    pub fn texts(&self) -> serde_json::Value {
+        serde_json::json!({
+            "title": self.title,
+            "x_label_name": self.x_label_name,
+            "y_label_name": self.y_label_name,
+        })
+    }
+
+    /// These options, each text not given taken from the sweep's figure.json (when it has one).
+    pub fn or_sweeps(mut self, dir: &Path) -> FigureOptions {
+        let saved: serde_json::Value = std::fs::read_to_string(dir.join(FIGURE_FILE))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_default();
+        let text = |key: &str| saved[key].as_str().map(String::from);
+        self.title = self.title.or_else(|| text("title"));
+        self.x_label_name = self.x_label_name.or_else(|| text("x_label_name"));
+        self.y_label_name = self.y_label_name.or_else(|| text("y_label_name"));
+        self
+    }
+}
+
 /// A sweep folder's sweep.json: the algorithm (`hw1` when it names none), the swept flag,
 /// its values as given, the algorithm's other flags.
 pub struct SweepSpec {
