@@ -99,6 +99,13 @@ impl Algorithm for Hw1 {
                 message,
             })?;
         }
+        // Absolute: params.json must name the inputs wherever a rerun or resume starts.
+        for p in [&mut cfg.expert_policy_file, &mut cfg.expert_data]
+            .into_iter()
+            .chain(cfg.init_policy.as_mut())
+        {
+            *p = std::path::absolute(&*p).map_err(|e| Error::io(&*p, e))?;
+        }
         Ok(())
     }
 
@@ -117,6 +124,7 @@ impl Algorithm for Hw1 {
         }
         let inputs = Inputs::load(cfg)?;
         notes.extend(inputs.warnings.iter().cloned());
+        notes.extend(inputs.notes.iter().cloned());
         notes.extend(costs(cfg));
         Ok((inputs, notes))
     }

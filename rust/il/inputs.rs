@@ -32,6 +32,8 @@ pub struct Inputs {
     pub(crate) init_policy: Option<Mlp>,
     /// What the checks found worth saying but not refusing (the caller prints them).
     pub warnings: Vec<String>,
+    /// What the run takes from its lab settings, one line each, for the console.
+    pub notes: Vec<String>,
 }
 
 impl Inputs {
@@ -62,6 +64,7 @@ impl Inputs {
         }
         let mut expert_paths = load_paths(&cfg.expert_data)?;
         check_widths(&cfg.expert_data, &expert_paths, &spec)?;
+        let in_file = expert_paths.len();
         if let Some(n) = cfg.num_expert_trajs {
             if n > expert_paths.len() {
                 return Err(Error::Config {
@@ -98,14 +101,48 @@ impl Inputs {
         let warnings = expert_below_data(cfg, &mut roller, &expert, &expert_paths)?
             .into_iter()
             .collect();
+        let notes = notes(cfg, &expert_paths, in_file, spec.obs_dim);
         Ok(Inputs {
             roller,
             expert,
             expert_paths,
             init_policy,
             warnings,
+            notes,
         })
     }
+}
+
+/// The lab settings a run takes, confirmed: the expert data it trains on when
+/// `--num_expert_trajs` cuts it, the warm start, the observation history.
+fn notes(cfg: &Hw1Config, paths: &[Trajectory], in_file: usize, obs_dim: usize) -> Vec<String> {
+    let mut notes = Vec::new();
+    if cfg.num_expert_trajs.is_some() {
+        notes.push(format!(
+            "num_expert_trajs: training on the first {} of the {in_file} trajectories of {} \
+             ({} transitions)",
+            paths.len(),
+            cfg.expert_data.display(),
+            paths.iter().map(Trajectory::len).sum::<usize>()
+        ));
+    }
+    if let Some(p) = &cfg.init_policy {
+        notes.push(format!(
+            "init_policy: starting from {} (n_layers {}, size {}, history_len {})",
+            p.display(),
+            cfg.n_layers,
+            cfg.size,
+            cfg.history_len
+        ));
+    }
+    if cfg.history_len > 1 {
+        notes.push(format!(
+            "history_len: the policy reads the last {} observations ({} inputs)",
+            cfg.history_len,
+            cfg.history_len * obs_dim
+        ));
+    }
+    notes
 }
 
 /// `--init_policy`: a saved policy of this run's architecture (env widths, n_layers, size,

@@ -21,6 +21,8 @@ fn hopper() -> Option<(PathBuf, PathBuf)> {
 /// `out` with `extra` flags.
 fn command(out: &Path, extra: &[&str]) -> Command {
     let (epf, ed) = hopper().expect("Hopper files");
+    // Absolute, so a test may run it from another folder.
+    let (epf, ed) = (epf.canonicalize().unwrap(), ed.canonicalize().unwrap());
     let mut c = Command::new(run_hw1_bin());
     c.args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
         .args(["-env", "Hopper-v4", "-exp", "lab", "--ep_len", "200"])
@@ -487,18 +489,36 @@ fn fewer_expert_trajectories_and_a_warm_start() {
     // policy it started from.
     let warm = tempdir();
     let policy = run.join("policy_itr_0.safetensors");
-    let o = hw1(
+    // Given relative to where the run starts.
+    let o = command(
         warm.path(),
         &[
             "--num_expert_trajs",
             "1",
             "--init_policy",
-            policy.to_str().unwrap(),
+            "policy_itr_0.safetensors",
             "-lr",
             "1e-30",
         ],
-    );
+    )
+    .current_dir(&run)
+    .output()
+    .unwrap();
     ok(&o);
+    // The console confirms both, and params.json names the policy by its absolute path.
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("num_expert_trajs: training on the first 1 of the 2 trajectories")
+            && err.contains("(1000 transitions)"),
+        "{err}"
+    );
+    assert!(err.contains("init_policy: starting from"), "{err}");
+    let params: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(only_logdir(warm.path()).join("params.json")).unwrap(),
+    )
+    .unwrap();
+    let recorded = params["args"]["init_policy"].as_str().unwrap();
+    assert_eq!(Path::new(recorded), policy, "{recorded}");
     let before = column(&run, "Eval_AverageReturn")[0];
     assert_eq!(
         column(&only_logdir(warm.path()), "Eval_AverageReturn")[0],
