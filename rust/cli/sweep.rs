@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde_json::{Map, Value};
 
@@ -411,9 +412,11 @@ fn run_local<A: Algorithm>(
             .progress_chars("=> "),
     );
     let stop = &signals.stop;
+    let (started, finished) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let results: Vec<Result<bool>> = pool.install(|| {
         todo.par_iter()
             .map(|job| {
+                started.fetch_add(1, Ordering::SeqCst);
                 // The runs' notes were the user's to read once, before the sweep.
                 let (inputs, _notes) = A::load(&job.config)?;
                 // A folder without `done` is what an interrupted run left: start it afresh.
@@ -431,11 +434,29 @@ fn run_local<A: Algorithm>(
                     verbose: false,
                 };
                 let summary = A::train(&job.config, inputs, &dir, stop, None)?;
-                if !summary.interrupted {
-                    write_atomic(&job.logdir.join("done"), b"")?;
+                if summary.interrupted {
+                    return Ok(false);
                 }
+                write_atomic(&job.logdir.join("done"), b"")?;
+                // A line per finished run, with the counts (as a Ray sweep prints them).
+                let done = finished.fetch_add(1, Ordering::SeqCst) + 1;
+                let now = started.load(Ordering::SeqCst);
+                let ret = summary
+                    .last_metrics
+                    .iter()
+                    .flatten()
+                    .find(|(k, _)| *k == "Eval_AverageReturn")
+                    .map_or(f64::NAN, |&(_, v)| v);
+                pb.suspend(|| {
+                    println!(
+                        "done {}: Eval_AverageReturn {ret:.1} ({done} done, {} running, {} pending)",
+                        job.logdir.file_name().unwrap_or_default().to_string_lossy(),
+                        now - done,
+                        todo.len() - now
+                    )
+                });
                 pb.inc(1);
-                Ok(!summary.interrupted)
+                Ok(true)
             })
             .collect()
     });

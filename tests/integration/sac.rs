@@ -502,6 +502,18 @@ fn a_sac_sweep_runs_through_the_core_and_each_run_equals_a_lone_run() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // A line per finished run, with the counts.
+    let said = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = said
+        .lines()
+        .filter(|l| l.starts_with("done sac_"))
+        .collect();
+    assert_eq!(lines.len(), 4, "{said}");
+    assert!(
+        lines[3].contains("Eval_AverageReturn")
+            && lines[3].contains("(4 done, 0 running, 0 pending)"),
+        "{said}"
+    );
     let dir = only_logdir(out.path());
     assert!(
         dir.file_name()
