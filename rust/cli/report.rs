@@ -90,10 +90,48 @@ fn stated(run: &Run, name: &str) -> String {
     {
         return default;
     }
+    if name == "init_policy" {
+        // The policy's folder and file: enough to tell warm starts apart, short in a table.
+        let path = PathBuf::from(run.arg_str(name).unwrap_or_default());
+        let parts: Vec<String> = path
+            .iter()
+            .rev()
+            .take(2)
+            .map(|c| c.to_string_lossy().into_owned())
+            .collect();
+        return parts.into_iter().rev().collect::<Vec<_>>().join("/");
+    }
     match run.arg_f64(name) {
         Some(x) => value_label(x),
         None => run.arg_str(name).unwrap_or_else(|| "?".into()),
     }
+}
+
+/// The settings a table states, in its column order: the swept ones first, then the seed,
+/// then the rest as declared; `batch_size` only when a run is DAgger's (BC collects nothing).
+fn stated_names(runs: &[Entry], lab: &[(&'static str, String)]) -> Vec<&'static str> {
+    let any_dagger = runs.iter().any(|(_, r)| r.method() == "DAgger");
+    let all: Vec<&'static str> = homework_stated()
+        .into_iter()
+        .chain(lab.iter().map(|(f, _)| *f))
+        .filter(|f| any_dagger || *f != "batch_size")
+        .collect();
+    let swept: Vec<&str> = runs
+        .iter()
+        .filter_map(|(p, _)| p.as_ref().map(|(n, _)| n.as_str()))
+        .collect();
+    let rank = |f: &&str| {
+        if swept.contains(f) {
+            0
+        } else if *f == "seed" {
+            1
+        } else {
+            2
+        }
+    };
+    let mut ordered = all;
+    ordered.sort_by_key(rank);
+    ordered
 }
 
 /// Transitions in a run's expert data file (the size a report states), when it can be read.
@@ -160,28 +198,114 @@ fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
         _ => stated(run, f),
     };
     let lab = lab_stated();
-    let varying: Vec<&str> = homework_stated()
-        .into_iter()
-        .chain(lab.iter().map(|(f, _)| *f))
+    let names = stated_names(runs, &lab);
+    let varying: Vec<&str> = names
+        .iter()
+        .copied()
         .filter(|f| {
             let first = value_of(&runs[0], f);
             runs.iter().any(|r| value_of(r, f) != first)
         })
         .collect();
     let swept = runs.iter().find_map(|(p, _)| p.clone());
+    let groups = group(runs, &varying, &value_of);
+    // The expert data each row trained on: a column when it differs between rows.
+    let data: Vec<String> = groups
+        .iter()
+        .map(|(_, e)| expert_data_size(&e[0].1).map_or("?".into(), |n| n.to_string()))
+        .collect();
+    let data_varies = data.iter().any(|d| *d != data[0]);
     let mut header: Vec<String> = ["env", "method"].map(String::from).to_vec();
     header.extend(varying.iter().map(|f| f.to_string()));
+    if data_varies {
+        header.push("expert data".into());
+    }
     header.extend(
         [
             "Eval return",
             "± std",
-            "eval rollouts",
+            "eval rollouts per run",
             "expert return",
             "% of expert",
         ]
         .map(String::from),
     );
-    // Group the runs of one sweep value (its seeds) into one row.
+    let rows = groups
+        .iter()
+        .zip(&data)
+        .map(|((_, entries), data)| {
+            let g: Vec<&Run> = entries.iter().map(|e| &e.1).collect();
+            let first = g[0];
+            let mut cells = vec![first.env.clone(), first.method().to_string()];
+            for f in &varying {
+                if *f == "seed" && g.len() > 1 {
+                    let seeds: Vec<String> = g.iter().map(|r| stated(r, "seed")).collect();
+                    cells.push(seeds.join(","));
+                } else {
+                    cells.push(value_of(entries[0], f));
+                }
+            }
+            if data_varies {
+                cells.push(data.clone());
+            }
+            let rets: Vec<f64> = g
+                .iter()
+                .map(|r| r.metrics.last("Eval_AverageReturn"))
+                .collect();
+            let (mean, std) = if g.len() > 1 {
+                let n = rets.len() as f64;
+                let m = rets.iter().sum::<f64>() / n;
+                let s = (rets.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+                (m, s)
+            } else {
+                (rets[0], first.metrics.last("Eval_StdReturn"))
+            };
+            let (m, s) = pm(mean, std);
+            cells.push(m);
+            cells.push(s);
+            cells.push(rollouts_per_run(&g));
+            let expert = first.metrics.last("Initial_DataCollection_AverageReturn");
+            cells.push(format!("{expert:.1}"));
+            cells.push(format!("{:.1}", 100.0 * mean / expert));
+            Row { cells }
+        })
+        .collect();
+    let first = &runs[0].1;
+    let fixed: Vec<String> = homework_stated()
+        .into_iter()
+        .chain(
+            lab.iter()
+                .filter(|(f, default)| stated(first, f) != *default)
+                .map(|(f, _)| *f),
+        )
+        .filter(|f| !varying.contains(f) && names.contains(f))
+        .map(|f| format!("{f} {}", stated(first, f)))
+        .collect();
+    let data = if data_varies {
+        "expert data: transitions per row".to_string()
+    } else if data[0] == "?" {
+        "expert data: size unknown".to_string()
+    } else {
+        format!("expert data {} transitions", data[0])
+    };
+    let spread = if swept.is_some() && runs.len() > 1 {
+        "± is the sample std over seeds where a row has several, else over the final evaluation's rollouts"
+    } else {
+        "± is the std over the final evaluation's rollouts"
+    };
+    let caption = format!(
+        "Final iteration's Eval_AverageReturn. MLP policy (tanh); {}; {data}; {spread}.",
+        fixed.join(", ")
+    );
+    (header, rows, caption)
+}
+
+/// Rows of the table: the runs of one sweep value (its seeds) together, each other run alone.
+fn group<'a>(
+    runs: &'a [Entry],
+    varying: &[&str],
+    value_of: &dyn Fn(&Entry, &str) -> String,
+) -> Vec<(String, Vec<&'a Entry>)> {
     let mut groups: Vec<(String, Vec<&Entry>)> = Vec::new();
     for entry in runs {
         let (param, run) = entry;
@@ -201,72 +325,37 @@ fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
             None => groups.push((key, vec![entry])),
         }
     }
-    let rows = groups
+    groups
+}
+
+/// The final evaluation's rollouts of each run of a row: one number when they agree.
+fn rollouts_per_run(g: &[&Run]) -> String {
+    let n: Vec<f64> = g
         .iter()
-        .map(|(_, entries)| {
-            let g: Vec<&Run> = entries.iter().map(|e| &e.1).collect();
-            let first = g[0];
-            let mut cells = vec![first.env.clone(), first.method().to_string()];
-            for f in &varying {
-                if *f == "seed" && g.len() > 1 {
-                    let seeds: Vec<String> = g.iter().map(|r| stated(r, "seed")).collect();
-                    cells.push(seeds.join(","));
-                } else {
-                    cells.push(value_of(entries[0], f));
-                }
-            }
-            let rets: Vec<f64> = g
-                .iter()
-                .map(|r| r.metrics.last("Eval_AverageReturn"))
-                .collect();
-            let (mean, std) = if g.len() > 1 {
-                let n = rets.len() as f64;
-                let m = rets.iter().sum::<f64>() / n;
-                let s = (rets.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-                (m, s)
-            } else {
-                (rets[0], first.metrics.last("Eval_StdReturn"))
-            };
-            let (m, s) = pm(mean, std);
-            cells.push(m);
-            cells.push(s);
-            let rollouts: f64 = g.iter().map(|r| r.metrics.last("Eval_NumRollouts")).sum();
-            cells.push(if rollouts.is_finite() {
-                format!("{rollouts:.0}")
-            } else {
-                "?".into()
-            });
-            let expert = first.metrics.last("Initial_DataCollection_AverageReturn");
-            cells.push(format!("{expert:.1}"));
-            cells.push(format!("{:.1}", 100.0 * mean / expert));
-            Row { cells }
-        })
+        .map(|r| r.metrics.last("Eval_NumRollouts"))
         .collect();
-    let first = &runs[0].1;
-    let fixed: Vec<String> = homework_stated()
-        .into_iter()
-        .chain(
-            lab.iter()
-                .filter(|(f, default)| stated(first, f) != *default)
-                .map(|(f, _)| *f),
-        )
-        .filter(|f| !varying.contains(f))
-        .map(|f| format!("{f} {}", stated(first, f)))
-        .collect();
-    let data = expert_data_size(first).map_or_else(
-        || "expert data: size unknown".into(),
-        |n| format!("expert data {n} transitions"),
-    );
-    let spread = if swept.is_some() && runs.len() > 1 {
-        "± is the sample std over seeds where a row has several, else over the final evaluation's rollouts"
+    if n.iter().any(|x| !x.is_finite()) {
+        return "?".into();
+    }
+    let (lo, hi) = n
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    if lo == hi {
+        format!("{lo:.0}")
     } else {
-        "± is the std over the final evaluation's rollouts"
-    };
-    let caption = format!(
-        "Final iteration's Eval_AverageReturn. MLP policy (tanh); {}; {data}; {spread}.",
-        fixed.join(", ")
-    );
-    (header, rows, caption)
+        format!("{lo:.0}–{hi:.0}")
+    }
+}
+
+/// Whether column `c` holds numbers (aligned right) rather than text (aligned left).
+fn numeric(rows: &[Row], c: usize) -> bool {
+    rows.iter().all(|r| {
+        r.cells
+            .get(c)
+            .is_some_and(|v| v.parse::<f64>().is_ok() || v == "?")
+    })
 }
 
 fn render(format: Format, header: &[String], rows: &[Row], caption: &str) -> String {
@@ -276,10 +365,8 @@ fn render(format: Format, header: &[String], rows: &[Row], caption: &str) -> Str
             out += &format!("| {} |\n", header.join(" | "));
             out += &format!(
                 "| {} |\n",
-                header
-                    .iter()
-                    .enumerate()
-                    .map(|(i, _)| if i < 2 { "---" } else { "---:" })
+                (0..header.len())
+                    .map(|c| if numeric(rows, c) { "---:" } else { "---" })
                     .collect::<Vec<_>>()
                     .join(" | ")
             );
@@ -295,10 +382,10 @@ fn render(format: Format, header: &[String], rows: &[Row], caption: &str) -> Str
                     .replace('±', "$\\pm$")
             };
             out += "\\begin{table}[t]\n\\centering\n";
-            out += &format!(
-                "\\begin{{tabular}}{{ll{}}}\n\\toprule\n",
-                "r".repeat(header.len() - 2)
-            );
+            let align: String = (0..header.len())
+                .map(|c| if numeric(rows, c) { 'r' } else { 'l' })
+                .collect();
+            out += &format!("\\begin{{tabular}}{{{align}}}\n\\toprule\n");
             out += &format!(
                 "{} \\\\\n\\midrule\n",
                 header

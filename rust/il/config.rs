@@ -148,9 +148,9 @@ crate::settings! {
         /// Gradient steps per iteration.
         num_agent_train_steps_per_iter: usize = 1000, { sweep: true, report: Report::Homework(2), }
         /// Iterations: 1 for behaviour cloning, more than 1 for DAgger.
-        n_iter: usize = 1, { aliases: &["-n"], sweep: true, }
+        n_iter: usize = 1, { aliases: &["-n"], sweep: true, report: Report::Homework(9), }
         /// Env steps collected per DAgger iteration.
-        batch_size: usize = 1000, { sweep: true, }
+        batch_size: usize = 1000, { sweep: true, report: Report::Homework(10), }
         /// Env steps of evaluation per logged iteration.
         eval_batch_size: usize = 1000, { sweep: true, report: Report::Homework(5), }
         /// Transitions per gradient step.
@@ -207,7 +207,7 @@ crate::settings! {
         weight_decay: f64 = 0.0, { sweep: true, report: Report::Lab(4), }
         /// mjil: start from this saved policy (policy_itr_<N>.safetensors of the same
         /// architecture) instead of a fresh one.
-        init_policy: Option<PathBuf> = None, {}
+        init_policy: Option<PathBuf> = None, { report: Report::Lab(6), unset: Some("none"), }
         /// mjil: continue the stopped run in this log folder from its last completed
         /// iteration, with the flags its params.json records (a flag given as well must
         /// equal the recorded one).

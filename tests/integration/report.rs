@@ -65,18 +65,23 @@ fn the_report_table_in_three_formats_with_its_caption() {
     let (code, md, err) = report(&refs);
     assert_eq!(code, Some(0), "{err}");
     let lines: Vec<&str> = md.lines().collect();
+    // n_iter differs (BC's 1, DAgger's 2): a column; text columns align left, numbers right.
     assert_eq!(
         lines[0],
-        "| env | method | Eval return | ± std | eval rollouts | expert return | % of expert |"
+        "| env | method | n_iter | Eval return | ± std | eval rollouts per run | expert return | % of expert |"
     );
-    assert!(lines[2].starts_with("| Hopper-v4 | BC | "), "{md}");
-    assert!(lines[3].starts_with("| Hopper-v4 | DAgger | "), "{md}");
+    assert_eq!(
+        lines[1],
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"
+    );
+    assert!(lines[2].starts_with("| Hopper-v4 | BC | 1 | "), "{md}");
+    assert!(lines[3].starts_with("| Hopper-v4 | DAgger | 2 | "), "{md}");
     // % of expert is the return over the expert data's return.
     let cells: Vec<&str> = lines[2].split(" | ").collect();
     let (ret, expert_ret, pct): (f64, f64, f64) = (
-        cells[2].parse().unwrap(),
-        cells[5].parse().unwrap(),
-        cells[6].trim_end_matches(" |").parse().unwrap(),
+        cells[3].parse().unwrap(),
+        cells[6].parse().unwrap(),
+        cells[7].trim_end_matches(" |").parse().unwrap(),
     );
     assert!((pct - 100.0 * ret / expert_ret).abs() < 0.06, "{md}");
     assert!((expert_ret - 3717.5).abs() < 1.0, "{md}");
@@ -90,12 +95,14 @@ fn the_report_table_in_three_formats_with_its_caption() {
         "ep_len 1000",
         "loss l1",
         "seed 1",
+        "batch_size 300",
     ] {
         assert!(md.contains(stated), "caption lacks {stated}: {md}");
     }
+    assert!(!md.contains("n_iter 1"), "a column, not the caption: {md}");
     let (_, tex, _) = report(&[refs[0], refs[1], "--format", "latex"]);
     assert!(
-        tex.contains("\\begin{tabular}{llrrrrr}") && tex.contains("\\caption{"),
+        tex.contains("\\begin{tabular}{llrrrrrr}") && tex.contains("\\caption{"),
         "{tex}"
     );
     assert!(
@@ -152,4 +159,69 @@ fn a_sweep_report_has_a_row_per_value_with_the_sample_std_over_seeds() {
     assert_eq!(cells[4], format!("{mean:.1}"), "{md}");
     assert_eq!(cells[5], format!("{sd:.1}"), "{md}");
     assert!(md.contains("sample std over seeds"), "{md}");
+}
+
+#[test]
+fn rows_of_other_expert_data_amounts_and_warm_starts_state_theirs() {
+    if expert("Hopper.pkl").is_none() {
+        return;
+    }
+    let dir = tempdir();
+    let data = dir.path().join("data");
+    hw1(&data, "one", &["--num_expert_trajs", "1", "--save_params"]);
+    hw1(&data, "two", &["--num_expert_trajs", "2"]);
+    let mut runs: Vec<String> = std::fs::read_dir(&data)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path().display().to_string())
+        .collect();
+    runs.sort();
+    let refs: Vec<&str> = runs.iter().map(String::as_str).collect();
+    let (code, md, err) = report(&refs);
+    assert_eq!(code, Some(0), "{err}");
+    let lines: Vec<&str> = md.lines().collect();
+    assert!(
+        lines[0].starts_with("| env | method | num_expert_trajs | expert data | Eval return"),
+        "{md}"
+    );
+    assert!(
+        lines[2].starts_with("| Hopper-v4 | BC | 1 | 1000 | "),
+        "{md}"
+    );
+    assert!(
+        lines[3].starts_with("| Hopper-v4 | BC | 2 | 2000 | "),
+        "{md}"
+    );
+    assert!(md.contains("expert data: transitions per row"), "{md}");
+    // BC collects no data: batch_size is not stated; the shared n_iter is.
+    assert!(
+        md.contains("n_iter 1") && !md.contains(", batch_size"),
+        "BC only: {md}"
+    );
+    // A warm start from the first run's policy: a column naming it.
+    let policy = format!("{}/policy_itr_0.safetensors", refs[0]);
+    hw1(
+        &data,
+        "warm",
+        &["--num_expert_trajs", "2", "--init_policy", &policy],
+    );
+    let warm = std::fs::read_dir(&data)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path().display().to_string())
+        .find(|p| p.contains("q1_warm_"))
+        .unwrap();
+    let (_, md, _) = report(&[refs[1], &warm]);
+    let lines: Vec<&str> = md.lines().collect();
+    assert!(lines[0].contains("| init_policy |"), "{md}");
+    let name = Path::new(refs[0])
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned();
+    assert!(
+        md.contains(&format!("| {name}/policy_itr_0.safetensors |")),
+        "{md}"
+    );
+    assert!(md.contains("| none |"), "{md}");
 }
