@@ -147,7 +147,8 @@ def test_sac_in_process_gives_the_command_lines_numbers(tmp_path):
                     eval_freq=300, eval_episodes=1, batch_size=32, hidden_size=16, num_threads=1)
     logdir, metrics = mjil.sac(output_dir=str(tmp_path / "py"), **settings)
     assert logdir.name.startswith("sac_HalfCheetah-v4_")
-    assert metrics["itr"] == 2 and metrics["Train_EnvstepsSoFar"] == 600
+    # The second evaluation is row 1 (rows count from 0, as run_hw1's iterations).
+    assert metrics["itr"] == 1 and metrics["Train_EnvstepsSoFar"] == 600
     assert metrics["qf1_loss"] > 0 and 0 < metrics["alpha"] < 1
     words = [w for k, v in settings.items() for w in (f"--{k}", str(v))]
     cli = subprocess.run([str(BIN / "mjil"), "sac", *words, "--output_dir", str(tmp_path / "cli")],

@@ -52,3 +52,63 @@ def test_ppo_on_mjil_hopper_logs_what_it_logs_on_gymnasiums(tmp_path):
         assert {k: a[k] for k in keys} == {k: b[k] for k in keys}, f"iteration {i}"
     assert any(float(r["rollout/ep_rew_mean"] or 0) > 0 for r in ours)
     assert np.array_equal(p_theirs, p_ours)
+
+
+def ppo_run(venv, folder):
+    torch.set_num_threads(1)
+    model = PPO("MlpPolicy", venv, n_steps=512, batch_size=64, seed=0, device="cpu", verbose=0)
+    model.set_logger(configure(str(folder), ["csv"]))
+    model.learn(total_timesteps=4096)
+    rows = list(csv.DictReader(open(folder / "progress.csv")))
+    params = torch.cat([p.detach().flatten() for p in model.policy.parameters()]).numpy()
+    return rows, params
+
+
+def test_ppo_on_mjil_sb3_make_vec_env_equals_sb3s_make_vec_env_of_gymnasiums_env(tmp_path):
+    # Hopper's episodes end early (terminations) and by the 1000-step limit within 4096 steps
+    # of 4 envs: both resets, the terminal observations and the bootstrap on truncation count.
+    import mjil.sb3
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*out of date.*")
+        theirs, p_theirs = ppo_run(make_vec_env("Hopper-v4", n_envs=4, seed=3), tmp_path / "sb3")
+    ours_env = mjil.sb3.make_vec_env("Hopper-v4", n_envs=4, seed=3, vec_env_kwargs={"num_threads": 2})
+    assert ours_env.env_is_wrapped(__import__("stable_baselines3").common.monitor.Monitor) == [True] * 4
+    assert ours_env.get_attr("render_mode") == [None] * 4
+    ours, p_ours = ppo_run(ours_env, tmp_path / "mjil")
+    assert len(ours) == len(theirs) == 2
+    for i, (a, b) in enumerate(zip(theirs, ours)):
+        keys = [k for k in a if not k.startswith("time/")]
+        assert {k: a[k] for k in keys} == {k: b[k] for k in keys}, f"iteration {i}"
+    assert any(float(r["rollout/ep_rew_mean"] or 0) > 0 for r in ours)
+    assert np.array_equal(p_theirs, p_ours)
+
+
+def test_mjil_sb3_make_vec_env_steps_as_sb3s_dummy_vec_env():
+    import mjil.sb3
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*out of date.*")
+        theirs = make_vec_env("Hopper-v4", n_envs=2, seed=7)
+    ours = mjil.sb3.make_vec_env("mjil/Hopper-v4", n_envs=2, seed=7)
+    assert np.array_equal(theirs.reset(), ours.reset())
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(300):
+        a = rng.uniform(-1, 1, (2, 3)).astype(np.float32)
+        o1, r1, d1, i1 = theirs.step(a)
+        o2, r2, d2, i2 = ours.step(a)
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and r2.dtype == np.float32
+        assert np.array_equal(d1, d2)
+        for x, y in zip(i1, i2):
+            assert x["TimeLimit.truncated"] == y["TimeLimit.truncated"]
+            if "terminal_observation" in x:
+                ends += 1
+                assert np.array_equal(x["terminal_observation"], y["terminal_observation"])
+                assert (x["episode"]["r"], x["episode"]["l"]) == (y["episode"]["r"], y["episode"]["l"])
+            for k in x:
+                if k not in ("episode", "terminal_observation"):
+                    assert x[k] == y[k], k
+    assert ends > 2
+    with pytest.raises(ValueError, match="wrapper_class needs Python envs"):
+        mjil.sb3.make_vec_env("Hopper-v4", wrapper_class=object)
