@@ -207,3 +207,18 @@ def test_a_copy_before_reset_still_needs_a_reset():
         c.step(np.zeros(3, np.float32))
     with pytest.raises(ValueError, match="not a saved mjil env state"):
         env._env.load_state("{")
+
+
+@pytest.mark.parametrize("env_id, kwargs", [("Hopper-v5", {"ctrl_cost_weight": 0.01}),
+                                            ("Ant-v4", {}), ("Humanoid-v4", {"healthy_z_range": (0.9, 2.1)})])
+def test_gymnasiums_attributes_are_there_and_equal(env_id, kwargs):
+    theirs, ours = gym.make(env_id, **kwargs).unwrapped, gym.make("mjil/" + env_id, **kwargs).unwrapped
+    assert np.array_equal(ours.init_qpos, theirs.init_qpos) and np.array_equal(ours.init_qvel, theirs.init_qvel)
+    names = [n for n in vars(theirs) if n.startswith("_") and not n.startswith("_ezpickle")
+             and isinstance(getattr(theirs, n), (bool, int, float, tuple))]
+    assert names, "Gymnasium keeps its constructor arguments"
+    for n in names:
+        assert getattr(ours, n) == getattr(theirs, n), n
+    assert (ours.frame_skip, ours.dt) == (theirs.frame_skip, theirs.dt)
+    with pytest.raises(AttributeError, match="fixed when the env is made"):
+        ours._ctrl_cost_weight = 0.5

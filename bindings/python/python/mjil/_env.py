@@ -33,6 +33,19 @@ def option_text(name: str, value: Any) -> str:
     raise TypeError(f"{name}: expected a number, a bool, a (low, high) pair or a str, got {type(value).__name__}")
 
 
+def _default(text: str) -> Any:
+    """A declared default (`EnvFacts`' text) as Gymnasium's Python value: a bool, a (low, high)
+    pair, a number, or the text."""
+    if text in ("true", "false"):
+        return text == "true"
+    if "," in text:
+        return tuple(float(v) for v in text.split(","))
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
 def options(kwargs: dict[str, Any]) -> list[tuple[str, str]]:
     return [(k, option_text(k, v)) for k, v in kwargs.items()]
 
@@ -62,6 +75,13 @@ class MjilEnv(gym.Env):
             raise ValueError(f"render_mode must be one of {_RENDER_MODES} or None, got {render_mode!r}")
         self._options = options(kwargs)
         self._env = _mjil.Env(env_id, self._options, sys.maxsize)
+        # Gymnasium's `init_qpos`/`init_qvel`: the model's state when the env is made.
+        self.init_qpos, self.init_qvel = self._env.qpos().copy(), self._env.qvel().copy()
+        # Gymnasium keeps each constructor argument as `_<name>` (`_ctrl_cost_weight`): the
+        # value given, else the default mjil declares (read-only: the Rust env holds them).
+        declared = _mjil.env_facts(env_id)["options"]
+        self._arguments = {name: kwargs.get(name, _default(text)) for name, text in declared.items()
+                           if name not in ("xml_file", "frame_skip")}
         spec = self._env.spec()
         self.env_id = env_id
         self.frame_skip = spec["frame_skip"]
@@ -75,6 +95,19 @@ class MjilEnv(gym.Env):
         # Gymnasium's step, done in Rust: shape and dtype checks, ResetNeeded, the step with the
         # GIL released, and the result with Gymnasium's types (see env.rs).
         self.step = self._env.step
+
+    def __getattr__(self, name: str) -> Any:
+        arguments = self.__dict__.get("_arguments", {})
+        if name.startswith("_") and name[1:] in arguments:
+            return arguments[name[1:]]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name.startswith("_") and name[1:] in self.__dict__.get("_arguments", {}):
+            raise AttributeError(
+                f"{name} is fixed when the env is made (the Rust env holds it): pass "
+                f"{name[1:]}={value!r} to gymnasium.make('mjil/{self.env_id}', ...) instead")
+        super().__setattr__(name, value)
 
     def __getstate__(self) -> dict[str, Any]:
         """A pickle or ``copy.deepcopy`` holds the Rust env's whole state (MuJoCo's integration
