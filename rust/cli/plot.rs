@@ -39,6 +39,13 @@ pub struct PlotArgs {
     /// .png, .svg or .pdf
     #[arg(long = "output_file", short = 'o', default_value = "output_plot.png")]
     pub output_file: PathBuf,
+    /// The figure's width and height in inches, as matplotlib's figsize (a PDF's page is
+    /// their size in points: 6.4 4.8 is 460.8 x 345.6 pt).
+    #[arg(long, num_args = 2, value_names = ["W", "H"], default_values_t = [6.4, 4.8])]
+    pub figsize: Vec<f64>,
+    /// Pixels per inch of a PNG (matplotlib's dpi).
+    #[arg(long, default_value_t = 100.0)]
+    pub dpi: f64,
 }
 
 /// parse_tensorboard.py's one multi-letter short flag, rewritten for clap.
@@ -147,6 +154,17 @@ pub fn mean_std(series: &[&[(f64, f64)]]) -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
+/// `--figsize` and `--dpi`, checked.
+pub fn fig_size(args: &PlotArgs) -> Result<crate::log::FigSize> {
+    let size = crate::log::FigSize {
+        width_in: args.figsize[0],
+        height_in: args.figsize[1],
+        dpi: args.dpi,
+    };
+    size.check()?;
+    Ok(size)
+}
+
 pub fn run(args: &PlotArgs) -> Result<()> {
     check_format(&args.output_file)?;
     let inputs: Vec<PathBuf> = args
@@ -166,6 +184,7 @@ pub fn run(args: &PlotArgs) -> Result<()> {
             x_label_name: args.x_label_name.clone(),
             y_label_name: args.y_label_name.clone(),
             metric: args.data_key.first().cloned(),
+            size: fig_size(args)?,
         }
         .or_sweeps(one);
         super::sweep::redraw(one, &opts, &args.output_file)?;
@@ -204,7 +223,8 @@ pub fn run(args: &PlotArgs) -> Result<()> {
         .iter()
         .map(|c| parse_color(c))
         .collect::<Result<Vec<_>>>()?;
-    let fig = figure(args, &runs, &colors)?;
+    let mut fig = figure(args, &runs, &colors)?;
+    fig.size = fig_size(args)?;
     draw(&fig, &args.output_file)?;
     eprintln!("plot: wrote {}", args.output_file.display());
     Ok(())

@@ -36,6 +36,9 @@ pub struct Run {
     pub dir: PathBuf,
     pub metrics: RunMetrics,
     pub dagger: bool,
+    /// params.json's `algorithm` (`hw1` for BC and DAgger, `sac`); runs written before it was
+    /// recorded are `hw1`, or `sac` by their folder's name.
+    pub algorithm: String,
     pub env: String,
     pub exp_name: String,
     /// params.json's `args` (empty when the run has none).
@@ -43,9 +46,13 @@ pub struct Run {
 }
 
 impl Run {
-    /// `BC` or `DAgger`.
+    /// `BC`, `DAgger` or `SAC`.
     pub fn method(&self) -> &'static str {
-        if self.dagger { "DAgger" } else { "BC" }
+        match (self.algorithm.as_str(), self.dagger) {
+            ("sac", _) => "SAC",
+            (_, true) => "DAgger",
+            _ => "BC",
+        }
     }
     /// A flag of the run as a number (from params.json).
     pub fn arg_f64(&self, name: &str) -> Option<f64> {
@@ -81,18 +88,29 @@ pub fn read_run(path: &Path) -> Result<Run> {
     let name = dir
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let algorithm = params
+        .get("algorithm")
+        .and_then(|v| v.as_str())
+        .unwrap_or(if name.starts_with("sac_") {
+            "sac"
+        } else {
+            "hw1"
+        })
+        .to_string();
     let (dagger, env, exp_name) = match (
         args.get("do_dagger").and_then(|v| v.as_bool()),
         args.get("env_name").and_then(|v| v.as_str()),
         args.get("exp_name").and_then(|v| v.as_str()),
     ) {
         (Some(d), Some(e), Some(x)) => (d, e.to_string(), x.to_string()),
+        (None, Some(e), None) if algorithm == "sac" => (false, e.to_string(), "sac".into()),
         _ => parse_folder_name(&name),
     };
     Ok(Run {
         dir,
         metrics,
         dagger,
+        algorithm,
         env,
         exp_name,
         args,

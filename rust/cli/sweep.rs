@@ -427,7 +427,7 @@ fn run_local<A: Algorithm>(
                 }
                 std::fs::create_dir(&job.logdir)
                     .with_context(|| format!("creating {}", job.logdir.display()))?;
-                write_params(&A::record(&job.config), &job.logdir)?;
+                write_params::<A>(&job.config, &job.logdir)?;
                 let dir = RunDir {
                     logdir: job.logdir.clone(),
                     resume: false,
@@ -503,6 +503,7 @@ fn write_outputs<A: Algorithm>(
         x_label_name: args.x_label_name.clone(),
         y_label_name: args.y_label_name.clone(),
         metric: None,
+        size: crate::log::FigSize::default(),
     };
     // The figure's texts stay with the sweep, for `mjil plot SWEEPDIR` (beside sweep.json,
     // which is the spec a rerun matches and must not change with a title).

@@ -18,6 +18,7 @@ pub struct FigureOptions {
     pub y_label_name: Option<String>,
     /// The metrics.csv column to draw (default Eval_AverageReturn).
     pub metric: Option<String>,
+    pub size: crate::log::FigSize,
 }
 
 /// The sweep folder's file holding the figure's texts the sweep was given.
@@ -209,6 +210,7 @@ fn redraw_with<A: Algorithm>(
         });
     }
     set_x_axis(&mut fig, kind, param, values, &xs, default_of::<A>(param));
+    fig.size = opts.size;
     draw(&fig, out)?;
     Ok(())
 }

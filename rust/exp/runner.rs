@@ -143,10 +143,15 @@ fn versions() -> Value {
     })
 }
 
-/// Writes `params.json` into the run's folder (atomically): the config, the versions, the
-/// git commit. It is enough to rerun the run or to resume it.
-pub fn write_params(record: &Value, logdir: &Path) -> Result<()> {
-    let params = serde_json::json!({ "args": record, "logdir": logdir, "versions": versions() });
+/// Writes `params.json` into the run's folder (atomically): the algorithm (`Algorithm::NAME`),
+/// the config, the versions, the git commit. It is enough to rerun the run or to resume it.
+pub fn write_params<A: Algorithm>(cfg: &A::Config, logdir: &Path) -> Result<()> {
+    let params = serde_json::json!({
+        "algorithm": A::NAME,
+        "args": A::record(cfg),
+        "logdir": logdir,
+        "versions": versions(),
+    });
     let text = serde_json::to_string_pretty(&params).expect("JSON values serialize") + "\n";
     write_atomic(&logdir.join("params.json"), text.as_bytes())
 }
@@ -210,7 +215,7 @@ pub fn run<A: Algorithm>(
         s.outputs_started();
     }
     if !resume {
-        write_params(&A::record(cfg), &logdir)?;
+        write_params::<A>(cfg, &logdir)?;
     }
     console::line(&format!(
         "########################\nlogging outputs to  {}\n########################",

@@ -9,6 +9,8 @@ pub mod video;
 
 pub use events_reader::read_scalars;
 pub use metrics::{MetricsCsv, read_metrics_csv};
-pub use plot::{Curve, Figure, PALETTE, RefLine, Spread, XAxis, check_format, draw, value_label};
+pub use plot::{
+    Curve, FigSize, Figure, PALETTE, RefLine, Spread, XAxis, check_format, draw, value_label,
+};
 pub use tensorboard::EventWriter;
 pub use video::{Mp4Writer, decode_rgb, gif_side_by_side};

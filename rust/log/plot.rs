@@ -11,8 +11,54 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::error::{Error, Result};
 
-pub const WIDTH: u32 = 800;
-pub const HEIGHT: u32 = 600;
+/// A figure's size as matplotlib's `figsize` (inches) and `dpi` (PNG pixels per inch; SVG and
+/// PDF are drawn in points, 72 an inch, so a PDF's page is the figure's size in points).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FigSize {
+    pub width_in: f64,
+    pub height_in: f64,
+    pub dpi: f64,
+}
+
+impl Default for FigSize {
+    /// matplotlib's defaults: 6.4 × 4.8 inches at 100 dpi.
+    fn default() -> FigSize {
+        FigSize {
+            width_in: 6.4,
+            height_in: 4.8,
+            dpi: 100.0,
+        }
+    }
+}
+
+impl FigSize {
+    /// The canvas in the output's units (pixels for PNG; tenths of a point for SVG and PDF,
+    /// which say their size in points) and how many of them make a point.
+    fn canvas(&self, raster: bool) -> ((u32, u32), f64) {
+        let per_inch = if raster { self.dpi } else { 720.0 };
+        let size = |inches: f64| (inches * per_inch).round().max(1.0) as u32;
+        ((size(self.width_in), size(self.height_in)), per_inch / 72.0)
+    }
+
+    /// The size's own rules: positive, finite, and at most 50 inches by 100 000 pixels.
+    pub fn check(&self) -> Result<()> {
+        let bad = |name: &str, message: String| {
+            Err(Error::Config {
+                name: name.into(),
+                message,
+            })
+        };
+        for v in [self.width_in, self.height_in] {
+            if !(v > 0.0 && v <= 50.0) {
+                return bad("figsize", format!("inches must lie in (0, 50] (got {v})"));
+            }
+        }
+        if !(self.dpi >= 10.0 && self.dpi <= 1000.0) {
+            return bad("dpi", format!("must lie in [10, 1000] (got {})", self.dpi));
+        }
+        Ok(())
+    }
+}
 
 /// The output formats, by extension.
 pub const FORMATS: [&str; 3] = ["png", "svg", "pdf"];
@@ -80,6 +126,7 @@ pub struct Figure {
     pub marker: Option<(f64, String)>,
     /// A last legend line saying what the error bars or bands are.
     pub note: Option<String>,
+    pub size: FigSize,
 }
 
 impl Figure {
@@ -94,6 +141,7 @@ impl Figure {
             x_ticks: None,
             marker: None,
             note: None,
+            size: FigSize::default(),
         }
     }
 }
@@ -124,29 +172,42 @@ pub fn draw(fig: &Figure, path: &Path) -> Result<()> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     crate::outputs::write_atomic_with(path, |tmp| match ext {
         "png" => {
-            let root = BitMapBackend::new(tmp, (WIDTH, HEIGHT)).into_drawing_area();
-            render(fig, &root, path)?;
+            let (dims, k) = fig.size.canvas(true);
+            let root = BitMapBackend::new(tmp, dims).into_drawing_area();
+            render(fig, &root, path, k)?;
             root.present().map_err(|e| draw_err(path, e))
         }
         "svg" => {
-            let svg = svg_text(fig, path)?;
+            let svg = svg_text(fig, path, "pt")?;
             std::fs::write(tmp, svg).map_err(|e| draw_err(path, e))
         }
         _ => {
-            let pdf = pdf_bytes(&svg_text(fig, path)?).map_err(|e| draw_err(path, e))?;
+            let pdf = pdf_bytes(&svg_text(fig, path, "")?).map_err(|e| draw_err(path, e))?;
             std::fs::write(tmp, pdf).map_err(|e| draw_err(path, e))
         }
     })
 }
 
-fn svg_text(fig: &Figure, path: &Path) -> Result<String> {
+/// The figure as SVG, its size in `unit` (`pt` for an SVG file, as matplotlib writes it; none
+/// for svg2pdf, which takes user units as points).
+fn svg_text(fig: &Figure, path: &Path, unit: &str) -> Result<String> {
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
-        render(fig, &root, path)?;
+        let (dims, k) = fig.size.canvas(false);
+        let root = SVGBackend::with_string(&mut svg, dims).into_drawing_area();
+        render(fig, &root, path, k)?;
         root.present().map_err(|e| draw_err(path, e))?;
     }
-    Ok(svg)
+    // The canvas is in tenths of a point: the document says its size in points (so a PDF's
+    // page is figsize × 72 pt, 460.8 × 345.6 for matplotlib's 6.4 × 4.8).
+    let (w, h) = fig.size.canvas(false).0;
+    let units = format!("width=\"{w}\" height=\"{h}\"");
+    let points = format!(
+        "width=\"{}{unit}\" height=\"{}{unit}\"",
+        w as f64 / 10.0,
+        h as f64 / 10.0
+    );
+    Ok(svg.replacen(&units, &points, 1))
 }
 
 /// A vector PDF of the SVG (svg2pdf, with the system's fonts), for LaTeX reports.
@@ -322,15 +383,16 @@ enum EntryKind {
     Text,
 }
 
-/// Legend text longer than this many characters wraps onto further rows.
+/// Legend text longer than this many characters wraps onto further rows (fewer where the
+/// figure is narrow: the legend panel takes at most 40% of it).
 const LEGEND_CHARS: usize = 26;
 
-/// `text` in rows of at most `LEGEND_CHARS` characters, broken at spaces.
-fn wrap(text: &str) -> Vec<String> {
+/// `text` in rows of at most `chars` characters, broken at spaces.
+fn wrap(text: &str, chars: usize) -> Vec<String> {
     let mut rows: Vec<String> = vec![String::new()];
     for word in text.split(' ') {
         let last = rows.last_mut().expect("one row");
-        if !last.is_empty() && last.chars().count() + 1 + word.chars().count() > LEGEND_CHARS {
+        if !last.is_empty() && last.chars().count() + 1 + word.chars().count() > chars {
             rows.push(word.to_string());
         } else {
             if !last.is_empty() {
@@ -381,15 +443,42 @@ fn line_color(fig: &Figure, i: usize) -> RGBColor {
 }
 
 const FONT: &str = "sans-serif";
-/// How many ticks plotters may place on each axis.
-const X_LABELS: usize = 8;
-const Y_LABELS: usize = 11;
+/// How many ticks plotters may place on each axis, at most and at least: one per 45 pt of
+/// axes across, one per 28 pt up.
+const X_LABELS: (f64, f64) = (8.0, 3.0);
+const Y_LABELS: (f64, f64) = (11.0, 4.0);
 
+/// Lengths in points, matplotlib's: 10 pt text (the title 12), 1.5 pt lines.
+struct Pt(f64);
+
+impl Pt {
+    /// `v` points in the canvas's units.
+    fn px(&self, v: f64) -> f64 {
+        v * self.0
+    }
+    /// A font of `v` points as plotters sizes fonts (it sets text at size / 1.24).
+    fn font(&self, v: f64) -> f64 {
+        self.px(v * 1.24)
+    }
+    fn u(&self, v: f64) -> u32 {
+        self.px(v).round().max(1.0) as u32
+    }
+    fn i(&self, v: f64) -> i32 {
+        self.px(v).round() as i32
+    }
+}
+
+/// Draws `fig` on `root`; `k` canvas units make a point.
 fn render<DB: DrawingBackend>(
     fig: &Figure,
     root: &DrawingArea<DB, Shift>,
     path: &Path,
+    k: f64,
 ) -> Result<()> {
+    let pt = Pt(k);
+    let (width, height) = root.dim_in_pixel();
+    let width_pt = width as f64 / k;
+    let chars = ((0.4 * width_pt - 34.0) / 5.6).clamp(10.0, LEGEND_CHARS as f64) as usize;
     let e = |x: String| draw_err(path, x);
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
     let Some((y0, y1)) = y_range(fig) else {
@@ -400,18 +489,28 @@ fn render<DB: DrawingBackend>(
     };
     let (x0, x1) = x_extent(fig);
     let legend = entries(fig);
-    let font = (FONT, 15).into_font();
-    let panel = legend_width(root, &legend, &font);
-    let (plot_area, legend_area) = root.split_horizontally(WIDTH - panel);
-    let title_size = title_size(root, &fig.title, (WIDTH - panel).saturating_sub(24));
+    let font = (FONT, pt.font(10.0)).into_font();
+    let panel = legend_width(root, &legend, &font, &pt, chars);
+    let (plot_area, legend_area) = root.split_horizontally(width - panel);
+    let title_size = title_size(
+        root,
+        &fig.title,
+        (width - panel).saturating_sub(pt.u(18.0)),
+        &pt,
+    );
     let mut chart = ChartBuilder::on(&plot_area);
     chart
         .caption(&fig.title, (FONT, title_size))
-        .margin(12)
-        .x_label_area_size(48)
-        .y_label_area_size(72);
-    let y_fmt = TickFormat::for_range(y0, y1, Y_LABELS);
-    let x_fmt = TickFormat::for_range(x0, x1, X_LABELS);
+        .margin(pt.u(9.0))
+        .x_label_area_size(pt.u(34.0))
+        .y_label_area_size(pt.u(50.0));
+    let ticks = |room_pt: f64, per: f64, (most, least): (f64, f64)| {
+        (room_pt / per).clamp(least, most) as usize
+    };
+    let n_x = ticks((width - panel) as f64 / k - 70.0, 45.0, X_LABELS);
+    let n_y = ticks(height as f64 / k - 80.0, 28.0, Y_LABELS);
+    let y_fmt = TickFormat::for_range(y0, y1, n_y);
+    let x_fmt = TickFormat::for_range(x0, x1, n_x);
     let x_label = |x: &f64| x_tick_label(fig, &x_fmt, *x);
     let y_label = |y: &f64| y_fmt.label(*y);
     let axes = Axes {
@@ -420,19 +519,21 @@ fn render<DB: DrawingBackend>(
         x_label: &x_label,
         y_label: &y_label,
         custom: custom_ticks(fig),
+        n_x,
+        n_y,
     };
     if fig.x_axis == XAxis::Log && x0 > 0.0 {
         let c = chart
             .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
             .map_err(|x| e(x.to_string()))?;
-        plot_body(c, fig, &plot_area, &axes).map_err(e)?;
+        plot_body(c, fig, &plot_area, &axes, &pt).map_err(e)?;
     } else {
         let c = chart
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|x| e(x.to_string()))?;
-        plot_body(c, fig, &plot_area, &axes).map_err(e)?;
+        plot_body(c, fig, &plot_area, &axes, &pt).map_err(e)?;
     }
-    draw_legend(&legend_area, &legend, &font).map_err(e)
+    draw_legend(&legend_area, &legend, &font, &pt, chars).map_err(e)
 }
 
 /// The legend panel's width: as wide as its longest entry (within reason), right of the axes.
@@ -440,26 +541,39 @@ fn legend_width<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     legend: &[Entry],
     font: &FontDesc<'_>,
+    pt: &Pt,
+    chars: usize,
 ) -> u32 {
     let text_w = legend
         .iter()
-        .flat_map(|en| wrap(&en.text))
+        .flat_map(|en| wrap(&en.text, chars))
         .map(|row| {
             root.estimate_text_size(&row, &TextStyle::from(font.clone()))
                 .map_or(0, |s| s.0)
         })
         .max()
         .unwrap_or(0);
-    (text_w + 48).clamp(120, WIDTH / 2)
+    let most = (root.dim_in_pixel().0 as f64 * 0.4) as u32;
+    (text_w + pt.u(34.0)).clamp(pt.u(60.0).min(most), most)
 }
 
 /// A long title is set smaller until it fits over the axes, rather than cut at the edge.
-fn title_size<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, room: u32) -> u32 {
-    let title_w = |size: u32| {
+fn title_size<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    room: u32,
+    pt: &Pt,
+) -> f64 {
+    let title_w = |size: f64| {
         root.estimate_text_size(title, &TextStyle::from((FONT, size).into_font()))
             .map_or(0, |s| s.0)
     };
-    (11..=22).rev().find(|&z| title_w(z) <= room).unwrap_or(11)
+    // matplotlib's 12 pt ("large"), down to 8 pt in half points.
+    (16..=24)
+        .rev()
+        .map(|half| pt.font(half as f64 / 2.0))
+        .find(|&z| title_w(z) <= room)
+        .unwrap_or(pt.font(8.0))
 }
 
 /// What plotters writes under an x tick: a category's name, nothing where the figure draws
@@ -503,6 +617,9 @@ struct Axes<'a> {
     x_label: &'a dyn Fn(&f64) -> String,
     y_label: &'a dyn Fn(&f64) -> String,
     custom: Option<Vec<(f64, String)>>,
+    /// How many ticks plotters may place on each axis.
+    n_x: usize,
+    n_y: usize,
 }
 
 /// The mesh, the curves, the reference lines, the marker and the custom ticks, on a linear
@@ -512,22 +629,24 @@ fn plot_body<DB, X>(
     fig: &Figure,
     area: &DrawingArea<DB, Shift>,
     axes: &Axes<'_>,
+    pt: &Pt,
 ) -> std::result::Result<(), String>
 where
     DB: DrawingBackend,
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
     let err = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-    let n_x_labels = if axes.custom.is_some() { 0 } else { X_LABELS };
+    let n_x_labels = if axes.custom.is_some() { 0 } else { axes.n_x };
     c.configure_mesh()
         .x_desc(&fig.x_label)
         .y_desc(&fig.y_label)
         .x_labels(n_x_labels)
-        .y_labels(Y_LABELS)
+        .y_labels(axes.n_y)
         .x_label_formatter(axes.x_label)
         .y_label_formatter(axes.y_label)
-        .label_style((FONT, 14))
-        .axis_desc_style((FONT, 16))
+        .label_style((FONT, pt.font(10.0)))
+        .axis_desc_style((FONT, pt.font(10.0)))
+        .set_all_tick_mark_size(pt.u(3.5))
         .light_line_style(WHITE.mix(0.0))
         .bold_line_style(BLACK.mix(0.08))
         .draw()
@@ -537,6 +656,7 @@ where
             &mut c,
             curve,
             curve.color.unwrap_or(PALETTE[i % PALETTE.len()]),
+            pt,
         )
         .map_err(err)?;
     }
@@ -545,28 +665,36 @@ where
         let color = line_color(fig, i);
         c.draw_series(DashedLineSeries::new(
             [(x0, line.y), (x1, line.y)],
-            8,
-            6,
-            color.stroke_width(2),
+            pt.u(5.5),
+            pt.u(4.0),
+            color.stroke_width(pt.u(1.5)),
         ))
         .map_err(err)?;
     }
     if let Some((x, _)) = fig.marker {
         c.draw_series(DashedLineSeries::new(
             [(x, y0), (x, y1)],
-            2,
-            4,
-            BLACK.stroke_width(1),
+            pt.u(1.5),
+            pt.u(3.0),
+            BLACK.stroke_width(pt.u(0.8)),
         ))
         .map_err(err)?;
     }
-    let style = TextStyle::from((FONT, 14).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
+    let style =
+        TextStyle::from((FONT, pt.font(10.0)).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
     for (x, label) in axes.custom.iter().flatten() {
         let (px, py) = c.backend_coord(&(*x, y0));
-        area.draw(&PathElement::new(vec![(px, py), (px, py + 5)], BLACK))
-            .map_err(err)?;
-        area.draw(&Text::new(label.as_str(), (px, py + 8), style.clone()))
-            .map_err(err)?;
+        area.draw(&PathElement::new(
+            vec![(px, py), (px, py + pt.i(3.5))],
+            BLACK,
+        ))
+        .map_err(err)?;
+        area.draw(&Text::new(
+            label.as_str(),
+            (px, py + pt.i(5.5)),
+            style.clone(),
+        ))
+        .map_err(err)?;
     }
     Ok(())
 }
@@ -576,6 +704,7 @@ fn draw_curve<DB, X>(
     c: &mut ChartContext<'_, DB, Cartesian2d<X, RangedCoordf64>>,
     curve: &Curve,
     color: RGBColor,
+    pt: &Pt,
 ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>>
 where
     DB: DrawingBackend,
@@ -591,19 +720,21 @@ where
     }
     c.draw_series(LineSeries::new(
         curve.points.iter().map(|p| (p.0, p.1)),
-        color.stroke_width(2),
+        color.stroke_width(pt.u(1.5)),
     ))?;
     if curve.spread == Spread::Bars {
+        let (w, cap) = (pt.u(1.0), pt.u(6.0));
         c.draw_series(curve.points.iter().filter(|p| p.2 > 0.0).map(|p| {
-            ErrorBar::new_vertical(p.0, p.1 - p.2, p.1, p.1 + p.2, color.stroke_width(1), 8)
+            ErrorBar::new_vertical(p.0, p.1 - p.2, p.1, p.1 + p.2, color.stroke_width(w), cap)
         }))?;
     }
     if curve.spread != Spread::Band {
+        let r = pt.u(2.2);
         c.draw_series(
             curve
                 .points
                 .iter()
-                .map(|p| Circle::new((p.0, p.1), 3, color.filled())),
+                .map(|p| Circle::new((p.0, p.1), r, color.filled())),
         )?;
     }
     Ok(())
@@ -614,44 +745,49 @@ fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     legend: &[Entry],
     font: &FontDesc,
+    pt: &Pt,
+    chars: usize,
 ) -> std::result::Result<(), String> {
-    let row = 22;
-    let mut y = 60;
+    // Rows of 10 pt text, from the top of the axes (below the title).
+    let row = pt.i(15.0);
+    let mut y = pt.i(40.0);
+    let (x0, x1) = (pt.i(3.0), pt.i(22.0));
     for en in legend {
+        // Dash and gap lengths in points.
         let sample = match en.kind {
             EntryKind::Text => None,
-            EntryKind::Line => Some((1u32, 0u32)),
-            EntryKind::Dashed => Some((6, 4)),
-            EntryKind::Dotted => Some((2, 3)),
+            EntryKind::Line => Some((1.0, 0.0)),
+            EntryKind::Dashed => Some((4.5, 3.0)),
+            EntryKind::Dotted => Some((1.5, 2.2)),
         };
         let text_x = if let Some((dash, gap)) = sample {
-            let style = en.color.stroke_width(2);
-            if gap == 0 {
-                area.draw(&PathElement::new(vec![(4, y), (30, y)], style))
+            let style = en.color.stroke_width(pt.u(1.5));
+            if gap == 0.0 {
+                area.draw(&PathElement::new(vec![(x0, y), (x1, y)], style))
                     .map_err(|e| e.to_string())?;
             } else {
-                let mut x = 4;
-                while x < 30 {
-                    let end = (x + dash as i32).min(30);
+                let mut x = x0;
+                while x < x1 {
+                    let end = (x + pt.i(dash).max(1)).min(x1);
                     area.draw(&PathElement::new(vec![(x, y), (end, y)], style))
                         .map_err(|e| e.to_string())?;
-                    x = end + gap as i32;
+                    x = end + pt.i(gap).max(1);
                 }
             }
-            38
+            pt.i(27.0)
         } else {
-            4
+            x0
         };
-        for line in wrap(&en.text) {
+        for line in wrap(&en.text, chars) {
             area.draw(&Text::new(
                 line,
-                (text_x, y - 8),
+                (text_x, y - pt.i(5.5)),
                 font.clone().color(&BLACK),
             ))
             .map_err(|e| e.to_string())?;
             y += row;
         }
-        y += 4;
+        y += pt.i(3.0);
     }
     Ok(())
 }

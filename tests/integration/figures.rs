@@ -96,7 +96,8 @@ pub fn svg_texts(svg: &str) -> Vec<String> {
 fn y_ticks(svg: &str) -> Vec<String> {
     svg.split('<')
         .filter(|t| t.starts_with("text"))
-        .filter(|t| numbers_after(t, "x=\"").first().is_some_and(|x| *x < 100.0))
+        // The y axis's labels end at the axis (the x axis's are centred on their ticks).
+        .filter(|t| t.contains("text-anchor=\"end\""))
         .filter_map(|t| t.split('>').nth(1).map(|s| s.trim().to_string()))
         .filter(|s| s.parse::<f64>().is_ok())
         .collect()

@@ -115,7 +115,8 @@ fn a_sweep_writes_its_csv_and_figures_and_resumes() {
         assert!(ret.is_finite() && ret > 0.0, "{l}");
     }
     let (w, h, var) = png_stats(&dir.join("sweep.png"));
-    assert_eq!((w, h), (mjil::log::plot::WIDTH, mjil::log::plot::HEIGHT));
+    // matplotlib's default figsize (6.4 x 4.8 in) at its default 100 dpi.
+    assert_eq!((w, h), (640, 480));
     assert!(var > 100.0, "the PNG looks blank (grey variance {var})");
     let svg = std::fs::read_to_string(dir.join("sweep.svg")).unwrap();
     assert!(svg.contains("BC on Hopper-v4: final Eval_AverageReturn vs learning_rate"));
@@ -194,7 +195,7 @@ fn a_sweep_writes_its_csv_and_figures_and_resumes() {
     assert!(svg.contains("Expert (Hopper-v4)"));
     crate::figures::assert_legend_clear_of_data(&svg);
     let (w, h, var) = png_stats(&out.path().join("curves.png"));
-    assert_eq!((w, h), (800, 600));
+    assert_eq!((w, h), (640, 480));
     // The sweep redrawn from its folder, with the homework's options, as a PDF.
     let pdf = out.path().join("sweep.pdf");
     let o = Command::new(mjil_bin())
@@ -217,6 +218,35 @@ fn a_sweep_writes_its_csv_and_figures_and_resumes() {
         "{} bytes",
         bytes.len()
     );
+    // A PDF's page is the figure's size in points: matplotlib's 6.4 x 4.8 in, 460.8 x 345.6.
+    let text = String::from_utf8_lossy(&bytes);
+    assert!(text.contains("MediaBox [0 0 460.8 345.6]"), "the page size");
+    // --figsize and --dpi as matplotlib's: a 3.5 x 2.5 in figure, 200 dpi as PNG, 252 x 180 pt
+    // as PDF.
+    let (small_png, small_pdf) = (out.path().join("small.png"), out.path().join("small.pdf"));
+    for (file, dpi) in [(&small_png, "200"), (&small_pdf, "100")] {
+        let o = Command::new(mjil_bin())
+            .arg("plot")
+            .arg(&dir)
+            .args(["--figsize", "3.5", "2.5", "--dpi", dpi, "-o"])
+            .arg(file)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(png_stats(&small_png).0, 700);
+    assert_eq!(png_stats(&small_png).1, 500);
+    let small = std::fs::read(&small_pdf).unwrap();
+    assert!(String::from_utf8_lossy(&small).contains("MediaBox [0 0 252 180]"));
+    let o = Command::new(mjil_bin())
+        .arg("plot")
+        .arg(&dir)
+        .args(["--figsize", "0", "2", "-o"])
+        .arg(out.path().join("bad.png"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("figsize"));
     assert!(var > 100.0);
     // Without metrics.csv, plot reads the TensorBoard event file.
     std::fs::remove_file(runs[0].join("metrics.csv")).unwrap();
