@@ -390,15 +390,22 @@ const LEGEND_CHARS: usize = 26;
 /// `text` in rows of at most `chars` characters, broken at spaces.
 fn wrap(text: &str, chars: usize) -> Vec<String> {
     let mut rows: Vec<String> = vec![String::new()];
-    for word in text.split(' ') {
+    // A word longer than a row (a flag's name) is cut into rows of its own.
+    let words = text.split(' ').flat_map(|w| {
+        let c: Vec<char> = w.chars().collect();
+        c.chunks(chars.max(1))
+            .map(|p| p.iter().collect::<String>())
+            .collect::<Vec<_>>()
+    });
+    for word in words {
         let last = rows.last_mut().expect("one row");
         if !last.is_empty() && last.chars().count() + 1 + word.chars().count() > chars {
-            rows.push(word.to_string());
+            rows.push(word);
         } else {
             if !last.is_empty() {
                 last.push(' ');
             }
-            last.push_str(word);
+            last.push_str(&word);
         }
     }
     rows
@@ -795,6 +802,15 @@ fn draw_legend<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn legend_rows_break_at_spaces_and_cut_longer_words() {
+        assert_eq!(wrap("default --lr 5e-3", 26), ["default --lr 5e-3"]);
+        assert_eq!(
+            wrap("default --num_agent_train_steps_per_iter 1000", 20),
+            ["default", "--num_agent_train_st", "eps_per_iter 1000"]
+        );
+    }
 
     #[test]
     fn one_tick_format_per_axis() {
