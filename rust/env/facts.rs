@@ -5,7 +5,7 @@ use std::path::Path;
 
 use super::core::{Env, InfoKind};
 use super::mujoco_env::{MujocoEnv, Task};
-use super::options::{EnvOptions, Opt, apply};
+use super::options::{EnvOptions, Opt, OptValue, apply};
 use crate::error::Result;
 
 /// Which of Gymnasium's env versions to reproduce.
@@ -78,6 +78,13 @@ impl EnvFacts {
     /// The constructor options by Gymnasium's names, each with its default as `make` parses it
     /// (`0.001`, `true`, `0.7,inf`).
     pub fn options(&'static self) -> Vec<(&'static str, String)> {
+        self.defaults()
+            .into_iter()
+            .map(|(name, v)| (name, v.to_string()))
+            .collect()
+    }
+    /// The constructor arguments with their defaults, typed, in Gymnasium's order.
+    pub fn defaults(&'static self) -> Vec<(&'static str, OptValue)> {
         self.task.defaults(self)
     }
     /// Builds the env with `options` (the time limit defaults to `max_episode_steps`).
@@ -116,7 +123,7 @@ pub trait TaskFactory: Sync {
         assets: &Path,
         max_episode_steps: usize,
     ) -> Result<Box<dyn Env>>;
-    fn defaults(&self, facts: &'static EnvFacts) -> Vec<(&'static str, String)>;
+    fn defaults(&self, facts: &'static EnvFacts) -> Vec<(&'static str, OptValue)>;
 }
 
 /// A task's constructor, which takes Gymnasium's defaults from the facts it is given.
@@ -134,11 +141,11 @@ impl<T: Configurable> TaskFactory for Ctor<T> {
         apply(facts.id, args, task.options())?;
         Ok(Box::new(MujocoEnv::new(task, assets, max_episode_steps)?))
     }
-    fn defaults(&self, facts: &'static EnvFacts) -> Vec<(&'static str, String)> {
+    fn defaults(&self, facts: &'static EnvFacts) -> Vec<(&'static str, OptValue)> {
         let mut task = (self.0)(facts);
         task.options()
             .iter()
-            .map(|(name, opt)| (*name, opt.to_string()))
+            .map(|(name, opt)| (*name, opt.value()))
             .collect()
     }
 }

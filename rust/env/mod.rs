@@ -26,7 +26,7 @@ pub use humanoid::Humanoid;
 pub use inverted_pendulum::Pendulum;
 pub use mujoco_env::{MujocoEnv, Sim, Task, np_sum_squares};
 pub use numpy_blas::{CpuFeatures, OpenBlasKernel};
-pub use options::{EnvOptions, Opt};
+pub use options::{EnvOptions, Opt, OptValue};
 pub use pusher::Pusher;
 pub use reacher::Reacher;
 pub use registry::{ENV_IDS, assets_dir, facts, make, registered};

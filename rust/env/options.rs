@@ -43,15 +43,38 @@ pub enum Opt<'a> {
     Usize(&'a mut usize),
 }
 
-/// The field's value as `apply` parses it, so a default written back is the same config.
-impl std::fmt::Display for Opt<'_> {
+/// An option's value, typed (what Python gives Gymnasium's constructor).
+#[derive(Debug, Clone, PartialEq)]
+pub enum OptValue {
+    F64(f64),
+    Bool(bool),
+    Range(f64, f64),
+    Str(String),
+    Usize(usize),
+}
+
+impl Opt<'_> {
+    /// The field's current value.
+    pub fn value(&self) -> OptValue {
+        match self {
+            Opt::F64(x) => OptValue::F64(**x),
+            Opt::Bool(x) => OptValue::Bool(**x),
+            Opt::Range(x) => OptValue::Range(x.0, x.1),
+            Opt::Str(x) => OptValue::Str(x.to_string()),
+            Opt::Usize(x) => OptValue::Usize(**x),
+        }
+    }
+}
+
+/// The value as `apply` parses it, so a default written back is the same config.
+impl std::fmt::Display for OptValue {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Opt::F64(x) => write!(f, "{x}"),
-            Opt::Bool(x) => write!(f, "{x}"),
-            Opt::Range(x) => write!(f, "{},{}", x.0, x.1),
-            Opt::Str(x) => write!(f, "{x}"),
-            Opt::Usize(x) => write!(f, "{x}"),
+            OptValue::F64(x) => write!(f, "{x}"),
+            OptValue::Bool(x) => write!(f, "{x}"),
+            OptValue::Range(lo, hi) => write!(f, "{lo},{hi}"),
+            OptValue::Str(x) => write!(f, "{x}"),
+            OptValue::Usize(x) => write!(f, "{x}"),
         }
     }
 }

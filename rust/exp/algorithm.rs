@@ -117,25 +117,28 @@ pub trait Algorithm {
     ) -> Result<RunSummary>;
 }
 
-/// The algorithms by name (`Algorithm::NAME`), for messages.
-pub const ALGORITHMS: &[&str] = &["hw1", "sac"];
+/// The algorithms by name (`Algorithm::NAME`), for messages: the same list as
+/// `with_algorithm!`'s.
+pub const ALGORITHMS: &[&str] = &[
+    <crate::il::Hw1 as Algorithm>::NAME,
+    <crate::rl::Sac as Algorithm>::NAME,
+];
 
 /// `with_algorithm!(name, A => expr, other => fallback)`: `expr` with the type `A` bound to the
-/// algorithm named `name` (the one list of them: the sweep, tune and Python dispatch through
-/// it), or `fallback` with the unknown name bound to `other`.
+/// algorithm whose `Algorithm::NAME` is `name` (the one list of them: the sweep, tune and
+/// Python dispatch through it), or `fallback` with the unknown name bound to `other`.
 #[macro_export]
 macro_rules! with_algorithm {
-    ($name:expr, $a:ident => $body:expr, $other:ident => $unknown:expr) => {
-        match $name {
-            "hw1" => {
-                type $a = $crate::il::Hw1;
-                $body
-            }
-            "sac" => {
-                type $a = $crate::rl::Sac;
-                $body
-            }
-            $other => $unknown,
+    ($name:expr, $a:ident => $body:expr, $other:ident => $unknown:expr) => {{
+        let $other: &str = $name;
+        if $other == <$crate::il::Hw1 as $crate::exp::Algorithm>::NAME {
+            type $a = $crate::il::Hw1;
+            $body
+        } else if $other == <$crate::rl::Sac as $crate::exp::Algorithm>::NAME {
+            type $a = $crate::rl::Sac;
+            $body
+        } else {
+            $unknown
         }
-    };
+    }};
 }

@@ -116,31 +116,42 @@ impl Replay {
         reward: f64,
         terminated: bool,
     ) {
-        let o: Vec<f32> = obs.iter().map(|&x| x as f32).collect();
-        let n: Vec<f32> = next_obs.iter().map(|&x| x as f32).collect();
+        let term = if terminated { 1.0 } else { 0.0 };
         self.push(
-            &o,
-            &n,
+            obs.iter().map(|&x| x as f32),
+            next_obs.iter().map(|&x| x as f32),
             action,
             reward as f32,
-            if terminated { 1.0 } else { 0.0 },
+            term,
         );
     }
 
-    fn push(&mut self, obs: &[f32], next_obs: &[f32], action: &[f32], reward: f32, term: f32) {
+    /// Writes one transition at its ring place, `total % capacity` (the storage grows up to
+    /// the capacity as transitions come).
+    fn push(
+        &mut self,
+        obs: impl Iterator<Item = f32>,
+        next_obs: impl Iterator<Item = f32>,
+        action: &[f32],
+        reward: f32,
+        term: f32,
+    ) {
         let at = self.total % self.capacity;
-        let put = |v: &mut Vec<f32>, src: &[f32]| {
-            let w = src.len();
-            if v.len() < (at + 1) * w {
-                v.resize((at + 1) * w, 0.0);
+        fn put(v: &mut Vec<f32>, at: usize, width: usize, src: impl Iterator<Item = f32>) {
+            if v.len() < (at + 1) * width {
+                v.resize((at + 1) * width, 0.0);
             }
-            v[at * w..(at + 1) * w].copy_from_slice(src);
-        };
-        put(&mut self.obs, obs);
-        put(&mut self.next_obs, next_obs);
-        put(&mut self.actions, action);
-        put(&mut self.rewards, &[reward]);
-        put(&mut self.terminations, &[term]);
+            v[at * width..(at + 1) * width]
+                .iter_mut()
+                .zip(src)
+                .for_each(|(d, s)| *d = s);
+        }
+        let (o, a) = (self.obs_dim, self.act_dim);
+        put(&mut self.obs, at, o, obs);
+        put(&mut self.next_obs, at, o, next_obs);
+        put(&mut self.actions, at, a, action.iter().copied());
+        put(&mut self.rewards, at, 1, std::iter::once(reward));
+        put(&mut self.terminations, at, 1, std::iter::once(term));
         self.total += 1;
         self.len = (self.len + 1).min(self.capacity);
     }
@@ -179,8 +190,8 @@ impl Replay {
         let (o, a) = (self.obs_dim, self.act_dim);
         for k in 0..c.len() {
             self.push(
-                &c.obs[k * o..(k + 1) * o],
-                &c.next_obs[k * o..(k + 1) * o],
+                c.obs[k * o..(k + 1) * o].iter().copied(),
+                c.next_obs[k * o..(k + 1) * o].iter().copied(),
                 &c.actions[k * a..(k + 1) * a],
                 c.rewards[k],
                 c.terminations[k],

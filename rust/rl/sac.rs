@@ -180,6 +180,8 @@ struct Run<'a> {
     steps_done: usize,
     /// The replay chunks the checkpoint has written.
     chunks: Chunks,
+    /// The observation a step acts on (a buffer kept between steps).
+    obs: Vec<f64>,
     /// The run had finished all its steps before this process (a resume of a done run).
     finished: bool,
     losses: Losses,
@@ -245,6 +247,7 @@ impl<'a> Run<'a> {
             episode_return: 0.0,
             steps_done,
             chunks: Chunks::default(),
+            obs: Vec::new(),
             finished,
             losses: Losses::default(),
             logdir: dir.logdir.clone(),
@@ -355,15 +358,17 @@ impl<'a> Run<'a> {
     /// `learning_starts`.
     fn step(&mut self, global_step: usize) -> Result<()> {
         let cfg = self.cfg;
-        let obs = self.env.obs().to_vec();
+        // The observation before the step, in a buffer the run keeps (no copy per step).
+        let mut obs = std::mem::take(&mut self.obs);
+        obs.clear();
+        obs.extend_from_slice(self.env.obs());
         let action = self.act(global_step, &obs);
         let step = self.env.step_f32(&action)?;
-        let (next_obs, reward) = (step.obs.to_vec(), step.reward);
-        let (terminated, truncated) = (step.terminated, step.truncated);
+        let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
         // The next observation as the env gave it, the final one of a truncated episode
         // included (CleanRL's `real_next_obs`).
-        self.replay
-            .add(&obs, &next_obs, &action, reward, terminated);
+        self.replay.add(&obs, step.obs, &action, reward, terminated);
+        self.obs = obs;
         self.episode_return += reward;
         if terminated || truncated {
             self.episode_returns.push(self.episode_return);

@@ -13,7 +13,7 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyString};
 
-use mjil::env::{Env as RustEnv, EnvOptions, EnvSpec, Info, InfoKind as Kind};
+use mjil::env::{Env as RustEnv, EnvOptions, EnvSpec, Info, InfoKind as Kind, OptValue};
 use mjil_bindings::render::Renderer;
 
 use crate::errors::to_py;
@@ -89,7 +89,8 @@ pub fn py_check_seed(seed: &Bound<'_, PyAny>, what: &str, offset: u64) -> PyResu
 
 /// What mjil declares about env `id` (its `EnvFacts`) as a dict: `id`, `version` (4 or 5),
 /// `xml_file`, `max_episode_steps`, `excluded_positions`, `options` (name to default, as
-/// `make` parses it), `info` (key to type: "float64", "action", "float" or "int"), both in
+/// `make` parses it), `defaults` (the same, as Python values: float, bool, (low, high), str,
+/// int), `info` (key to type: "float64", "action", "float" or "int"), both in
 /// order, `obs_layout` ("state" or "features") and `reward` (the reward's type, as `info`'s).
 #[pyfunction]
 pub fn env_facts<'py>(py: Python<'py>, id: &str) -> PyResult<Bound<'py, PyDict>> {
@@ -109,6 +110,19 @@ pub fn env_facts<'py>(py: Python<'py>, id: &str) -> PyResult<Bound<'py, PyDict>>
         options.set_item(name, default)?;
     }
     d.set_item("options", options)?;
+    // The same defaults as the Python values Gymnasium's constructor takes.
+    let defaults = PyDict::new(py);
+    for (name, value) in facts.defaults() {
+        let v = match value {
+            OptValue::F64(x) => x.into_pyobject(py)?.into_any(),
+            OptValue::Bool(b) => pyo3::types::PyBool::new(py, b).to_owned().into_any(),
+            OptValue::Range(lo, hi) => (lo, hi).into_pyobject(py)?.into_any(),
+            OptValue::Str(t) => t.into_pyobject(py)?.into_any(),
+            OptValue::Usize(n) => n.into_pyobject(py)?.into_any(),
+        };
+        defaults.set_item(name, v)?;
+    }
+    d.set_item("defaults", defaults)?;
     let info = PyDict::new(py);
     for &(key, kind) in facts.info {
         info.set_item(key, kind.name())?;

@@ -33,19 +33,6 @@ def option_text(name: str, value: Any) -> str:
     raise TypeError(f"{name}: expected a number, a bool, a (low, high) pair or a str, got {type(value).__name__}")
 
 
-def _default(text: str) -> Any:
-    """A declared default (`EnvFacts`' text) as Gymnasium's Python value: a bool, a (low, high)
-    pair, a number, or the text."""
-    if text in ("true", "false"):
-        return text == "true"
-    if "," in text:
-        return tuple(float(v) for v in text.split(","))
-    try:
-        return float(text)
-    except ValueError:
-        return text
-
-
 def options(kwargs: dict[str, Any]) -> list[tuple[str, str]]:
     return [(k, option_text(k, v)) for k, v in kwargs.items()]
 
@@ -79,8 +66,8 @@ class MjilEnv(gym.Env):
         self.init_qpos, self.init_qvel = self._env.qpos().copy(), self._env.qvel().copy()
         # Gymnasium keeps each constructor argument as `_<name>` (`_ctrl_cost_weight`): the
         # value given, else the default mjil declares (read-only: the Rust env holds them).
-        declared = _mjil.env_facts(env_id)["options"]
-        self._arguments = {name: kwargs.get(name, _default(text)) for name, text in declared.items()
+        declared = _mjil.env_facts(env_id)["defaults"]
+        self._arguments = {name: kwargs.get(name, default) for name, default in declared.items()
                            if name not in ("xml_file", "frame_skip")}
         spec = self._env.spec()
         self.env_id = env_id
