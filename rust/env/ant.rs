@@ -120,6 +120,16 @@ impl Ant {
         let z = sim.qpos()[2];
         finite && self.healthy_z_range.0 <= z && z <= self.healthy_z_range.1
     }
+
+    /// `is_healthy` and Gymnasium's `healthy_reward` property.
+    fn healthy(&self, sim: &Sim) -> (bool, f64) {
+        let h = self.is_healthy(sim);
+        let v = self.version;
+        (
+            h,
+            v.healthy_reward(h, self.terminate_when_unhealthy, self.healthy_reward),
+        )
+    }
 }
 
 impl Configurable for Ant {
@@ -224,7 +234,7 @@ impl Task for Ant {
     ) -> (f64, bool) {
         let x_velocity = (after[0] - before[0]) / sim.dt;
         let y_velocity = (after[1] - before[1]) / sim.dt;
-        let is_healthy = self.is_healthy(sim);
+        let (is_healthy, healthy_reward) = self.healthy(sim);
         let terminated = !is_healthy && self.terminate_when_unhealthy;
         let ctrl_cost = sim.ctrl_cost(self.ctrl_cost_weight, action);
         let mut contact_cost = || {
@@ -234,8 +244,6 @@ impl Task for Ant {
         match self.version {
             Version::V4 => {
                 let forward_reward = x_velocity;
-                let healthy_reward = (is_healthy || self.terminate_when_unhealthy) as u8 as f64
-                    * self.healthy_reward;
                 let rewards = forward_reward + healthy_reward;
                 let mut costs = ctrl_cost;
                 info.set("reward_forward", forward_reward);
@@ -257,7 +265,6 @@ impl Task for Ant {
             }
             Version::V5 => {
                 let forward_reward = x_velocity * self.forward_reward_weight;
-                let healthy_reward = is_healthy as u8 as f64 * self.healthy_reward;
                 let rewards = forward_reward + healthy_reward;
                 let c = contact_cost();
                 let costs = ctrl_cost + c;
@@ -285,6 +292,9 @@ impl Task for Ant {
     fn reads_cfrc_ext(&self) -> bool {
         // v5 always charges the contact cost; v4 only observes and charges it on request.
         self.version == Version::V5 || self.use_contact_forces
+    }
+    fn health(&self, sim: &Sim) -> Option<(bool, f64)> {
+        Some(self.healthy(sim))
     }
     fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]) {
         let s = self.reset_noise_scale;

@@ -114,6 +114,9 @@ pub trait Env: Send {
     /// Continues from `state` (taken from an env of the same id and options): the steps
     /// that follow are those the saved env would have taken.
     fn restore(&mut self, state: &EnvState) -> Result<()>;
+    /// Gymnasium's `is_healthy` and `healthy_reward` of the current state (Hopper, Walker2d,
+    /// Ant and Humanoid have them; None for the others).
+    fn health(&self) -> Option<(bool, f64)>;
     /// Steps taken since the last reset (Gymnasium's `TimeLimit._elapsed_steps`).
     fn elapsed_steps(&self) -> usize;
     /// CPU seconds (of the thread stepping it) inside MuJoCo's stepping (`mj_step`, and

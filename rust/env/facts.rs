@@ -15,6 +15,24 @@ pub enum Version {
     V5,
 }
 
+impl Version {
+    /// Gymnasium's `healthy_reward` property: v4's
+    /// `float(is_healthy or terminate_when_unhealthy) * healthy_reward`, v5's
+    /// `is_healthy * healthy_reward`.
+    pub fn healthy_reward(
+        self,
+        is_healthy: bool,
+        terminate_when_unhealthy: bool,
+        weight: f64,
+    ) -> f64 {
+        let paid = match self {
+            Version::V4 => is_healthy || terminate_when_unhealthy,
+            Version::V5 => is_healthy,
+        };
+        paid as u8 as f64 * weight
+    }
+}
+
 /// Gymnasium's registered `max_episode_steps` of most of its MuJoCo envs (Reacher's is 50,
 /// Pusher's 100: each env declares its own), and CS285's default episode length.
 pub const MAX_EPISODE_STEPS: usize = 1000;

@@ -98,6 +98,19 @@ impl Humanoid {
             .skipped(self.exclude_current_positions_from_observation)
     }
 
+    /// `is_healthy` and Gymnasium's `healthy_reward` property (Humanoid-v4's rule).
+    fn healthy(&self, sim: &Sim) -> (bool, f64) {
+        let z = sim.qpos()[2];
+        let is_healthy = self.healthy_z_range.0 < z && z < self.healthy_z_range.1;
+        let v4 = Version::V4;
+        let reward = v4.healthy_reward(
+            is_healthy,
+            self.terminate_when_unhealthy,
+            self.healthy_reward,
+        );
+        (is_healthy, reward)
+    }
+
     /// HumanoidStandup-v4's step: height over the timestep, control and impact costs.
     fn standup_reward(&self, sim: &Sim, info: &mut Info) -> (f64, bool) {
         let model = sim.data.model();
@@ -183,10 +196,7 @@ impl Task for Humanoid {
         let y_velocity = (after[1] - before[1]) / sim.dt;
         let ctrl_cost = self.ctrl_cost_weight * np_sum_squares(sim.data.ctrl());
         let forward_reward = self.forward_reward_weight * x_velocity;
-        let z = sim.qpos()[2];
-        let is_healthy = self.healthy_z_range.0 < z && z < self.healthy_z_range.1;
-        let healthy_reward =
-            (is_healthy || self.terminate_when_unhealthy) as u8 as f64 * self.healthy_reward;
+        let (is_healthy, healthy_reward) = self.healthy(sim);
         info.set("reward_linvel", forward_reward);
         info.set("reward_quadctrl", -ctrl_cost);
         info.set("reward_alive", healthy_reward);
@@ -201,6 +211,9 @@ impl Task for Humanoid {
     }
     fn reads_cfrc_ext(&self) -> bool {
         true
+    }
+    fn health(&self, sim: &Sim) -> Option<(bool, f64)> {
+        (!self.standup).then(|| self.healthy(sim))
     }
     fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]) {
         let s = self.reset_noise_scale;

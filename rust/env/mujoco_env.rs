@@ -94,6 +94,11 @@ pub trait Task: Send + 'static {
     fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]);
     /// `_get_reset_info`.
     fn reset_info(&self, _sim: &Sim, _info: &mut Info) {}
+    /// Gymnasium's `is_healthy` and `healthy_reward` properties of the current state, for the
+    /// envs that have them (the same code the reward uses).
+    fn health(&self, _sim: &Sim) -> Option<(bool, f64)> {
+        None
+    }
     /// Whether `observe` or `reward` read `cfrc_ext`. Gymnasium runs `mj_rnePostConstraint`
     /// after every step for it; that call writes only `cacc`, `cfrc_int` and `cfrc_ext`, which
     /// nothing else reads, so it is skipped when this is false without changing a number.
@@ -456,6 +461,10 @@ impl<T: Task> Env for MujocoEnv<T> {
         self.info = info;
         self.reset_info = reset_info;
         Ok(())
+    }
+
+    fn health(&self) -> Option<(bool, f64)> {
+        self.task.health(&self.sim)
     }
 
     fn elapsed_steps(&self) -> usize {

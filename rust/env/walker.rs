@@ -129,6 +129,16 @@ impl Walker {
             self.healthy_angle_range.0 < angle && angle < self.healthy_angle_range.1;
         healthy_state && healthy_z && healthy_angle
     }
+
+    /// `is_healthy` and Gymnasium's `healthy_reward` property.
+    fn healthy(&self, sim: &Sim) -> (bool, f64) {
+        let h = self.is_healthy(sim);
+        let v = self.version;
+        (
+            h,
+            v.healthy_reward(h, self.terminate_when_unhealthy, self.healthy_reward),
+        )
+    }
 }
 
 impl Configurable for Walker {
@@ -196,14 +206,7 @@ impl Task for Walker {
         let x_velocity = (after[0] - before[0]) / sim.dt;
         let ctrl_cost = sim.ctrl_cost(self.ctrl_cost_weight, action);
         let forward_reward = self.forward_reward_weight * x_velocity;
-        let is_healthy = self.is_healthy(sim);
-        let healthy_reward = match self.version {
-            // v4: float(is_healthy or terminate_when_unhealthy) * healthy_reward
-            Version::V4 => {
-                (is_healthy || self.terminate_when_unhealthy) as u8 as f64 * self.healthy_reward
-            }
-            Version::V5 => is_healthy as u8 as f64 * self.healthy_reward,
-        };
+        let (is_healthy, healthy_reward) = self.healthy(sim);
         let reward = (forward_reward + healthy_reward) - ctrl_cost;
         let terminated = !is_healthy && self.terminate_when_unhealthy;
         info.set("x_position", after[0]);
@@ -217,6 +220,9 @@ impl Task for Walker {
             info.set("reward_survive", healthy_reward);
         }
         (reward, terminated)
+    }
+    fn health(&self, sim: &Sim) -> Option<(bool, f64)> {
+        Some(self.healthy(sim))
     }
     fn reset_noise(&self, rng: &mut ResetRng, qpos: &mut [f64], qvel: &mut [f64]) {
         let s = self.reset_noise_scale;

@@ -222,3 +222,25 @@ def test_gymnasiums_attributes_are_there_and_equal(env_id, kwargs):
     assert (ours.frame_skip, ours.dt) == (theirs.frame_skip, theirs.dt)
     with pytest.raises(AttributeError, match="fixed when the env is made"):
         ours._ctrl_cost_weight = 0.5
+
+
+@pytest.mark.parametrize("env_id, kwargs", [("Hopper-v4", {}), ("Hopper-v5", {}), ("Walker2d-v5", {}),
+                                            ("Ant-v4", {"healthy_z_range": (0.3, 0.6)}),
+                                            ("Ant-v5", {"healthy_z_range": (0.3, 0.6)}), ("Humanoid-v4", {})])
+def test_is_healthy_and_healthy_reward_are_gymnasiums_step_by_step(env_id, kwargs):
+    # Unhealthy states do not end the episode, so both sides pass through them (Ant's narrow
+    # range makes its start, at 0.75, unhealthy).
+    theirs = gym.make(env_id, terminate_when_unhealthy=False, **kwargs).unwrapped
+    ours = gym.make("mjil/" + env_id, terminate_when_unhealthy=False, **kwargs).unwrapped
+    theirs.reset(seed=5)
+    ours.reset(seed=5)
+    rng = np.random.default_rng(5)
+    seen = set()
+    for _ in range(150):
+        assert (ours.is_healthy, ours.healthy_reward) == (theirs.is_healthy, theirs.healthy_reward)
+        seen.add(bool(theirs.is_healthy))
+        a = rng.uniform(-1, 1, theirs.action_space.shape).astype(np.float32)
+        theirs.step(a)
+        ours.step(a)
+    assert seen == {True, False}, f"only {seen} states seen"
+    assert not hasattr(gym.make("mjil/HalfCheetah-v4").unwrapped, "is_healthy")

@@ -134,6 +134,22 @@ class MjilEnv(gym.Env):
     def qvel(self) -> np.ndarray:
         return self._env.qvel()
 
+    @property
+    def is_healthy(self) -> bool:
+        """Gymnasium's `is_healthy` of the current state (the Rust env's own rule)."""
+        return self._health()[0]
+
+    @property
+    def healthy_reward(self) -> float:
+        """Gymnasium's `healthy_reward` property (what the next step pays for health)."""
+        return self._health()[1]
+
+    def _health(self) -> tuple[bool, float]:
+        health = self._env.health()
+        if health is None:
+            raise AttributeError(f"{self.env_id} has no is_healthy or healthy_reward (nor has Gymnasium's)")
+        return health
+
     def state_vector(self) -> np.ndarray:
         return np.concatenate([self._env.qpos(), self._env.qvel()])
 
