@@ -273,6 +273,11 @@ impl Renderer {
         Ok(r)
     }
 
+    /// The frames' (width, height).
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
     /// Why the child stopped: its exit status and the last lines it printed.
     fn failure(&mut self) -> String {
         drop(self.stdin.take());

@@ -278,11 +278,28 @@ def test_the_gil_is_released_while_a_vector_env_steps():
     assert len(during) > 0.2 * elapsed / 0.0005, (len(during), elapsed)
 
 
-def test_render_draws_what_gymnasiums_renderer_draws(tmp_path):
+def need_gl() -> str:
+    """The GL backend the render tests draw with (skipped, saying so, when none)."""
     if not any(Path(p).exists() for p in ("/usr/lib/x86_64-linux-gnu/libOSMesa.so.8", "/dev/nvidia0")):
         if os.environ.get("MJIL_REQUIRE_GL"):
             pytest.fail("no GL backend (OSMesa or a GPU) and MJIL_REQUIRE_GL is set")
         pytest.skip("no GL backend (OSMesa or a GPU)")
+    return "egl" if Path("/dev/nvidia0").exists() else "osmesa"
+
+
+def gym_frames(tmp_path, env_id, seed, size, actions):
+    """Gymnasium's own env, reset with `seed`, rendered in its own process before each action
+    (tests/gym_render_frames.py): frame k is the env after k steps."""
+    np.savez(tmp_path / "a.npz", a=actions)
+    backend = need_gl()
+    subprocess.run([sys.executable, str(ROOT / "tests" / "gym_render_frames.py"), env_id, str(seed),
+                    str(size[0]), str(size[1]), str(tmp_path / "a.npz"), str(tmp_path / "f.npz")], check=True,
+                   env=dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend), cwd=tmp_path)
+    return np.load(tmp_path / "f.npz")["frames"]
+
+
+def test_render_draws_what_gymnasiums_renderer_draws(tmp_path):
+    need_gl()
     ours = mjil.make("Hopper-v4", render_mode="rgb_array", width=64, height=48)
     ours.reset(seed=3)
     frame = ours.render()
@@ -292,14 +309,34 @@ def test_render_draws_what_gymnasiums_renderer_draws(tmp_path):
         big = mjil.make("Hopper-v4", render_mode="rgb_array", width=10**6, height=48)
         big.reset(seed=0)
         big.render()
-    # Gymnasium's own env, reset with the same seed, rendered in its own process
-    # (tests/gym_render_frames.py renders before its first action).
-    np.savez(tmp_path / "a.npz", a=np.zeros((1, 3)))
-    backend = "egl" if Path("/dev/nvidia0").exists() else "osmesa"
-    subprocess.run([sys.executable, str(ROOT / "tests" / "gym_render_frames.py"), "Hopper-v4", "3", "64", "48",
-                    str(tmp_path / "a.npz"), str(tmp_path / "f.npz")], check=True,
-                   env=dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend), cwd=tmp_path)
-    assert np.array_equal(np.load(tmp_path / "f.npz")["frames"][0], frame)
+    assert np.array_equal(gym_frames(tmp_path, "Hopper-v4", 3, (64, 48), np.zeros((1, 3)))[0], frame)
+
+
+def test_render_after_steps_is_gymnasiums_frame_and_a_copy_draws_the_same(tmp_path):
+    import copy
+    need_gl()
+    actions = np.random.default_rng(0).uniform(-1, 1, (11, 6)).astype(np.float32)
+    size = (96, 96)
+    ours = gym.make("mjil/HalfCheetah-v4", render_mode="rgb_array", width=size[0], height=size[1])
+    ours.reset(seed=3)
+    frames = [ours.render()]
+    for a in actions[:10]:
+        ours.step(a)
+        frames.append(ours.render())
+    twin = copy.deepcopy(ours.unwrapped)
+    assert np.array_equal(twin.render(), frames[-1])
+    # The same states drawn from qpos and qvel alone (set_state, then mj_forward): MuJoCo's
+    # poses after a step lag its last substep, so these differ from Gymnasium's frames.
+    posed = mjil.make("HalfCheetah-v4", render_mode="rgb_array", width=size[0], height=size[1])
+    posed.reset(seed=3)
+    assert np.array_equal(posed.render(), frames[0])  # its free camera aimed as ours
+    posed.unwrapped.set_state(ours.unwrapped.qpos, ours.unwrapped.qvel)
+    assert not np.array_equal(posed.render(), frames[-1]), "the test's precondition: a visible lag"
+    for env in (ours, twin, posed):
+        env.close()
+    reference = gym_frames(tmp_path, "HalfCheetah-v4", 3, size, actions)
+    for k, (got, want) in enumerate(zip(frames, reference)):
+        assert np.array_equal(got, want), f"frame after {k} steps: {np.mean(got != want):.1%} of values differ"
 
 
 def test_the_type_stubs_name_what_the_extension_exports():

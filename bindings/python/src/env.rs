@@ -14,9 +14,9 @@ use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyString};
 
 use mjil::env::{Env as RustEnv, EnvOptions, EnvSpec, Info, InfoKind as Kind, OptValue};
-use mjil_bindings::render::Renderer;
 
 use crate::errors::to_py;
+use crate::frames::{FrameState, Frames};
 
 /// The spec as a dict (`id`, `obs_dim`, `act_dim`, `action_low`, `action_high`, `frame_skip`,
 /// `dt`, `max_episode_steps`, `nq`, `nv`).
@@ -164,7 +164,7 @@ fn types(py: Python<'_>) -> PyResult<&Types> {
 }
 
 /// An action as the dtype it came in: float32 keeps numpy's float32 control cost.
-enum Action {
+pub(crate) enum Action {
     F32(Vec<f32>),
     F64(Vec<f64>),
 }
@@ -244,7 +244,9 @@ pub struct Env {
     kwargs: Vec<(String, String)>,
     /// Gymnasium's contract: `step` needs a `reset` first and after a terminating step.
     needs_reset: AtomicBool,
-    renderer: Mutex<Option<Renderer>>,
+    frames: Mutex<Frames>,
+    /// The state the last step started from and its controls (see `FrameState`).
+    last_step: Mutex<FrameState>,
     /// The keys of the last info built, with their kinds and Python strings (one cache for
     /// step and reset infos: it is rebuilt when the keys differ).
     info_keys: Mutex<Vec<(&'static str, Kind, Py<PyString>)>>,
@@ -304,6 +306,14 @@ impl Env {
         self.env.lock().unwrap_or_else(|e| e.into_inner())
     }
 
+    fn last_step(&self) -> std::sync::MutexGuard<'_, FrameState> {
+        self.last_step.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn frames(&self) -> std::sync::MutexGuard<'_, Frames> {
+        self.frames.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
     /// `info` (one of `env`'s) as Gymnasium's dict: its keys in its order, each value of
     /// Gymnasium's type.
     fn info_dict<'py>(
@@ -340,6 +350,12 @@ impl Env {
 struct Saved {
     env: mjil::env::EnvState,
     needs_reset: bool,
+    /// What `render` redraws after a step (older saves have none: the state's own poses).
+    #[serde(default)]
+    last_step: FrameState,
+    /// The first frame the env's renderer drew (its free camera's aim), if it rendered.
+    #[serde(default)]
+    aim: Option<FrameState>,
 }
 
 #[pymethods]
@@ -359,7 +375,8 @@ impl Env {
             id: id.to_string(),
             kwargs,
             needs_reset: AtomicBool::new(true),
-            renderer: Mutex::new(None),
+            frames: Mutex::new(Frames::default()),
+            last_step: Mutex::new(FrameState::default()),
             info_keys: Mutex::new(Vec::new()),
             reward_kind: mjil::env::facts(id).map_err(to_py)?.reward,
         })
@@ -385,6 +402,7 @@ impl Env {
         py.detach(|| {
             env.reset(seed);
         });
+        self.last_step().stepped = false;
         self.needs_reset.store(false, Ordering::Relaxed);
         Ok((
             PyArray1::from_slice(py, env.obs()),
@@ -406,6 +424,8 @@ impl Env {
         let act_dim = env.spec().act_dim;
         let action = read_action(py, &self.id, act_dim, action)?;
         let f32 = matches!(action, Action::F32(_));
+        let mut last = self.last_step();
+        last.keep(env, &action);
         let (reward, terminated, truncated) = py
             .detach(|| {
                 match &action {
@@ -415,6 +435,8 @@ impl Env {
                 .map(|s| (s.reward, s.terminated, s.truncated))
             })
             .map_err(to_py)?;
+        last.stepped = true;
+        drop(last);
         if terminated {
             self.needs_reset.store(true, Ordering::Relaxed);
         }
@@ -434,7 +456,9 @@ impl Env {
     ) -> PyResult<()> {
         self.lock()
             .set_state(qpos.as_slice()?, qvel.as_slice()?)
-            .map_err(to_py)
+            .map_err(to_py)?;
+        self.last_step().stepped = false;
+        Ok(())
     }
 
     /// The env's whole state as JSON (`mjil::env::EnvState` and Gymnasium's reset flag):
@@ -443,6 +467,8 @@ impl Env {
         let saved = Saved {
             env: self.lock().state(),
             needs_reset: self.needs_reset.load(Ordering::Relaxed),
+            last_step: self.last_step().clone(),
+            aim: self.frames().aim.clone(),
         };
         serde_json::to_string(&saved).expect("a state serializes")
     }
@@ -453,6 +479,10 @@ impl Env {
             .map_err(|e| PyValueError::new_err(format!("not a saved mjil env state: {e}")))?;
         self.lock().restore(&saved.env).map_err(to_py)?;
         self.needs_reset.store(saved.needs_reset, Ordering::Relaxed);
+        *self.last_step() = saved.last_step;
+        let mut frames = self.frames();
+        frames.close();
+        frames.aim = saved.aim;
         Ok(())
     }
 
@@ -472,13 +502,19 @@ impl Env {
         self.lock().elapsed_steps()
     }
 
+    /// Gymnasium's `(is_healthy, healthy_reward)` of the current state; None for envs without.
+    fn health(&self) -> Option<(bool, f64)> {
+        self.lock().health()
+    }
+
     /// Thread CPU seconds spent inside MuJoCo's stepping over this env's life.
     fn physics_seconds(&self) -> f64 {
         self.lock().physics_seconds()
     }
 
     /// The current state drawn by Gymnasium's own MuJoCo renderer (a render worker), as an
-    /// `(height, width, 3)` uint8 frame.
+    /// `(height, width, 3)` uint8 frame: after a step, MuJoCo's poses as that step left them,
+    /// as Gymnasium's `render()` shows them (the worker redoes the step, see `LastStep`).
     #[pyo3(signature = (width=480, height=480))]
     fn render<'py>(
         &self,
@@ -491,33 +527,21 @@ impl Env {
                 "render size is {width}x{height}; width and height must be 1 to {MAX_RENDER_SIZE}"
             )));
         }
-        let (qpos, qvel, frame_skip) = {
+        let (frame, frame_skip) = {
             let env = self.lock();
-            (
-                env.qpos().to_vec(),
-                env.qvel().to_vec(),
-                env.spec().frame_skip,
-            )
+            let last = self.last_step();
+            let frame = if last.stepped {
+                last.clone()
+            } else {
+                FrameState::of(&**env)
+            };
+            (frame, env.spec().frame_skip)
         };
-        let mut guard = self.renderer.lock().unwrap_or_else(|e| e.into_inner());
-        let slot: &mut Option<Renderer> = &mut guard;
-        let (id, kwargs) = (&self.id, &self.kwargs);
+        let mut guard = self.frames();
+        let frames: &mut Frames = &mut guard;
+        let env = (self.id.as_str(), self.kwargs.as_slice());
         let frame = py
-            .detach(|| -> Result<Vec<u8>, mjil_bindings::BridgeError> {
-                if slot.is_none() {
-                    *slot = Some(Renderer::new(
-                        id,
-                        kwargs,
-                        (width, height),
-                        0,
-                        frame_skip,
-                        1,
-                    )?);
-                }
-                slot.as_mut()
-                    .expect("made above")
-                    .render(&qpos, &qvel, None)
-            })
+            .detach(|| frames.draw(env, (width, height), frame_skip, &frame))
             .map_err(|e| to_py(mjil::Error::from(e)))?;
         let flat = PyArray1::from_vec(py, frame);
         flat.reshape([height, width, 3])
@@ -525,9 +549,6 @@ impl Env {
 
     /// Stops the render worker, if one was started.
     fn close(&self) {
-        self.renderer
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .take();
+        self.frames().close();
     }
 }

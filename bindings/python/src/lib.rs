@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 mod env;
 mod errors;
 mod files;
+mod frames;
 mod policy;
 mod train;
 mod vector;
