@@ -154,13 +154,12 @@ fn costs(cfg: &Hw1Config) -> Vec<String> {
         let iterations = (0..cfg.n_iter as i64)
             .filter(|i| i % cfg.video_log_freq == 0)
             .count();
-        // Up to two rollouts of ep_len frames each, at about 85 frames/s on one core
-        // (docs/benchmarks.md, `./scripts/bench render`).
+        // Up to two rollouts of ep_len frames each; their time is estimated from the first
+        // frame drawn (`VideoRecorder::estimate`), since it depends on the machine's CPU or GPU.
         let frames = iterations * MAX_NVIDEO * ep_len;
         out.push(format!(
-            "videos: {iterations} video iteration(s), up to {frames} frames, about {:.0} s on \
-             a CPU; --video_log_freq -1 turns them off",
-            frames as f64 / 85.0
+            "videos: {iterations} video iteration(s), up to {frames} frames (timed at the first \
+             frame drawn); --video_log_freq -1 turns them off"
         ));
     }
     if cfg.eval_batch_size <= ep_len {

@@ -3,6 +3,7 @@
 //! GIF under the TensorBoard tag `eval_rollouts`.
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use indicatif::ProgressBar;
 use mjil_bindings::render::{Renderer, ffmpeg_exe};
@@ -200,16 +201,38 @@ impl VideoRecorder {
         Ok(done)
     }
 
-    /// Has every worker draw `episode`'s first frame and drop it. A Gymnasium free camera
-    /// (Ant's, HalfCheetah's) is aimed at the first frame it ever draws; CS285 draws all
-    /// its videos with one env, so every worker must be aimed where that env would be.
-    fn set_cameras(&mut self, episode: &StateEpisode) -> Result<()> {
+    /// The first time (once a run): has every worker draw `first`'s first frame and drop it,
+    /// and returns what one frame then costs on this machine (the first worker's second
+    /// drawing of it), for the run's estimate. A Gymnasium free camera (Ant's, HalfCheetah's)
+    /// is aimed at the first frame it ever draws; CS285 draws all its videos with one env, so
+    /// every worker must be aimed where that env would be.
+    pub fn aim(&mut self, first: &StateEpisode) -> Result<Option<Duration>> {
+        if self.cameras_set {
+            return Ok(None);
+        }
         let (nq, nv, _) = self.encoder.dims;
+        let (qpos, qvel) = (&first.states.qpos[..nq], &first.states.qvel[..nv]);
         for r in &mut self.renderers {
-            r.render(&episode.states.qpos[..nq], &episode.states.qvel[..nv], None)?;
+            r.render(qpos, qvel, None)?;
         }
         self.cameras_set = true;
-        Ok(())
+        // The first drawing makes the GL context and the shadow map: time the second.
+        let start = Instant::now();
+        self.renderers[0].render(qpos, qvel, None)?;
+        Ok(Some(start.elapsed()))
+    }
+
+    /// What `frames` more frames (an upper bound) will take, from one `frame`'s measured time
+    /// (`aim`) and the workers drawing side by side: a figure of this machine, not a constant.
+    pub fn estimate(&self, frame: Duration, frames: usize) -> String {
+        let (w, h) = (self.encoder.settings.width, self.encoder.settings.height);
+        let workers = self.renderers.len();
+        let ms = 1e3 * frame.as_secs_f64();
+        format!(
+            "videos: a {w}x{h} frame takes {ms:.1} ms here, {workers} drawn side by side: up to \
+             {frames} frames, about {:.0} s; --video_log_freq -1 turns them off",
+            ms * frames as f64 / workers as f64 / 1e3
+        )
     }
 }
 
@@ -259,43 +282,41 @@ impl Encoder {
     }
 }
 
-/// One video iteration of the training loop: `MAX_NVIDEO` eval episodes of the learner,
-/// drawn in parallel into MP4s in `dir`, and the side-by-side GIF in TensorBoard at `step`.
-/// The episodes have their own seeds, so recording them changes no other number of the run.
-/// Returns each MP4 and its frame count.
-#[allow(clippy::too_many_arguments)]
-pub fn log_eval_videos(
-    recorder: &mut VideoRecorder,
+/// One video iteration's episodes: `MAX_NVIDEO` eval episodes of the learner, each with its
+/// own seed, so recording them changes no other number of the run.
+pub fn record_eval_episodes(
     env: &mut dyn Env,
     actor: &Actor<'_>,
     max_path_length: usize,
     seed: u64,
     stream: u64,
+) -> Result<Vec<StateEpisode>> {
+    (0..MAX_NVIDEO)
+        .map(|k| {
+            let seed = derive_seed(seed, stream, k as u64);
+            record_episode(env, actor, max_path_length, seed)
+        })
+        .collect()
+}
+
+/// Draws one video iteration's `episodes` in parallel into MP4s in `dir` (the cameras aimed
+/// first, see `VideoRecorder::aim`), and the side-by-side GIF into TensorBoard at `step`.
+/// Returns each MP4 and its frame count.
+pub fn log_eval_videos(
+    recorder: &mut VideoRecorder,
+    episodes: &[StateEpisode],
     dir: &Path,
     step: usize,
     events: &mut EventWriter,
-    progress: impl Fn(u64) -> ProgressBar,
+    progress: &ProgressBar,
+    stop: Option<&AtomicBool>,
 ) -> Result<Vec<(PathBuf, usize)>> {
-    let episodes = (0..MAX_NVIDEO)
-        .map(|k| {
-            record_episode(
-                env,
-                actor,
-                max_path_length,
-                derive_seed(seed, stream, k as u64),
-            )
-        })
-        .collect::<Result<Vec<_>>>()?;
-    if !recorder.cameras_set {
-        recorder.set_cameras(&episodes[0])?;
-    }
-    let total: usize = episodes.iter().map(|e| e.frames).sum();
-    let pb = progress(total as u64);
-    let paths: Vec<PathBuf> = (0..MAX_NVIDEO)
+    recorder.aim(&episodes[0])?;
+    let paths: Vec<PathBuf> = (0..episodes.len())
         .map(|k| dir.join(format!("{VIDEO_TAG}_itr{step}_{k}.mp4")))
         .collect();
-    let counts = recorder.write_mp4s(&episodes, &paths, &pb, actor.stop)?;
-    pb.finish_and_clear();
+    let counts = recorder.write_mp4s(episodes, &paths, progress, stop)?;
+    progress.finish_and_clear();
     let enc = &recorder.encoder;
     if enc.settings.tb_gif {
         let gif = gif_side_by_side(&enc.ffmpeg, &paths, enc.fps)?;

@@ -159,9 +159,25 @@ fn hw1_logs_eval_videos_and_a_tensorboard_gif_without_changing_its_numbers() {
     }
     assert!(
         String::from_utf8_lossy(&o.stderr)
-            .contains("videos: 2 video iteration(s), up to 160 frames"),
+            .contains("videos: 2 video iteration(s), up to 160 frames (timed at the first"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
+    );
+    // The estimate comes from a frame timed on this machine, at the first video iteration.
+    let out = String::from_utf8_lossy(&o.stdout);
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("videos: a 250x250 frame takes "))
+        .unwrap_or_else(|| panic!("no measured estimate in\n{out}"));
+    let ms: f64 = line["videos: a 250x250 frame takes ".len()..]
+        .split(' ')
+        .next()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!(ms > 0.0 && ms < 10_000.0, "{line}");
+    assert!(
+        line.contains(" ms here, 2 drawn side by side: up to 160 frames, about "),
+        "{line}"
     );
     let script = crate::common::root().join("tests/read_events.py");
     let tb = run_python(&[script.to_str().unwrap(), dir.to_str().unwrap()]);
