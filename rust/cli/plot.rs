@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use plotters::style::RGBColor;
 
 use super::runs::{Run, read_run, run_names};
-use crate::log::{Curve, Figure, PALETTE, RefLine, Spread, check_format, draw};
+use crate::log::{Curve, Dash, Figure, PALETTE, RefLine, Spread, check_format, draw_panels};
 
 #[derive(Debug, clap::Args)]
 pub struct PlotArgs {
@@ -46,6 +46,10 @@ pub struct PlotArgs {
     /// Pixels per inch of a PNG (matplotlib's dpi).
     #[arg(long, default_value_t = 100.0)]
     pub dpi: f64,
+    /// One panel per env, each with its own axes (envs of very different scales), in one
+    /// figure of --figsize.
+    #[arg(long)]
+    pub subplots: bool,
 }
 
 /// parse_tensorboard.py's one multi-letter short flag, rewritten for clap.
@@ -179,6 +183,12 @@ pub fn run(args: &PlotArgs) -> Result<()> {
     if let [one] = inputs.as_slice()
         && one.join("sweep.csv").is_file()
     {
+        if args.subplots {
+            bail!(
+                "--subplots: {} is a sweep folder, one env's figure",
+                one.display()
+            );
+        }
         let opts = super::sweep::FigureOptions {
             title: args.title.clone(),
             x_label_name: args.x_label_name.clone(),
@@ -223,115 +233,110 @@ pub fn run(args: &PlotArgs) -> Result<()> {
         .iter()
         .map(|c| parse_color(c))
         .collect::<Result<Vec<_>>>()?;
-    let mut fig = figure(args, &runs, &colors)?;
-    fig.size = fig_size(args)?;
-    draw(&fig, &args.output_file)?;
+    let size = fig_size(args)?;
+    let mut figs = figures(args, &runs, &colors)?;
+    for fig in &mut figs {
+        fig.size = size;
+    }
+    draw_panels(&figs, &args.output_file)?;
     eprintln!("plot: wrote {}", args.output_file.display());
     Ok(())
 }
 
-fn figure(args: &PlotArgs, runs: &[Run], colors: &[RGBColor]) -> Result<Figure> {
-    let returns = args.data_key.iter().any(|k| k == "Eval_AverageReturn");
-    let key_label = args.data_key.join(", ");
-    let mut fig = Figure::new(
-        args.title.as_deref().unwrap_or(&key_label),
-        args.x_label_name.as_deref().unwrap_or("Iteration"),
-        args.y_label_name.as_deref().unwrap_or(&key_label),
-    );
-    let several_keys = args.data_key.len() > 1;
-    let name_for = |base: &str, key: &str| {
-        if several_keys {
-            format!("{base}: {key}")
-        } else {
-            base.to_string()
-        }
-    };
-    // BC beside DAgger: BC's final return as a line per env (the homework's DAgger figure).
-    let mixed = runs.iter().any(|r| r.dagger) && runs.iter().any(|r| !r.dagger);
-    if args.plot_mean_std {
-        let base = args
-            .human_readable_names
-            .first()
-            .cloned()
-            .unwrap_or_else(|| run_names(&[&runs[0]])[0].clone());
-        for key in &args.data_key {
-            let series: Vec<&[(f64, f64)]> =
-                runs.iter().filter_map(|r| r.metrics.get(key)).collect();
-            fig.curves.push(Curve {
-                name: name_for(&base, key),
-                points: mean_std(&series),
-                color: colors.get(fig.curves.len()).copied(),
-                spread: Spread::Band,
-            });
-        }
-        fig.note = Some(format!("band: mean ± std over {} runs", runs.len()));
+/// The figure, or with `--subplots` one panel per env (in the order the envs first come).
+fn figures(args: &PlotArgs, runs: &[Run], colors: &[RGBColor]) -> Result<Vec<Figure>> {
+    let refs: Vec<&Run> = runs.iter().collect();
+    let names = if args.human_readable_names.is_empty() {
+        run_names(&refs)
     } else {
-        let refs: Vec<&Run> = runs.iter().collect();
-        let names = if args.human_readable_names.is_empty() {
-            run_names(&refs)
+        args.human_readable_names.clone()
+    };
+    let mut groups: Vec<(&str, Vec<usize>)> = Vec::new();
+    for (i, run) in runs.iter().enumerate() {
+        let env = if args.subplots { run.env.as_str() } else { "" };
+        match groups.iter_mut().find(|g| g.0 == env) {
+            Some(g) => g.1.push(i),
+            None => groups.push((env, vec![i])),
+        }
+    }
+    let key_label = args.data_key.join(", ");
+    let mut figs = Vec::new();
+    let mut used = 0;
+    for (env, members) in &groups {
+        let title = args.title.as_deref().unwrap_or(&key_label);
+        let title = if args.subplots {
+            format!("{title}: {env}")
         } else {
-            args.human_readable_names.clone()
+            title.to_string()
         };
-        for (run, name) in runs.iter().zip(&names) {
-            for key in &args.data_key {
-                let pts = run.metrics.get(key).unwrap_or(&[]);
-                let bars = key == "Eval_AverageReturn";
-                let std = if bars {
-                    run.metrics.get("Eval_StdReturn").unwrap_or(&[])
-                } else {
-                    &[]
-                };
-                let points: Vec<(f64, f64, f64)> = pts
-                    .iter()
-                    .map(|&(x, y)| (x, y, std.iter().find(|s| s.0 == x).map_or(0.0, |s| s.1)))
-                    .collect();
-                if mixed && !run.dagger && bars {
-                    fig.lines.push(RefLine {
-                        name: name.clone(),
-                        y: points.last().map_or(f64::NAN, |p| p.1),
-                    });
-                } else {
-                    fig.curves.push(Curve {
-                        name: name_for(name, key),
-                        points,
-                        color: colors.get(fig.curves.len()).copied(),
-                        spread: if bars { Spread::Bars } else { Spread::None },
-                    });
+        let panel: Vec<&Run> = members.iter().map(|&i| &runs[i]).collect();
+        let mut panel_names: Vec<String> = if args.plot_mean_std {
+            let given = args.human_readable_names.first().cloned();
+            vec![given.unwrap_or_else(|| run_names(&panel[..1])[0].clone())]
+        } else {
+            members.iter().map(|&i| names[i].clone()).collect()
+        };
+        if args.subplots {
+            // The panel's title names the env: its legend need not.
+            let suffix = format!(" ({env})");
+            for name in &mut panel_names {
+                if let Some(short) = name.strip_suffix(&suffix) {
+                    *name = short.to_string();
                 }
             }
         }
-        if returns {
-            fig.note = Some("error bars: std over each evaluation's rollouts".into());
-        }
+        let fig = figure(
+            args,
+            &title,
+            &panel,
+            &panel_names,
+            &colors[used.min(colors.len())..],
+        );
+        used += fig.curves.len();
+        figs.push(fig);
     }
-    if returns {
-        // One expert line per env: the expert data's return.
-        let mut envs: Vec<&str> = Vec::new();
-        for run in runs {
-            if !envs.contains(&run.env.as_str()) {
-                envs.push(&run.env);
-            }
-        }
-        for (i, env) in envs.iter().enumerate() {
-            let expert = runs
-                .iter()
-                .filter(|r| r.env == *env)
-                .find_map(|r| {
-                    r.metrics
-                        .get("Initial_DataCollection_AverageReturn")?
-                        .first()
-                })
-                .map(|p| p.1);
-            if let Some(y) = expert {
-                let name = if env.is_empty() {
-                    "Expert".to_string()
-                } else {
-                    format!("Expert ({env})")
-                };
-                fig.lines.insert(i, RefLine { name, y });
-            }
-        }
+    if !colors.is_empty() && colors.len() != used {
+        bail!("--colors: {} colours for {used} curves", colors.len());
     }
+    Ok(figs)
+}
+
+/// One figure of `runs` (named `names`, or the one mean curve's name): curves, the reference
+/// lines in their env's colour, whole-number ticks.
+fn figure(
+    args: &PlotArgs,
+    title: &str,
+    runs: &[&Run],
+    names: &[String],
+    colors: &[RGBColor],
+) -> Figure {
+    let key_label = args.data_key.join(", ");
+    let mut fig = Figure::new(
+        title,
+        args.x_label_name.as_deref().unwrap_or("Iteration"),
+        args.y_label_name.as_deref().unwrap_or(&key_label),
+    );
+    // The env each curve and each reference line is about.
+    let mut curve_envs: Vec<&str> = Vec::new();
+    let mut line_envs: Vec<&str> = Vec::new();
+    if args.plot_mean_std {
+        mean_curves(&mut fig, args, runs, &names[0], colors);
+        curve_envs.resize(fig.curves.len(), runs[0].env.as_str());
+    } else {
+        run_curves(
+            &mut fig,
+            args,
+            runs,
+            names,
+            colors,
+            &mut curve_envs,
+            &mut line_envs,
+        );
+    }
+    if args.data_key.iter().any(|k| k == "Eval_AverageReturn") {
+        expert_lines(&mut fig, args, runs, &mut line_envs);
+    }
+    color_lines_by_env(&mut fig, &curve_envs, &line_envs);
     // Iterations are whole numbers: label each when there are few, never at 0.5.
     let mut xs: Vec<f64> = fig
         .curves
@@ -343,16 +348,138 @@ fn figure(args: &PlotArgs, runs: &[Run], colors: &[RGBColor]) -> Result<Figure> 
     if !xs.is_empty()
         && xs.len() <= 15
         && xs.iter().all(|x| x.fract() == 0.0)
-        && !args.plot_mean_std
+        && (!args.plot_mean_std || xs.len() == 1)
     {
         fig.x_ticks = Some(xs);
     }
-    if !colors.is_empty() && colors.len() != fig.curves.len() {
-        bail!(
-            "--colors: {} colours for {} curves",
-            colors.len(),
-            fig.curves.len()
-        );
+    fig
+}
+
+/// `--plot_mean_std`: one mean curve per metric with a ± std band; runs of one iteration (BC)
+/// give one mean with its error bar instead of a band of no width.
+fn mean_curves(fig: &mut Figure, args: &PlotArgs, runs: &[&Run], base: &str, colors: &[RGBColor]) {
+    let mut single = false;
+    for key in &args.data_key {
+        let series: Vec<&[(f64, f64)]> = runs.iter().filter_map(|r| r.metrics.get(key)).collect();
+        let mut points = mean_std(&series);
+        let one_x = points.first().map(|p| p.0);
+        if points.len() > 1 && points.iter().all(|p| Some(p.0) == one_x) {
+            points.truncate(1);
+        }
+        let one = points.len() == 1;
+        single |= one;
+        fig.curves.push(Curve {
+            name: metric_name(args, base, key),
+            points,
+            color: colors.get(fig.curves.len()).copied(),
+            spread: if one { Spread::Bars } else { Spread::Band },
+        });
     }
-    Ok(fig)
+    let what = if single { "error bar" } else { "band" };
+    fig.note = Some(format!("{what}: mean ± std over {} runs", runs.len()));
+}
+
+/// A curve's legend name: the run's, and the metric's when several are drawn.
+fn metric_name(args: &PlotArgs, base: &str, key: &str) -> String {
+    if args.data_key.len() > 1 {
+        format!("{base}: {key}")
+    } else {
+        base.to_string()
+    }
+}
+
+/// A curve per run and metric (returns with their rollouts' std as error bars); BC beside
+/// DAgger is BC's final return as a dotted line (the homework's DAgger figure).
+fn run_curves<'r>(
+    fig: &mut Figure,
+    args: &PlotArgs,
+    runs: &[&'r Run],
+    names: &[String],
+    colors: &[RGBColor],
+    curve_envs: &mut Vec<&'r str>,
+    line_envs: &mut Vec<&'r str>,
+) {
+    let mixed = runs.iter().any(|r| r.dagger) && runs.iter().any(|r| !r.dagger);
+    for (run, name) in runs.iter().zip(names) {
+        for key in &args.data_key {
+            let pts = run.metrics.get(key).unwrap_or(&[]);
+            let bars = key == "Eval_AverageReturn";
+            let std = if bars {
+                run.metrics.get("Eval_StdReturn").unwrap_or(&[])
+            } else {
+                &[]
+            };
+            let points: Vec<(f64, f64, f64)> = pts
+                .iter()
+                .map(|&(x, y)| (x, y, std.iter().find(|s| s.0 == x).map_or(0.0, |s| s.1)))
+                .collect();
+            if mixed && !run.dagger && bars {
+                let y = points.last().map_or(f64::NAN, |p| p.1);
+                let mut line = RefLine::new(name.clone(), y);
+                line.dash = Dash::Dotted;
+                fig.lines.push(line);
+                line_envs.push(&run.env);
+            } else {
+                fig.curves.push(Curve {
+                    name: metric_name(args, name, key),
+                    points,
+                    color: colors.get(fig.curves.len()).copied(),
+                    spread: if bars { Spread::Bars } else { Spread::None },
+                });
+                curve_envs.push(&run.env);
+            }
+        }
+    }
+    if args.data_key.iter().any(|k| k == "Eval_AverageReturn") {
+        fig.note = Some("error bars: std over each evaluation's rollouts".into());
+    }
+}
+
+/// One dashed expert line per env, first in the legend: the expert data's return (named
+/// `Expert` alone in a `--subplots` panel, whose title names the env).
+fn expert_lines<'r>(
+    fig: &mut Figure,
+    args: &PlotArgs,
+    runs: &[&'r Run],
+    line_envs: &mut Vec<&'r str>,
+) {
+    let mut envs: Vec<&str> = Vec::new();
+    for run in runs {
+        if !envs.contains(&run.env.as_str()) {
+            envs.push(&run.env);
+        }
+    }
+    let mut at = 0;
+    for env in envs {
+        let expert = runs
+            .iter()
+            .filter(|r| r.env == env)
+            .find_map(|r| {
+                r.metrics
+                    .get("Initial_DataCollection_AverageReturn")?
+                    .first()
+            })
+            .map(|p| p.1);
+        if let Some(y) = expert {
+            let name = if env.is_empty() || args.subplots {
+                "Expert".to_string()
+            } else {
+                format!("Expert ({env})")
+            };
+            fig.lines.insert(at, RefLine::new(name, y));
+            line_envs.insert(at, env);
+            at += 1;
+        }
+    }
+}
+
+/// Each env's reference lines take the colour of its curve, where the env has exactly one
+/// (with several, the lines keep colours of their own rather than look like one run's).
+fn color_lines_by_env(fig: &mut Figure, curve_envs: &[&str], line_envs: &[&str]) {
+    for (line, env) in fig.lines.iter_mut().zip(line_envs) {
+        let mut curves = curve_envs.iter().enumerate().filter(|(_, e)| *e == env);
+        if let (Some((i, _)), None) = (curves.next(), curves.next()) {
+            line.color = Some(fig.curves[i].color.unwrap_or(PALETTE[i % PALETTE.len()]));
+        }
+    }
 }

@@ -136,6 +136,26 @@ fn points(
     (points, seeds)
 }
 
+/// The expert's return over the data the runs trained on (column `col`, the runs'
+/// `Initial_DataCollection_AverageReturn`): where the sweep varies that data
+/// (`num_expert_trajs`), over the most of it, with that number.
+fn expert_return(param: &str, rows: &SweepRows, col: usize) -> Option<(f64, Option<usize>)> {
+    let most_data = (param == "num_expert_trajs")
+        .then(|| {
+            rows.iter()
+                .filter_map(|(v, _)| v.parse::<usize>().ok())
+                .max()
+        })
+        .flatten();
+    let ys: Vec<f64> = rows
+        .iter()
+        .filter(|(v, _)| most_data.is_none_or(|n| v.parse() == Ok(n)))
+        .map(|(_, r)| r[col])
+        .filter(|e| e.is_finite())
+        .collect();
+    (!ys.is_empty()).then(|| (ys.iter().sum::<f64>() / ys.len() as f64, most_data))
+}
+
 fn redraw_with<A: Algorithm>(
     dir: &Path,
     spec: &SweepSpec,
@@ -167,15 +187,9 @@ fn redraw_with<A: Algorithm>(
     let positions = value_positions(param, kind, values)?;
     let (points, seeds) = points(values, &positions, &rows, ret);
     // The expert's return (BC's and DAgger's data) is a reference for returns only.
-    let experts: Vec<f64> = col("Initial_DataCollection_AverageReturn")
+    let expert = col("Initial_DataCollection_AverageReturn")
         .filter(|_| metric == "Eval_AverageReturn")
-        .map(|c| {
-            rows.iter()
-                .map(|(_, r)| r[c])
-                .filter(|e| e.is_finite())
-                .collect()
-        })
-        .unwrap_or_default();
+        .and_then(|c| expert_return(param, &rows, c));
     let title = opts
         .title
         .clone()
@@ -203,11 +217,12 @@ fn redraw_with<A: Algorithm>(
             Spread::None
         },
     });
-    if !experts.is_empty() {
-        fig.lines.push(RefLine {
-            name: format!("Expert ({env})"),
-            y: experts.iter().sum::<f64>() / experts.len() as f64,
-        });
+    if let Some((y, most_data)) = expert {
+        let name = match most_data {
+            Some(n) => format!("Expert ({env}, {n} trajectories)"),
+            None => format!("Expert ({env})"),
+        };
+        fig.lines.push(RefLine::new(name, y));
     }
     set_x_axis(&mut fig, kind, param, values, &xs, default_of::<A>(param));
     fig.size = opts.size;
@@ -282,4 +297,40 @@ fn read_sweep_csv(path: &Path) -> Result<(Vec<String>, SweepRows)> {
         rows.push((value, nums));
     }
     Ok((header, rows))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows(cells: &[(&str, f64)]) -> SweepRows {
+        cells
+            .iter()
+            .map(|&(v, y)| (v.to_string(), vec![y]))
+            .collect()
+    }
+
+    #[test]
+    fn the_expert_line_is_the_data_the_runs_used_the_most_of_it_when_swept() {
+        // Two seeds of 1, 2 and 8 trajectories: the line is the 8-trajectory data's return.
+        let swept = rows(&[
+            ("1", 4620.6),
+            ("1", 4620.6),
+            ("2", 4601.0),
+            ("2", 4601.0),
+            ("8", 4659.5),
+            ("8", 4659.5),
+        ]);
+        assert_eq!(
+            expert_return("num_expert_trajs", &swept, 0),
+            Some((4659.5, Some(8)))
+        );
+        // Any other sweep trains every run on the same data.
+        let same = rows(&[("1e-3", 4659.5), ("1e-2", 4659.5), ("1e-1", f64::NAN)]);
+        assert_eq!(
+            expert_return("learning_rate", &same, 0),
+            Some((4659.5, None))
+        );
+        assert_eq!(expert_return("learning_rate", &rows(&[]), 0), None);
+    }
 }

@@ -1,6 +1,6 @@
-//! The homework's figures, drawn with plotters: learning curves over iterations and sweep
-//! plots, PNG, SVG or PDF by the output's extension. The legend has its own panel right of
-//! the axes, so it never covers data; axes fit the data; each axis has one tick format.
+//! Drawing figures with plotters: PNG, SVG or PDF by the output's extension, one figure or a
+//! grid of panels; axes that fit the data, the curves, reference lines and custom ticks. The
+//! legend has its own panel right of the axes (`legend`), so it never covers data.
 use std::path::Path;
 
 use plotters::coord::Shift;
@@ -9,198 +9,92 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+use super::figure::{Curve, Dash, FigSize, Figure, PALETTE, Spread, XAxis, check_format};
+use super::legend::{LEGEND_CHARS, draw_legend, entries, legend_width, line_color};
+use super::ticks::{TickFormat, value_label, value_labels};
 use crate::error::{Error, Result};
-
-/// A figure's size as matplotlib's `figsize` (inches) and `dpi` (PNG pixels per inch; SVG and
-/// PDF are drawn in points, 72 an inch, so a PDF's page is the figure's size in points).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FigSize {
-    pub width_in: f64,
-    pub height_in: f64,
-    pub dpi: f64,
-}
-
-impl Default for FigSize {
-    /// matplotlib's defaults: 6.4 × 4.8 inches at 100 dpi.
-    fn default() -> FigSize {
-        FigSize {
-            width_in: 6.4,
-            height_in: 4.8,
-            dpi: 100.0,
-        }
-    }
-}
-
-impl FigSize {
-    /// The canvas in the output's units (pixels for PNG; tenths of a point for SVG and PDF,
-    /// which say their size in points) and how many of them make a point.
-    fn canvas(&self, raster: bool) -> ((u32, u32), f64) {
-        let per_inch = if raster { self.dpi } else { 720.0 };
-        let size = |inches: f64| (inches * per_inch).round().max(1.0) as u32;
-        ((size(self.width_in), size(self.height_in)), per_inch / 72.0)
-    }
-
-    /// The size's own rules: positive, finite, and at most 50 inches by 100 000 pixels.
-    pub fn check(&self) -> Result<()> {
-        let bad = |name: &str, message: String| {
-            Err(Error::Config {
-                name: name.into(),
-                message,
-            })
-        };
-        for v in [self.width_in, self.height_in] {
-            if !(v > 0.0 && v <= 50.0) {
-                return bad("figsize", format!("inches must lie in (0, 50] (got {v})"));
-            }
-        }
-        if !(self.dpi >= 10.0 && self.dpi <= 1000.0) {
-            return bad("dpi", format!("must lie in [10, 1000] (got {})", self.dpi));
-        }
-        Ok(())
-    }
-}
-
-/// The output formats, by extension.
-pub const FORMATS: [&str; 3] = ["png", "svg", "pdf"];
-
-/// matplotlib's default cycle (tab10), so figures look as students expect.
-pub const PALETTE: [RGBColor; 10] = [
-    RGBColor(0x1f, 0x77, 0xb4),
-    RGBColor(0xff, 0x7f, 0x0e),
-    RGBColor(0x2c, 0xa0, 0x2c),
-    RGBColor(0xd6, 0x27, 0x28),
-    RGBColor(0x94, 0x67, 0xbd),
-    RGBColor(0x8c, 0x56, 0x4b),
-    RGBColor(0xe3, 0x77, 0xc2),
-    RGBColor(0x7f, 0x7f, 0x7f),
-    RGBColor(0xbc, 0xbd, 0x22),
-    RGBColor(0x17, 0xbe, 0xcf),
-];
-
-/// How a curve shows its spread.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Spread {
-    None,
-    /// Vertical error bars of ± the third value of each point.
-    Bars,
-    /// A shaded band of ± the third value (parse_tensorboard.py's `--plot_mean_std`).
-    Band,
-}
-
-/// One curve: a legend name, (x, y, spread) points, an optional colour.
-#[derive(Debug, Clone)]
-pub struct Curve {
-    pub name: String,
-    pub points: Vec<(f64, f64, f64)>,
-    pub color: Option<RGBColor>,
-    pub spread: Spread,
-}
-
-/// A horizontal reference line (an expert's or BC's return).
-#[derive(Debug, Clone)]
-pub struct RefLine {
-    pub name: String,
-    pub y: f64,
-}
-
-/// The x axis: linear, logarithmic, or named categories at 0, 1, 2, ...
-#[derive(Debug, Clone, PartialEq)]
-pub enum XAxis {
-    Linear,
-    Log,
-    Categories(Vec<String>),
-}
-
-/// What to draw.
-#[derive(Debug, Clone)]
-pub struct Figure {
-    pub title: String,
-    pub x_label: String,
-    pub y_label: String,
-    pub curves: Vec<Curve>,
-    pub lines: Vec<RefLine>,
-    pub x_axis: XAxis,
-    /// Label exactly these x values (the swept values) instead of plotters' choice.
-    pub x_ticks: Option<Vec<f64>>,
-    /// A vertical dotted marker with its legend text (the swept flag's default).
-    pub marker: Option<(f64, String)>,
-    /// A last legend line saying what the error bars or bands are.
-    pub note: Option<String>,
-    pub size: FigSize,
-}
-
-impl Figure {
-    pub fn new(title: &str, x_label: &str, y_label: &str) -> Figure {
-        Figure {
-            title: title.into(),
-            x_label: x_label.into(),
-            y_label: y_label.into(),
-            curves: vec![],
-            lines: vec![],
-            x_axis: XAxis::Linear,
-            x_ticks: None,
-            marker: None,
-            note: None,
-            size: FigSize::default(),
-        }
-    }
-}
 
 fn draw_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::io(path, format!("drawing failed: {e}"))
 }
 
-/// Checks an output name's extension before anything is drawn or run.
-pub fn check_format(path: &Path) -> Result<()> {
-    match path.extension().and_then(|e| e.to_str()) {
-        Some(e) if FORMATS.contains(&e) => Ok(()),
-        other => Err(Error::Config {
-            name: "output_file".into(),
-            message: format!(
-                "{}: extension {} is not one of {}",
-                path.display(),
-                other.map_or_else(|| "(none)".into(), |e| format!("'{e}'")),
-                FORMATS.join(", ")
-            ),
-        }),
-    }
-}
-
 /// Writes `fig` to `path` (`.png`, `.svg` or `.pdf`), replacing any earlier figure atomically.
 pub fn draw(fig: &Figure, path: &Path) -> Result<()> {
+    draw_panels(std::slice::from_ref(fig), path)
+}
+
+/// `figs` as panels of one file the size of the first (matplotlib's `subplots`): up to three
+/// stacked in one column (matplotlib's `subplots(n)`), more in a grid of ⌈√n⌉ columns, each
+/// panel with its own axes and legend.
+pub fn draw_panels(figs: &[Figure], path: &Path) -> Result<()> {
     check_format(path)?;
+    let Some(size) = figs.first().map(|f| f.size) else {
+        return Err(nothing_to_plot());
+    };
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     crate::outputs::write_atomic_with(path, |tmp| match ext {
         "png" => {
-            let (dims, k) = fig.size.canvas(true);
+            let (dims, k) = size.canvas(true);
             let root = BitMapBackend::new(tmp, dims).into_drawing_area();
-            render(fig, &root, path, k)?;
+            render_panels(figs, &root, path, k)?;
             root.present().map_err(|e| draw_err(path, e))
         }
         "svg" => {
-            let svg = svg_text(fig, path, "pt")?;
+            let svg = svg_text(figs, size, path, "pt")?;
             std::fs::write(tmp, svg).map_err(|e| draw_err(path, e))
         }
         _ => {
-            let pdf = pdf_bytes(&svg_text(fig, path, "")?).map_err(|e| draw_err(path, e))?;
+            let svg = svg_text(figs, size, path, "")?;
+            let pdf = pdf_bytes(&svg).map_err(|e| draw_err(path, e))?;
             std::fs::write(tmp, pdf).map_err(|e| draw_err(path, e))
         }
     })
 }
 
-/// The figure as SVG, its size in `unit` (`pt` for an SVG file, as matplotlib writes it; none
-/// for svg2pdf, which takes user units as points).
-fn svg_text(fig: &Figure, path: &Path, unit: &str) -> Result<String> {
+fn nothing_to_plot() -> Error {
+    Error::Config {
+        name: "plot".into(),
+        message: "nothing to plot".into(),
+    }
+}
+
+/// Each figure in its cell of the grid; `k` canvas units make a point.
+fn render_panels<DB: DrawingBackend>(
+    figs: &[Figure],
+    root: &DrawingArea<DB, Shift>,
+    path: &Path,
+    k: f64,
+) -> Result<()> {
+    if let [fig] = figs {
+        return render(fig, root, path, k);
+    }
+    root.fill(&WHITE)
+        .map_err(|x| draw_err(path, x.to_string()))?;
+    let cols = if figs.len() <= 3 {
+        1
+    } else {
+        (figs.len() as f64).sqrt().ceil() as usize
+    };
+    let rows = figs.len().div_ceil(cols);
+    for (fig, cell) in figs.iter().zip(root.split_evenly((rows, cols))) {
+        render(fig, &cell, path, k)?;
+    }
+    Ok(())
+}
+
+/// The figures as SVG, their size in `unit` (`pt` for an SVG file, as matplotlib writes it;
+/// none for svg2pdf, which takes user units as points).
+fn svg_text(figs: &[Figure], size: FigSize, path: &Path, unit: &str) -> Result<String> {
     let mut svg = String::new();
     {
-        let (dims, k) = fig.size.canvas(false);
+        let (dims, k) = size.canvas(false);
         let root = SVGBackend::with_string(&mut svg, dims).into_drawing_area();
-        render(fig, &root, path, k)?;
+        render_panels(figs, &root, path, k)?;
         root.present().map_err(|e| draw_err(path, e))?;
     }
     // The canvas is in tenths of a point: the document says its size in points (so a PDF's
     // page is figsize × 72 pt, 460.8 × 345.6 for matplotlib's 6.4 × 4.8).
-    let (w, h) = fig.size.canvas(false).0;
+    let (w, h) = size.canvas(false).0;
     let units = format!("width=\"{w}\" height=\"{h}\"");
     let points = format!(
         "width=\"{}{unit}\" height=\"{}{unit}\"",
@@ -241,90 +135,6 @@ fn pdf_bytes(svg: &str) -> std::result::Result<Vec<u8>, String> {
         svg2pdf::PageOptions::default(),
     )
     .map_err(|e| e.to_string())
-}
-
-/// Tick labels with one number of decimals for the whole axis, chosen from its span: `4500`,
-/// not `4500.0`; `0.015` where the span needs it; scientific only for extreme magnitudes.
-#[derive(Debug, Clone, Copy)]
-pub struct TickFormat {
-    decimals: usize,
-    scientific: bool,
-}
-
-impl TickFormat {
-    /// The format for these tick values (as plotters will place them): the fewest decimals
-    /// that show every one of them exactly.
-    pub fn for_ticks(ticks: &[f64]) -> TickFormat {
-        let magnitude = ticks.iter().fold(0.0f64, |m, t| m.max(t.abs()));
-        if magnitude >= 1e6 || (magnitude > 0.0 && magnitude < 1e-3) {
-            return TickFormat {
-                decimals: 1,
-                scientific: true,
-            };
-        }
-        let needed = |t: f64| {
-            (0..=6)
-                .find(|&d| {
-                    let k = 10f64.powi(d as i32);
-                    ((t * k).round() / k - t).abs() <= 1e-9 * t.abs().max(1.0)
-                })
-                .unwrap_or(6)
-        };
-        TickFormat {
-            decimals: ticks.iter().map(|&t| needed(t)).max().unwrap_or(0),
-            scientific: false,
-        }
-    }
-
-    /// The format for an axis from `lo` to `hi` with about `n` ticks.
-    pub fn for_range(lo: f64, hi: f64, n: usize) -> TickFormat {
-        let coord: plotters::coord::types::RangedCoordf64 = (lo..hi).into();
-        TickFormat::for_ticks(&coord.key_points(n))
-    }
-
-    pub fn label(&self, x: f64) -> String {
-        if self.scientific {
-            format!("{x:.1e}")
-        } else {
-            // -0 prints as "0".
-            let s = format!("{:.*}", self.decimals, x);
-            if s.trim_start_matches('-')
-                .chars()
-                .all(|c| c == '0' || c == '.')
-            {
-                s.trim_start_matches('-').to_string()
-            } else {
-                s
-            }
-        }
-    }
-}
-
-/// A swept value's label: as short as it reads (1e-3, 0.005, 250).
-pub fn value_label(x: f64) -> String {
-    if x != 0.0 && (x.abs() < 1e-2 || x.abs() >= 1e5) {
-        format!("{x:e}")
-    } else {
-        let s = format!("{x:.4}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    }
-}
-
-/// Labels for the swept values in one style: all scientific when any needs it
-/// (1e-3, 5e-3, 2e-2), else plain (0.05, 0.1, 0.2).
-pub fn value_labels(xs: &[f64]) -> Vec<String> {
-    let scientific = xs
-        .iter()
-        .any(|&x| x != 0.0 && (x.abs() < 1e-2 || x.abs() >= 1e5));
-    xs.iter()
-        .map(|&x| {
-            if scientific && x != 0.0 {
-                format!("{x:e}")
-            } else {
-                value_label(x)
-            }
-        })
-        .collect()
 }
 
 fn y_range(fig: &Figure) -> Option<(f64, f64)> {
@@ -370,107 +180,28 @@ fn x_extent(fig: &Figure) -> (f64, f64) {
     }
 }
 
-struct Entry {
-    text: String,
-    color: RGBColor,
-    kind: EntryKind,
-}
-
-enum EntryKind {
-    Line,
-    Dashed,
-    Dotted,
-    Text,
-}
-
-/// Legend text longer than this many characters wraps onto further rows (fewer where the
-/// figure is narrow: the legend panel takes at most 40% of it).
-const LEGEND_CHARS: usize = 26;
-
-/// `text` in rows of at most `chars` characters, broken at spaces.
-fn wrap(text: &str, chars: usize) -> Vec<String> {
-    let mut rows: Vec<String> = vec![String::new()];
-    // A word longer than a row (a flag's name) is cut into rows of its own.
-    let words = text.split(' ').flat_map(|w| {
-        let c: Vec<char> = w.chars().collect();
-        c.chunks(chars.max(1))
-            .map(|p| p.iter().collect::<String>())
-            .collect::<Vec<_>>()
-    });
-    for word in words {
-        let last = rows.last_mut().expect("one row");
-        if !last.is_empty() && last.chars().count() + 1 + word.chars().count() > chars {
-            rows.push(word);
-        } else {
-            if !last.is_empty() {
-                last.push(' ');
-            }
-            last.push_str(&word);
-        }
-    }
-    rows
-}
-
-fn entries(fig: &Figure) -> Vec<Entry> {
-    let mut out = Vec::new();
-    for (i, c) in fig.curves.iter().enumerate() {
-        out.push(Entry {
-            text: c.name.clone(),
-            color: c.color.unwrap_or(PALETTE[i % PALETTE.len()]),
-            kind: EntryKind::Line,
-        });
-    }
-    for (i, l) in fig.lines.iter().enumerate() {
-        out.push(Entry {
-            text: l.name.clone(),
-            color: line_color(fig, i),
-            kind: EntryKind::Dashed,
-        });
-    }
-    if let Some((_, text)) = &fig.marker {
-        out.push(Entry {
-            text: text.clone(),
-            color: BLACK,
-            kind: EntryKind::Dotted,
-        });
-    }
-    if let Some(note) = &fig.note {
-        out.push(Entry {
-            text: note.clone(),
-            color: BLACK,
-            kind: EntryKind::Text,
-        });
-    }
-    out
-}
-
-fn line_color(fig: &Figure, i: usize) -> RGBColor {
-    // Reference lines continue the palette after the curves, from its far end.
-    PALETTE[(PALETTE.len() - 1 + PALETTE.len() * 4 - fig.curves.len() - i) % PALETTE.len()]
-}
-
-const FONT: &str = "sans-serif";
+pub(super) const FONT: &str = "sans-serif";
 /// How many ticks plotters may place on each axis, at most and at least: one per 45 pt of
 /// axes across, one per 28 pt up.
 const X_LABELS: (f64, f64) = (8.0, 3.0);
 const Y_LABELS: (f64, f64) = (11.0, 4.0);
 
 /// Lengths in points, matplotlib's: 10 pt text (the title 12), 1.5 pt lines.
-struct Pt(f64);
+pub(super) struct Pt(pub(super) f64);
 
 impl Pt {
     /// `v` points in the canvas's units.
-    fn px(&self, v: f64) -> f64 {
+    pub(super) fn px(&self, v: f64) -> f64 {
         v * self.0
     }
     /// A font of `v` points as plotters sizes fonts (it sets text at size / 1.24).
-    fn font(&self, v: f64) -> f64 {
+    pub(super) fn font(&self, v: f64) -> f64 {
         self.px(v * 1.24)
     }
-    fn u(&self, v: f64) -> u32 {
+    pub(super) fn u(&self, v: f64) -> u32 {
         self.px(v).round().max(1.0) as u32
     }
-    fn i(&self, v: f64) -> i32 {
+    pub(super) fn i(&self, v: f64) -> i32 {
         self.px(v).round() as i32
     }
 }
@@ -489,10 +220,7 @@ fn render<DB: DrawingBackend>(
     let e = |x: String| draw_err(path, x);
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
     let Some((y0, y1)) = y_range(fig) else {
-        return Err(Error::Config {
-            name: "plot".into(),
-            message: "nothing to plot".into(),
-        });
+        return Err(nothing_to_plot());
     };
     let (x0, x1) = x_extent(fig);
     let legend = entries(fig);
@@ -541,27 +269,6 @@ fn render<DB: DrawingBackend>(
         plot_body(c, fig, &plot_area, &axes, &pt).map_err(e)?;
     }
     draw_legend(&legend_area, &legend, &font, &pt, chars).map_err(e)
-}
-
-/// The legend panel's width: as wide as its longest entry (within reason), right of the axes.
-fn legend_width<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    legend: &[Entry],
-    font: &FontDesc<'_>,
-    pt: &Pt,
-    chars: usize,
-) -> u32 {
-    let text_w = legend
-        .iter()
-        .flat_map(|en| wrap(&en.text, chars))
-        .map(|row| {
-            root.estimate_text_size(&row, &TextStyle::from(font.clone()))
-                .map_or(0, |s| s.0)
-        })
-        .max()
-        .unwrap_or(0);
-    let most = (root.dim_in_pixel().0 as f64 * 0.4) as u32;
-    (text_w + pt.u(34.0)).clamp(pt.u(60.0).min(most), most)
 }
 
 /// A long title is set smaller until it fits over the axes, rather than cut at the edge.
@@ -670,10 +377,14 @@ where
     let ((x0, x1), (y0, y1)) = (axes.x, axes.y);
     for (i, line) in fig.lines.iter().enumerate() {
         let color = line_color(fig, i);
+        let (dash, gap) = match line.dash {
+            Dash::Dashed => (5.5, 4.0),
+            Dash::Dotted => (1.5, 2.5),
+        };
         c.draw_series(DashedLineSeries::new(
             [(x0, line.y), (x1, line.y)],
-            pt.u(5.5),
-            pt.u(4.0),
+            pt.u(dash),
+            pt.u(gap),
             color.stroke_width(pt.u(1.5)),
         ))
         .map_err(err)?;
@@ -689,8 +400,11 @@ where
     }
     let style =
         TextStyle::from((FONT, pt.font(10.0)).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
+    // The chart maps to the whole canvas; `area` draws relative to its own corner (a panel's).
+    let (bx, by) = area.get_base_pixel();
     for (x, label) in axes.custom.iter().flatten() {
         let (px, py) = c.backend_coord(&(*x, y0));
+        let (px, py) = (px - bx, py - by);
         area.draw(&PathElement::new(
             vec![(px, py), (px, py + pt.i(3.5))],
             BLACK,
@@ -745,90 +459,4 @@ where
         )?;
     }
     Ok(())
-}
-
-/// The legend panel: one row per entry, a line sample and its text, from the top of the axes.
-fn draw_legend<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    legend: &[Entry],
-    font: &FontDesc,
-    pt: &Pt,
-    chars: usize,
-) -> std::result::Result<(), String> {
-    // Rows of 10 pt text, from the top of the axes (below the title).
-    let row = pt.i(15.0);
-    let mut y = pt.i(40.0);
-    let (x0, x1) = (pt.i(3.0), pt.i(22.0));
-    for en in legend {
-        // Dash and gap lengths in points.
-        let sample = match en.kind {
-            EntryKind::Text => None,
-            EntryKind::Line => Some((1.0, 0.0)),
-            EntryKind::Dashed => Some((4.5, 3.0)),
-            EntryKind::Dotted => Some((1.5, 2.2)),
-        };
-        let text_x = if let Some((dash, gap)) = sample {
-            let style = en.color.stroke_width(pt.u(1.5));
-            if gap == 0.0 {
-                area.draw(&PathElement::new(vec![(x0, y), (x1, y)], style))
-                    .map_err(|e| e.to_string())?;
-            } else {
-                let mut x = x0;
-                while x < x1 {
-                    let end = (x + pt.i(dash).max(1)).min(x1);
-                    area.draw(&PathElement::new(vec![(x, y), (end, y)], style))
-                        .map_err(|e| e.to_string())?;
-                    x = end + pt.i(gap).max(1);
-                }
-            }
-            pt.i(27.0)
-        } else {
-            x0
-        };
-        for line in wrap(&en.text, chars) {
-            area.draw(&Text::new(
-                line,
-                (text_x, y - pt.i(5.5)),
-                font.clone().color(&BLACK),
-            ))
-            .map_err(|e| e.to_string())?;
-            y += row;
-        }
-        y += pt.i(3.0);
-    }
-    Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn legend_rows_break_at_spaces_and_cut_longer_words() {
-        assert_eq!(wrap("default --lr 5e-3", 26), ["default --lr 5e-3"]);
-        assert_eq!(
-            wrap("default --num_agent_train_steps_per_iter 1000", 20),
-            ["default", "--num_agent_train_st", "eps_per_iter 1000"]
-        );
-    }
-
-    #[test]
-    fn one_tick_format_per_axis() {
-        let f = TickFormat::for_range(0.0, 4500.0, 11);
-        assert_eq!(f.label(4500.0), "4500");
-        assert_eq!(f.label(-0.0), "0");
-        let f = TickFormat::for_range(-0.2, 7.2, 8);
-        assert_eq!(f.label(3.0), "3");
-        let f = TickFormat::for_ticks(&[0.015, 0.02, 0.025]);
-        assert_eq!(
-            (f.label(0.015), f.label(0.02), f.label(0.025)),
-            ("0.015".into(), "0.020".into(), "0.025".into())
-        );
-        assert_eq!(value_label(1e-3), "1e-3");
-        assert_eq!(value_label(5e-3), "5e-3");
-        assert_eq!(value_label(0.05), "0.05");
-        assert_eq!(value_label(250.0), "250");
-        assert_eq!(value_labels(&[1e-3, 5e-3, 2e-2]), ["1e-3", "5e-3", "2e-2"]);
-        assert_eq!(value_labels(&[0.05, 0.1]), ["0.05", "0.1"]);
-    }
 }

@@ -1,5 +1,6 @@
-//! The report's figures: the DAgger figure of two envs (one expert and one BC line per env,
-//! readable names), the legend clear of the data, axes that fit a small loss, one tick format
+//! The report's figures: the DAgger figure of two envs (one expert and one BC line per env in
+//! its curve's colour, readable names, one panel per env with --subplots), -std as a band or
+//! over BC runs a point, the legend clear of the data, axes that fit a small loss, one tick format
 //! per axis, parse_tensorboard.py's flags, and a categorical sweep (`--loss`).
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -160,6 +161,45 @@ fn the_dagger_figure_of_two_envs_names_every_line() {
         "{texts:?}"
     );
     assert!(!texts.iter().any(|t| t == "0.5"), "{texts:?}");
+    // Each env's expert (dashed) and BC (dotted) lines take its DAgger curve's colour (C0 for
+    // Hopper, C1 for Ant), not colours of their own from the palette's far end.
+    for (colour, name) in [("#1F77B4", "C0"), ("#FF7F0E", "C1")] {
+        let dashes = svg
+            .split('<')
+            .filter(|t| t.starts_with("polyline") && t.contains(&format!("stroke=\"{colour}\"")))
+            .filter(|t| numbers_after(t, "points=\"").len() == 4)
+            .count();
+        assert!(dashes > 20, "{name}: {dashes} dash segments");
+    }
+    for far in ["#17BECF", "#BCBD22", "#7F7F7F", "#E377C2"] {
+        assert!(
+            !svg.contains(far),
+            "a reference line in its own colour {far}"
+        );
+    }
+
+    // --subplots: one panel per env, each with its own axes, in one figure of --figsize.
+    let panels_path = dir.path().join("panels.svg");
+    let mut panel_args = args.clone();
+    panel_args.pop();
+    panel_args.extend([panels_path.to_str().unwrap(), "--subplots"]);
+    plot(&panel_args);
+    let svg = std::fs::read_to_string(&panels_path).unwrap();
+    let texts = svg_texts(&svg);
+    for title in ["DAgger against BC: Hopper-v4", "DAgger against BC: Ant-v4"] {
+        assert!(texts.iter().any(|t| t == title), "{title} in {texts:?}");
+    }
+    assert!(svg.contains("width=\"460.8pt\" height=\"345.6pt\""));
+    assert!(
+        y_ticks(&svg).len() >= 8,
+        "two panels' y axes: {:?}",
+        y_ticks(&svg)
+    );
+    // The panels' legends leave the env to the title.
+    for name in ["Expert", "DAgger", "BC"] {
+        let n = texts.iter().filter(|t| *t == name).count();
+        assert_eq!(n, 2, "{name} once per panel: {texts:?}");
+    }
 
     // A small metric: the axis fits it (no [-1, 1] padding) and all its ticks share decimals.
     let loss_path = dir.path().join("loss.svg");
@@ -215,6 +255,35 @@ fn the_dagger_figure_of_two_envs_names_every_line() {
         "{texts:?}"
     );
     assert!(svg.contains("<polygon"));
+
+    // -std over BC runs (one iteration each): their mean as a point with its error bar at
+    // iteration 0, not a band of no width over fractional ticks.
+    let bc2 = hw1(&data, &hp, &hd, "Hopper-v4", "bc_hopper2", &["--seed", "2"]);
+    let point_path = dir.path().join("point.svg");
+    plot(&[
+        "-i",
+        runs[0].to_str().unwrap(),
+        bc2.to_str().unwrap(),
+        "-std",
+        "-o",
+        point_path.to_str().unwrap(),
+    ]);
+    let svg = std::fs::read_to_string(&point_path).unwrap();
+    let texts = svg_texts(&svg);
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.starts_with("error bar: mean ± std over")),
+        "{texts:?}"
+    );
+    assert!(svg.contains("<circle"), "no point drawn");
+    assert!(!svg.contains("<polygon"), "a band of no width");
+    let x_labels: Vec<&String> = texts.iter().filter(|t| t.parse::<f64>().is_ok()).collect();
+    assert!(texts.iter().any(|t| t == "0"), "{texts:?}");
+    assert!(
+        !x_labels.iter().any(|t| t.contains('.')),
+        "fractional ticks: {x_labels:?}"
+    );
 
     // Unknown data keys list what exists.
     let o = Command::new(mjil_bin())
