@@ -173,3 +173,29 @@ def test_the_seed_rule_is_one_for_the_single_and_the_vector_env():
     assert np.array_equal(obs[1], lone.reset(seed=2**64 - 1)[0])
     with pytest.raises(gym.error.Error, match="python integer"):
         env.reset(seed=True)
+
+
+def test_call_get_attr_and_set_attr_as_sync_vector_envs():
+    ours = gym.make_vec("mjil/Hopper-v4", num_envs=3, vectorization_mode="vector_entry_point",
+                        ctrl_cost_weight=0.2)
+    theirs = gym.vector.SyncVectorEnv([lambda: gym.make("Hopper-v4", ctrl_cost_weight=0.2) for _ in range(3)])
+    for name in ("_ctrl_cost_weight", "_healthy_z_range", "_reset_noise_scale", "frame_skip", "dt",
+                 "observation_space", "action_space", "render_mode"):
+        assert ours.get_attr(name) == theirs.get_attr(name), name
+    for a, b in zip(ours.call("init_qpos"), theirs.call("init_qpos")):
+        assert np.array_equal(a, b)
+    ours.set_attr("tag", [1, 2, 3])
+    theirs.set_attr("tag", [1, 2, 3])
+    assert ours.get_attr("tag") == theirs.get_attr("tag") == (1, 2, 3)
+    ours.set_attr("tag", 7)
+    assert ours.call("tag") == (7, 7, 7)
+    ours.set_attr("scale", lambda k: 2 * k)
+    assert ours.call("scale", 4) == (8, 8, 8)
+    with pytest.raises(AttributeError, match="_ctrl_cost_weight is fixed when the envs are made"):
+        ours.set_attr("_ctrl_cost_weight", 1.0)
+    with pytest.raises(AttributeError, match="no attribute 'state_vector'"):
+        ours.call("state_vector")
+    with pytest.raises(ValueError, match="Got `2` values for 3 environments"):
+        ours.set_attr("tag", [1, 2])
+    ours.close()
+    theirs.close()

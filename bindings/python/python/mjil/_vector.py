@@ -18,7 +18,13 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _mjil
-from ._env import options
+from ._env import MjilEnv, options
+
+# The attributes every env of the vector env has (Gymnasium's `env.get_wrapper_attr(name)`),
+# equal for all of them: those of a single MjilEnv of the same id and arguments that stepping
+# does not change, plus each constructor argument as `_<name>`.
+_ENV_ATTRS = ("observation_space", "action_space", "metadata", "render_mode", "spec", "env_id",
+              "frame_skip", "dt", "init_qpos", "init_qvel")
 
 
 class MjilVectorEnv(VectorEnv):
@@ -44,6 +50,7 @@ class MjilVectorEnv(VectorEnv):
         mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode}")
+        self._kwargs = dict(kwargs)
         self._venv = _mjil.VecEnv(env_id, options(kwargs), int(num_envs),
                                   None if num_threads is None else int(num_threads),
                                   max_episode_steps, "SameStep" if mode == AutoresetMode.SAME_STEP else "NextStep")
@@ -68,6 +75,9 @@ class MjilVectorEnv(VectorEnv):
         # Which values numpy computes in the action's dtype: the Rust env's rule (one rule for
         # the single and the vector env).
         self._kinds = self._venv.info_kinds()
+        # What `set_attr` gave each env; the one single env its fixed attributes come from.
+        self._attrs: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        self._single: MjilEnv | None = None
 
     def _infos(self, values: np.ndarray, mask: np.ndarray, f32: bool) -> dict[str, Any]:
         # As SyncVectorEnv's `_add_info` builds them: one array per key (zeros where an env
@@ -133,5 +143,57 @@ class MjilVectorEnv(VectorEnv):
         obs = self._obs.copy() if self.copy else self._obs
         return obs, self._reward.copy(), self._terminated.copy(), self._truncated.copy(), infos
 
+    def _fixed(self, name: str) -> bool:
+        """Whether `name` is one of the envs' fixed attributes (`_ENV_ATTRS`, `_<argument>`)."""
+        if self._single is None:
+            self._single = MjilEnv(self.env_id, **self._kwargs)
+        return name in _ENV_ATTRS or (name.startswith("_") and name[1:] in self._single._arguments)
+
+    def _env_attr(self, i: int, name: str) -> Any:
+        if name in self._attrs[i]:
+            return self._attrs[i][name]
+        if self._fixed(name):
+            return getattr(self._single, name)
+        raise AttributeError(
+            f"mjil's {self.env_id} envs step in Rust: they have no attribute {name!r} (they have "
+            f"{', '.join(_ENV_ATTRS)}, each constructor argument as _<name>, and what set_attr gave)")
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Each env's attribute `name`, as `SyncVectorEnv.get_attr` gives it: see `call`."""
+        return self.call(name)
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """`SyncVectorEnv.call`: each env's attribute `name`, called with the arguments when
+        callable. The envs live in Rust: they have the single env's fixed attributes
+        (spaces, metadata, `frame_skip`, `dt`, `init_qpos`, `init_qvel`, `_<argument>`) and
+        what `set_attr` gave them; they have no methods of their own."""
+        out = []
+        for i in range(self.num_envs):
+            value = self._env_attr(i, name)
+            out.append(value(*args, **kwargs) if callable(value) else value)
+        return tuple(out)
+
+    def set_attr(self, name: str, values: list[Any] | tuple[Any, ...] | Any) -> None:
+        """`SyncVectorEnv.set_attr`: one value for every env, or a list of one per env. The
+        fixed attributes (constructor arguments, spaces, ...) are refused: the Rust envs hold
+        them; pass the argument to `gymnasium.make_vec` instead."""
+        if not isinstance(values, (list, tuple)):
+            values = [values for _ in range(self.num_envs)]
+        if len(values) != self.num_envs:
+            raise ValueError(
+                f"Values must be a list or tuple with length equal to the number of environments. "
+                f"Got `{len(values)}` values for {self.num_envs} environments.")
+        for i, value in enumerate(values):
+            self._set_env_attr(i, name, value)
+
+    def _set_env_attr(self, i: int, name: str, value: Any) -> None:
+        if self._fixed(name):
+            raise AttributeError(
+                f"{name} is fixed when the envs are made (the Rust envs hold it): pass it to "
+                f"gymnasium.make_vec('mjil/{self.env_id}', ...) instead")
+        self._attrs[i][name] = value
+
     def close_extras(self, **kwargs: Any) -> None:
+        if self._single is not None:
+            self._single.close()
         self._venv = None

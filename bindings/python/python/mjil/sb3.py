@@ -33,7 +33,6 @@ class MjilSb3VecEnv(VecEnv):
         self._venv = MjilVectorEnv(env_id, n_envs, num_threads=num_threads,
                                    autoreset_mode=AutoresetMode.SAME_STEP, **(env_kwargs or {}))
         self.env_id = env_id
-        self._attrs: list[dict[str, Any]] = [{"render_mode": None} for _ in range(n_envs)]
         super().__init__(n_envs, self._venv.single_observation_space, self._venv.single_action_space)
         self._actions: np.ndarray | None = None
         self._returns = [0.0] * n_envs
@@ -101,24 +100,12 @@ class MjilSb3VecEnv(VecEnv):
         return list(indices)
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        """An attribute of each env: one set with `set_attr`, else the Rust env's (its spec,
-        spaces, metadata, `env_id`)."""
-        own = {"observation_space": self._venv.single_observation_space,
-               "action_space": self._venv.single_action_space, "metadata": self._venv.metadata,
-               "env_id": self.env_id, "spec": None}
-        out = []
-        for i in self._indices(indices):
-            if attr_name in self._attrs[i]:
-                out.append(self._attrs[i][attr_name])
-            elif attr_name in own:
-                out.append(own[attr_name])
-            else:
-                raise AttributeError(f"mjil's {self.env_id} has no attribute {attr_name!r}")
-        return out
+        """An attribute of each env: `MjilVectorEnv`'s per-env attributes (see its `call`)."""
+        return [self._venv._env_attr(i, attr_name) for i in self._indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         for i in self._indices(indices):
-            self._attrs[i][attr_name] = value
+            self._venv._set_env_attr(i, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
         raise AttributeError(
