@@ -195,19 +195,33 @@ def test_run_hw1_flag_errors_are_value_errors(tmp_path):
 
 def test_ctrl_c_stops_run_hw1_with_every_file_valid(tmp_path):
     d = need_experts()
-    # SIGINT to this process from another thread, as a Ctrl-C in a terminal or notebook.
-    timer = threading.Timer(3.0, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
+    n_iter = 400
+
+    def interrupt_mid_run():
+        # SIGINT to this process, as a Ctrl-C in a terminal or notebook, once the run has
+        # logged 3 iterations (the state itself, not a time: machines differ in speed).
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            rows = [len(f.read_text().splitlines()) for f in tmp_path.glob("*/metrics.csv")]
+            if rows and rows[0] >= 4:
+                os.kill(os.getpid(), signal.SIGINT)
+                return
+            time.sleep(0.005)
+
+    watcher = threading.Thread(target=interrupt_mid_run, daemon=True)
+    watcher.start()
     started = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
         mjil.run_hw1(expert_policy_file=str(d / "Hopper.pkl"), expert_data=str(d / "expert_data_Hopper-v4.pkl"),
-                     env_name="Hopper-v4", exp_name="stop", do_dagger=True, n_iter=50, video_log_freq=-1,
+                     env_name="Hopper-v4", exp_name="stop", do_dagger=True, n_iter=n_iter, video_log_freq=-1,
                      output_dir=str(tmp_path))
-    timer.cancel()
-    assert time.monotonic() - started < 30
+    watcher.join()
+    assert time.monotonic() - started < 60
     (logdir,) = list(tmp_path.iterdir())
     lines = (logdir / "metrics.csv").read_text().splitlines()
-    assert len(lines) >= 1 and all(len(l.split(",")) == len(lines[0].split(",")) for l in lines)
+    # Stopped mid-run (the precondition), with every row whole.
+    assert 4 <= len(lines) < n_iter + 1, len(lines)
+    assert all(len(l.split(",")) == len(lines[0].split(",")) for l in lines)
 
 
 def test_bad_single_env_input_raises_named_errors():
