@@ -197,25 +197,38 @@ def test_ctrl_c_stops_run_hw1_with_every_file_valid(tmp_path):
     d = need_experts()
     n_iter = 400
 
+    sent = []
+
     def interrupt_mid_run():
         # SIGINT to this process, as a Ctrl-C in a terminal or notebook, once the run has
         # logged 3 iterations (the state itself, not a time: machines differ in speed).
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
-            rows = [len(f.read_text().splitlines()) for f in tmp_path.glob("*/metrics.csv")]
+            try:
+                rows = [len(f.read_text().splitlines()) for f in tmp_path.glob("*/metrics.csv")]
+            except OSError:  # the folder or file changed between the glob and the read
+                rows = []
             if rows and rows[0] >= 4:
+                sent.append(time.monotonic())
                 os.kill(os.getpid(), signal.SIGINT)
                 return
             time.sleep(0.005)
 
+    # Python's Ctrl-C handler, as an interactive Python has it: a process started in the
+    # background by a non-interactive shell inherits SIGINT ignored, and Python then keeps it so.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     watcher = threading.Thread(target=interrupt_mid_run, daemon=True)
     watcher.start()
     started = time.monotonic()
-    with pytest.raises(KeyboardInterrupt):
-        mjil.run_hw1(expert_policy_file=str(d / "Hopper.pkl"), expert_data=str(d / "expert_data_Hopper-v4.pkl"),
-                     env_name="Hopper-v4", exp_name="stop", do_dagger=True, n_iter=n_iter, video_log_freq=-1,
-                     output_dir=str(tmp_path))
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            mjil.run_hw1(expert_policy_file=str(d / "Hopper.pkl"), expert_data=str(d / "expert_data_Hopper-v4.pkl"),
+                         env_name="Hopper-v4", exp_name="stop", do_dagger=True, n_iter=n_iter, video_log_freq=-1,
+                         output_dir=str(tmp_path))
+    finally:
+        signal.signal(signal.SIGINT, previous)
     watcher.join()
+    assert sent, "the run never logged 3 iterations"
     assert time.monotonic() - started < 60
     (logdir,) = list(tmp_path.iterdir())
     lines = (logdir / "metrics.csv").read_text().splitlines()
