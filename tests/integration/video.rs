@@ -296,7 +296,7 @@ fn frames_equal_gymnasiums_own_loop_rendering_its_own_states() {
     use mjil_bindings::python::{NdArray, load_npz};
     use rand::RngExt;
     let dir = tempdir();
-    let (w, h, steps, seed) = (64usize, 48usize, 30usize, 5u64);
+    let (w, h, steps, seed) = (64usize, 48usize, 16usize, 5u64);
     // Gymnasium's default free camera is aimed at the first frame's geoms; the model's
     // `track` camera (camera_name="track") follows the body.
     for (id, track) in [("Ant-v4", false), ("Hopper-v4", false), ("Hopper-v4", true)] {

@@ -127,7 +127,8 @@ def other_openblas_kernels():
 def test_matches_gymnasium_under_each_openblas_kernel(coretype):
     # numpy's OpenBLAS picks its kernel once, at load, from OPENBLAS_CORETYPE (or cpuid), and
     # the AVX-512 kernel fuses multiply-adds (Ant's distance_from_origin is a BLAS norm): a fresh
-    # process per kernel, mjil reading the same variable.
+    # process per kernel, mjil reading the same variable. One seed: the default kernel's test
+    # runs both; this one is about the kernel.
     import os
     import subprocess
     import sys
@@ -136,7 +137,7 @@ def test_matches_gymnasium_under_each_openblas_kernel(coretype):
             "import sys; sys.path.insert(0, sys.argv[1]); from numpy_dot import corename; "
             "print(corename(), mjil._mjil.openblas_kernel()); "
             "[check_environments_match(gym.make(i), gym.make('mjil/' + i), num_steps=1000, seed=s, skip_render=True) "
-            "for i in mjil._mjil.ENV_IDS for s in (0, 7)]; print('matched')")
+            "for i in mjil._mjil.ENV_IDS for s in (7,)]; print('matched')")
     from conftest import ROOT
     out = subprocess.run([sys.executable, "-c", code, str(ROOT / "tests")], capture_output=True, text=True,
                          env=dict(os.environ, OPENBLAS_CORETYPE=coretype), timeout=600)

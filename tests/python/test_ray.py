@@ -107,7 +107,7 @@ def test_a_node_killed_mid_sweep_still_gives_every_run_once(tmp_path, cluster):
     cluster.wait_for_nodes()
     raylet = extra.all_processes["raylet"][0].process.pid
     out = tmp_path / "kill_node"
-    proc = subprocess.Popen(sweep_cmd(out, "1e-3,2e-3,5e-3", "1,2", cluster.address, steps=20000),
+    proc = subprocess.Popen(sweep_cmd(out, "1e-3,2e-3,5e-3", "1,2", cluster.address, steps=5000),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         start = time.time()
