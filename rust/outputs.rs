@@ -151,6 +151,25 @@ impl AppendLog {
         })
     }
 
+    /// Creates a new log file that appears holding `first` (its header) whole: written to a
+    /// temporary file and synced, then linked into place, which fails if `path` exists (a
+    /// planted symlink included), so a stop at any moment leaves it absent or valid, never
+    /// empty. Then opened for appending.
+    pub fn create_with(path: &Path, first: &[u8]) -> Result<AppendLog> {
+        let tmp = temp_beside(path);
+        let made = create_new(&tmp)
+            .and_then(|mut f| {
+                f.write_all(first)
+                    .and_then(|()| f.sync_all())
+                    .map_err(|e| io_error(path, &e))
+            })
+            .and_then(|()| std::fs::hard_link(&tmp, path).map_err(|e| io_error(path, &e)));
+        let _ = std::fs::remove_file(&tmp);
+        made?;
+        sync_dir(parent_of(path));
+        AppendLog::open_end(path)
+    }
+
     /// Opens an existing log (a resumed run's) to append after its last byte.
     pub fn open_end(path: &Path) -> Result<AppendLog> {
         let file = OpenOptions::new()
@@ -192,6 +211,31 @@ impl AppendLog {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_log_appears_with_its_first_record_and_never_over_a_file_or_symlink() {
+        let dir = std::env::temp_dir().join(format!("mjil-create-with-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("metrics.csv");
+        let mut log = AppendLog::create_with(&path, b"a,b\n").unwrap();
+        log.append(b"1,2\n").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"a,b\n1,2\n");
+        assert!(AppendLog::create_with(&path, b"x\n").is_err());
+        assert_eq!(std::fs::read(&path).unwrap(), b"a,b\n1,2\n");
+        let link = dir.join("link.csv");
+        std::os::unix::fs::symlink(dir.join("elsewhere.csv"), &link).unwrap();
+        assert!(AppendLog::create_with(&link, b"x\n").is_err());
+        assert!(!dir.join("elsewhere.csv").exists());
+        // No temporary file is left beside them.
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        assert_eq!(names.len(), 2, "{names:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn a_cut_back_append_leaves_no_hole() {

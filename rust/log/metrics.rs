@@ -14,14 +14,13 @@ pub struct MetricsCsv {
 }
 
 impl MetricsCsv {
-    /// Creates a new `metrics.csv` (never an existing file, never through a symlink).
+    /// Creates a new `metrics.csv` (never an existing file, never through a symlink), which
+    /// appears with its header (a kill right after its creation left an empty file).
     pub fn create(path: &Path, columns: &[&'static str]) -> Result<MetricsCsv> {
-        let mut csv = MetricsCsv {
-            out: AppendLog::create(path)?,
+        Ok(MetricsCsv {
+            out: AppendLog::create_with(path, &header(columns))?,
             columns: columns.to_vec(),
-        };
-        csv.out.append(&header(columns))?;
-        Ok(csv)
+        })
     }
 
     /// Reopens a run's `metrics.csv` to continue it at iteration `itr`: rows of `itr` and

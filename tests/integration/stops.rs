@@ -157,8 +157,12 @@ fn kill_9_while_the_dataset_is_rewritten_keeps_the_previous_copy() {
 type Reached = fn(&[String], usize) -> bool;
 
 /// The moments of a DAgger run at which `kill -9` is tried, each a state of its folder.
-const MOMENTS: [(&str, Reached); 6] = [
+const MOMENTS: [(&str, Reached); 7] = [
     ("the folder exists", |_, _| true),
+    // It appears with its header (it once appeared empty for a moment: caught here).
+    ("metrics.csv exists", |n, _| {
+        n.iter().any(|n| n == "metrics.csv")
+    }),
     ("params.json is written", |n, _| {
         n.iter().any(|n| n == "params.json")
     }),
