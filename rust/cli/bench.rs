@@ -6,7 +6,7 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
 use crate::env::vec_env::{Actions, VecStep};
-use crate::env::{EnvOptions, VecEnv, Version, assets_dir, make, registered};
+use crate::env::{EnvOptions, VecEnv, assets_dir, make, registered};
 use crate::nn::{Adam, Loss, Mlp, Workspace};
 
 #[derive(Debug, clap::Args)]
@@ -52,12 +52,12 @@ fn random_actions(n: usize, low: &[f64], high: &[f64], seed: u64) -> Vec<f64> {
 fn envs(steps: usize, json: bool) -> Result<()> {
     if !json {
         println!(
-            "{:<16} {:>12} {:>12} {:>7} {:>12} {:>12} {:>7}",
+            "{:<26} {:>12} {:>12} {:>7} {:>12} {:>12} {:>7}",
             "env", "rust env/s", "mj_step/s", "ratio", "vec 1 thr/s", "vec 2 thr/s", "2t/1t"
         );
     }
     let assets = assets_dir()?;
-    for facts in registered().filter(|f| f.version == Version::V4) {
+    for facts in registered() {
         let id = facts.id;
         let mut env = make(id, &EnvOptions::with_max_episode_steps(Some(usize::MAX)))?;
         let spec = env.spec().clone();
@@ -106,11 +106,13 @@ fn envs(steps: usize, json: bool) -> Result<()> {
         if json {
             println!(
                 "{}",
-                serde_json::json!({"env": id, "rust_env_steps_per_s": rust, "mj_step_floor_per_s": floor, "vec_1_thread": vec_rate[0], "vec_2_threads": vec_rate[1]})
+                serde_json::json!({"env": id, "obs_dim": spec.obs_dim, "act_dim": spec.act_dim,
+                    "max_episode_steps": facts.max_episode_steps, "rust_env_steps_per_s": rust,
+                    "mj_step_floor_per_s": floor, "vec_1_thread": vec_rate[0], "vec_2_threads": vec_rate[1]})
             );
         } else {
             println!(
-                "{:<16} {:>12.0} {:>12.0} {:>7.3} {:>12.0} {:>12.0} {:>7.2}",
+                "{:<26} {:>12.0} {:>12.0} {:>7.3} {:>12.0} {:>12.0} {:>7.2}",
                 id,
                 rust,
                 floor,
@@ -156,12 +158,18 @@ fn train(steps: usize, json: bool) -> Result<()> {
             std::hint::black_box(mlp.loss_and_backward(Loss::L1, &obs, &act, &mut ws));
         }
         let fb = t.elapsed().as_secs_f64() / steps as f64;
+        let t = Instant::now();
+        for _ in 0..steps {
+            mlp.adam_step(Loss::L1, &mut adam);
+        }
+        let step = t.elapsed().as_secs_f64() / steps as f64;
         if !json {
+            // Each part timed alone (the backward as forward+loss+backward less the forward).
             println!(
                 "    forward {:.1} µs, backward {:.1} µs, adam {:.1} µs",
                 fwd * 1e6,
                 (fb - fwd) * 1e6,
-                (1.0 / rate - fb) * 1e6
+                step * 1e6
             );
         }
         if json {

@@ -220,6 +220,12 @@ impl Mlp {
         adam: &mut Adam,
     ) -> f32 {
         let value = self.loss_and_backward_with(loss, obs, target, noise, ws);
+        self.adam_step(loss, adam);
+        value
+    }
+
+    /// One Adam step on the gradients `loss_and_backward` left (`logstd` only under NLL).
+    pub fn adam_step(&mut self, loss: Loss, adam: &mut Adam) {
         adam.begin_step();
         // torch's parameter order in CS285: logstd first, then mean_net's.
         if loss == Loss::Nll {
@@ -229,7 +235,6 @@ impl Mlp {
             adam.update(1 + 2 * l, &mut layer.weight, &layer.grad_weight);
             adam.update(2 + 2 * l, &mut layer.bias, &layer.grad_bias);
         }
-        value
     }
 }
 
