@@ -135,27 +135,12 @@ pub struct AppendLog {
 }
 
 impl AppendLog {
-    /// Creates a new log file (never an existing one, never through a symlink), opened for
-    /// appending: after a cut-back the next record lands at the new end, not after a hole.
-    pub fn create(path: &Path) -> Result<AppendLog> {
-        let file = OpenOptions::new()
-            .append(true)
-            .create_new(true)
-            .custom_flags(O_NOFOLLOW | O_CLOEXEC)
-            .open(path)
-            .map_err(|e| io_error(path, &e))?;
-        Ok(AppendLog {
-            path: path.to_path_buf(),
-            file,
-            len: 0,
-        })
-    }
-
     /// Creates a new log file that appears holding `first` (its header) whole: written to a
     /// temporary file and synced, then linked into place, which fails if `path` exists (a
     /// planted symlink included), so a stop at any moment leaves it absent or valid, never
-    /// empty. Then opened for appending.
-    pub fn create_with(path: &Path, first: &[u8]) -> Result<AppendLog> {
+    /// empty. Then opened for appending: after a cut-back the next record lands at the new
+    /// end, not after a hole.
+    pub fn create(path: &Path, first: &[u8]) -> Result<AppendLog> {
         let tmp = temp_beside(path);
         let made = create_new(&tmp)
             .and_then(|mut f| {
@@ -218,14 +203,14 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("metrics.csv");
-        let mut log = AppendLog::create_with(&path, b"a,b\n").unwrap();
+        let mut log = AppendLog::create(&path, b"a,b\n").unwrap();
         log.append(b"1,2\n").unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"a,b\n1,2\n");
-        assert!(AppendLog::create_with(&path, b"x\n").is_err());
+        assert!(AppendLog::create(&path, b"x\n").is_err());
         assert_eq!(std::fs::read(&path).unwrap(), b"a,b\n1,2\n");
         let link = dir.join("link.csv");
         std::os::unix::fs::symlink(dir.join("elsewhere.csv"), &link).unwrap();
-        assert!(AppendLog::create_with(&link, b"x\n").is_err());
+        assert!(AppendLog::create(&link, b"x\n").is_err());
         assert!(!dir.join("elsewhere.csv").exists());
         // No temporary file is left beside them.
         let names: Vec<_> = std::fs::read_dir(&dir)
@@ -243,8 +228,7 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("log.csv");
-        let mut log = AppendLog::create(&path).unwrap();
-        log.append(b"a,b\n").unwrap();
+        let mut log = AppendLog::create(&path, b"a,b\n").unwrap();
         // As a failed write leaves it: a partial record, then the cut back to the last whole one.
         use std::io::Write;
         log.file.write_all(b"1,").unwrap();
@@ -252,7 +236,7 @@ mod tests {
         log.append(b"2,3\n").unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"a,b\n2,3\n");
         assert!(
-            AppendLog::create(&path).is_err(),
+            AppendLog::create(&path, b"x\n").is_err(),
             "an existing file is never reused"
         );
         std::fs::remove_dir_all(&dir).unwrap();

@@ -18,7 +18,7 @@ impl MetricsCsv {
     /// appears with its header (a kill right after its creation left an empty file).
     pub fn create(path: &Path, columns: &[&'static str]) -> Result<MetricsCsv> {
         Ok(MetricsCsv {
-            out: AppendLog::create_with(path, &header(columns))?,
+            out: AppendLog::create(path, &header(columns))?,
             columns: columns.to_vec(),
         })
     }

@@ -42,6 +42,17 @@ fn event(wall_time: f64, step: i64, body: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> 
     e
 }
 
+/// A TFRecord: the length, its masked CRC-32C, the data, its masked CRC-32C.
+fn framed(data: &[u8]) -> Vec<u8> {
+    let len = (data.len() as u64).to_le_bytes();
+    let mut buf = Vec::with_capacity(data.len() + 16);
+    buf.extend_from_slice(&len);
+    buf.extend_from_slice(&masked_crc(&len).to_le_bytes());
+    buf.extend_from_slice(data);
+    buf.extend_from_slice(&masked_crc(data).to_le_bytes());
+    buf
+}
+
 fn now() -> f64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -63,14 +74,12 @@ impl EventWriter {
             }
             path = dir.join(format!("events.out.tfevents.{stamp}.{host}.{k}"));
         }
-        let mut w = EventWriter {
-            out: AppendLog::create(&path)?,
-            pending: Vec::new(),
-        };
+        // The file appears holding its version event (never empty).
         let first = event(now(), 0, |e| field_bytes(3, b"brain.Event:2", e));
-        w.record(&first)?;
-        w.flush()?;
-        Ok(w)
+        Ok(EventWriter {
+            out: AppendLog::create(&path, &framed(&first))?,
+            pending: Vec::new(),
+        })
     }
 
     pub fn path(&self) -> &Path {
@@ -78,12 +87,7 @@ impl EventWriter {
     }
 
     fn record(&mut self, data: &[u8]) -> Result<()> {
-        let len = (data.len() as u64).to_le_bytes();
-        let buf = &mut self.pending;
-        buf.extend_from_slice(&len);
-        buf.extend_from_slice(&masked_crc(&len).to_le_bytes());
-        buf.extend_from_slice(data);
-        buf.extend_from_slice(&masked_crc(data).to_le_bytes());
+        self.pending.extend_from_slice(&framed(data));
         Ok(())
     }
 

@@ -514,7 +514,7 @@ impl Env {
 
     /// The current state drawn by Gymnasium's own MuJoCo renderer (a render worker), as an
     /// `(height, width, 3)` uint8 frame: after a step, MuJoCo's poses as that step left them,
-    /// as Gymnasium's `render()` shows them (the worker redoes the step, see `LastStep`).
+    /// as Gymnasium's `render()` shows them (the worker redoes the step, see `FrameState`).
     #[pyo3(signature = (width=480, height=480))]
     fn render<'py>(
         &self,
