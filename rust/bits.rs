@@ -28,20 +28,6 @@ pub mod many {
     }
 }
 
-/// Named f64 values, in order.
-pub mod pairs {
-    use super::*;
-
-    pub fn serialize<S: Serializer>(v: &[(String, f64)], s: S) -> Result<S::Ok, S::Error> {
-        s.collect_seq(v.iter().map(|(k, x)| (k, x.to_bits())))
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<(String, f64)>, D::Error> {
-        Vec::<(String, u64)>::deserialize(d)
-            .map(|v| v.into_iter().map(|(k, x)| (k, f64::from_bits(x))).collect())
-    }
-}
-
 /// An optional f64.
 pub mod optional {
     use super::*;
@@ -63,8 +49,6 @@ mod tests {
         a: f64,
         #[serde(with = "super::many")]
         b: Vec<f64>,
-        #[serde(with = "super::pairs")]
-        c: Vec<(String, f64)>,
         #[serde(with = "super::optional")]
         d: Option<f64>,
     }
@@ -74,7 +58,6 @@ mod tests {
         let t = T {
             a: 0.1 + 0.2,
             b: vec![f64::NAN, -0.0, f64::INFINITY, 1e-310, std::f64::consts::PI],
-            c: vec![("x".into(), f64::NEG_INFINITY)],
             d: Some(f64::MIN_POSITIVE),
         };
         let text = serde_json::to_string(&t).unwrap();
@@ -82,7 +65,6 @@ mod tests {
         assert_eq!(back.a.to_bits(), t.a.to_bits());
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&back.b), bits(&t.b));
-        assert_eq!(back.c[0].1.to_bits(), t.c[0].1.to_bits());
         assert_eq!(back.d.map(f64::to_bits), t.d.map(f64::to_bits));
     }
 }

@@ -6,7 +6,8 @@ IN holds, for each episode i,
 Each episode: gymnasium.make(env_id, max_episode_steps=...), reset(seed=0), set_state to the
 start state, then step the actions until terminated or truncated. OUT holds, per episode,
 `ep{i}_obs` ([n+1, obs_dim], first row the start observation), `ep{i}_reward`,
-`ep{i}_terminated`, `ep{i}_truncated` and `ep{i}_info_<key>` for every info key; OUT.keys lists the info keys of
+`ep{i}_terminated`, `ep{i}_truncated` and `ep{i}_info_<key>` for every info key (an array's values
+in order, step after step); OUT.keys lists the info keys of
 each episode, comma-separated, one line per episode, in Gymnasium's order; OUT.corename the
 OpenBLAS kernel numpy loaded (OPENBLAS_CORETYPE as set, or this CPU's).
 """
@@ -36,7 +37,8 @@ def main(env_id, steps, inp, out):
             term.append(te)
             trunc.append(tr)
             for k, v in inf.items():
-                info.setdefault(k, []).append(float(v))
+                # An array value (Humanoid-v5's tendons) goes in whole, its numbers in order.
+                info.setdefault(k, []).extend(np.ravel(np.asarray(v, dtype=np.float64)).tolist())
             if te or tr:
                 break
         result[f"ep{i}_obs"] = np.array(obs, dtype=np.float64)

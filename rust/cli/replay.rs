@@ -81,7 +81,8 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     let mut qpos = env.qpos().to_vec();
     let mut qvel = env.qvel().to_vec();
     let (mut reward, mut terminated, mut truncated) = (vec![], vec![], vec![]);
-    let mut info: Vec<(&'static str, Vec<f64>)> = Vec::new();
+    // Each key's values, and the shape of one (none for a number, [w] for an array).
+    let mut info: Vec<(&'static str, Vec<usize>, Vec<f64>)> = Vec::new();
     for (t, action) in actions.data.chunks(spec.act_dim).enumerate() {
         let step = env
             .step(action)
@@ -90,10 +91,14 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
         reward.push(step.reward);
         terminated.push(step.terminated as u8 as f64);
         truncated.push(step.truncated as u8 as f64);
-        for &(k, v) in step.info.entries() {
-            match info.iter_mut().find(|(name, _)| *name == k) {
-                Some((_, col)) => col.push(v),
-                None => info.push((k, vec![v])),
+        for (k, v) in step.info.iter() {
+            let shape = match v {
+                crate::env::InfoValue::Number(_) => vec![],
+                crate::env::InfoValue::Array(a) => vec![a.len()],
+            };
+            match info.iter_mut().find(|(name, ..)| *name == k) {
+                Some((_, _, col)) => col.extend_from_slice(&v.values()),
+                None => info.push((k, shape, v.values().into_owned())),
             }
         }
         let done = step.terminated || step.truncated;
@@ -127,8 +132,10 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
             NdArray::new("|b1", vec![t], truncated),
         ),
     ];
-    for (k, col) in info {
-        out.push((k.to_string(), NdArray::new("<f8", vec![col.len()], col)));
+    for (k, shape, col) in info {
+        let rows = col.len() / shape.iter().product::<usize>();
+        let shape = [vec![rows], shape].concat();
+        out.push((k.to_string(), NdArray::new("<f8", shape, col)));
     }
     crate::outputs::write_atomic(&args.out, &npz_bytes(&out)?)?;
     eprintln!(

@@ -1,5 +1,6 @@
-//! The `Env` interface every env implements, with its step result, info record and spec.
+//! The `Env` interface every env implements, with its step result and spec.
 
+use super::info::{Info, InfoKind};
 use super::state::EnvState;
 use crate::error::Result;
 
@@ -23,57 +24,6 @@ pub struct EnvSpec {
     /// Whether a step ends with `mj_rnePostConstraint`, as Gymnasium's always do: only where
     /// contact forces are observed or charged (Ant-v5, Ant-v4 with `use_contact_forces`).
     pub runs_rne_post_constraint: bool,
-}
-
-/// The `info` dict of one step or reset: Gymnasium's keys in Gymnasium's order.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Info {
-    entries: Vec<(&'static str, f64)>,
-}
-
-impl Info {
-    pub fn clear(&mut self) {
-        self.entries.clear();
-    }
-    /// Sets `key` (replacing an earlier value, as a Python dict assignment does).
-    pub fn set(&mut self, key: &'static str, value: f64) {
-        match self.entries.iter_mut().find(|(k, _)| *k == key) {
-            Some(entry) => entry.1 = value,
-            None => self.entries.push((key, value)),
-        }
-    }
-    pub fn get(&self, key: &str) -> Option<f64> {
-        self.entries.iter().find(|(k, _)| *k == key).map(|e| e.1)
-    }
-    pub fn entries(&self) -> &[(&'static str, f64)] {
-        &self.entries
-    }
-}
-
-/// The Python type Gymnasium's env gives an info value (found by running Gymnasium's envs with
-/// float32 and float64 actions): numpy float64, the action's dtype (numpy computes
-/// `ctrl_cost_weight * np.sum(np.square(action))` in it), a Python float (where Gymnasium
-/// multiplies a Python bool) or a Python int (InvertedPendulum-v5's `int(not terminated)`).
-/// The same kinds name a step's reward type (`EnvFacts::reward`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum InfoKind {
-    F64,
-    ActionDtype,
-    PyFloat,
-    PyInt,
-}
-
-impl InfoKind {
-    /// The name the Python faces use: "float64", "action" (the action's dtype), "float" or
-    /// "int".
-    pub fn name(self) -> &'static str {
-        match self {
-            InfoKind::F64 => "float64",
-            InfoKind::ActionDtype => "action",
-            InfoKind::PyFloat => "float",
-            InfoKind::PyInt => "int",
-        }
-    }
 }
 
 /// What `step` returns; the observation and info are borrowed from the env's own buffers so

@@ -3,7 +3,8 @@
 //! Python types. The registry, the data check, bench and the Python faces read these.
 use std::path::Path;
 
-use super::core::{Env, InfoKind};
+use super::core::Env;
+use super::info::InfoKind;
 use super::mujoco_env::{MujocoEnv, Task};
 use super::options::{EnvOptions, Opt, OptValue, apply};
 use crate::error::Result;

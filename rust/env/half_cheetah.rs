@@ -2,8 +2,8 @@
 use mjil_bindings::mujoco::Model;
 
 use super::Version;
-use super::core::{Info, InfoKind};
 use super::facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS, ObsLayout};
+use super::info::{Info, InfoKind};
 use super::mujoco_env::{Sim, Task, config_fields};
 use super::options::Opt;
 use super::rng::ResetRng;

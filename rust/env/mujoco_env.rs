@@ -5,8 +5,9 @@ use std::sync::Arc;
 
 use mjil_bindings::mujoco::{Data, Model};
 
-use super::core::{Env, EnvSpec, Info, InfoKind, Step};
+use super::core::{Env, EnvSpec, Step};
 use super::facts::EnvFacts;
+use super::info::{Info, InfoKind};
 use super::rng::ResetRng;
 use super::state::{EnvState, info_from_pairs, info_pairs};
 use crate::error::{Error, Result};

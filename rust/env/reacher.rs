@@ -3,8 +3,8 @@
 use mjil_bindings::mujoco::Model;
 
 use super::Version;
-use super::core::{Info, InfoKind};
 use super::facts::{Configurable, Ctor, EnvFacts, ObsLayout};
+use super::info::{Info, InfoKind};
 use super::mujoco_env::{Sim, Task, body_ids, config_fields};
 use super::numpy_blas::norm;
 use super::options::Opt;

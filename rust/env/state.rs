@@ -2,7 +2,7 @@
 //! checkpoint needs to continue the same trajectory bit for bit.
 use serde::{Deserialize, Serialize};
 
-use super::core::Info;
+use super::info::{Info, InfoValue};
 use super::rng::ResetRng;
 use crate::error::{Error, Result};
 
@@ -32,24 +32,36 @@ pub struct EnvState {
     pub reward: f64,
     pub terminated: bool,
     pub truncated: bool,
-    #[serde(with = "crate::bits::pairs")]
-    pub info: Vec<(String, f64)>,
-    #[serde(with = "crate::bits::pairs")]
-    pub reset_info: Vec<(String, f64)>,
+    pub info: Vec<(String, InfoBits)>,
+    pub reset_info: Vec<(String, InfoBits)>,
+}
+
+/// An info value as its bit patterns: a number as one integer (the only form of older
+/// states, which therefore still load), an array as a list.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum InfoBits {
+    Number(u64),
+    Array(Vec<u64>),
 }
 
 /// An info's entries as owned pairs.
-pub(crate) fn info_pairs(info: &Info) -> Vec<(String, f64)> {
-    info.entries()
-        .iter()
-        .map(|&(k, v)| (k.to_string(), v))
+pub(crate) fn info_pairs(info: &Info) -> Vec<(String, InfoBits)> {
+    info.iter()
+        .map(|(k, v)| {
+            let bits = match v {
+                InfoValue::Number(x) => InfoBits::Number(x.to_bits()),
+                InfoValue::Array(a) => InfoBits::Array(a.iter().map(|x| x.to_bits()).collect()),
+            };
+            (k.to_string(), bits)
+        })
         .collect()
 }
 
 /// The info of `pairs`, each key one of `keys` (the env's declared info keys).
 pub(crate) fn info_from_pairs(
     env: &str,
-    pairs: &[(String, f64)],
+    pairs: &[(String, InfoBits)],
     keys: &[&'static str],
 ) -> Result<Info> {
     let mut info = Info::default();
@@ -64,7 +76,13 @@ pub(crate) fn info_from_pairs(
                 expected: format!("one of {}", keys.join(", ")),
                 actual: name.clone(),
             })?;
-        info.set(key, *value);
+        match value {
+            InfoBits::Number(x) => info.set(key, f64::from_bits(*x)),
+            InfoBits::Array(a) => {
+                let a: Vec<f64> = a.iter().map(|&x| f64::from_bits(x)).collect();
+                info.set_array(key, &a);
+            }
+        }
     }
     Ok(info)
 }

@@ -3,9 +3,9 @@
 use mjil_bindings::mujoco::Model;
 
 use super::Version;
-use super::core::{Info, InfoKind};
 use super::facts::{Configurable, Ctor, EnvFacts, MAX_EPISODE_STEPS, ObsLayout};
 use super::half_cheetah::ForwardArgs;
+use super::info::{Info, InfoKind};
 use super::mujoco_env::{Sim, Task, config_fields};
 use super::numpy_blas::norm;
 use super::options::Opt;

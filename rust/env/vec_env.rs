@@ -3,7 +3,8 @@
 //! with presence masks). Each env is stepped by itself, so results do not depend on threads.
 use rayon::prelude::*;
 
-use super::core::{Env, EnvSpec, Info};
+use super::core::{Env, EnvSpec};
+use super::info::InfoLayout;
 use super::options::EnvOptions;
 use super::registry::make;
 use crate::error::{Error, Result};
@@ -71,8 +72,9 @@ impl<'a> Actions<'a> {
 }
 
 /// Where a step or reset writes, one slice per result: rows of `obs` (`[n × obs_dim]`),
-/// `reward`, `terminated`, `truncated` (`[n]`), and `info`/`info_mask` (`[n × K]`, K the
-/// number of `info_keys()`; a mask is false where that env's info lacks the key). SAME_STEP
+/// `reward`, `terminated`, `truncated` (`[n]`), and `info`/`info_mask` (`[n × C]`, C the
+/// info's columns: one per number, one per element of an array, see `info_widths`; a mask is
+/// false where that env's info lacks the key). SAME_STEP
 /// also fills `final_*` for the envs that ended (`final_mask`). The Python package points these
 /// at numpy arrays, so results are written in place.
 pub struct StepBuffers<'a> {
@@ -105,7 +107,7 @@ pub struct VecStep {
 
 impl VecStep {
     pub fn buffers(&mut self, venv: &VecEnv) -> StepBuffers<'_> {
-        let (n, d, k) = (venv.len(), venv.spec.obs_dim, venv.info_keys.len());
+        let (n, d, k) = (venv.len(), venv.spec.obs_dim, venv.info.columns);
         self.obs.resize(n * d, 0.0);
         self.reward.resize(n, 0.0);
         self.terminated.resize(n, false);
@@ -154,20 +156,7 @@ pub struct VecEnv {
     mode: AutoresetMode,
     pool: rayon::ThreadPool,
     spec: EnvSpec,
-    info_keys: Vec<&'static str>,
-}
-
-/// Writes `info` into one env's info row, in the order of `keys`; absent keys hold 0 (as
-/// Gymnasium's batched infos do) with a false mask.
-fn write_info(info: &Info, keys: &[&'static str], values: &mut [f64], mask: &mut [bool]) {
-    mask.fill(false);
-    values.fill(0.0);
-    for &(key, value) in info.entries() {
-        if let Some(j) = keys.iter().position(|k| *k == key) {
-            values[j] = value;
-            mask[j] = true;
-        }
-    }
+    info: InfoLayout,
 }
 
 impl VecEnv {
@@ -202,22 +191,18 @@ impl VecEnv {
         // The info keys of a reset and of a step: a spare env takes one of each (the envs
         // themselves stay untouched; each config always fills the same keys).
         let mut probe = make(id, options)?;
-        let mut info_keys: Vec<&'static str> = Vec::new();
+        let mut info = InfoLayout::default();
         probe.reset(Some(0));
-        info_keys.extend(probe.reset_info().entries().iter().map(|e| e.0));
+        info.add(probe.reset_info());
         let zeros = vec![0.0; spec.act_dim];
-        for &(k, _) in probe.step(&zeros)?.info.entries() {
-            if !info_keys.contains(&k) {
-                info_keys.push(k);
-            }
-        }
+        info.add(probe.step(&zeros)?.info);
         Ok(VecEnv {
             autoreset: vec![false; envs.len()],
             envs,
             mode,
             pool,
             spec,
-            info_keys,
+            info,
         })
     }
 
@@ -239,12 +224,22 @@ impl VecEnv {
     }
     /// The info keys, in the column order of `info`: reset's first, then step's.
     pub fn info_keys(&self) -> &[&'static str] {
-        &self.info_keys
+        &self.info.keys
+    }
+    /// The columns each info key takes in `info`, in `info_keys` order (1 for a number, the
+    /// length of an array).
+    pub fn info_widths(&self) -> &[usize] {
+        &self.info.widths
+    }
+    /// The columns of `info` and `info_mask` (the sum of `info_widths`).
+    pub fn info_columns(&self) -> usize {
+        self.info.columns
     }
     /// The Python type of each info key's values, in `info_keys` order (every env of a
     /// `VecEnv` has one config).
     pub fn info_kinds(&self) -> Vec<super::InfoKind> {
-        self.info_keys
+        self.info
+            .keys
             .iter()
             .map(|k| self.envs[0].info_kind(k))
             .collect()
@@ -254,7 +249,7 @@ impl VecEnv {
     }
 
     fn check_buffers(&self, out: &StepBuffers<'_>) -> Result<()> {
-        let (n, d, k) = (self.len(), self.spec.obs_dim, self.info_keys.len());
+        let (n, d, k) = (self.len(), self.spec.obs_dim, self.info.columns);
         let sizes = [
             ("obs", out.obs.len(), n * d),
             ("reward", out.reward.len(), n),
@@ -284,14 +279,14 @@ fn rows<'a>(
     envs: &'a mut [Box<dyn Env>],
     autoreset: &'a mut [bool],
     obs_dim: usize,
-    num_keys: usize,
+    columns: usize,
     out: StepBuffers<'a>,
 ) -> Vec<Row<'a>> {
     {
         let n = envs.len();
-        let (d, k) = (obs_dim, num_keys.max(1));
+        let (d, k) = (obs_dim, columns.max(1));
         // chunks_mut(0) panics: with no info keys the info slices are empty and unused.
-        let empty = num_keys == 0;
+        let empty = columns == 0;
         let info_rows = |s: &'a mut [f64]| -> Vec<&'a mut [f64]> {
             if empty {
                 (0..n).map(|_| Default::default()).collect()
@@ -337,17 +332,17 @@ fn rows<'a>(
 }
 
 impl VecEnv {
-    /// The info keys, one `Row` per env over `out`, and the pool, borrowed apart.
+    /// The info layout, one `Row` per env over `out`, and the pool, borrowed apart.
     fn lend<'a>(
         &'a mut self,
         out: StepBuffers<'a>,
-    ) -> (&'a [&'static str], Vec<Row<'a>>, &'a rayon::ThreadPool) {
-        let keys = &self.info_keys;
+    ) -> (&'a InfoLayout, Vec<Row<'a>>, &'a rayon::ThreadPool) {
+        let keys = &self.info;
         let rows = rows(
             &mut self.envs,
             &mut self.autoreset,
             self.spec.obs_dim,
-            keys.len(),
+            keys.columns,
             out,
         );
         (keys, rows, &self.pool)
@@ -383,7 +378,7 @@ impl VecEnv {
                 continue;
             }
             row.obs.copy_from_slice(row.env.reset(seeds[i]));
-            write_info(row.env.reset_info(), keys, row.info, row.info_mask);
+            keys.write(row.env.reset_info(), row.info, row.info_mask);
             *row.terminated = false;
             *row.truncated = false;
             *row.autoreset = false;
@@ -446,7 +441,7 @@ impl VecEnv {
                 *row.terminated = false;
                 *row.truncated = false;
                 *row.autoreset = false;
-                write_info(row.env.reset_info(), keys, row.info, row.info_mask);
+                keys.write(row.env.reset_info(), row.info, row.info_mask);
                 return Ok(());
             }
             let step = match actions {
@@ -457,7 +452,7 @@ impl VecEnv {
             *row.reward = step.reward;
             *row.terminated = step.terminated;
             *row.truncated = step.truncated;
-            write_info(step.info, keys, row.info, row.info_mask);
+            keys.write(step.info, row.info, row.info_mask);
             let done = step.terminated || step.truncated;
             match mode {
                 AutoresetMode::NextStep => *row.autoreset = done,
@@ -467,7 +462,7 @@ impl VecEnv {
                     row.final_info.copy_from_slice(row.info);
                     row.final_info_mask.copy_from_slice(row.info_mask);
                     row.obs.copy_from_slice(row.env.reset(None));
-                    write_info(row.env.reset_info(), keys, row.info, row.info_mask);
+                    keys.write(row.env.reset_info(), row.info, row.info_mask);
                 }
                 AutoresetMode::SameStep => {}
             }

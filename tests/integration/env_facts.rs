@@ -41,7 +41,9 @@ fn the_registry_lists_each_declared_id_once() {
             "Reacher-v5",
             "Pusher-v5",
             "Humanoid-v4",
-            "HumanoidStandup-v4"
+            "Humanoid-v5",
+            "HumanoidStandup-v4",
+            "HumanoidStandup-v5"
         ]
     );
     for f in registered() {
@@ -52,7 +54,7 @@ fn the_registry_lists_each_declared_id_once() {
         assert!(f.id.ends_with(suffix), "{} declares {:?}", f.id, f.version);
         assert_eq!(mjil::env::facts(f.id).unwrap().id, f.id);
     }
-    let err = mjil::env::facts("Humanoid-v5").unwrap_err();
+    let err = mjil::env::facts("Pusher-v4").unwrap_err();
     assert!(
         matches!(&err, Error::UnknownEnv { known, .. } if *known == ENV_IDS.join(", ")),
         "{err}"
@@ -63,7 +65,7 @@ fn the_registry_lists_each_declared_id_once() {
 fn step_info(f: &EnvFacts, options: &EnvOptions) -> (Vec<&'static str>, Vec<InfoKind>) {
     let mut env = make(f.id, options).unwrap();
     env.reset(Some(0));
-    let reset_keys: Vec<&str> = env.reset_info().entries().iter().map(|e| e.0).collect();
+    let reset_keys: Vec<&str> = env.reset_info().iter().map(|e| e.0).collect();
     let declared: Vec<&str> = f.info_keys().collect();
     // Gymnasium's reset info is a subset of the step info (empty for v4).
     assert!(
@@ -72,14 +74,7 @@ fn step_info(f: &EnvFacts, options: &EnvOptions) -> (Vec<&'static str>, Vec<Info
         f.id
     );
     let zeros = vec![0.0; env.spec().act_dim];
-    let keys: Vec<&'static str> = env
-        .step(&zeros)
-        .unwrap()
-        .info
-        .entries()
-        .iter()
-        .map(|e| e.0)
-        .collect();
+    let keys: Vec<&'static str> = env.step(&zeros).unwrap().info.iter().map(|e| e.0).collect();
     let kinds = keys.iter().map(|k| env.info_kind(k)).collect();
     (keys, kinds)
 }
@@ -93,8 +88,8 @@ fn declared_info_keys_and_types_are_what_each_env_steps() {
         let declared_kinds: Vec<InfoKind> = f.info.iter().map(|e| e.1).collect();
         assert_eq!(kinds, declared_kinds, "{}", f.id);
         // The control cost is in the action's dtype wherever it is reported (v4's Hopper and
-        // Walker2d report none).
-        if declared.contains(&"reward_ctrl") {
+        // Walker2d report none), but Humanoid's, which is of `data.ctrl` (float64).
+        if declared.contains(&"reward_ctrl") && !f.id.starts_with("Humanoid") {
             assert_eq!(
                 f.info_kind("reward_ctrl"),
                 InfoKind::ActionDtype,
@@ -192,7 +187,7 @@ fn excluded_positions_are_the_leading_qpos_the_observation_leaves_out() {
         .unwrap();
         assert_eq!(full.spec().obs_dim, env.spec().obs_dim + k, "{}", f.id);
     }
-    assert_eq!(states, 14, "the envs observing qpos then qvel");
+    assert_eq!(states, 16, "the envs observing qpos then qvel");
 }
 
 #[test]

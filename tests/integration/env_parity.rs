@@ -60,10 +60,11 @@ fn run_episode(env: &mut dyn Env, seed: u64, mut act: impl FnMut(&[f64], &mut [f
         ep.reward.push(step.reward);
         ep.terminated.push(step.terminated as u8 as f64);
         ep.truncated.push(step.truncated as u8 as f64);
-        for &(k, v) in step.info.entries() {
+        // An array value (Humanoid-v5's tendons) goes in whole, its numbers in order.
+        for (k, v) in step.info.iter() {
             match ep.info.iter_mut().find(|(n, _)| *n == k) {
-                Some((_, col)) => col.push(v),
-                None => ep.info.push((k, vec![v])),
+                Some((_, col)) => col.extend_from_slice(&v.values()),
+                None => ep.info.push((k, v.values().into_owned())),
             }
         }
         if step.terminated || step.truncated {
@@ -235,7 +236,7 @@ fn expert_actions_match_gymnasium_for_every_id() {
         let episodes = expert_episodes(id, &expert);
         check_against_gymnasium(id, &episodes, dir.path());
     }
-    // Ant, HalfCheetah, Hopper and Walker2d v4 and v5, Humanoid-v4, when the experts are found.
+    // Ant, HalfCheetah, Hopper, Walker2d and Humanoid v4 and v5, when the experts are found.
     eprintln!("expert parity ran on {ran} ids");
 }
 
@@ -356,7 +357,9 @@ fn observation_sizes_are_gymnasiums() {
         ("Reacher-v5", 10, 2),
         ("Pusher-v5", 23, 7),
         ("Humanoid-v4", 376, 17),
+        ("Humanoid-v5", 348, 17),
         ("HumanoidStandup-v4", 376, 17),
+        ("HumanoidStandup-v5", 348, 17),
     ];
     assert_eq!(dims, expected);
     let opts = EnvOptions {
@@ -460,12 +463,12 @@ fn bad_actions_are_errors_and_the_env_stays_usable() {
 
 #[test]
 fn unknown_ids_and_options_list_the_known_ones() {
-    let err = make("Humanoid-v5", &EnvOptions::default())
+    let err = make("Pusher-v4", &EnvOptions::default())
         .err()
         .unwrap()
         .to_string();
     assert!(
-        err.contains("Humanoid-v5") && err.contains("Walker2d-v5"),
+        err.contains("Pusher-v4") && err.contains("Walker2d-v5"),
         "{err}"
     );
     let opts = EnvOptions {

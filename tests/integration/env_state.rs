@@ -13,7 +13,9 @@ fn continue_with(env: &mut dyn Env, actions: &[Vec<f64>]) -> Vec<u64> {
         out.push(s.reward.to_bits());
         out.push(s.terminated as u64);
         out.push(s.truncated as u64);
-        out.extend(s.info.entries().iter().map(|(_, v)| v.to_bits()));
+        for (_, v) in s.info.iter() {
+            out.extend(v.values().iter().map(|x| x.to_bits()));
+        }
     }
     out.extend(env.reset(None).iter().map(|v| v.to_bits()));
     out
@@ -62,7 +64,7 @@ fn a_restored_state_continues_the_same_trajectory_for_every_id() {
             failed.push(format!(
                 "{id}: continued differs from value {first:?} of {} (each step {} values)",
                 want.len(),
-                spec.obs_dim + 3 + env.last_info().entries().len()
+                spec.obs_dim + 3 + env.last_info().len()
             ));
         }
     }
@@ -87,7 +89,10 @@ fn a_state_restores_only_into_an_env_of_its_id() {
         "{err}"
     );
     let mut state = hopper.state();
-    state.info.push(("no_such_key".into(), 1.0));
+    state.info.push((
+        "no_such_key".into(),
+        mjil::env::InfoBits::Number(1f64.to_bits()),
+    ));
     let err = other.restore(&state).unwrap_err().to_string();
     assert!(
         err.contains("no_such_key") && err.contains("x_velocity"),

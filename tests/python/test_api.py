@@ -261,7 +261,7 @@ def test_bad_single_env_input_raises_named_errors():
     with pytest.raises(ValueError, match="healthy_z_range.*low,high"):
         mjil.make("Hopper-v4", healthy_z_range="tall")
     with pytest.raises(gym.error.Error):
-        mjil.make("Humanoid-v5")  # not (yet) an mjil id
+        mjil.make("Pusher-v4")  # Gymnasium's own refuses MuJoCo 3: not an mjil id
     # Terminated: stepping on without a reset is refused, as Gymnasium's contract says.
     env.reset(seed=0)
     env.unwrapped.set_state(np.array([0, 0.3, 0, 0, 0, 0.0]), np.zeros(6))

@@ -158,7 +158,7 @@ def test_declared_facts_are_gymnasiums(env_id):
     _, reward, _, _, info = theirs.step(np.zeros(theirs.action_space.shape, np.float32))
     # The declared info keys in order, each of the declared type under a float32 action, and
     # the reward's type.
-    python_type = {"float64": np.float64, "action": np.float32, "float": float, "int": int}
+    python_type = {"float64": np.float64, "action": np.float32, "float": float, "int": int, "array": np.ndarray}
     assert [(k, type(v)) for k, v in info.items()] == \
         [(k, python_type[kind]) for k, kind in facts["info"].items()]
     assert type(reward) is python_type[facts["reward"]]

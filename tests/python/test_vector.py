@@ -21,7 +21,7 @@ def assert_same(a, b, what):
     assert data_equivalence(a, b, exact=True), f"{what}: gymnasium {a!r}\nmjil {b!r}"
 
 
-@pytest.mark.parametrize("env_id", ["Hopper-v4", "Walker2d-v5", "Ant-v5", "HalfCheetah-v4"])
+@pytest.mark.parametrize("env_id", ["Hopper-v4", "Walker2d-v5", "Ant-v5", "HalfCheetah-v4", "Humanoid-v5"])
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 def test_vector_env_equals_sync_vector_env(env_id, mode):
     # A short TimeLimit and falling Hoppers make both truncation and termination happen.

@@ -13,7 +13,7 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyString};
 
-use mjil::env::{Env as RustEnv, EnvOptions, EnvSpec, Info, InfoKind as Kind, OptValue};
+use mjil::env::{Env as RustEnv, EnvOptions, EnvSpec, Info, InfoKind as Kind, InfoValue, OptValue};
 
 use crate::errors::to_py;
 use crate::frames::{FrameState, Frames};
@@ -296,7 +296,8 @@ fn py_value<'py>(
         // Gymnasium's ints here are 0 or 1 (`int(not terminated)`).
         Kind::PyInt => (value as i64).into_pyobject(py)?.into_any(),
         Kind::ActionDtype if f32 => np_scalar(py, value as f32)?,
-        Kind::ActionDtype | Kind::F64 => np_scalar(py, value)?,
+        // An array-valued key holding a number (never declared so): numpy's float64.
+        Kind::ActionDtype | Kind::F64 | Kind::Array => np_scalar(py, value)?,
     })
 }
 
@@ -325,21 +326,26 @@ impl Env {
     ) -> PyResult<Bound<'py, PyDict>> {
         // Each key's Python string and kind, made once (a config's keys never change).
         let mut cache = self.info_keys.lock().unwrap_or_else(|e| e.into_inner());
-        let fits = cache.len() == info.entries().len()
+        let fits = cache.len() == info.len()
             && cache
                 .iter()
-                .zip(info.entries())
-                .all(|(c, e)| std::ptr::eq(c.0, e.0));
+                .zip(info.iter())
+                .all(|(c, (key, _))| std::ptr::eq(c.0, key));
         if !fits {
             cache.clear();
-            for &(key, _) in info.entries() {
+            for (key, _) in info.iter() {
                 let kind = env.info_kind(key);
                 cache.push((key, kind, PyString::intern(py, key).unbind()));
             }
         }
         let d = PyDict::new(py);
-        for ((_, kind, name), &(_, value)) in cache.iter().zip(info.entries()) {
-            d.set_item(name.bind(py), py_value(py, *kind, value, f32)?)?;
+        for ((_, kind, name), (_, value)) in cache.iter().zip(info.iter()) {
+            let value = match value {
+                InfoValue::Number(x) => py_value(py, *kind, x, f32)?,
+                // Gymnasium's `array.copy()`: a new float64 array the caller owns.
+                InfoValue::Array(a) => PyArray1::from_slice(py, a).into_any(),
+            };
+            d.set_item(name.bind(py), value)?;
         }
         Ok(d)
     }

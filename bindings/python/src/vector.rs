@@ -147,7 +147,7 @@ impl VecEnv {
         let venv = py
             .detach(|| RustVecEnv::with_mode(id, &opts, num_envs, num_threads, mode))
             .map_err(to_py)?;
-        let (n, d, k) = (venv.len(), venv.spec().obs_dim, venv.info_keys().len());
+        let (n, d, k) = (venv.len(), venv.spec().obs_dim, venv.info_columns());
         let arrays = Arrays {
             obs: array2(py, n, d)?,
             reward: array1(py, n)?,
@@ -187,8 +187,14 @@ impl VecEnv {
         self.lock().venv.info_keys().to_vec()
     }
 
+    /// How many columns of `info` / `info_mask` each key takes, in `info_keys` order (1 for a
+    /// number, the length of an array).
+    fn info_widths(&self) -> Vec<usize> {
+        self.lock().venv.info_widths().to_vec()
+    }
+
     /// The Python type of each info key's values, in `info_keys` order: "float64", "action"
-    /// (the action's dtype), "float" or "int" (env.rs has the same rule for one env).
+    /// (the action's dtype), "float", "int" or "array" (env.rs has the same rule for one env).
     fn info_kinds(&self) -> Vec<&'static str> {
         self.lock()
             .venv

@@ -142,6 +142,9 @@ impl Model {
     pub fn nsite(&self) -> usize {
         self.raw().nsite as usize
     }
+    pub fn ntendon(&self) -> usize {
+        self.raw().ntendon as usize
+    }
     /// `opt.timestep`, seconds per `mj_step`.
     pub fn timestep(&self) -> f64 {
         self.raw().opt.timestep
@@ -221,9 +224,15 @@ macro_rules! derived_view {
         #[doc = $doc]
         pub fn $get(&self) -> &[f64] {
             let len = $len(&*self.model);
+            let ptr = self.raw().$field;
+            if len == 0 || ptr.is_null() {
+                // A model without tendons (say) may leave the field null.
+                return &[];
+            }
             // SAFETY: mj_makeData allocates the field as `len` doubles inside the live mjData,
-            // which &self keeps alive and unaliased by writers for the slice's lifetime.
-            unsafe { std::slice::from_raw_parts(self.raw().$field, len) }
+            // which &self keeps alive and unaliased by writers for the slice's lifetime; the
+            // pointer is not null (checked above).
+            unsafe { std::slice::from_raw_parts(ptr, len) }
         }
     };
 }
@@ -334,6 +343,18 @@ impl Data {
         qfrc_actuator,
         Model::nv,
         "`qfrc_actuator`, the actuators' force in joint space (`nv`)."
+    );
+    derived_view!(
+        ten_length,
+        ten_length,
+        Model::ntendon,
+        "`ten_length`, tendon lengths (`ntendon`)."
+    );
+    derived_view!(
+        ten_velocity,
+        ten_velocity,
+        Model::ntendon,
+        "`ten_velocity`, tendon velocities (`ntendon`)."
     );
     derived_view!(
         qfrc_constraint,

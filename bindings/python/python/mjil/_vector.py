@@ -75,6 +75,9 @@ class MjilVectorEnv(VectorEnv):
         # Which values numpy computes in the action's dtype: the Rust env's rule (one rule for
         # the single and the vector env).
         self._kinds = self._venv.info_kinds()
+        # Each key's columns of the info arrays.
+        ends = np.cumsum(self._venv.info_widths())
+        self._columns = [slice(int(e - w), int(e)) for e, w in zip(ends, self._venv.info_widths())]
         # What `set_attr` gave each env; the one single env its fixed attributes come from.
         self._attrs: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         self._single: MjilEnv | None = None
@@ -83,16 +86,22 @@ class MjilVectorEnv(VectorEnv):
         # As SyncVectorEnv's `_add_info` builds them: one array per key (zeros where an env
         # lacks it; the Rust side writes them so) and its `_key` mask; keys no env has are left
         # out. numpy computes the control cost in the action's dtype; Python ints batch as
-        # int64; every other value (numpy or Python floats) as float64.
+        # int64; an array value (Humanoid-v5's tendons) as (num_envs, length) float64; every
+        # other value (numpy or Python floats) as float64.
         infos: dict[str, Any] = {}
-        cols, masks = values.T.copy(), mask.T.copy()
-        for j in np.flatnonzero(masks.any(axis=1)):
-            k, kind = self._keys[j], self._kinds[j]
-            if kind == "int":
-                infos[k] = cols[j].astype(np.int64)
+        for k, kind, cols in zip(self._keys, self._kinds, self._columns):
+            m = mask[:, cols.start]
+            if not m.any():
+                continue
+            if kind == "array":
+                infos[k] = values[:, cols].copy()
+            elif kind == "int":
+                infos[k] = values[:, cols.start].astype(np.int64)
+            elif f32 and kind == "action":
+                infos[k] = values[:, cols.start].astype(np.float32)
             else:
-                infos[k] = cols[j].astype(np.float32) if (f32 and kind == "action") else cols[j]
-            infos["_" + k] = masks[j]
+                infos[k] = values[:, cols.start].copy()
+            infos["_" + k] = m.copy()
         return infos
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
