@@ -242,6 +242,14 @@ crate::settings! {
 }
 
 impl Hw1Config {
+    /// The episode length rollouts run to: `--ep_len`, else the env's registered time limit
+    /// (Reacher's 50, Pusher's 100, the others' 1000).
+    pub fn episode_limit(&self) -> usize {
+        self.ep_len.unwrap_or_else(|| {
+            crate::env::facts(&self.env_name)
+                .map_or(crate::env::MAX_EPISODE_STEPS, |f| f.max_episode_steps)
+        })
+    }
     /// `--dagger_beta_schedule`, or its `--dagger_beta`/`--dagger_beta_decay` spelling.
     pub fn beta_schedule(&self) -> BetaSchedule {
         match (
@@ -257,13 +265,11 @@ impl Hw1Config {
 
     /// How the videos are drawn.
     pub fn video_settings(&self) -> VideoSettings {
-        VideoSettings {
-            shadowsize: self.video_shadowsize,
-            // The robot in view by default; Gymnasium's free camera one flag away.
-            track: !self.video_free_camera,
-            tb_gif: !self.no_tb_video,
-            ..VideoSettings::default()
-        }
+        super::video::video_settings(
+            self.video_shadowsize,
+            self.video_free_camera,
+            self.no_tb_video,
+        )
     }
 
     /// The config as params.json records it (`args`), with the β schedule resolved.
@@ -334,15 +340,7 @@ impl Hw1Config {
                 format!("must be positive (got {})", self.scalar_log_freq),
             );
         }
-        if self.video_log_freq == 0 || self.video_log_freq < -1 {
-            return bad(
-                "video_log_freq",
-                format!(
-                    "must be positive, or -1 for no videos (got {})",
-                    self.video_log_freq
-                ),
-            );
-        }
+        super::video::check_video_log_freq(self.video_log_freq)?;
         if self.ep_len == Some(0) {
             return bad("ep_len", "must be positive (got 0)".into());
         }

@@ -149,7 +149,7 @@ impl Algorithm for Hw1 {
 /// What the video settings will cost, and an evaluation too short for a spread.
 fn costs(cfg: &Hw1Config) -> Vec<String> {
     let mut out = Vec::new();
-    let ep_len = cfg.ep_len.unwrap_or(crate::env::MAX_EPISODE_STEPS);
+    let ep_len = cfg.episode_limit();
     if cfg.video_log_freq > 0 {
         let iterations = (0..cfg.n_iter as i64)
             .filter(|i| i % cfg.video_log_freq == 0)

@@ -289,7 +289,7 @@ fn estimate_bytes(cfg: &Hw1Config, obs_dim: usize, act_dim: usize) -> Option<u12
         .checked_add(act)?
         .checked_add(2)?
         .checked_mul(8)?;
-    let ep_len = u(cfg.ep_len.unwrap_or(crate::env::MAX_EPISODE_STEPS));
+    let ep_len = u(cfg.episode_limit());
     let per_iter = u(cfg.batch_size)
         .checked_add(u(cfg.eval_batch_size))?
         .checked_add(ep_len.checked_mul(2)?)?;

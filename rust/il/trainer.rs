@@ -22,7 +22,7 @@ use super::paths::{Trajectory, load_paths, save_paths};
 use super::policy::Learner;
 use super::rollout::{Actor, Batch, Roller, derive_seed};
 use super::validation::{held_out, record_split};
-use super::video::{MAX_NVIDEO, VideoRecorder, log_eval_videos, record_eval_episodes};
+use super::video::{MAX_NVIDEO, VideoRecorder, video_iteration};
 use crate::env::{EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
 use crate::exp::{Observer, RunDir, RunSummary};
@@ -542,9 +542,6 @@ impl<'a> Trainer<'a> {
         else {
             return Ok(());
         };
-        if dir.verbose {
-            crate::log::console::line("\nCollecting video rollouts eval");
-        }
         let video_start = Instant::now();
         let learner = Learner {
             mlp: &self.policy,
@@ -558,29 +555,21 @@ impl<'a> Trainer<'a> {
             stop: Some(self.stop),
         };
         let max_steps = self.spec.max_episode_steps;
-        let stream = STREAM_VIDEO + itr as u64;
-        let episodes =
-            record_eval_episodes(self.roller.env_mut(), &actor, max_steps, cfg.seed, stream)?;
-        if let Some(frame) = recorder.aim(&episodes[0])? {
-            let left = (itr..cfg.n_iter)
-                .filter(|i| *i as i64 % cfg.video_log_freq == 0)
-                .count();
-            let estimate = recorder.estimate(frame, left * MAX_NVIDEO * max_steps);
-            if dir.verbose {
-                crate::log::console::line(&estimate);
-            }
-        }
-        let total = episodes.iter().map(|e| e.frames as u64).sum();
-        let pb = progress_bar(dir.verbose, total, "render");
-        let (logdir, events) = (&dir.logdir, &mut self.events);
-        let files = log_eval_videos(recorder, &episodes, logdir, itr, events, &pb, actor.stop)?;
+        let left = (itr..cfg.n_iter)
+            .filter(|i| *i as i64 % cfg.video_log_freq == 0)
+            .count();
+        let files = video_iteration(
+            recorder,
+            self.roller.env_mut(),
+            &actor,
+            max_steps,
+            (cfg.seed, STREAM_VIDEO + itr as u64),
+            (&dir.logdir, itr, itr),
+            &mut self.events,
+            (dir.verbose, left * MAX_NVIDEO * max_steps),
+        )?;
         self.video_time += video_start.elapsed();
         self.video_frames += files.iter().map(|f| f.1).sum::<usize>();
-        self.say(format!(
-            "Saved {} eval rollouts as videos ({} ...) and into TensorBoard",
-            files.len(),
-            files[0].0.display()
-        ));
         Ok(())
     }
 

@@ -299,21 +299,84 @@ pub fn record_eval_episodes(
         .collect()
 }
 
-/// Draws one video iteration's `episodes` in parallel into MP4s in `dir` (the cameras aimed
-/// first, see `VideoRecorder::aim`), and the side-by-side GIF into TensorBoard at `step`.
-/// Returns each MP4 and its frame count.
+/// The video flags run_hw1 and `mjil sac` share: `--video_log_freq` must be positive or -1.
+pub fn check_video_log_freq(video_log_freq: i64) -> Result<()> {
+    if video_log_freq == 0 || video_log_freq < -1 {
+        return Err(Error::Config {
+            name: "video_log_freq".into(),
+            message: format!("must be positive, or -1 for no videos (got {video_log_freq})"),
+        });
+    }
+    Ok(())
+}
+
+/// How `--video_shadowsize`, `--video_free_camera` and `--no_tb_video` draw the videos.
+pub fn video_settings(shadowsize: usize, free_camera: bool, no_tb_video: bool) -> VideoSettings {
+    VideoSettings {
+        shadowsize,
+        // The robot in view by default; Gymnasium's free camera one flag away.
+        track: !free_camera,
+        tb_gif: !no_tb_video,
+        ..VideoSettings::default()
+    }
+}
+
+/// One video iteration of a run: `MAX_NVIDEO` eval episodes of `actor` (seeded from `seed` and
+/// `stream`, so no other number of the run changes), drawn into MP4s in `logdir` named by
+/// iteration `itr` and a GIF in TensorBoard at `step`. `frames_left` (this iteration's and the
+/// later ones') sizes the estimate printed after the first frame is timed. Returns each MP4
+/// and its frame count.
+#[allow(clippy::too_many_arguments)]
+pub fn video_iteration(
+    recorder: &mut VideoRecorder,
+    env: &mut dyn Env,
+    actor: &Actor<'_>,
+    max_steps: usize,
+    (seed, stream): (u64, u64),
+    (logdir, itr, step): (&Path, usize, usize),
+    events: &mut EventWriter,
+    (verbose, frames_left): (bool, usize),
+) -> Result<Vec<(PathBuf, usize)>> {
+    if verbose {
+        crate::log::console::line("\nCollecting video rollouts eval");
+    }
+    let episodes = record_eval_episodes(env, actor, max_steps, seed, stream)?;
+    if let Some(frame) = recorder.aim(&episodes[0])? {
+        let estimate = recorder.estimate(frame, frames_left);
+        if verbose {
+            crate::log::console::line(&estimate);
+        }
+    }
+    let total = episodes.iter().map(|e| e.frames as u64).sum();
+    let pb = super::trainer::progress_bar(verbose, total, "render");
+    let at = (itr, step);
+    let files = log_eval_videos(recorder, &episodes, logdir, at, events, &pb, actor.stop)?;
+    if verbose {
+        crate::log::console::line(&format!(
+            "Saved {} eval rollouts as videos ({} ...) and into TensorBoard",
+            files.len(),
+            files[0].0.display()
+        ));
+    }
+    Ok(files)
+}
+
+/// Draws one video iteration's `episodes` in parallel into MP4s in `dir` named by iteration
+/// `itr` (the cameras aimed first, see `VideoRecorder::aim`), and the side-by-side GIF into
+/// TensorBoard at `step`. Returns each MP4 and its frame count.
+#[allow(clippy::too_many_arguments)]
 pub fn log_eval_videos(
     recorder: &mut VideoRecorder,
     episodes: &[StateEpisode],
     dir: &Path,
-    step: usize,
+    (itr, step): (usize, usize),
     events: &mut EventWriter,
     progress: &ProgressBar,
     stop: Option<&AtomicBool>,
 ) -> Result<Vec<(PathBuf, usize)>> {
     recorder.aim(&episodes[0])?;
     let paths: Vec<PathBuf> = (0..episodes.len())
-        .map(|k| dir.join(format!("{VIDEO_TAG}_itr{step}_{k}.mp4")))
+        .map(|k| dir.join(format!("{VIDEO_TAG}_itr{itr}_{k}.mp4")))
         .collect();
     let counts = recorder.write_mp4s(episodes, &paths, progress, stop)?;
     progress.finish_and_clear();

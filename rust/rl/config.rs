@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use crate::error::{Error, Result};
 use crate::exp::Report;
 use crate::il::default_threads;
+use crate::il::video::{VideoSettings, check_video_log_freq, video_settings};
 
 crate::settings! {
     /// Soft actor-critic's settings: CleanRL's (names with underscores, its defaults) and
@@ -47,6 +48,19 @@ crate::settings! {
         eval_episodes: usize = 10, {}
         /// Save the actor as a policy file at every evaluation (policy_step_<N>.safetensors).
         save_params: bool = false, {}
+        /// Record MAX_NVIDEO = 2 rollouts of the deterministic policy as videos every N
+        /// evaluations (-1: never; run_hw1's flag, which counts iterations).
+        video_log_freq: i64 = -1, {}
+        /// mjil: shadow-map size of video frames; 0 keeps the model's own 4096 (twice the
+        /// cost).
+        video_shadowsize: usize = VideoSettings::default().shadowsize, {}
+        /// mjil: videos through the model's `track` camera (the default; run_hw1's flag).
+        video_track: bool = false, {}
+        /// mjil: videos through Gymnasium 1.x's own default camera, a free camera that stays
+        /// where the first frame was; default: `track`.
+        video_free_camera: bool = false, { conflicts: &["video_track"], }
+        /// mjil: no rollout GIF in the TensorBoard event file (the MP4s are still written).
+        no_tb_video: bool = false, {}
         /// mjil: threads for the evaluation rollouts (default: all cores). Results do not
         /// depend on it.
         num_threads: usize = default_threads(), { resume_may_change: true, }
@@ -108,6 +122,7 @@ impl SacConfig {
                 ),
             );
         }
+        check_video_log_freq(self.video_log_freq)?;
         if !crate::env::ENV_IDS.contains(&self.env_name.as_str()) {
             return Err(Error::UnknownEnv {
                 id: self.env_name.clone(),
@@ -115,5 +130,14 @@ impl SacConfig {
             });
         }
         Ok(())
+    }
+
+    /// How the videos are drawn (run_hw1's rule).
+    pub fn video_settings(&self) -> VideoSettings {
+        video_settings(
+            self.video_shadowsize,
+            self.video_free_camera,
+            self.no_tb_video,
+        )
     }
 }

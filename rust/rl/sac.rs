@@ -18,6 +18,7 @@ use super::update::{Agent, Losses, RngNoise, normals};
 use crate::env::{Env, EnvOptions, EnvSpec, make};
 use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
+use crate::il::video::{MAX_NVIDEO, VideoRecorder, video_iteration};
 use crate::il::{Policy, Roller, derive_seed, return_stats};
 use crate::log::{EventWriter, MetricsCsv};
 use crate::nn::actor_file::save_actor;
@@ -28,6 +29,7 @@ const STREAM_EXPLORE: u64 = 2;
 const STREAM_BATCH: u64 = 3;
 const STREAM_UPDATE: u64 = 4;
 const STREAM_RESET: u64 = 5;
+const STREAM_VIDEO: u64 = 10_000;
 const STREAM_EVAL: u64 = 1000;
 
 /// metrics.csv's columns after `itr` (the evaluation's index).
@@ -156,6 +158,19 @@ impl Policy for Deterministic<'_> {
     }
 }
 
+impl Deterministic<'_> {
+    /// Rollouts by this policy alone, stopped by `stop`.
+    fn actor<'b>(&'b self, stop: &'b AtomicBool) -> crate::il::Actor<'b> {
+        crate::il::Actor {
+            learner: self,
+            expert: None,
+            beta: 0.0,
+            action_noise: 0.0,
+            stop: Some(stop),
+        }
+    }
+}
+
 /// One run's state.
 struct Run<'a> {
     cfg: &'a SacConfig,
@@ -188,6 +203,9 @@ struct Run<'a> {
     logdir: PathBuf,
     /// Steps, steps/s and the last evaluation (drawn only on a terminal).
     progress: indicatif::ProgressBar,
+    /// Draws the videos (`--video_log_freq`).
+    recorder: Option<VideoRecorder>,
+    verbose: bool,
 }
 
 impl<'a> Run<'a> {
@@ -207,6 +225,14 @@ impl<'a> Run<'a> {
             &spec.action_high,
             &mut rng_init,
         );
+        // Made before any work, so a machine without GL fails at once with what to install.
+        let recorder = if cfg.video_log_freq > 0 {
+            let settings = cfg.video_settings();
+            let options = EnvOptions::default();
+            Some(VideoRecorder::new(&spec, &options, settings, MAX_NVIDEO)?)
+        } else {
+            None
+        };
         let stream = |s| Pcg64::seed_from_u64(derive_seed(cfg.seed, s, 0));
         let replay = Replay::new(spec.obs_dim, spec.act_dim, cfg.buffer_size);
         let finished = dir.resume && crate::il::checkpoint::finished(&dir.logdir)?.is_some();
@@ -252,6 +278,8 @@ impl<'a> Run<'a> {
             losses: Losses::default(),
             logdir: dir.logdir.clone(),
             progress: progress_bar(dir.verbose, cfg.total_timesteps as u64),
+            recorder,
+            verbose: dir.verbose,
         };
         match loaded {
             Some(l) => run.restore(l)?,
@@ -422,13 +450,7 @@ impl<'a> Run<'a> {
     /// Evaluates the deterministic policy and writes row `itr`.
     fn log(&mut self, itr: usize, steps: usize) -> Result<Vec<(&'static str, f64)>> {
         let learner = Deterministic(&self.agent.actor);
-        let actor = crate::il::Actor {
-            learner: &learner,
-            expert: None,
-            beta: 0.0,
-            action_noise: 0.0,
-            stop: Some(self.stop),
-        };
+        let actor = learner.actor(self.stop);
         let paths = self.eval.sample_n_trajectories(
             &actor,
             self.cfg.eval_episodes,
@@ -466,6 +488,8 @@ impl<'a> Run<'a> {
         }
         row.push(("alpha", self.agent.alpha as f64));
         row.push(("TimeSinceStart", self.start.elapsed().as_secs_f64()));
+        // Before the row and its checkpoint: a run stopped while drawing redoes both.
+        self.videos(itr, steps)?;
         self.episode_returns.clear();
         for &(k, v) in &row {
             self.events.scalar(k, v, steps as i64)?;
@@ -495,6 +519,35 @@ impl<'a> Run<'a> {
             observe(itr, &row)?;
         }
         Ok(row)
+    }
+}
+
+impl Run<'_> {
+    /// Videos of the deterministic policy at evaluation `itr` (every `video_log_freq`), in
+    /// TensorBoard at env step `steps` as the scalars.
+    fn videos(&mut self, itr: usize, steps: usize) -> Result<()> {
+        let freq = self.cfg.video_log_freq;
+        let Some(recorder) = self.recorder.as_mut().filter(|_| itr as i64 % freq == 0) else {
+            return Ok(());
+        };
+        let learner = Deterministic(&self.agent.actor);
+        let actor = learner.actor(self.stop);
+        let rows = rows_after(self.cfg, self.cfg.total_timesteps);
+        let left = (itr..rows).filter(|i| *i as i64 % freq == 0).count();
+        let max_steps = self.spec.max_episode_steps;
+        self.progress.suspend(|| -> Result<()> {
+            video_iteration(
+                recorder,
+                self.eval.env_mut(),
+                &actor,
+                max_steps,
+                (self.cfg.seed, STREAM_VIDEO + itr as u64),
+                (&self.logdir, itr, steps),
+                &mut self.events,
+                (self.verbose, left * MAX_NVIDEO * max_steps),
+            )
+            .map(|_| ())
+        })
     }
 }
 

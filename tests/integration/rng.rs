@@ -168,6 +168,46 @@ fn replay_starts_where_gymnasium_resets_and_checks_its_input() {
     );
 }
 
+/// `mjil replay` writes an array info (Humanoid-v5's tendons) as one row a step, each equal to
+/// Gymnasium's `info["tendon_length"]` after the same actions from the same reset.
+#[test]
+fn replay_writes_array_infos_a_row_a_step() {
+    let dir = tempdir();
+    let actions = dir.path().join("a.npy");
+    let out = dir.path().join("traj.npz");
+    let script = format!(
+        "import numpy as np, gymnasium as g
+a = np.random.default_rng(5).uniform(-0.4, 0.4, (8, 17))
+np.save({:?}, a)
+e = g.make('Humanoid-v5'); e.reset(seed=3)
+print(' '.join(repr(float(x)) for r in a for x in e.step(r)[4]['tendon_length']))",
+        actions.display().to_string()
+    );
+    let want: Vec<f64> = run_python(&["-c", &script])
+        .split_whitespace()
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let o = std::process::Command::new(crate::common::mjil_bin())
+        .args(["replay", "--env", "Humanoid-v5", "--seed", "3", "--actions"])
+        .arg(&actions)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let traj: BTreeMap<String, NdArray> = load_npz(&out).unwrap().into_iter().collect();
+    let t = traj["reward"].shape[0];
+    assert_eq!(
+        want.len(),
+        2 * t,
+        "Gymnasium's 8 steps ended where mjil's did"
+    );
+    assert_eq!(traj["tendon_length"].shape, vec![t, 2]);
+    assert_eq!(traj["tendon_length"].data, want);
+    assert_eq!(traj["tendon_velocity"].shape, vec![t, 2]);
+    assert_eq!(traj["x_position"].shape, vec![t]);
+}
+
 /// The ziggurat tables are numpy's own, entry by entry: the installed numpy's compiled
 /// constants (as scripts/make_ziggurat_tables.py reads them), and spot values written here
 /// from numpy's ziggurat_constants.h.

@@ -452,3 +452,66 @@ fn ctrl_c_while_rendering_stops_with_valid_logs() {
         "{names:?}"
     );
 }
+
+fn sac_run(out: &Path, video: &[&str], gl_env: Option<&str>) -> Output {
+    let mut cmd = Command::new(mjil_bin());
+    cmd.args(["sac", "--env_name", "InvertedPendulum-v4"])
+        .args(["--total_timesteps", "600", "--learning_starts", "500"])
+        .args(["--eval_freq", "200", "--eval_episodes", "1"])
+        .args(["--batch_size", "64", "--hidden_size", "32"])
+        .args(["--output_dir", out.to_str().unwrap()])
+        .args(video);
+    if let Some(b) = gl_env {
+        cmd.env("MUJOCO_GL", b);
+    }
+    cmd.output().unwrap()
+}
+
+#[test]
+fn sac_logs_videos_every_n_evaluations_without_changing_its_numbers() {
+    if !gl() {
+        return;
+    }
+    let with = tempdir();
+    let o = sac_run(with.path(), &["--video_log_freq", "2"], None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = logdir(with.path());
+    let ffmpeg = mjil_bindings::render::ffmpeg_exe().unwrap();
+    // Evaluations 0, 1, 2 (after 200, 400, 600 steps): videos at 0 and 2.
+    for itr in [0, 2] {
+        for k in 0..2 {
+            let mp4 = dir.join(format!("eval_rollouts_itr{itr}_{k}.mp4"));
+            let frames = decode_rgb(&ffmpeg, &mp4, 250, 250).unwrap();
+            assert!((1..=1000).contains(&frames.len()), "{}", mp4.display());
+        }
+    }
+    assert!(!dir.join("eval_rollouts_itr1_0.mp4").exists());
+    let script = crate::common::root().join("tests/read_events.py");
+    let tb = run_python(&[script.to_str().unwrap(), dir.to_str().unwrap()]);
+    let line = tb
+        .lines()
+        .find(|l| l.starts_with("image:eval_rollouts\t"))
+        .unwrap_or_else(|| panic!("no eval_rollouts image summary in\n{tb}"));
+    // At the env steps of the scalars.
+    assert_eq!(
+        line,
+        "image:eval_rollouts\t200:250x125:GIF89a,600:250x125:GIF89a"
+    );
+    let without = tempdir();
+    let o = sac_run(without.path(), &[], Some("no_such_backend"));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (with_rows, without_rows) = (sac_metrics(&dir), sac_metrics(&logdir(without.path())));
+    assert_eq!(with_rows.len(), 3);
+    assert_eq!(with_rows, without_rows);
+}
+
+/// A SAC run's metrics.csv as bits, without its clock.
+fn sac_metrics(dir: &Path) -> Vec<Vec<u64>> {
+    let (header, rows) = read_metrics_csv(&dir.join("metrics.csv")).unwrap();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&i| header[i] != "TimeSinceStart")
+        .collect();
+    rows.iter()
+        .map(|r| keep.iter().map(|&i| r[i].to_bits()).collect())
+        .collect()
+}
