@@ -25,35 +25,30 @@ pub struct ActorFile {
 }
 
 /// Whether `path` is an actor file (a safetensors file whose metadata names this format).
-/// Only the header is read: a course pickle (or anything else) is not loaded twice, and a
-/// huge file costs nothing here.
 pub fn is_actor_file(path: &Path) -> bool {
+    file_format(path).as_deref() == Some(FORMAT)
+}
+
+/// The `format` a safetensors file's metadata names (`mjil-sac-actor-1`, run_hw1's
+/// `mjil-policy-1`), or None for any other file. Only the header is read: a course pickle (or
+/// anything else) is not loaded twice, and a huge file costs nothing here.
+pub fn file_format(path: &Path) -> Option<String> {
     use std::io::Read;
-    let Ok(mut f) = std::fs::File::open(path) else {
-        return false;
-    };
+    let mut f = std::fs::File::open(path).ok()?;
     let mut len = [0u8; 8];
-    if f.read_exact(&mut len).is_err() {
-        return false;
-    }
+    f.read_exact(&mut len).ok()?;
     // safetensors' own bound on a header (100 MB); an actor's is a few hundred bytes.
     let len = u64::from_le_bytes(len);
     if len > 100_000_000 {
-        return false;
+        return None;
     }
     let mut header = Vec::new();
-    if f.take(len).read_to_end(&mut header).is_err() || header.len() as u64 != len {
-        return false;
+    f.take(len).read_to_end(&mut header).ok()?;
+    if header.len() as u64 != len {
+        return None;
     }
-    serde_json::from_slice::<serde_json::Value>(&header)
-        .ok()
-        .and_then(|h| {
-            h.get("__metadata__")?
-                .get("format")?
-                .as_str()
-                .map(|f| f == FORMAT)
-        })
-        .unwrap_or(false)
+    let h: serde_json::Value = serde_json::from_slice(&header).ok()?;
+    Some(h.get("__metadata__")?.get("format")?.as_str()?.to_string())
 }
 
 pub fn save_actor(path: &Path, a: &ActorFile) -> Result<()> {

@@ -61,6 +61,10 @@ crate::settings! {
         video_free_camera: bool = false, { conflicts: &["video_track"], }
         /// mjil: no rollout GIF in the TensorBoard event file (the MP4s are still written).
         no_tb_video: bool = false, {}
+        /// mjil: start the actor from this SAC actor file (mjil sac --save_params) of the
+        /// env's widths and this --hidden_size; the critics start fresh. run_hw1's policies
+        /// are refused: a tanh MLP is not SAC's squashed-Gaussian ReLU actor.
+        init_policy: Option<PathBuf> = None, { unset: Some("none"), }
         /// mjil: threads for the evaluation rollouts (default: all cores). Results do not
         /// depend on it.
         num_threads: usize = default_threads(), { resume_may_change: true, }

@@ -117,20 +117,13 @@ impl Actor {
         let trunk = ReluMlp::new(&[obs_dim, hidden, hidden], rng);
         let mean = Linear::new(hidden, act_dim, rng);
         let log_std = Linear::new(hidden, act_dim, rng);
+        let (action_scale, action_bias) = scale_and_bias(low, high);
         Actor {
             trunk,
             mean,
             log_std,
-            action_scale: low
-                .iter()
-                .zip(high)
-                .map(|(l, h)| ((h - l) / 2.0) as f32)
-                .collect(),
-            action_bias: low
-                .iter()
-                .zip(high)
-                .map(|(l, h)| ((h + l) / 2.0) as f32)
-                .collect(),
+            action_scale,
+            action_bias,
         }
     }
 
@@ -253,6 +246,46 @@ impl Actor {
         p.dh = dh;
     }
 
+    /// The actor a file holds, if it has these widths and action bounds (`--init_policy`);
+    /// else what differs, named.
+    pub fn from_file(
+        file: ActorFile,
+        obs_dim: usize,
+        hidden: usize,
+        low: &[f64],
+        high: &[f64],
+    ) -> std::result::Result<Actor, String> {
+        let (fc1, mean) = (&file.layers[0], &file.layers[2]);
+        let found = (fc1.in_dim, fc1.out_dim, mean.out_dim);
+        let want = (obs_dim, hidden, low.len());
+        if found != want {
+            return Err(format!(
+                "its actor has {} inputs, hidden size {} and {} actions, this run {} inputs, \
+                 --hidden_size {} and {} actions",
+                found.0, found.1, found.2, want.0, want.1, want.2
+            ));
+        }
+        let (scale, bias) = scale_and_bias(low, high);
+        if (&file.action_scale, &file.action_bias) != (&scale, &bias) {
+            return Err(format!(
+                "its action bounds (scale {:?}, bias {:?}) are not this env's (scale {scale:?}, \
+                 bias {bias:?})",
+                file.action_scale, file.action_bias
+            ));
+        }
+        let mut layers = file.layers.into_iter();
+        let trunk = ReluMlp {
+            layers: vec![layers.next().expect("fc1"), layers.next().expect("fc2")],
+        };
+        Ok(Actor {
+            trunk,
+            mean: layers.next().expect("fc_mean"),
+            log_std: layers.next().expect("fc_logstd"),
+            action_scale: file.action_scale,
+            action_bias: file.action_bias,
+        })
+    }
+
     /// The actor as its file holds it (`mjil sac --save_params`).
     pub fn to_file(&self, env: &str) -> ActorFile {
         let mut layers = self.trunk.layers.clone();
@@ -276,6 +309,15 @@ impl Actor {
         }
         out
     }
+}
+
+/// CleanRL's `action_scale` and `action_bias`: half the action range and its middle.
+fn scale_and_bias(low: &[f64], high: &[f64]) -> (Vec<f32>, Vec<f32>) {
+    let pairs = low.iter().zip(high);
+    (
+        pairs.clone().map(|(l, h)| ((h - l) / 2.0) as f32).collect(),
+        pairs.map(|(l, h)| ((h + l) / 2.0) as f32).collect(),
+    )
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 //! the actor's samples; every transition into the replay buffer (terminations cut the
 //! bootstrap, truncations do not); one update per step after `learning_starts`; an evaluation
 //! of the deterministic policy every `eval_freq` steps, one metrics.csv row each.
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -21,7 +21,7 @@ use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
 use crate::il::video::{MAX_NVIDEO, VideoRecorder, video_iteration};
 use crate::il::{Policy, Roller, derive_seed, return_stats};
 use crate::log::{EventWriter, MetricsCsv};
-use crate::nn::actor_file::save_actor;
+use crate::nn::actor_file::{FORMAT as ACTOR_FORMAT, file_format, load_actor, save_actor};
 
 /// Seed streams derived from the one run seed.
 const STREAM_INIT: u64 = 1;
@@ -55,10 +55,37 @@ pub const COLUMNS: [&str; 16] = [
 /// CleanRL's SAC.
 pub struct Sac;
 
-/// What a SAC run reads before its folder exists: its env and the evaluation's envs.
+/// What a SAC run reads before its folder exists: its env, the evaluation's envs and the
+/// actor to start from.
 pub struct SacInputs {
     env: Box<dyn Env>,
     eval: Roller,
+    init_actor: Option<Actor>,
+}
+
+/// `--init_policy`: a SAC actor file of this run's widths, bounds and hidden size; anything
+/// else (run_hw1's policies above all) is refused, saying why.
+fn load_init_actor(path: &Path, cfg: &SacConfig, spec: &EnvSpec) -> Result<Actor> {
+    let bad = |message: String| Error::Config {
+        name: "init_policy".into(),
+        message: format!("{}: {message}", path.display()),
+    };
+    match file_format(path).as_deref() {
+        Some(ACTOR_FORMAT) => {}
+        Some("mjil-policy-1") => {
+            return Err(bad(
+                "a run_hw1 policy (a tanh MLP from observations to actions) is not SAC's actor \
+                 (two ReLU layers of --hidden_size with mean and log-std heads, squashed by \
+                 tanh to the action bounds): start from a SAC actor file (mjil sac \
+                 --save_params)"
+                    .into(),
+            ));
+        }
+        _ => return Err(bad("not a SAC actor file (mjil sac --save_params)".into())),
+    }
+    let file = load_actor(path)?;
+    let (low, high) = (&spec.action_low, &spec.action_high);
+    Actor::from_file(file, spec.obs_dim, cfg.hidden_size, low, high).map_err(bad)
 }
 
 impl Algorithm for Sac {
@@ -110,7 +137,15 @@ impl Algorithm for Sac {
         cfg.validate()
     }
 
-    fn resolve_paths(_cfg: &mut SacConfig) -> Result<()> {
+    fn input_files(cfg: &SacConfig) -> Vec<PathBuf> {
+        cfg.init_policy.iter().cloned().collect()
+    }
+
+    fn resolve_paths(cfg: &mut SacConfig) -> Result<()> {
+        // Absolute: params.json must name the inputs wherever a rerun or resume starts.
+        if let Some(p) = cfg.init_policy.as_mut() {
+            *p = std::path::absolute(&*p).map_err(|e| Error::io(&*p, e))?;
+        }
         Ok(())
     }
 
@@ -121,7 +156,23 @@ impl Algorithm for Sac {
     fn load(cfg: &SacConfig) -> Result<(SacInputs, Vec<String>)> {
         let env = make(&cfg.env_name, &EnvOptions::default())?;
         let eval = Roller::new(&cfg.env_name, &EnvOptions::default(), cfg.num_threads)?;
-        Ok((SacInputs { env, eval }, Vec::new()))
+        let mut notes = Vec::new();
+        let init_actor = match &cfg.init_policy {
+            Some(p) => {
+                notes.push(format!(
+                    "init_policy: the actor starts from {}",
+                    p.display()
+                ));
+                Some(load_init_actor(p, cfg, env.spec())?)
+            }
+            None => None,
+        };
+        let inputs = SacInputs {
+            env,
+            eval,
+            init_actor,
+        };
+        Ok((inputs, notes))
     }
 
     fn folder_name(cfg: &SacConfig) -> String {
@@ -218,13 +269,17 @@ impl<'a> Run<'a> {
     ) -> Result<Run<'a>> {
         let spec = inputs.env.spec().clone();
         let mut rng_init = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_INIT, 0));
-        let agent = Agent::new(
+        let mut agent = Agent::new(
             cfg,
             spec.obs_dim,
             &spec.action_low,
             &spec.action_high,
             &mut rng_init,
         );
+        // After the fresh draws, so the critics are those of a run from scratch.
+        if let Some(actor) = inputs.init_actor {
+            agent.actor = actor;
+        }
         // Made before any work, so a machine without GL fails at once with what to install.
         let recorder = if cfg.video_log_freq > 0 {
             let settings = cfg.video_settings();

@@ -648,3 +648,77 @@ fn the_labs_experts_score_as_experts_readme_states_and_teach_bc_and_dagger() {
         assert!(rows[0][col] > 2000.0, "{}", rows[0][col]);
     }
 }
+
+/// `--init_policy` starts the actor from a SAC actor file: before learning starts, the actor
+/// the run saves is the file's, tensor for tensor. run_hw1's policies and actors of another
+/// width are refused (exit 2) before a folder is made, saying why.
+#[test]
+fn init_policy_starts_the_actor_from_a_sac_actor_file_and_refuses_others() {
+    let dir = tempdir();
+    let first = dir.path().join("first");
+    let o = sac(&first, "2", &["--save_params"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let trained = only_logdir(&first).join("policy_step_1200.safetensors");
+    let again = dir.path().join("again");
+    let init = ["--init_policy", trained.to_str().unwrap()];
+    let o = Command::new(mjil_bin())
+        .args([
+            "sac",
+            "--env_name",
+            "HalfCheetah-v4",
+            "--total_timesteps",
+            "400",
+        ])
+        .args(["--learning_starts", "1000", "--eval_freq", "400"])
+        .args([
+            "--eval_episodes",
+            "1",
+            "--hidden_size",
+            "32",
+            "--save_params",
+        ])
+        .args(init)
+        .arg("--output_dir")
+        .arg(&again)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = only_logdir(&again);
+    let saved = mjil::nn::actor_file::load_actor(&run.join("policy_step_400.safetensors"));
+    let mut want = mjil::nn::actor_file::load_actor(&trained).unwrap();
+    want.env = "HalfCheetah-v4".into();
+    assert_eq!(saved.unwrap(), want, "no update before learning_starts");
+    let params = std::fs::read_to_string(run.join("params.json")).unwrap();
+    assert!(params.contains(trained.to_str().unwrap()), "{params}");
+
+    // Refused: another hidden size, and a run_hw1 policy (a tanh MLP).
+    let hw1 = dir.path().join("bc.safetensors");
+    let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(1);
+    let mlp = mjil::nn::Mlp::new(17, 6, 2, 64, &mut rng);
+    mjil::nn::save_policy(&hw1, &mlp, mjil::nn::Loss::L1, 1).unwrap();
+    let refused = dir.path().join("refused");
+    for (file, hidden, says) in [
+        (&trained, "64", "hidden size 32"),
+        (&hw1, "32", "a run_hw1 policy (a tanh MLP"),
+    ] {
+        let o = Command::new(mjil_bin())
+            .args([
+                "sac",
+                "--env_name",
+                "HalfCheetah-v4",
+                "--hidden_size",
+                hidden,
+            ])
+            .arg("--init_policy")
+            .arg(file)
+            .arg("--output_dir")
+            .arg(&refused)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("init_policy") && err.contains(says), "{err}");
+        assert!(err.contains(file.to_str().unwrap()), "{err}");
+    }
+    assert!(!refused.exists(), "no folder for a refused run");
+}
