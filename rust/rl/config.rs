@@ -65,6 +65,15 @@ crate::settings! {
         /// env's widths and this --hidden_size; the critics start fresh. run_hw1's policies
         /// are refused: a tanh MLP is not SAC's squashed-Gaussian ReLU actor.
         init_policy: Option<PathBuf> = None, { unset: Some("none"), }
+        /// mjil: before RL, clone the expert into the actor: expert paths (CS285's format,
+        /// checked against this env's physics) for --bc_steps minibatches of --batch_size (MSE
+        /// of the deterministic action, a fresh Adam at --policy_lr).
+        bc_data: Option<PathBuf> = None, { unset: Some("none"), }
+        /// mjil: the minibatch steps of --bc_data's cloning.
+        bc_steps: usize = 10_000, { sweep: true, }
+        /// mjil: the first N learning steps (after learning_starts) update only the critics,
+        /// the actor and α held: a critic warm-up for a cloned or loaded actor.
+        critic_warmup_steps: usize = 0, { sweep: true, }
         /// mjil: threads for the evaluation rollouts (default: all cores). Results do not
         /// depend on it.
         num_threads: usize = default_threads(), { resume_may_change: true, }
@@ -96,6 +105,7 @@ impl SacConfig {
             ("eval_freq", self.eval_freq),
             ("eval_episodes", self.eval_episodes),
             ("num_threads", self.num_threads),
+            ("bc_steps", self.bc_steps),
         ] {
             if v == 0 {
                 return bad(name, "must be positive (got 0)".into());

@@ -1,5 +1,6 @@
 //! Reinforcement learning: soft actor-critic (CleanRL's `sac_continuous_action.py`), its
-//! networks, update and replay buffer.
+//! networks, update, replay buffer and the actor's behaviour-cloning warm start.
+pub mod bc;
 pub mod checkpoint;
 pub mod config;
 pub mod networks;

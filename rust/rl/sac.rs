@@ -10,6 +10,7 @@ use std::time::Instant;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
+use super::bc::{BcData, clone_expert};
 use super::checkpoint::{self, Chunks, LoopState};
 use super::config::SacConfig;
 use super::networks::{Actor, ActorPass};
@@ -29,6 +30,7 @@ const STREAM_EXPLORE: u64 = 2;
 const STREAM_BATCH: u64 = 3;
 const STREAM_UPDATE: u64 = 4;
 const STREAM_RESET: u64 = 5;
+const STREAM_BC: u64 = 6;
 const STREAM_VIDEO: u64 = 10_000;
 const STREAM_EVAL: u64 = 1000;
 
@@ -61,6 +63,23 @@ pub struct SacInputs {
     env: Box<dyn Env>,
     eval: Roller,
     init_actor: Option<Actor>,
+    bc_data: Option<BcData>,
+}
+
+/// `--bc_data`: expert paths of this env (widths and physics checked, as run_hw1 checks its
+/// expert data).
+fn load_bc_data(path: &Path, spec: &EnvSpec) -> Result<BcData> {
+    let paths = crate::il::load_paths(path)?;
+    crate::il::check_widths(path, &paths, spec)?;
+    crate::il::data_check::check_physics(path, &paths, &spec.id)?;
+    let data = BcData::new(&paths);
+    if data.rows() == 0 {
+        return Err(Error::Config {
+            name: "bc_data".into(),
+            message: format!("{} holds no transitions", path.display()),
+        });
+    }
+    Ok(data)
 }
 
 /// `--init_policy`: a SAC actor file of this run's widths, bounds and hidden size; anything
@@ -138,12 +157,16 @@ impl Algorithm for Sac {
     }
 
     fn input_files(cfg: &SacConfig) -> Vec<PathBuf> {
-        cfg.init_policy.iter().cloned().collect()
+        cfg.init_policy
+            .iter()
+            .chain(&cfg.bc_data)
+            .cloned()
+            .collect()
     }
 
     fn resolve_paths(cfg: &mut SacConfig) -> Result<()> {
         // Absolute: params.json must name the inputs wherever a rerun or resume starts.
-        if let Some(p) = cfg.init_policy.as_mut() {
+        for p in cfg.init_policy.iter_mut().chain(cfg.bc_data.iter_mut()) {
             *p = std::path::absolute(&*p).map_err(|e| Error::io(&*p, e))?;
         }
         Ok(())
@@ -167,10 +190,24 @@ impl Algorithm for Sac {
             }
             None => None,
         };
+        let bc_data = match &cfg.bc_data {
+            Some(p) => {
+                let data = load_bc_data(p, env.spec())?;
+                notes.push(format!(
+                    "bc_data: the actor first clones {} transitions of {} ({} steps)",
+                    data.rows(),
+                    p.display(),
+                    cfg.bc_steps
+                ));
+                Some(data)
+            }
+            None => None,
+        };
         let inputs = SacInputs {
             env,
             eval,
             init_actor,
+            bc_data,
         };
         Ok((inputs, notes))
     }
@@ -280,6 +317,7 @@ impl<'a> Run<'a> {
         if let Some(actor) = inputs.init_actor {
             agent.actor = actor;
         }
+
         // Made before any work, so a machine without GL fails at once with what to install.
         let recorder = if cfg.video_log_freq > 0 {
             let settings = cfg.video_settings();
@@ -296,6 +334,20 @@ impl<'a> Run<'a> {
         } else {
             None
         };
+        // A fresh start clones the expert first (a resume has the cloned actor, trained on).
+        if let Some(data) = inputs
+            .bc_data
+            .as_ref()
+            .filter(|_| loaded.is_none() && !finished)
+        {
+            let mut rng = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_BC, 0));
+            let (steps, batch, lr) = (cfg.bc_steps, cfg.batch_size, cfg.policy_lr);
+            let loss = clone_expert(&mut agent.actor, data, steps, batch, lr, &mut rng);
+            if dir.verbose {
+                let line = format!("bc_data: cloned, the last minibatch's MSE {loss:.6}");
+                crate::log::console::line(&line);
+            }
+        }
         // A finished run keeps every row: its steps were all done.
         let steps_done = match &loaded {
             Some(l) => l.state.steps_done,

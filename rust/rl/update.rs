@@ -133,7 +133,8 @@ impl Agent {
         noise: &mut impl Noise,
     ) -> Losses {
         let mut losses = self.critic_step(cfg, batch, noise);
-        if global_step.is_multiple_of(cfg.policy_frequency) {
+        let warming = global_step < cfg.learning_starts + cfg.critic_warmup_steps;
+        if global_step.is_multiple_of(cfg.policy_frequency) && !warming {
             for _ in 0..cfg.policy_frequency {
                 losses.actor_loss = Some(self.actor_step(batch, noise));
                 if cfg.autotune {
