@@ -311,9 +311,12 @@ fn figure(
     colors: &[RGBColor],
 ) -> Figure {
     let key_label = args.data_key.join(", ");
+    // SAC's points are at env steps (see `read_run`).
+    let all_sac = runs.iter().all(|r| r.algorithm == "sac");
+    let x_label = if all_sac { "Env steps" } else { "Iteration" };
     let mut fig = Figure::new(
         title,
-        args.x_label_name.as_deref().unwrap_or("Iteration"),
+        args.x_label_name.as_deref().unwrap_or(x_label),
         args.y_label_name.as_deref().unwrap_or(&key_label),
     );
     // The env each curve and each reference line is about.

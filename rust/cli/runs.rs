@@ -76,10 +76,6 @@ pub fn read_run(path: &Path) -> Result<Run> {
     } else {
         (path.to_path_buf(), None)
     };
-    let metrics = match events {
-        Some(file) => from_events(&file)?,
-        None => read_metrics(&dir)?,
-    };
     let params: serde_json::Value = std::fs::read_to_string(dir.join("params.json"))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok())
@@ -97,6 +93,17 @@ pub fn read_run(path: &Path) -> Result<Run> {
             "hw1"
         })
         .to_string();
+    // The x of each point is the step its TensorBoard scalar has: run_hw1's iteration,
+    // SAC's env step (each metrics.csv row is an evaluation).
+    let x = if algorithm == "sac" {
+        "Train_EnvstepsSoFar"
+    } else {
+        "itr"
+    };
+    let metrics = match events {
+        Some(file) => from_events(&file)?,
+        None => read_metrics(&dir, x)?,
+    };
     let (dagger, env, exp_name) = match (
         args.get("do_dagger").and_then(|v| v.as_bool()),
         args.get("env_name").and_then(|v| v.as_str()),
@@ -132,10 +139,12 @@ pub fn parse_folder_name(name: &str) -> (bool, String, String) {
     (dagger, String::new(), body.to_string())
 }
 
-fn read_metrics(dir: &Path) -> Result<RunMetrics> {
+/// The run's metrics by name, each point at column `x` (the first column where it is absent).
+fn read_metrics(dir: &Path, x: &str) -> Result<RunMetrics> {
     let csv = dir.join("metrics.csv");
     if csv.is_file() {
         let (header, rows) = read_metrics_csv(&csv)?;
+        let xi = header.iter().position(|h| h == x).unwrap_or(0);
         let series = header
             .iter()
             .enumerate()
@@ -144,7 +153,7 @@ fn read_metrics(dir: &Path) -> Result<RunMetrics> {
                 let pts = rows
                     .iter()
                     .filter(|r| r.get(i).is_some_and(|v| v.is_finite()))
-                    .map(|r| (r[0], r[i]))
+                    .map(|r| (r[xi], r[i]))
                     .collect();
                 (name.clone(), pts)
             })

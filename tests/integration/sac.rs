@@ -659,6 +659,22 @@ fn init_policy_starts_the_actor_from_a_sac_actor_file_and_refuses_others() {
     let o = sac(&first, "2", &["--save_params"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let trained = only_logdir(&first).join("policy_step_1200.safetensors");
+    // Its curve is drawn at env steps (its TensorBoard steps), not evaluation indices.
+    let svg = dir.path().join("curve.svg");
+    let o = Command::new(mjil_bin())
+        .arg("plot")
+        .arg(only_logdir(&first))
+        .arg("-o")
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let texts = crate::figures::svg_texts(&std::fs::read_to_string(&svg).unwrap());
+    assert!(texts.iter().any(|t| t == "Env steps"), "{texts:?}");
+    assert!(
+        texts.iter().any(|t| t == "1200" || t == "1000"),
+        "{texts:?}"
+    );
     let again = dir.path().join("again");
     let init = ["--init_policy", trained.to_str().unwrap()];
     let o = Command::new(mjil_bin())
