@@ -580,73 +580,38 @@ fn expert_return(env: &str, file: &Path) -> f64 {
     v["mean_return"].as_f64().unwrap()
 }
 
+/// experts/README.md's table: each of the lab's experts, `mjil expert --episodes 10`'s mean
+/// (seed 0) as stated there. (`suite.rs` runs BC and DAgger from them on every id.)
 #[test]
-fn the_labs_experts_score_as_experts_readme_states_and_teach_bc_and_dagger() {
+fn the_labs_experts_score_as_experts_readme_states() {
     let experts = crate::common::root().join("experts");
-    // experts/README.md's figures (mjil expert --episodes 10, seed 0).
-    for (env, stated) in [("HalfCheetah-v4", 4196.5), ("Hopper-v4", 3300.0)] {
-        let got = expert_return(env, &experts.join(format!("{env}.safetensors")));
-        assert!((got - stated).abs() < 0.05, "{env}: {got} against {stated}");
-    }
-    // Expert data from the Hopper expert (mjil collect), and BC and DAgger on it end to end.
-    let dir = tempdir();
-    let data = dir.path().join("expert_data_Hopper-v4.pkl");
-    let policy = experts.join("Hopper-v4.safetensors");
-    let o = Command::new(mjil_bin())
-        .args(["collect", "--env_name", "Hopper-v4", "--num_trajs", "2"])
-        .arg("--expert_policy_file")
-        .arg(&policy)
-        .arg("--output")
-        .arg(&data)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for extra in [&[][..], &["--do_dagger", "-n", "2"][..]] {
-        let o = Command::new(crate::common::run_hw1_bin())
-            .arg("-epf")
-            .arg(&policy)
-            .arg("-ed")
-            .arg(&data)
-            .args([
-                "-env",
-                "Hopper-v4",
-                "-exp",
-                "lab_expert",
-                "--video_log_freq",
-                "-1",
-            ])
-            .args([
-                "--num_agent_train_steps_per_iter",
-                "200",
-                "--eval_batch_size",
-                "1000",
-            ])
-            .args(["--batch_size", "500", "--output_dir"])
-            .arg(dir.path())
-            .args(extra)
-            .output()
+    let readme = std::fs::read_to_string(experts.join("README.md")).unwrap();
+    let mut checked = Vec::new();
+    for line in readme.lines().filter(|l| l.starts_with("| `")) {
+        let cells: Vec<&str> = line.split(" | ").collect();
+        let file = cells[0].trim_start_matches("| `").trim_end_matches('`');
+        let env = file.trim_end_matches(".safetensors");
+        let stated: f64 = cells
+            .last()
+            .unwrap()
+            .split(" ± ")
+            .next()
+            .unwrap()
+            .parse()
             .unwrap();
-        assert!(
-            o.status.success(),
-            "{extra:?}: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        let got = expert_return(env, &experts.join(file));
+        assert!((got - stated).abs() < 0.05, "{env}: {got} against {stated}");
+        checked.push(env.to_string());
     }
-    let runs: Vec<_> = std::fs::read_dir(dir.path())
+    let files = std::fs::read_dir(&experts)
         .unwrap()
         .flatten()
-        .filter(|e| e.path().is_dir())
-        .collect();
-    assert_eq!(runs.len(), 2, "a BC and a DAgger run");
-    for r in runs {
-        let (header, rows) = read_metrics_csv(&r.path().join("metrics.csv")).unwrap();
-        let col = header
-            .iter()
-            .position(|h| h == "Initial_DataCollection_AverageReturn")
-            .unwrap();
-        // The data's return is the expert's (two of its episodes).
-        assert!(rows[0][col] > 2000.0, "{}", rows[0][col]);
-    }
+        .filter(|e| e.path().extension().is_some_and(|x| x == "safetensors"));
+    assert_eq!(
+        checked.len(),
+        files.count(),
+        "one row per committed expert: {checked:?}"
+    );
 }
 
 /// `--init_policy` starts the actor from a SAC actor file: before learning starts, the actor
