@@ -16,5 +16,6 @@ mod report;
 mod rng;
 mod sac;
 mod stops;
+mod suite;
 mod sweep;
 mod video;
