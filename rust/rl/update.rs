@@ -133,7 +133,9 @@ impl Agent {
         noise: &mut impl Noise,
     ) -> Losses {
         let mut losses = self.critic_step(cfg, batch, noise);
-        let warming = global_step < cfg.learning_starts + cfg.critic_warmup_steps;
+        // The loop updates after learning_starts only; without a warm-up nothing is held.
+        let warming = cfg.critic_warmup_steps > 0
+            && global_step <= cfg.learning_starts + cfg.critic_warmup_steps;
         if global_step.is_multiple_of(cfg.policy_frequency) && !warming {
             for _ in 0..cfg.policy_frequency {
                 losses.actor_loss = Some(self.actor_step(batch, noise));
