@@ -83,7 +83,9 @@ fn pm(mean: f64, std: f64) -> (String, String) {
 /// The flag a run states, as written on the command line (`5e-3`, `l1`, `1000`).
 fn stated(run: &Run, name: &str) -> String {
     if name == "ep_len" && run.args.get("ep_len").is_none_or(|v| v.is_null()) {
-        return crate::env::MAX_EPISODE_STEPS.to_string();
+        // The env's own time limit (Reacher's 50), as the run used it.
+        let limit = crate::env::facts(&run.env).map(|f| f.max_episode_steps);
+        return limit.unwrap_or(crate::env::MAX_EPISODE_STEPS).to_string();
     }
     if let Some((_, default)) = lab_stated().into_iter().find(|(f, _)| *f == name)
         && run.args.get(name).is_none_or(|v| v.is_null())

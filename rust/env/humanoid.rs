@@ -213,12 +213,10 @@ impl Humanoid {
         let model = sim.data.model();
         let qpos = sim.qpos();
         let uph_cost = (qpos[2] - 0.0) / model.timestep();
-        let (ctrl_weight, impact_weight) = match self.version {
-            Version::V4 => (0.1, 0.5e-6),
-            Version::V5 => (self.ctrl_cost_weight, self.impact_cost_weight),
-        };
-        let quad_ctrl_cost = ctrl_weight * np_sum_squares(sim.data.ctrl());
-        let impact = impact_weight * np_sum_squares(sim.data.cfrc_ext());
+        // v4's weights are its fixed 0.1 and 0.5e-6: the fields' defaults, which it cannot
+        // change (it takes no arguments).
+        let quad_ctrl_cost = self.ctrl_cost_weight * np_sum_squares(sim.data.ctrl());
+        let impact = self.impact_cost_weight * np_sum_squares(sim.data.cfrc_ext());
         let quad_impact_cost = match self.version {
             // Python's min(cost, 10); above 10 Gymnasium's value is the int 10 (never reached
             // here).

@@ -11,6 +11,9 @@ use super::loss::Loss;
 use super::mlp::Mlp;
 use crate::error::{Error, Result};
 
+/// The `format` a run_hw1 policy file's metadata names.
+pub const FORMAT: &str = "mjil-policy-1";
+
 /// A policy with the loss it was trained with and the observations it reads: the last
 /// `history_len`, concatenated (`mlp.ob_dim` is `history_len` times the env's width).
 #[derive(Debug, Clone, PartialEq)]
@@ -65,7 +68,7 @@ pub fn save_policy(path: &Path, mlp: &Mlp, loss: Loss, history_len: usize) -> Re
         ("activation", "tanh".to_string()),
         ("loss", loss.name().to_string()),
         ("history_len", history_len.to_string()),
-        ("format", "mjil-policy-1".to_string()),
+        ("format", FORMAT.to_string()),
     ];
     write_f32_tensors(path, &owned, &meta)
 }

@@ -3,10 +3,12 @@
 pub mod bc;
 pub mod checkpoint;
 pub mod config;
+pub mod inputs;
 pub mod networks;
 pub mod replay;
 pub mod sac;
 pub mod update;
 
 pub use config::SacConfig;
+pub use inputs::SacInputs;
 pub use sac::Sac;

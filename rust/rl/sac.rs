@@ -3,26 +3,27 @@
 //! the actor's samples; every transition into the replay buffer (terminations cut the
 //! bootstrap, truncations do not); one update per step after `learning_starts`; an evaluation
 //! of the deterministic policy every `eval_freq` steps, one metrics.csv row each.
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
-use super::bc::{BcData, clone_expert};
+use super::bc::clone_expert;
 use super::checkpoint::{self, Chunks, LoopState};
 use super::config::SacConfig;
+use super::inputs::SacInputs;
 use super::networks::{Actor, ActorPass};
 use super::replay::{Replay, Sample};
 use super::update::{Agent, Losses, RngNoise, normals};
-use crate::env::{Env, EnvOptions, EnvSpec, make};
+use crate::env::{Env, EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
 use crate::il::video::{MAX_NVIDEO, VideoRecorder, video_iteration};
 use crate::il::{Policy, Roller, derive_seed, return_stats};
 use crate::log::{EventWriter, MetricsCsv};
-use crate::nn::actor_file::{FORMAT as ACTOR_FORMAT, file_format, load_actor, save_actor};
+use crate::nn::actor_file::save_actor;
 
 /// Seed streams derived from the one run seed.
 const STREAM_INIT: u64 = 1;
@@ -56,56 +57,6 @@ pub const COLUMNS: [&str; 16] = [
 
 /// CleanRL's SAC.
 pub struct Sac;
-
-/// What a SAC run reads before its folder exists: its env, the evaluation's envs and the
-/// actor to start from.
-pub struct SacInputs {
-    env: Box<dyn Env>,
-    eval: Roller,
-    init_actor: Option<Actor>,
-    bc_data: Option<BcData>,
-}
-
-/// `--bc_data`: expert paths of this env (widths and physics checked, as run_hw1 checks its
-/// expert data).
-fn load_bc_data(path: &Path, spec: &EnvSpec) -> Result<BcData> {
-    let paths = crate::il::load_paths(path)?;
-    crate::il::check_widths(path, &paths, spec)?;
-    crate::il::data_check::check_physics(path, &paths, &spec.id)?;
-    let data = BcData::new(&paths);
-    if data.rows() == 0 {
-        return Err(Error::Config {
-            name: "bc_data".into(),
-            message: format!("{} holds no transitions", path.display()),
-        });
-    }
-    Ok(data)
-}
-
-/// `--init_policy`: a SAC actor file of this run's widths, bounds and hidden size; anything
-/// else (run_hw1's policies above all) is refused, saying why.
-fn load_init_actor(path: &Path, cfg: &SacConfig, spec: &EnvSpec) -> Result<Actor> {
-    let bad = |message: String| Error::Config {
-        name: "init_policy".into(),
-        message: format!("{}: {message}", path.display()),
-    };
-    match file_format(path).as_deref() {
-        Some(ACTOR_FORMAT) => {}
-        Some("mjil-policy-1") => {
-            return Err(bad(
-                "a run_hw1 policy (a tanh MLP from observations to actions) is not SAC's actor \
-                 (two ReLU layers of --hidden_size with mean and log-std heads, squashed by \
-                 tanh to the action bounds): start from a SAC actor file (mjil sac \
-                 --save_params)"
-                    .into(),
-            ));
-        }
-        _ => return Err(bad("not a SAC actor file (mjil sac --save_params)".into())),
-    }
-    let file = load_actor(path)?;
-    let (low, high) = (&spec.action_low, &spec.action_high);
-    Actor::from_file(file, spec.obs_dim, cfg.hidden_size, low, high).map_err(bad)
-}
 
 impl Algorithm for Sac {
     type Config = SacConfig;
@@ -177,39 +128,7 @@ impl Algorithm for Sac {
     }
 
     fn load(cfg: &SacConfig) -> Result<(SacInputs, Vec<String>)> {
-        let env = make(&cfg.env_name, &EnvOptions::default())?;
-        let eval = Roller::new(&cfg.env_name, &EnvOptions::default(), cfg.num_threads)?;
-        let mut notes = Vec::new();
-        let init_actor = match &cfg.init_policy {
-            Some(p) => {
-                notes.push(format!(
-                    "init_policy: the actor starts from {}",
-                    p.display()
-                ));
-                Some(load_init_actor(p, cfg, env.spec())?)
-            }
-            None => None,
-        };
-        let bc_data = match &cfg.bc_data {
-            Some(p) => {
-                let data = load_bc_data(p, env.spec())?;
-                notes.push(format!(
-                    "bc_data: the actor first clones {} transitions of {} ({} steps)",
-                    data.rows(),
-                    p.display(),
-                    cfg.bc_steps
-                ));
-                Some(data)
-            }
-            None => None,
-        };
-        let inputs = SacInputs {
-            env,
-            eval,
-            init_actor,
-            bc_data,
-        };
-        Ok((inputs, notes))
+        SacInputs::load(cfg)
     }
 
     fn folder_name(cfg: &SacConfig) -> String {

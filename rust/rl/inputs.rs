@@ -1,0 +1,103 @@
+//! What a SAC run reads before its folder exists (`SacInputs`): its env, the evaluation's
+//! envs, the actor `--init_policy` starts from and the expert data `--bc_data` clones, each
+//! checked against the env.
+use std::path::Path;
+
+use super::bc::BcData;
+use super::config::SacConfig;
+use super::networks::Actor;
+use crate::env::{Env, EnvOptions, EnvSpec, make};
+use crate::error::{Error, Result};
+use crate::il::Roller;
+use crate::nn::actor_file::{FORMAT as ACTOR_FORMAT, file_format, load_actor};
+use crate::nn::io::FORMAT as POLICY_FORMAT;
+
+/// What a SAC run reads before its folder exists: its env, the evaluation's envs and the
+/// actor to start from.
+pub struct SacInputs {
+    pub(super) env: Box<dyn Env>,
+    pub(super) eval: Roller,
+    pub(super) init_actor: Option<Actor>,
+    pub(super) bc_data: Option<BcData>,
+}
+
+impl SacInputs {
+    /// The env, the evaluation envs, and `--init_policy`/`--bc_data` checked; the notes
+    /// the console prints.
+    pub fn load(cfg: &SacConfig) -> Result<(SacInputs, Vec<String>)> {
+        let env = make(&cfg.env_name, &EnvOptions::default())?;
+        let eval = Roller::new(&cfg.env_name, &EnvOptions::default(), cfg.num_threads)?;
+        let mut notes = Vec::new();
+        let init_actor = match &cfg.init_policy {
+            Some(p) => {
+                notes.push(format!(
+                    "init_policy: the actor starts from {}",
+                    p.display()
+                ));
+                Some(load_init_actor(p, cfg, env.spec())?)
+            }
+            None => None,
+        };
+        let bc_data = match &cfg.bc_data {
+            Some(p) => {
+                let data = load_bc_data(p, env.spec())?;
+                notes.push(format!(
+                    "bc_data: the actor first clones {} transitions of {} ({} steps)",
+                    data.rows(),
+                    p.display(),
+                    cfg.bc_steps
+                ));
+                Some(data)
+            }
+            None => None,
+        };
+        let inputs = SacInputs {
+            env,
+            eval,
+            init_actor,
+            bc_data,
+        };
+        Ok((inputs, notes))
+    }
+}
+
+/// `--bc_data`: expert paths of this env (widths and physics checked, as run_hw1 checks its
+/// expert data).
+fn load_bc_data(path: &Path, spec: &EnvSpec) -> Result<BcData> {
+    let paths = crate::il::load_paths(path)?;
+    crate::il::check_widths(path, &paths, spec)?;
+    crate::il::data_check::check_physics(path, &paths, &spec.id)?;
+    let data = BcData::new(&paths);
+    if data.rows() == 0 {
+        return Err(Error::Config {
+            name: "bc_data".into(),
+            message: format!("{} holds no transitions", path.display()),
+        });
+    }
+    Ok(data)
+}
+
+/// `--init_policy`: a SAC actor file of this run's widths, bounds and hidden size; anything
+/// else (run_hw1's policies above all) is refused, saying why.
+fn load_init_actor(path: &Path, cfg: &SacConfig, spec: &EnvSpec) -> Result<Actor> {
+    let bad = |message: String| Error::Config {
+        name: "init_policy".into(),
+        message: format!("{}: {message}", path.display()),
+    };
+    match file_format(path).as_deref() {
+        Some(ACTOR_FORMAT) => {}
+        Some(POLICY_FORMAT) => {
+            return Err(bad(
+                "a run_hw1 policy (a tanh MLP from observations to actions) is not SAC's actor \
+                 (two ReLU layers of --hidden_size with mean and log-std heads, squashed by \
+                 tanh to the action bounds): start from a SAC actor file (mjil sac \
+                 --save_params)"
+                    .into(),
+            ));
+        }
+        _ => return Err(bad("not a SAC actor file (mjil sac --save_params)".into())),
+    }
+    let file = load_actor(path)?;
+    let (low, high) = (&spec.action_low, &spec.action_high);
+    Actor::from_file(file, spec.obs_dim, cfg.hidden_size, low, high).map_err(bad)
+}
