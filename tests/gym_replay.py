@@ -1,7 +1,8 @@
 """Reference side of the env parity tests: replays episodes in Gymnasium's own envs.
 
-Usage: python tests/gym_replay.py ENV_ID MAX_EPISODE_STEPS IN.npz OUT.npz
-IN holds, for each episode i,
+Usage: python tests/gym_replay.py ENV_ID MAX_EPISODE_STEPS IN.npz OUT.npz [ENV_ID ...]
+(one group of four a replay: one process replays every id the test asks for, since starting
+Python and importing Gymnasium costs more than the replay). IN holds, for each episode i,
 `ep{i}_qpos`, `ep{i}_qvel` (the start state) and `ep{i}_actions` ([T, act_dim] float64).
 Each episode: gymnasium.make(env_id, max_episode_steps=...), reset(seed=0), set_state to the
 start state, then step the actions until terminated or truncated. OUT holds, per episode,
@@ -57,4 +58,8 @@ def main(env_id, steps, inp, out):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4])
+    args = sys.argv[1:]
+    if not args or len(args) % 4:
+        sys.exit(f"gym_replay.py: expected groups of ENV_ID MAX_EPISODE_STEPS IN OUT, got {args}")
+    for j in range(0, len(args), 4):
+        main(args[j], int(args[j + 1]), args[j + 2], args[j + 3])

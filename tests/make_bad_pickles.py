@@ -15,6 +15,7 @@ import pickle
 import struct
 import sys
 import zipfile
+import zlib
 
 import numpy as np
 
@@ -170,16 +171,38 @@ dump("zero_paths.pkl", [])
 empty = {k: v[:0] for k, v in data[0].items()}
 write("zero_step_path.pkl", pickle.dumps([empty], protocol=4))
 
-# An .npz zip bomb: 1.5 GiB of zeros deflated to about 1.5 MB.
-with zipfile.ZipFile(os.path.join(out, "bomb.npz"), "w", zipfile.ZIP_DEFLATED) as z:
-    header = io.BytesIO()
-    n = 3 << 29
-    np.lib.format.write_array_header_1_0(header, {"descr": "|u1", "fortran_order": False, "shape": (n,)})
-    with z.open("path0_observation.npy", "w", force_zip64=True) as f:
-        f.write(header.getvalue())
-        chunk = b"\0" * (1 << 24)
-        for _ in range(n // len(chunk)):
-            f.write(chunk)
+# An .npz zip bomb: 1.5 GiB of zeros deflated to about 1.5 MB. The deflate stream is built
+# from one compressed 16 MiB block repeated (each ends on a full flush, which resets the
+# compressor, so every block's bytes are the same) and written as a plain zip entry: zipfile
+# would spend seconds deflating every block.
+def zip_one_deflated_entry(path, name, head, chunk, repeat):
+    c = zlib.compressobj(9, zlib.DEFLATED, -15)
+    first = c.compress(head) + c.flush(zlib.Z_FULL_FLUSH)
+    block = c.compress(chunk) + c.flush(zlib.Z_FULL_FLUSH)
+    assert c.compress(chunk) + c.flush(zlib.Z_FULL_FLUSH) == block
+    data = first + block * repeat + c.flush()
+    crc = zlib.crc32(head)
+    for _ in range(repeat):
+        crc = zlib.crc32(chunk, crc)
+    size = len(head) + len(chunk) * repeat
+    name = name.encode()
+    # version 20, no flags, deflate, 1980-01-01 00:00, then CRC, sizes and the name's length.
+    fields = struct.pack("<HHHHHIIIHH", 20, 0, 8, 0, 0x21, crc, len(data), size, len(name), 0)
+    local = b"PK\x03\x04" + fields + name
+    central = (b"PK\x01\x02" + struct.pack("<H", 20) + fields
+               + struct.pack("<HHHII", 0, 0, 0, 0, 0) + name)
+    end = b"PK\x05\x06" + struct.pack("<HHHHIIH", 0, 0, 1, 1, len(central),
+                                       len(local) + len(data), 0)
+    with open(path, "wb") as f:
+        f.write(local + data + central + end)
+
+
+header = io.BytesIO()
+n = 3 << 29
+np.lib.format.write_array_header_1_0(header, {"descr": "|u1", "fortran_order": False, "shape": (n,)})
+chunk = b"\0" * (1 << 24)
+zip_one_deflated_entry(os.path.join(out, "bomb.npz"), "path0_observation.npy", header.getvalue(),
+                       chunk, n // len(chunk))
 print("bomb.npz")
 # An .npz whose header claims far more data than the entry holds.
 with zipfile.ZipFile(os.path.join(out, "lying_header.npz"), "w") as z:

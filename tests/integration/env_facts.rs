@@ -237,21 +237,34 @@ fn the_data_check_restores_states_around_the_declared_exclusion() {
     }
 }
 
-/// Gymnasium's `max_episode_steps` and constructor defaults of `id`, one `name=repr` a line.
-fn gymnasium_signature(id: &str) -> Vec<(String, String)> {
+/// Gymnasium's `max_episode_steps` and constructor defaults of each id, one `name=repr` a
+/// line, from one Python process.
+fn gymnasium_signatures(ids: &[&str]) -> Vec<Vec<(String, String)>> {
     let script = format!(
         "import inspect, gymnasium as g\n\
          from gymnasium.envs.registration import load_env_creator\n\
-         s = g.spec({id:?})\n\
-         print('max_episode_steps=' + repr(s.max_episode_steps))\n\
-         for p in inspect.signature(load_env_creator(s.entry_point).__init__).parameters.values():\n\
-         \x20   if p.default is not inspect.Parameter.empty:\n\
-         \x20       print(p.name + '=' + repr(p.default))\n"
+         for id in {ids:?}:\n\
+         \x20   s = g.spec(id)\n\
+         \x20   print('== ' + id)\n\
+         \x20   print('max_episode_steps=' + repr(s.max_episode_steps))\n\
+         \x20   for p in inspect.signature(load_env_creator(s.entry_point).__init__).parameters.values():\n\
+         \x20       if p.default is not inspect.Parameter.empty:\n\
+         \x20           print(p.name + '=' + repr(p.default))\n"
     );
-    run_python(&["-c", &script])
-        .lines()
-        .filter_map(|l| l.split_once('='))
-        .map(|(k, v)| (k.to_string(), v.to_string()))
+    let out = run_python(&["-c", &script]);
+    let blocks: Vec<&str> = out.split("== ").skip(1).collect();
+    assert_eq!(blocks.len(), ids.len(), "{out}");
+    ids.iter()
+        .zip(blocks)
+        .map(|(id, block)| {
+            let (name, lines) = block.split_once('\n').unwrap_or((block, ""));
+            assert_eq!(name, *id, "{out}");
+            lines
+                .lines()
+                .filter_map(|l| l.split_once('='))
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        })
         .collect()
 }
 
@@ -276,8 +289,9 @@ fn same_default(ours: &str, python: &str) -> bool {
 
 #[test]
 fn declared_defaults_are_gymnasiums() {
-    for f in registered() {
-        let gym = gymnasium_signature(f.id);
+    let facts: Vec<&EnvFacts> = registered().collect();
+    let ids: Vec<&str> = facts.iter().map(|f| f.id).collect();
+    for (f, gym) in facts.iter().zip(gymnasium_signatures(&ids)) {
         let get = |name: &str| {
             gym.iter()
                 .find(|(k, _)| k == name)

@@ -97,8 +97,28 @@ fn assert_close(id: &str, what: &str, rust: &[f64], py: &[f64]) {
     }
 }
 
-/// Replays `episodes` in Gymnasium and checks every value.
-fn check_against_gymnasium(id: &str, episodes: &[Episode], dir: &Path) {
+/// Replays each id's episodes in Gymnasium, all in one Python process, and checks every value.
+fn check_against_gymnasium(runs: &[(&str, Vec<Episode>)], dir: &Path) {
+    let script = crate::common::root().join("tests/gym_replay.py");
+    let mut args = vec![script.to_str().unwrap().to_string()];
+    for (id, episodes) in runs {
+        let (inp, out) = (
+            dir.join(format!("{id}_in.npz")),
+            dir.join(format!("{id}_out.npz")),
+        );
+        save_npz(&inp, &replay_input(id, episodes));
+        args.extend([id.to_string(), max_steps(id).to_string()]);
+        args.extend([inp.display().to_string(), out.display().to_string()]);
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    run_python(&args);
+    for (id, episodes) in runs {
+        check_replay(id, episodes, &dir.join(format!("{id}_out.npz")));
+    }
+}
+
+/// Each episode's start state and actions, as tests/gym_replay.py reads them.
+fn replay_input(id: &str, episodes: &[Episode]) -> Vec<(String, NdArray)> {
     let spec = make(id, &EnvOptions::default()).unwrap().spec().clone();
     let mut input = Vec::new();
     for (i, ep) in episodes.iter().enumerate() {
@@ -116,18 +136,12 @@ fn check_against_gymnasium(id: &str, episodes: &[Episode], dir: &Path) {
             NdArray::new("<f8", vec![t, spec.act_dim], ep.actions.clone()),
         ));
     }
-    let inp = dir.join(format!("{id}_in.npz"));
-    let out = dir.join(format!("{id}_out.npz"));
-    save_npz(&inp, &input);
-    let script = crate::common::root().join("tests/gym_replay.py");
-    run_python(&[
-        script.to_str().unwrap(),
-        id,
-        &max_steps(id).to_string(),
-        inp.to_str().unwrap(),
-        out.to_str().unwrap(),
-    ]);
-    let arrays: BTreeMap<String, NdArray> = load_npz(&out).unwrap().into_iter().collect();
+    input
+}
+
+/// Checks `episodes` against Gymnasium's replay of them in `out`.
+fn check_replay(id: &str, episodes: &[Episode], out: &Path) {
+    let arrays: BTreeMap<String, NdArray> = load_npz(out).unwrap().into_iter().collect();
     let keys = std::fs::read_to_string(format!("{}.keys", out.display())).unwrap();
     // Both sides on one OpenBLAS kernel (Ant's distance_from_origin is a BLAS norm).
     let corename = std::fs::read_to_string(format!("{}.corename", out.display())).unwrap();
@@ -222,7 +236,7 @@ const COURSE_EXPERTS: [&str; 5] = ["Ant", "HalfCheetah", "Hopper", "Humanoid", "
 fn expert_actions_match_gymnasium_for_every_id() {
     ran_under_kernel("env parity, expert actions", OpenBlasKernel::numpy());
     let dir = tempdir();
-    let mut ran = 0;
+    let mut runs = Vec::new();
     for id in ENV_IDS {
         let name = id.split('-').next().unwrap();
         if !COURSE_EXPERTS.contains(&name) {
@@ -232,18 +246,20 @@ fn expert_actions_match_gymnasium_for_every_id() {
             continue; // this env is skipped (recorded); the others still run
         };
         let expert = mjil::il::ExpertPolicy::load(&file).unwrap();
-        ran += 1;
-        let episodes = expert_episodes(id, &expert);
-        check_against_gymnasium(id, &episodes, dir.path());
+        runs.push((*id, expert_episodes(id, &expert)));
+    }
+    if !runs.is_empty() {
+        check_against_gymnasium(&runs, dir.path());
     }
     // Ant, HalfCheetah, Hopper, Walker2d and Humanoid v4 and v5, when the experts are found.
-    eprintln!("expert parity ran on {ran} ids");
+    eprintln!("expert parity ran on {} ids", runs.len());
 }
 
 #[test]
 fn random_and_out_of_bounds_actions_match_gymnasium_for_every_id() {
     ran_under_kernel("env parity, random actions", OpenBlasKernel::numpy());
     let dir = tempdir();
+    let mut runs = Vec::new();
     for id in ENV_IDS {
         let episodes = random_episodes(id);
         let count = |flags: fn(&Episode) -> &Vec<f64>| -> usize {
@@ -262,8 +278,9 @@ fn random_and_out_of_bounds_actions_match_gymnasium_for_every_id() {
         let ends =
             |e: &Episode| e.terminated.last() == Some(&1.0) || e.truncated.last() == Some(&1.0);
         assert!(episodes.iter().all(ends), "{id}: an episode did not end");
-        check_against_gymnasium(id, &episodes, dir.path());
+        runs.push((*id, episodes));
     }
+    check_against_gymnasium(&runs, dir.path());
 }
 
 /// InvertedPendulum held up by a PD controller on its observation (x, angle, their rates) to
@@ -271,7 +288,7 @@ fn random_and_out_of_bounds_actions_match_gymnasium_for_every_id() {
 /// it balanced nor truncated.
 #[test]
 fn a_balanced_pendulum_matches_gymnasium_to_its_time_limit() {
-    let dir = tempdir();
+    let mut runs = Vec::new();
     for id in ["InvertedPendulum-v4", "InvertedPendulum-v5"] {
         let options = EnvOptions::with_max_episode_steps(Some(max_steps(id)));
         let mut env = make(id, &options).unwrap();
@@ -286,8 +303,9 @@ fn a_balanced_pendulum_matches_gymnasium_to_its_time_limit() {
             assert_eq!(ep.reward.len(), max_steps(id), "{id}: the pole fell");
             assert_eq!(ep.truncated.last(), Some(&1.0), "{id}");
         }
-        check_against_gymnasium(id, &episodes, dir.path());
+        runs.push((id, episodes));
     }
+    check_against_gymnasium(&runs, tempdir().path());
 }
 
 /// The two parity tests above run in this process under its kernel (this CPU's, or the

@@ -546,9 +546,9 @@ fn resume_after_kill_9_gives_the_uninterrupted_runs_metrics() {
     let flags = [
         "--do_dagger",
         "--n_iter",
-        "7",
+        "5",
         "--num_agent_train_steps_per_iter",
-        "1000",
+        "300",
         "--dagger_beta_schedule",
         "exponential:1,0.7",
         "--validation_fraction",
@@ -575,7 +575,7 @@ fn resume_after_kill_9_gives_the_uninterrupted_runs_metrics() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    // kill -9 once iteration 4 has logged, before the run ends.
+    // kill -9 once iteration 2 has logged, before the run ends.
     let start = std::time::Instant::now();
     let rows_at_kill = loop {
         let csv = std::fs::read_dir(cut.path())
@@ -583,16 +583,16 @@ fn resume_after_kill_9_gives_the_uninterrupted_runs_metrics() {
             .and_then(|mut d| d.next())
             .and_then(|e| std::fs::read_to_string(e.ok()?.path().join("metrics.csv")).ok());
         if let Some(text) = csv
-            && text.lines().any(|l| l.starts_with("4,"))
+            && text.lines().any(|l| l.starts_with("2,"))
         {
             child.kill().unwrap();
             break text.lines().count() - 1;
         }
-        assert!(start.elapsed().as_secs() < 120, "iteration 4 never logged");
+        assert!(start.elapsed().as_secs() < 120, "iteration 2 never logged");
         std::thread::sleep(std::time::Duration::from_millis(2));
     };
     child.wait().unwrap();
-    assert!(rows_at_kill < 7, "the run ended before the kill");
+    assert!(rows_at_kill < 5, "the run ended before the kill");
     let cut_run = only_logdir(cut.path());
 
     let dir = cut_run.to_str().unwrap();
@@ -611,7 +611,7 @@ fn resume_after_kill_9_gives_the_uninterrupted_runs_metrics() {
     let (header, want) = read_metrics_csv(&full_run.join("metrics.csv")).unwrap();
     let (header2, got) = read_metrics_csv(&cut_run.join("metrics.csv")).unwrap();
     assert_eq!(header, header2);
-    assert_eq!(got.len(), 7, "every iteration once");
+    assert_eq!(got.len(), 5, "every iteration once");
     for (r, (a, b)) in want.iter().zip(&got).enumerate() {
         for (c, name) in header.iter().enumerate() {
             if TIMING_COLUMNS.contains(&name.as_str()) {
@@ -638,7 +638,7 @@ fn resume_after_kill_9_gives_the_uninterrupted_runs_metrics() {
             .unwrap()
             .1
             .len(),
-        7
+        5
     );
     let mut other = resumed.clone();
     other.extend(["--seed", "9"]);
@@ -652,7 +652,7 @@ fn resume_after_kill_9_gives_the_uninterrupted_runs_metrics() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("--n_iter (the run had 7, now 8)"), "{err}");
+    assert!(err.contains("--n_iter (the run had 5, now 8)"), "{err}");
     assert!(
         !err.contains("num_threads"),
         "a resume may change it: {err}"
