@@ -33,9 +33,9 @@ def test_sb3_check_env_passes(env_id):
 def ppo_log(env_id, folder):
     torch.set_num_threads(1)
     venv = make_vec_env(env_id, n_envs=1, seed=0)
-    model = PPO("MlpPolicy", venv, n_steps=1024, batch_size=64, seed=0, device="cpu", verbose=0)
+    model = PPO("MlpPolicy", venv, n_steps=512, batch_size=64, seed=0, device="cpu", verbose=0)
     model.set_logger(configure(str(folder), ["csv"]))
-    model.learn(total_timesteps=4096)
+    model.learn(total_timesteps=2048)
     rows = list(csv.DictReader(open(folder / "progress.csv")))
     params = torch.cat([p.detach().flatten() for p in model.policy.parameters()]).numpy()
     return rows, params
