@@ -44,21 +44,19 @@ impl Linear {
     }
 
     /// `y = x Wᵀ + b` for `x` `[batch × in]` into `y` `[batch × out]`.
-    pub fn forward(&self, x: MatRef<'_, f32>, mut y: MatMut<'_, f32>) {
+    pub fn forward(&self, x: MatRef<'_, f32>, y: MatMut<'_, f32>) {
+        self.forward_rows(x, y, Rows::Whole);
+    }
+
+    /// `forward`, its product run as `rows` says.
+    pub fn forward_rows(&self, x: MatRef<'_, f32>, mut y: MatMut<'_, f32>, rows: Rows) {
         for i in 0..y.nrows() {
             match y.as_mut().row_mut(i).try_as_row_major_mut() {
                 Some(row) => row.as_slice_mut().copy_from_slice(&self.bias),
                 None => (0..self.out_dim).for_each(|j| y[(i, j)] = self.bias[j]),
             }
         }
-        matmul(
-            y.as_mut(),
-            Accum::Add,
-            x,
-            self.weight_ref().transpose(),
-            1.0,
-            Par::Seq,
-        );
+        product(y, Accum::Add, x, self.weight_ref().transpose(), rows);
     }
 
     /// Given `dy` `[batch × out]` and the layer input `x`, sets the parameter gradients
@@ -69,14 +67,60 @@ impl Linear {
         dy: MatRef<'_, f32>,
         dx: Option<MatMut<'_, f32>>,
     ) {
+        self.backward_rows(x, dy, dx, Rows::Whole);
+    }
+
+    /// `backward`, its products run as `rows` says.
+    pub fn backward_rows(
+        &mut self,
+        x: MatRef<'_, f32>,
+        dy: MatRef<'_, f32>,
+        dx: Option<MatMut<'_, f32>>,
+        rows: Rows,
+    ) {
         let gw = MatMut::from_row_major_slice_mut(&mut self.grad_weight, self.out_dim, self.in_dim);
-        matmul(gw, Accum::Replace, dy.transpose(), x, 1.0, Par::Seq);
+        product(gw, Accum::Replace, dy.transpose(), x, rows);
         column_sums(dy, &mut self.grad_bias);
         if let Some(dx) = dx {
             let w = MatRef::from_row_major_slice(&self.weight, self.out_dim, self.in_dim);
-            matmul(dx, Accum::Replace, dy, w, 1.0, Par::Seq);
+            product(dx, Accum::Replace, dy, w, rows);
         }
     }
+}
+
+/// How a layer's matrix products run: whole, or with the rows of the result cut in two
+/// halves that `rayon::join` runs side by side (SAC's update on two cores). Each element of a
+/// product is the same dot product either way, so the numbers do not depend on the cut or on
+/// the thread count (test `halves_equal_whole_products`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rows {
+    Whole,
+    Halves,
+}
+
+/// Fewest rows a half gets: below this the product is too small to share.
+const MIN_HALF_ROWS: usize = 32;
+
+/// `dst = lhs · rhs` (or `+=` with `Accum::Add`), as `rows` says.
+fn product(
+    dst: MatMut<'_, f32>,
+    accum: Accum,
+    lhs: MatRef<'_, f32>,
+    rhs: MatRef<'_, f32>,
+    rows: Rows,
+) {
+    let m = dst.nrows();
+    if rows == Rows::Whole || m < 2 * MIN_HALF_ROWS {
+        matmul(dst, accum, lhs, rhs, 1.0, Par::Seq);
+        return;
+    }
+    let mid = m / 2;
+    let (top, bottom) = dst.split_at_row_mut(mid);
+    let (lhs_top, lhs_bottom) = lhs.split_at_row(mid);
+    rayon::join(
+        || matmul(top, accum, lhs_top, rhs, 1.0, Par::Seq),
+        || matmul(bottom, accum, lhs_bottom, rhs, 1.0, Par::Seq),
+    );
 }
 
 /// Column sums of `m` in the order PyTorch's CPU `sum(dim=0)` adds them (ATen's SumKernel
@@ -193,5 +237,59 @@ fn row_sum<'a>(row: &impl Fn(usize) -> &'a [f32], size: usize, c0: usize, out: &
             s += p[l];
         }
         *o = s;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// The halves give every product bit for bit as the whole does, at SAC's shapes (batch
+    /// 256, hidden 256, Hopper's and Ant's input widths, the heads' few outputs) and odd ones.
+    #[test]
+    fn halves_equal_whole_products() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        for (batch, inp, out) in [
+            (256, 256, 256),
+            (256, 14, 256),
+            (256, 256, 3),
+            (256, 113, 256),
+            (100, 64, 8),
+            (67, 29, 31),
+        ] {
+            let layer = Linear::new(inp, out, &mut rng);
+            let x: Vec<f32> = (0..batch * inp)
+                .map(|_| rng.random::<f32>() - 0.5)
+                .collect();
+            let dy: Vec<f32> = (0..batch * out)
+                .map(|_| rng.random::<f32>() - 0.5)
+                .collect();
+            let run = |rows: Rows| {
+                let mut l = layer.clone();
+                let mut y = vec![0.0f32; batch * out];
+                let mut dx = vec![0.0f32; batch * inp];
+                let xm = MatRef::from_row_major_slice(&x, batch, inp);
+                l.forward_rows(
+                    xm,
+                    MatMut::from_row_major_slice_mut(&mut y, batch, out),
+                    rows,
+                );
+                let dym = MatRef::from_row_major_slice(&dy, batch, out);
+                let dxm = MatMut::from_row_major_slice_mut(&mut dx, batch, inp);
+                l.backward_rows(xm, dym, Some(dxm), rows);
+                (y, dx, l.grad_weight, l.grad_bias)
+            };
+            let (whole, halves) = (run(Rows::Whole), run(Rows::Halves));
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            for (name, a, b) in [
+                ("y", &whole.0, &halves.0),
+                ("dx", &whole.1, &halves.1),
+                ("dW", &whole.2, &halves.2),
+                ("db", &whole.3, &halves.3),
+            ] {
+                assert_eq!(bits(a), bits(b), "{name} of a {batch}x{inp} -> {out} layer");
+            }
+        }
     }
 }

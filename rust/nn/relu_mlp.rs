@@ -1,10 +1,11 @@
 //! A ReLU MLP as CleanRL's SAC networks are: `nn.Linear` layers with ReLU between them and
 //! none after the last; the forward pass keeps its activations, and the backward pass gives
-//! the parameter gradients and, when asked, the gradient with respect to the input.
+//! the parameter gradients and, when asked, the gradient with respect to the input. Its
+//! products run in halves of rows on two cores (`Rows::Halves`: the same numbers either way).
 use faer::MatRef;
 use rand::Rng;
 
-use super::linear::Linear;
+use super::linear::{Linear, Rows};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReluMlp {
@@ -66,9 +67,10 @@ impl ReluMlp {
             let y = &mut rest[0];
             y.resize(rows * layer.out_dim, 0.0);
             let xin = MatRef::from_row_major_slice(&done[i], rows, layer.in_dim);
-            layer.forward(
+            layer.forward_rows(
                 xin,
                 faer::MatMut::from_row_major_slice_mut(y, rows, layer.out_dim),
+                Rows::Halves,
             );
             if i < last {
                 relu_in_place(y);
@@ -94,7 +96,7 @@ impl ReluMlp {
             next.resize(rows * layer.in_dim, 0.0);
             let dxm = want_dx
                 .then(|| faer::MatMut::from_row_major_slice_mut(&mut next, rows, layer.in_dim));
-            layer.backward(x, dy, dxm);
+            layer.backward_rows(x, dy, dxm, Rows::Halves);
             if i > 0 {
                 // The layer's input was a ReLU's output: the gradient passes where it is > 0.
                 relu_backward_in_place(&mut next, &tape.acts[i]);

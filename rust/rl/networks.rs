@@ -6,6 +6,7 @@ use faer::{MatMut, MatRef};
 use rand::Rng;
 
 use crate::nn::actor_file::ActorFile;
+use crate::nn::linear::Rows;
 use crate::nn::relu_mlp::{ReluMlp, Tape, relu_backward_in_place, relu_in_place};
 use crate::nn::{Linear, tanh};
 
@@ -139,11 +140,12 @@ impl Actor {
         relu_in_place(&mut p.h);
         let h = MatRef::from_row_major_slice(&p.h, rows, hidden);
         p.mean.resize(rows * act, 0.0);
-        self.mean
-            .forward(h, MatMut::from_row_major_slice_mut(&mut p.mean, rows, act));
+        let halves = Rows::Halves;
+        let mean = MatMut::from_row_major_slice_mut(&mut p.mean, rows, act);
+        self.mean.forward_rows(h, mean, halves);
         let mut raw = vec![0.0; rows * act];
-        self.log_std
-            .forward(h, MatMut::from_row_major_slice_mut(&mut raw, rows, act));
+        let log_std = MatMut::from_row_major_slice_mut(&mut raw, rows, act);
+        self.log_std.forward_rows(h, log_std, halves);
         raw
     }
 
@@ -228,15 +230,17 @@ impl Actor {
         let h = MatRef::from_row_major_slice(&p.h, rows, hidden);
         let mut dh_mean = vec![0.0; rows * hidden];
         let mut dh_std = vec![0.0; rows * hidden];
-        self.mean.backward(
+        self.mean.backward_rows(
             h,
             MatRef::from_row_major_slice(&p.dmean, rows, act),
             Some(MatMut::from_row_major_slice_mut(&mut dh_mean, rows, hidden)),
+            Rows::Halves,
         );
-        self.log_std.backward(
+        self.log_std.backward_rows(
             h,
             MatRef::from_row_major_slice(&p.draw, rows, act),
             Some(MatMut::from_row_major_slice_mut(&mut dh_std, rows, hidden)),
+            Rows::Halves,
         );
         p.dh.clear();
         p.dh.extend(dh_mean.iter().zip(&dh_std).map(|(a, b)| a + b));
