@@ -120,7 +120,11 @@ def other_openblas_kernels():
     (its own is what the other tests here run under)."""
     flags = open("/proc/cpuinfo").read()
     runs = ["Haswell"] + (["SkylakeX"] if " avx512vl" in flags else [])
-    return [k for k in runs if k != mjil._mjil.openblas_kernel()]
+    own = mjil._mjil.openblas_kernel()
+    others = [k for k in runs if k != own]
+    # On a CPU without AVX-512 there is no other kernel to run: a skip that says so.
+    return others or [pytest.param(None, marks=pytest.mark.skip(
+        reason=f"this CPU runs no kernel of Haswell and SkylakeX but its own ({own})"))]
 
 
 @pytest.mark.parametrize("coretype", other_openblas_kernels())
