@@ -3,6 +3,8 @@
 //! the actor's samples; every transition into the replay buffer (terminations cut the
 //! bootstrap, truncations do not); one update per step after `learning_starts`; an evaluation
 //! of the deterministic policy every `eval_freq` steps, one metrics.csv row each.
+mod evaluation;
+
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -14,16 +16,17 @@ use super::bc::clone_expert;
 use super::checkpoint::{self, Chunks, LoopState};
 use super::config::SacConfig;
 use super::inputs::SacInputs;
-use super::networks::{Actor, ActorPass};
+use super::networks::ActorPass;
 use super::replay::{Replay, Sample};
 use super::update::{Agent, Losses, RngNoise, normals};
 use crate::env::{Env, EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
-use crate::il::video::{MAX_NVIDEO, VideoRecorder, video_iteration};
-use crate::il::{Policy, Roller, derive_seed, return_stats};
+use crate::il::video::{MAX_NVIDEO, VideoRecorder};
+use crate::il::{Roller, derive_seed};
 use crate::log::{EventWriter, MetricsCsv};
-use crate::nn::actor_file::save_actor;
+
+use evaluation::progress_bar;
 
 /// Seed streams derived from the one run seed.
 const STREAM_INIT: u64 = 1;
@@ -144,37 +147,6 @@ impl Algorithm for Sac {
         observer: Option<Observer<'_>>,
     ) -> Result<RunSummary> {
         Run::new(cfg, inputs, dir, stop, observer)?.run()
-    }
-}
-
-/// The deterministic policy (`tanh(mean)`), for evaluation rollouts.
-struct Deterministic<'a>(&'a Actor);
-
-impl Policy for Deterministic<'_> {
-    fn act_batch(&self, obs: &[f64], obs_width: usize, actions: &mut Vec<f64>) {
-        let rows = obs.len() / obs_width;
-        let x: Vec<f32> = obs.iter().map(|&v| v as f32).collect();
-        let mut pass = ActorPass::default();
-        actions.clear();
-        actions.extend(
-            self.0
-                .mean_action(&x, rows, &mut pass)
-                .into_iter()
-                .map(f64::from),
-        );
-    }
-}
-
-impl Deterministic<'_> {
-    /// Rollouts by this policy alone, stopped by `stop`.
-    fn actor<'b>(&'b self, stop: &'b AtomicBool) -> crate::il::Actor<'b> {
-        crate::il::Actor {
-            learner: self,
-            expert: None,
-            beta: 0.0,
-            action_noise: 0.0,
-            stop: Some(stop),
-        }
     }
 }
 
@@ -472,109 +444,6 @@ impl<'a> Run<'a> {
         self.agent.actor.sample(&x, 1, &eps, &mut pass);
         pass.action
     }
-
-    /// Evaluates the deterministic policy and writes row `itr`.
-    fn log(&mut self, itr: usize, steps: usize) -> Result<Vec<(&'static str, f64)>> {
-        let learner = Deterministic(&self.agent.actor);
-        let actor = learner.actor(self.stop);
-        let paths = self.eval.sample_n_trajectories(
-            &actor,
-            self.cfg.eval_episodes,
-            self.spec.max_episode_steps,
-            self.cfg.seed,
-            // Row itr's evaluation episodes (the stream numbers start at 1).
-            STREAM_EVAL + itr as u64 + 1,
-        )?;
-        let eval = return_stats(&paths);
-        let train_mean = if self.episode_returns.is_empty() {
-            f64::NAN
-        } else {
-            self.episode_returns.iter().sum::<f64>() / self.episode_returns.len() as f64
-        };
-        let l = self.losses;
-        let mut row = vec![
-            ("Train_EnvstepsSoFar", steps as f64),
-            ("Eval_AverageReturn", eval.mean),
-            ("Eval_StdReturn", eval.std),
-            ("Eval_MaxReturn", eval.max),
-            ("Eval_MinReturn", eval.min),
-            ("Eval_NumRollouts", eval.episodes as f64),
-            ("Train_AverageReturn", train_mean),
-            ("Train_NumEpisodes", self.episode_returns.len() as f64),
-        ];
-        if steps > self.cfg.learning_starts + 1 {
-            row.extend([
-                ("qf1_loss", l.qf1_loss),
-                ("qf2_loss", l.qf2_loss),
-                ("qf1_values", l.qf1_values),
-                ("qf2_values", l.qf2_values),
-            ]);
-            row.extend(l.actor_loss.map(|v| ("actor_loss", v)));
-            row.extend(l.alpha_loss.map(|v| ("alpha_loss", v)));
-        }
-        row.push(("alpha", self.agent.alpha as f64));
-        row.push(("TimeSinceStart", self.start.elapsed().as_secs_f64()));
-        // Before the row and its checkpoint: a run stopped while drawing redoes both.
-        self.videos(itr, steps)?;
-        self.episode_returns.clear();
-        for &(k, v) in &row {
-            self.events.scalar(k, v, steps as i64)?;
-        }
-        self.csv.row(itr, &row)?;
-        self.events.flush()?;
-        // The last row needs no checkpoint: the run then finishes, which removes it.
-        if steps < self.cfg.total_timesteps {
-            let state = self.loop_state();
-            self.chunks
-                .save(&self.logdir, &self.agent, &self.replay, &state)?;
-        }
-        if self.cfg.save_params {
-            let path = self.logdir.join(format!("policy_step_{steps}.safetensors"));
-            save_actor(&path, &self.agent.actor.to_file(&self.spec.id))?;
-        }
-        self.progress
-            .set_message(format!("Eval_AverageReturn {:.1}", eval.mean));
-        self.progress.suspend(|| {
-            crate::log::console::line(&format!(
-                "step {steps}: Eval_AverageReturn {:.1} ± {:.1} over {} episodes; \
-                 Train_AverageReturn {train_mean:.1}; alpha {:.4}",
-                eval.mean, eval.std, eval.episodes, self.agent.alpha
-            ))
-        });
-        if let Some(observe) = self.observer.as_mut() {
-            observe(itr, &row)?;
-        }
-        Ok(row)
-    }
-}
-
-impl Run<'_> {
-    /// Videos of the deterministic policy at evaluation `itr` (every `video_log_freq`), in
-    /// TensorBoard at env step `steps` as the scalars.
-    fn videos(&mut self, itr: usize, steps: usize) -> Result<()> {
-        let freq = self.cfg.video_log_freq;
-        let Some(recorder) = self.recorder.as_mut().filter(|_| itr as i64 % freq == 0) else {
-            return Ok(());
-        };
-        let learner = Deterministic(&self.agent.actor);
-        let actor = learner.actor(self.stop);
-        let rows = rows_after(self.cfg, self.cfg.total_timesteps);
-        let left = (itr..rows).filter(|i| *i as i64 % freq == 0).count();
-        let max_steps = self.spec.max_episode_steps;
-        self.progress.suspend(|| -> Result<()> {
-            video_iteration(
-                recorder,
-                self.eval.env_mut(),
-                &actor,
-                max_steps,
-                (self.cfg.seed, STREAM_VIDEO + itr as u64),
-                (&self.logdir, itr, steps),
-                &mut self.events,
-                (self.verbose, left * MAX_NVIDEO * max_steps),
-            )
-            .map(|_| ())
-        })
-    }
 }
 
 /// metrics.csv's rows after `steps` env steps: one per `eval_freq` steps, and one more at the
@@ -582,20 +451,4 @@ impl Run<'_> {
 /// iterations) is the evaluation after `(itr + 1) · eval_freq` steps.
 fn rows_after(cfg: &SacConfig, steps: usize) -> usize {
     steps.div_ceil(cfg.eval_freq)
-}
-
-/// The run's bar: env steps, steps/s, the last evaluation; hidden unless `verbose`.
-fn progress_bar(verbose: bool, total: u64) -> indicatif::ProgressBar {
-    if !verbose {
-        return indicatif::ProgressBar::hidden();
-    }
-    let pb = indicatif::ProgressBar::new(total);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template(
-            "sac [{bar:30}] {pos}/{len} steps {per_sec} {elapsed} {msg}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    pb
 }
