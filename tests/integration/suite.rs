@@ -11,49 +11,28 @@ use crate::common::{expert, mjil_bin, root, run_hw1_bin, tempdir};
 /// Where an id's expert comes from.
 enum Expert {
     /// `experts/<file>`, trained by `mjil sac` (experts/README.md).
-    Lab(&'static str),
+    Lab(String),
     /// A course file, found through `MJIL_EXPERTS` (the test records a skip without it).
-    Course(&'static str),
+    Course(String),
 }
 use Expert::{Course, Lab};
 
-/// Every id in `ENV_IDS` order with its expert. A v5 id whose observation is its v4's takes
-/// the v4 expert; the course's Humanoid.pkl fits Humanoid-v4's widths (and falls: README).
-const EXPERTS: &[(&str, Expert)] = &[
-    ("Ant-v4", Course("Ant.pkl")),
-    ("Ant-v5", Course("Ant.pkl")),
-    ("HalfCheetah-v4", Lab("HalfCheetah-v4.safetensors")),
-    ("HalfCheetah-v5", Lab("HalfCheetah-v4.safetensors")),
-    ("Hopper-v4", Lab("Hopper-v4.safetensors")),
-    ("Hopper-v5", Lab("Hopper-v4.safetensors")),
-    ("Walker2d-v4", Course("Walker2d.pkl")),
-    ("Walker2d-v5", Course("Walker2d.pkl")),
-    (
-        "InvertedPendulum-v4",
-        Lab("InvertedPendulum-v4.safetensors"),
-    ),
-    (
-        "InvertedPendulum-v5",
-        Lab("InvertedPendulum-v4.safetensors"),
-    ),
-    (
-        "InvertedDoublePendulum-v4",
-        Lab("InvertedDoublePendulum-v4.safetensors"),
-    ),
-    (
-        "InvertedDoublePendulum-v5",
-        Lab("InvertedDoublePendulum-v5.safetensors"),
-    ),
-    ("Swimmer-v4", Lab("Swimmer-v4.safetensors")),
-    ("Swimmer-v5", Lab("Swimmer-v4.safetensors")),
-    ("Reacher-v4", Lab("Reacher-v4.safetensors")),
-    ("Reacher-v5", Lab("Reacher-v5.safetensors")),
-    ("Pusher-v5", Lab("Pusher-v5.safetensors")),
-    ("Humanoid-v4", Course("Humanoid.pkl")),
-    ("Humanoid-v5", Lab("Humanoid-v5.safetensors")),
-    ("HumanoidStandup-v4", Lab("HumanoidStandup-v4.safetensors")),
-    ("HumanoidStandup-v5", Lab("HumanoidStandup-v5.safetensors")),
-];
+/// Every id with its expert, as experts/ids.tsv gives them.
+fn experts() -> Vec<(String, Expert)> {
+    let path = root().join("experts/ids.tsv");
+    let text = std::fs::read_to_string(&path).expect("experts/ids.tsv is committed");
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| match l.split('\t').collect::<Vec<_>>()[..] {
+            [id, "lab", file] => (id.to_string(), Lab(file.to_string())),
+            [id, "course", file] => (id.to_string(), Course(file.to_string())),
+            _ => panic!(
+                "{}: not 'id<TAB>lab|course<TAB>file': {l:?}",
+                path.display()
+            ),
+        })
+        .collect()
+}
 
 fn expert_file(e: &Expert) -> Option<PathBuf> {
     match e {
@@ -64,11 +43,13 @@ fn expert_file(e: &Expert) -> Option<PathBuf> {
 
 #[test]
 fn bc_and_dagger_run_on_every_id_from_collected_expert_data() {
-    let ids: Vec<&str> = EXPERTS.iter().map(|e| e.0).collect();
+    let experts = experts();
+    let ids: Vec<&str> = experts.iter().map(|e| e.0.as_str()).collect();
     assert_eq!(ids, ENV_IDS, "each registered id has an expert here");
     let dir = tempdir();
     let mut ran = 0;
-    for (id, source) in EXPERTS {
+    for (id, source) in &experts {
+        let id = id.as_str();
         let Some(policy) = expert_file(source) else {
             continue; // a course file is missing: recorded as a skip, the others still run
         };
