@@ -89,9 +89,10 @@ impl Linear {
 }
 
 /// How a layer's matrix products run: whole, or with the rows of the result cut in two
-/// halves that `rayon::join` runs side by side (SAC's update on two cores). Each element of a
-/// product is the same dot product either way, so the numbers do not depend on the cut or on
-/// the thread count (test `halves_equal_whole_products`).
+/// halves that `rayon::join` runs side by side (SAC's update on two cores). The cut is fixed,
+/// so the numbers do not depend on the thread count; and each element is the same dot product
+/// either way, so at SAC's sizes the halves equal the whole bit for bit (test
+/// `halves_equal_whole_products`; below faer's 16³ threshold a product takes another kernel).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Rows {
     Whole,
