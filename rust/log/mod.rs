@@ -5,6 +5,7 @@ pub mod events_reader;
 pub mod figure;
 mod legend;
 pub mod metrics;
+mod pdf;
 pub mod plot;
 pub mod tensorboard;
 pub mod ticks;

@@ -11,6 +11,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::figure::{Curve, Dash, FigSize, Figure, PALETTE, Spread, XAxis, check_format};
 use super::legend::{LEGEND_CHARS, draw_legend, entries, legend_width, line_color};
+use super::pdf::PdfBackend;
 use super::ticks::{TickFormat, value_label, value_labels};
 use crate::error::{Error, Result};
 
@@ -40,12 +41,18 @@ pub fn draw_panels(figs: &[Figure], path: &Path) -> Result<()> {
             root.present().map_err(|e| draw_err(path, e))
         }
         "svg" => {
-            let svg = svg_text(figs, size, path, "pt")?;
+            let svg = svg_text(figs, size, path)?;
             std::fs::write(tmp, svg).map_err(|e| draw_err(path, e))
         }
         _ => {
-            let svg = svg_text(figs, size, path, "")?;
-            let pdf = pdf_bytes(&svg).map_err(|e| draw_err(path, e))?;
+            // The SVG's canvas (tenths of a point), drawn as PDF: the page is in points.
+            let (dims, k) = size.canvas(false);
+            let mut pdf = Vec::new();
+            {
+                let root = PdfBackend::new(&mut pdf, dims).into_drawing_area();
+                render_panels(figs, &root, path, k)?;
+                root.present().map_err(|e| draw_err(path, e))?;
+            }
             std::fs::write(tmp, pdf).map_err(|e| draw_err(path, e))
         }
     })
@@ -82,9 +89,8 @@ fn render_panels<DB: DrawingBackend>(
     Ok(())
 }
 
-/// The figures as SVG, their size in `unit` (`pt` for an SVG file, as matplotlib writes it;
-/// none for svg2pdf, which takes user units as points).
-fn svg_text(figs: &[Figure], size: FigSize, path: &Path, unit: &str) -> Result<String> {
+/// The figures as SVG, their size in points (as matplotlib writes it).
+fn svg_text(figs: &[Figure], size: FigSize, path: &Path) -> Result<String> {
     let mut svg = String::new();
     {
         let (dims, k) = size.canvas(false);
@@ -97,44 +103,11 @@ fn svg_text(figs: &[Figure], size: FigSize, path: &Path, unit: &str) -> Result<S
     let (w, h) = size.canvas(false).0;
     let units = format!("width=\"{w}\" height=\"{h}\"");
     let points = format!(
-        "width=\"{}{unit}\" height=\"{}{unit}\"",
+        "width=\"{}pt\" height=\"{}pt\"",
         w as f64 / 10.0,
         h as f64 / 10.0
     );
     Ok(svg.replacen(&units, &points, 1))
-}
-
-/// A vector PDF of the SVG (svg2pdf, with the system's fonts), for LaTeX reports.
-fn pdf_bytes(svg: &str) -> std::result::Result<Vec<u8>, String> {
-    let mut options = svg2pdf::usvg::Options::default();
-    let db = options.fontdb_mut();
-    db.load_system_fonts();
-    // The SVG asks for "sans-serif"; fontdb maps it to Arial, which Linux rarely has: use the
-    // first common sans-serif family installed (fontconfig gives plotters' PNGs DejaVu Sans).
-    let installed: Vec<String> = db
-        .faces()
-        .flat_map(|f| f.families.iter().map(|(name, _)| name.clone()))
-        .collect();
-    let family = [
-        "DejaVu Sans",
-        "Liberation Sans",
-        "Arial",
-        "Helvetica",
-        "Noto Sans",
-    ]
-    .into_iter()
-    .find(|f| installed.iter().any(|i| i == f))
-    .map(String::from)
-    .or_else(|| installed.first().cloned())
-    .ok_or("no fonts installed (Debian: fonts-dejavu-core)")?;
-    db.set_sans_serif_family(family);
-    let tree = svg2pdf::usvg::Tree::from_str(svg, &options).map_err(|e| e.to_string())?;
-    svg2pdf::to_pdf(
-        &tree,
-        svg2pdf::ConversionOptions::default(),
-        svg2pdf::PageOptions::default(),
-    )
-    .map_err(|e| e.to_string())
 }
 
 fn y_range(fig: &Figure) -> Option<(f64, f64)> {

@@ -221,6 +221,13 @@ fn a_sweep_writes_its_csv_and_figures_and_resumes() {
     // A PDF's page is the figure's size in points: matplotlib's 6.4 x 4.8 in, 460.8 x 345.6.
     let text = String::from_utf8_lossy(&bytes);
     assert!(text.contains("MediaBox [0 0 460.8 345.6]"), "the page size");
+    // Its text is set in the reader's own Helvetica (no font file embedded or looked up).
+    assert!(text.contains("/BaseFont /Helvetica"), "the font");
+    assert!(!text.contains("FontFile"), "no embedded font");
+    let page = pdf_contents(&bytes);
+    for label in ["(Hopper BC: learning rate) Tj", "(learning rate) Tj"] {
+        assert!(page.contains(label), "{label} in the page: {page}");
+    }
     // --figsize and --dpi as matplotlib's: a 3.5 x 2.5 in figure, 200 dpi as PNG, 252 x 180 pt
     // as PDF.
     let (small_png, small_pdf) = (out.path().join("small.png"), out.path().join("small.pdf"));
@@ -342,4 +349,23 @@ fn bad_sweep_and_plot_input_are_clear_errors() {
         err.contains("is not a colour") || err.contains("reading x"),
         "{err}"
     );
+}
+
+/// The page's drawing operators: the PDF's one Flate-compressed content stream, inflated.
+fn pdf_contents(pdf: &[u8]) -> String {
+    use std::io::Read;
+    let at = |needle: &[u8], from: usize| {
+        pdf[from..]
+            .windows(needle.len())
+            .position(|w| w == needle)
+            .map(|i| i + from)
+    };
+    let filter = at(b"/FlateDecode", 0).expect("a compressed content stream");
+    let start = at(b"stream\n", filter).expect("its data") + b"stream\n".len();
+    let end = at(b"\nendstream", start).expect("its end");
+    let mut out = String::new();
+    flate2::read::ZlibDecoder::new(&pdf[start..end])
+        .read_to_string(&mut out)
+        .unwrap();
+    out
 }
