@@ -21,28 +21,29 @@ pub const INSTALL_HINT: &str = "install OSMesa for CPU rendering (Debian/Ubuntu:
      libosmesa6`; ./scripts/setup does it when run as root), or use a machine with a GPU for EGL; \
      --video_log_freq -1 turns video logging off";
 
-// Runs in a fresh interpreter per backend: one that fails half-way leaves PyOpenGL bound to
-// its platform for the rest of the process.
-const PROBE: &str = r#"
-import os, sys
-b = sys.argv[1]
-os.environ["MUJOCO_GL"] = b
-os.environ["PYOPENGL_PLATFORM"] = b
-import mujoco
-m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><light pos='0 0 3'/><geom size='1'/></worldbody></mujoco>")
-d = mujoco.MjData(m)
-mujoco.mj_forward(m, d)
-r = mujoco.Renderer(m, 16, 16)
-r.update_scene(d)
-px = r.render()
-r.close()
-assert px.shape == (16, 16, 3) and px.max() > 0, "blank frame"
-print("ok")
+// The check that a backend renders: a 16x16 frame of a sphere, in a fresh interpreter (one
+// that fails half-way leaves PyOpenGL bound to its platform for the rest of the process):
+// run alone as the probe of `gl_backend`, and by a render worker before its env.
+const GL_CHECK: &str = r#"
+import sys
+
+def _gl_check():
+    import mujoco
+    m = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><light pos='0 0 3'/><geom size='1'/></worldbody></mujoco>")
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    r = mujoco.Renderer(m, 16, 16)
+    r.update_scene(d)
+    px = r.render()
+    r.close()
+    assert px.shape == (16, 16, 3) and px.max() > 0, "blank frame"
 "#;
 
 // A render worker: a child interpreter holding one `gymnasium.make(id, render_mode="rgb_array")`.
 // Own processes draw in parallel (the GIL would serialize threads) and keep GL out of ours.
-// Protocol on stdin/stdout, little-endian u64s: it answers its start with (nq, nv, nu); each
+// Protocol on stdin/stdout, little-endian u64s: it answers its start with GL_OK once its GL
+// backend renders (probed by the worker itself when asked), then (nq, nv, nu); each
 // request is (n, has_ctrl), then n qpos rows, n qvel rows and, when has_ctrl, n ctrl rows as
 // f64; the answer is n frames of height x width x 3 bytes. EOF ends it.
 const WORKER: &str = r#"
@@ -61,8 +62,16 @@ def _value(k, v):
 
 def main():
     env_id = sys.argv[1]
-    width, height, shadowsize, frame_skip = map(int, sys.argv[2:6])
-    kwargs = dict(_value(*a.split("=", 1)) for a in sys.argv[6:])
+    width, height, shadowsize, frame_skip, probe = map(int, sys.argv[2:7])
+    kwargs = dict(_value(*a.split("=", 1)) for a in sys.argv[7:])
+    out = sys.stdout.buffer
+    if probe:
+        # The backend's probe, when the parent has none yet: it saves a probe interpreter
+        # per backend, and what fails here is GL, nothing else.
+        _gl_check()
+    # GL works: what fails from here on is the env or the worker, not the backend.
+    out.write(struct.pack("<Q", GL_OK))
+    out.flush()
     import gymnasium, mujoco
     # The parent process has loaded this model and reported its MuJoCo warnings; here they
     # would only go to MUJOCO_LOG.TXT in the user's working folder.
@@ -77,7 +86,7 @@ def main():
         # Read when the GL context is made, at the first render.
         u.model.vis.quality.shadowsize = shadowsize
     nq, nv, nu = u.model.nq, u.model.nv, u.model.nu
-    inp, out = sys.stdin.buffer, sys.stdout.buffer
+    inp = sys.stdin.buffer
     out.write(struct.pack("<3Q", nq, nv, nu))
     out.flush()
 
@@ -106,13 +115,46 @@ def main():
         out.flush()
     env.close()
 
+GL_OK = 0x6b6f5f6c67  # b"gl_ok", little-endian
 main()
 "#;
 
+/// The worker's first word: its GL backend renders (`_gl_check` of [`GL_CHECK`] passed, or
+/// was not asked for).
+const GL_OK: u64 = 0x6b6f5f6c67;
+
 static BACKEND: OnceLock<Result<String, BridgeError>> = OnceLock::new();
+// Held while render workers probe the backends, so that workers started side by side probe
+// once: the others then start on what the first found.
+static PROBING: Mutex<()> = Mutex::new(());
 
 fn python_exe() -> PathBuf {
     crate::python::python_executable().unwrap_or_else(|_| venv_dir().join("bin").join("python"))
+}
+
+/// The backends to try: `MUJOCO_GL` when set, else [`BACKENDS`].
+fn candidates() -> Vec<String> {
+    match std::env::var("MUJOCO_GL") {
+        Ok(b) if !b.is_empty() => vec![b],
+        _ => BACKENDS.iter().map(|s| s.to_string()).collect(),
+    }
+}
+
+fn no_gl(tried: &[String]) -> BridgeError {
+    BridgeError::NoGl {
+        tried: tried.join("; "),
+        hint: INSTALL_HINT,
+    }
+}
+
+/// The last line a child printed, which names why it failed.
+fn last_line(text: &str) -> String {
+    text.lines()
+        .rev()
+        .find(|l| !l.trim().is_empty())
+        .unwrap_or("failed without a message")
+        .trim()
+        .to_string()
 }
 
 /// Tries one backend in a child interpreter; `Err` holds the last line it printed.
@@ -121,44 +163,31 @@ pub fn probe_backend(name: &str) -> Result<(), String> {
         .process_group(0)
         .arg("-I")
         .arg("-c")
-        .arg(PROBE)
-        .arg(name)
+        .arg(format!("{GL_CHECK}\n_gl_check()\nprint('ok')\n"))
         .env("MUJOCO_GL", name)
+        .env("PYOPENGL_PLATFORM", name)
         .output()
         .map_err(|e| format!("{}: {e}", python_exe().display()))?;
     if out.status.success() && String::from_utf8_lossy(&out.stdout).contains("ok") {
         return Ok(());
     }
-    let err = String::from_utf8_lossy(&out.stderr);
-    Err(err
-        .lines()
-        .rev()
-        .find(|l| !l.trim().is_empty())
-        .unwrap_or("failed without a message")
-        .trim()
-        .to_string())
+    Err(last_line(&String::from_utf8_lossy(&out.stderr)))
 }
 
 /// The backend this process renders with: `MUJOCO_GL` when set, else the first of
-/// [`BACKENDS`] that renders a frame. Probed once per process.
+/// [`BACKENDS`] that renders a frame. Found once per process, by this probe or by the first
+/// render worker's start.
 pub fn gl_backend() -> Result<String, BridgeError> {
     BACKEND
         .get_or_init(|| {
-            let candidates: Vec<String> = match std::env::var("MUJOCO_GL") {
-                Ok(b) if !b.is_empty() => vec![b],
-                _ => BACKENDS.iter().map(|s| s.to_string()).collect(),
-            };
             let mut tried = Vec::new();
-            for b in &candidates {
-                match probe_backend(b) {
-                    Ok(()) => return Ok(b.clone()),
+            for b in candidates() {
+                match probe_backend(&b) {
+                    Ok(()) => return Ok(b),
                     Err(why) => tried.push(format!("{b}: {why}")),
                 }
             }
-            Err(BridgeError::NoGl {
-                tried: tried.join("; "),
-                hint: INSTALL_HINT,
-            })
+            Err(no_gl(&tried))
         })
         .clone()
 }
@@ -190,70 +219,127 @@ pub struct Renderer {
     height: usize,
 }
 
+/// How a worker's start failed: its GL backend did not render (the probe's answer), or
+/// anything else.
+enum StartError {
+    NoGl(String),
+    Failed(BridgeError),
+}
+
+/// What a render worker is started with.
+struct WorkerArgs<'a> {
+    env_id: &'a str,
+    kwargs: &'a [(String, String)],
+    size: (usize, usize),
+    shadowsize: usize,
+    frame_skip: usize,
+    cpu_threads: usize,
+}
+
 impl Renderer {
     /// Starts `gymnasium.make(env_id, render_mode="rgb_array", width, height, **kwargs)` in a
-    /// child interpreter on the probed GL backend; a positive `shadowsize` replaces the
-    /// model's `visual/quality/shadowsize` (4096 in these assets); `frame_skip` is the env's,
-    /// for redoing a step (see `render`). `cpu_threads` > 0 caps the threads a software GL
-    /// (Mesa's llvmpipe) draws with, unless `LP_NUM_THREADS` is set: workers that draw side
-    /// by side each take their share of the cores instead of all of them.
+    /// child interpreter on this process's GL backend (the first worker to start, when none
+    /// was found yet, tries each of [`BACKENDS`] itself, as `gl_backend` would); a positive
+    /// `shadowsize` replaces the model's `visual/quality/shadowsize` (4096 in these assets);
+    /// `frame_skip` is the env's, for redoing a step (see `render`). `cpu_threads` > 0 caps
+    /// the threads a software GL (Mesa's llvmpipe) draws with, unless `LP_NUM_THREADS` is
+    /// set: workers that draw side by side each take their share of the cores instead of all.
     pub fn new(
         env_id: &str,
         kwargs: &[(String, String)],
-        (width, height): (usize, usize),
+        size: (usize, usize),
         shadowsize: usize,
         frame_skip: usize,
         cpu_threads: usize,
     ) -> Result<Renderer, BridgeError> {
-        let backend = gl_backend()?;
-        let fail = |message: String| BridgeError::Python {
-            message: format!("the renderer of {env_id}: {message}"),
+        let args = WorkerArgs {
+            env_id,
+            kwargs,
+            size,
+            shadowsize,
+            frame_skip,
+            cpu_threads,
         };
+        let known = |b: &Result<String, BridgeError>| match args.start(&b.clone()?, false) {
+            Ok(r) => Ok(r),
+            Err(StartError::Failed(e)) => Err(e),
+            // (Without the probe nothing but the interpreter's start runs before GL_OK.)
+            Err(StartError::NoGl(why)) => Err(args.fail(why)),
+        };
+        if let Some(b) = BACKEND.get() {
+            return known(b);
+        }
+        let _probing = PROBING.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(b) = BACKEND.get() {
+            return known(b);
+        }
+        let mut tried = Vec::new();
+        for b in candidates() {
+            match args.start(&b, true) {
+                Ok(r) => {
+                    let _ = BACKEND.set(Ok(b));
+                    return Ok(r);
+                }
+                Err(StartError::NoGl(why)) => tried.push(format!("{b}: {why}")),
+                // Not GL's failure: no backend is known yet, and none is recorded.
+                Err(StartError::Failed(e)) => return Err(e),
+            }
+        }
+        let e = no_gl(&tried);
+        let _ = BACKEND.set(Err(e.clone()));
+        Err(e)
+    }
+}
+
+impl WorkerArgs<'_> {
+    fn fail(&self, message: String) -> BridgeError {
+        BridgeError::Python {
+            message: format!("the renderer of {}: {message}", self.env_id),
+        }
+    }
+
+    /// Starts a worker on `backend`, which checks first that the backend renders when
+    /// `probe` is set.
+    fn start(&self, backend: &str, probe: bool) -> Result<Renderer, StartError> {
+        let (width, height) = self.size;
         let mut cmd = Command::new(python_exe());
         // Its own process group: a terminal's Ctrl-C reaches mjil, which stops the run and
         // closes the worker, instead of killing the worker mid-frame.
         cmd.process_group(0);
-        if cpu_threads > 0 && std::env::var_os("LP_NUM_THREADS").is_none() {
-            cmd.env("LP_NUM_THREADS", cpu_threads.to_string());
+        if self.cpu_threads > 0 && std::env::var_os("LP_NUM_THREADS").is_none() {
+            cmd.env("LP_NUM_THREADS", self.cpu_threads.to_string());
         }
         // -I: isolated like the embedded interpreter (PYTHON* variables, the user's site folder
         // and the working folder are ignored).
         let mut child = cmd
             .arg("-I")
             .arg("-c")
-            .arg(WORKER)
-            .arg(env_id)
-            .args([width, height, shadowsize, frame_skip].map(|v| v.to_string()))
-            .args(kwargs.iter().map(|(k, v)| format!("{k}={v}")))
-            .env("MUJOCO_GL", &backend)
-            .env("PYOPENGL_PLATFORM", &backend)
+            .arg(format!("{GL_CHECK}{WORKER}"))
+            .arg(self.env_id)
+            .args(
+                [
+                    width,
+                    height,
+                    self.shadowsize,
+                    self.frame_skip,
+                    probe as usize,
+                ]
+                .map(|v| v.to_string()),
+            )
+            .args(self.kwargs.iter().map(|(k, v)| format!("{k}={v}")))
+            .env("MUJOCO_GL", backend)
+            .env("PYOPENGL_PLATFORM", backend)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
-            .map_err(|e| fail(format!("{}: {e}", python_exe().display())))?;
+            .map_err(|e| {
+                StartError::Failed(self.fail(format!("{}: {e}", python_exe().display())))
+            })?;
         let (stdin, stdout) = (child.stdin.take(), child.stdout.take().expect("piped"));
-        // Drained on a thread so a chatty child never blocks; the tail explains a failure.
-        let stderr = Arc::new(Mutex::new(String::new()));
-        let mut err_pipe = child.stderr.take().expect("piped");
-        let tail = stderr.clone();
-        std::thread::spawn(move || {
-            let mut buf = [0u8; 4096];
-            while let Ok(k) = err_pipe.read(&mut buf) {
-                if k == 0 {
-                    break;
-                }
-                let mut t = tail.lock().unwrap_or_else(|e| e.into_inner());
-                t.push_str(&String::from_utf8_lossy(&buf[..k]));
-                if t.len() > 8192 {
-                    let cut = t.len() - 4096;
-                    let cut = (cut..t.len()).find(|&i| t.is_char_boundary(i)).unwrap_or(0);
-                    t.drain(..cut);
-                }
-            }
-        });
+        let stderr = drain(child.stderr.take().expect("piped"));
         let mut r = Renderer {
-            env_id: env_id.to_string(),
+            env_id: self.env_id.to_string(),
             child,
             stdin,
             stdout,
@@ -264,15 +350,49 @@ impl Renderer {
             width,
             height,
         };
+        let mut gl = [0u8; 8];
+        if r.stdout.read_exact(&mut gl).is_err() || u64::from_le_bytes(gl) != GL_OK {
+            // Before GL_OK only the backend's check has run.
+            drop(r.stdin.take());
+            let _ = r.child.wait();
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            let text = r.stderr.lock().unwrap_or_else(|e| e.into_inner()).clone();
+            return Err(StartError::NoGl(last_line(&text)));
+        }
         let mut dims = [0u8; 24];
         if r.stdout.read_exact(&mut dims).is_err() {
-            return Err(fail(r.failure()));
+            return Err(StartError::Failed(self.fail(r.failure())));
         }
         let word = |i: usize| u64::from_le_bytes(dims[8 * i..8 * i + 8].try_into().unwrap());
         (r.nq, r.nv, r.nu) = (word(0) as usize, word(1) as usize, word(2) as usize);
         Ok(r)
     }
+}
 
+/// A child's stderr, drained on a thread so a chatty child never blocks; the tail kept
+/// explains a failure.
+fn drain(mut pipe: std::process::ChildStderr) -> Arc<Mutex<String>> {
+    let stderr = Arc::new(Mutex::new(String::new()));
+    let tail = stderr.clone();
+    std::thread::spawn(move || {
+        let mut buf = [0u8; 4096];
+        while let Ok(k) = pipe.read(&mut buf) {
+            if k == 0 {
+                break;
+            }
+            let mut t = tail.lock().unwrap_or_else(|e| e.into_inner());
+            t.push_str(&String::from_utf8_lossy(&buf[..k]));
+            if t.len() > 8192 {
+                let cut = t.len() - 4096;
+                let cut = (cut..t.len()).find(|&i| t.is_char_boundary(i)).unwrap_or(0);
+                t.drain(..cut);
+            }
+        }
+    });
+    stderr
+}
+
+impl Renderer {
     /// The frames' (width, height).
     pub fn size(&self) -> (usize, usize) {
         (self.width, self.height)
