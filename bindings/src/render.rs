@@ -260,8 +260,8 @@ impl Renderer {
             frame_skip,
             cpu_threads,
         };
-        let known = |b: &Result<String, BridgeError>| match args.start(&b.clone()?, false) {
-            Ok(r) => Ok(r),
+        let known = |b: &Result<String, BridgeError>| match args.spawn(&b.clone()?, false) {
+            Ok(r) => args.ready(r),
             Err(StartError::Failed(e)) => Err(e),
             // (Without the probe nothing but the interpreter's start runs before GL_OK.)
             Err(StartError::NoGl(why)) => Err(args.fail(why)),
@@ -269,19 +269,21 @@ impl Renderer {
         if let Some(b) = BACKEND.get() {
             return known(b);
         }
-        let _probing = PROBING.lock().unwrap_or_else(|e| e.into_inner());
+        let probing = PROBING.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(b) = BACKEND.get() {
+            drop(probing);
             return known(b);
         }
         let mut tried = Vec::new();
         for b in candidates() {
-            match args.start(&b, true) {
+            match args.spawn(&b, true) {
                 Ok(r) => {
                     let _ = BACKEND.set(Ok(b));
-                    return Ok(r);
+                    // The others start now, beside this one's env.
+                    drop(probing);
+                    return args.ready(r);
                 }
                 Err(StartError::NoGl(why)) => tried.push(format!("{b}: {why}")),
-                // Not GL's failure: no backend is known yet, and none is recorded.
                 Err(StartError::Failed(e)) => return Err(e),
             }
         }
@@ -298,9 +300,9 @@ impl WorkerArgs<'_> {
         }
     }
 
-    /// Starts a worker on `backend`, which checks first that the backend renders when
-    /// `probe` is set.
-    fn start(&self, backend: &str, probe: bool) -> Result<Renderer, StartError> {
+    /// Starts a worker on `backend` up to its GL_OK: it checks first that the backend
+    /// renders when `probe` is set.
+    fn spawn(&self, backend: &str, probe: bool) -> Result<Renderer, StartError> {
         let (width, height) = self.size;
         let mut cmd = Command::new(python_exe());
         // Its own process group: a terminal's Ctrl-C reaches mjil, which stops the run and
@@ -359,9 +361,15 @@ impl WorkerArgs<'_> {
             let text = r.stderr.lock().unwrap_or_else(|e| e.into_inner()).clone();
             return Err(StartError::NoGl(last_line(&text)));
         }
+        Ok(r)
+    }
+
+    /// A spawned worker once its env is made: its answer (nq, nv, nu). A failure here (the
+    /// env's options, say) is the worker's, not the backend's.
+    fn ready(&self, mut r: Renderer) -> Result<Renderer, BridgeError> {
         let mut dims = [0u8; 24];
         if r.stdout.read_exact(&mut dims).is_err() {
-            return Err(StartError::Failed(self.fail(r.failure())));
+            return Err(self.fail(r.failure()));
         }
         let word = |i: usize| u64::from_le_bytes(dims[8 * i..8 * i + 8].try_into().unwrap());
         (r.nq, r.nv, r.nu) = (word(0) as usize, word(1) as usize, word(2) as usize);

@@ -132,6 +132,26 @@ fn metrics_without_timing(dir: &Path) -> Vec<Vec<u64>> {
         .collect()
 }
 
+/// A worker that fails after its GL check (here Gymnasium refuses an option) is the
+/// renderer's own error, naming the env and why, never "no OpenGL backend" (a worker that
+/// probes its backend reads its env's answer the same way).
+#[test]
+fn a_render_workers_own_failure_is_not_a_missing_gl_backend() {
+    if !gl() {
+        return;
+    }
+    let kwargs = [("no_such_option".to_string(), "1".to_string())];
+    let err = match mjil_bindings::render::Renderer::new("Hopper-v4", &kwargs, (16, 16), 0, 4, 0) {
+        Ok(_) => panic!("Gymnasium took an option it does not have"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        err.contains("the renderer of Hopper-v4") && err.contains("no_such_option"),
+        "{err}"
+    );
+    assert!(!err.contains("no OpenGL backend"), "{err}");
+}
+
 #[test]
 fn hw1_logs_eval_videos_and_a_tensorboard_gif_without_changing_its_numbers() {
     if !gl() {
