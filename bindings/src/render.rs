@@ -357,9 +357,7 @@ impl WorkerArgs<'_> {
             // Before GL_OK only the backend's check has run.
             drop(r.stdin.take());
             let _ = r.child.wait();
-            std::thread::sleep(std::time::Duration::from_millis(50));
-            let text = r.stderr.lock().unwrap_or_else(|e| e.into_inner()).clone();
-            return Err(StartError::NoGl(last_line(&text)));
+            return Err(StartError::NoGl(last_line(&child_stderr(&r.stderr))));
         }
         Ok(r)
     }
@@ -463,10 +461,15 @@ impl Renderer {
     }
 }
 
-fn child_wait_message(stderr: &Mutex<String>) -> String {
+/// What an exited child printed last (the drained tail of its stderr).
+fn child_stderr(stderr: &Mutex<String>) -> String {
     // Give the drain thread a moment to collect the child's last words.
     std::thread::sleep(std::time::Duration::from_millis(50));
-    let t = stderr.lock().unwrap_or_else(|e| e.into_inner());
+    stderr.lock().unwrap_or_else(|e| e.into_inner()).clone()
+}
+
+fn child_wait_message(stderr: &Mutex<String>) -> String {
+    let t = child_stderr(stderr);
     let lines: Vec<&str> = t.lines().filter(|l| !l.trim().is_empty()).collect();
     lines[lines.len().saturating_sub(3)..].join(" | ")
 }
