@@ -57,6 +57,7 @@ pub fn run(args: &ExpertArgs) -> Result<()> {
                 "env": args.env, "expert_policy_file": args.expert_policy_file, "seed": args.seed,
                 "episodes": s.episodes, "mean_return": s.mean, "std_return": s.std,
                 "max_return": s.max, "min_return": s.min, "mean_ep_len": s.mean_len,
+                "returns": paths.iter().map(|p| p.total_reward()).collect::<Vec<f64>>(),
             })
         );
     } else {
