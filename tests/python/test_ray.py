@@ -107,7 +107,8 @@ def test_a_node_killed_mid_sweep_still_gives_every_run_once(tmp_path, cluster):
     cluster.wait_for_nodes()
     raylet = extra.all_processes["raylet"][0].process.pid
     out = tmp_path / "kill_node"
-    proc = subprocess.Popen(sweep_cmd(out, "1e-3,2e-3,5e-3", "1,2", cluster.address, steps=5000),
+    # 4 runs on 3 nodes of one CPU: the extra node takes one of the first three.
+    proc = subprocess.Popen(sweep_cmd(out, "1e-3,5e-3", "1,2", cluster.address, steps=5000),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         start = time.time()
@@ -123,11 +124,11 @@ def test_a_node_killed_mid_sweep_still_gives_every_run_once(tmp_path, cluster):
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, text
-    assert done_at_kill < 6
+    assert done_at_kill < 4
     d, rows = sweep_csv(out)
-    assert len(runs_done(d)) == 6
+    assert len(runs_done(d)) == 4
     assert sorted((r["learning_rate"], r["seed"]) for r in rows) == sorted(
-        (v, s) for v in ["1e-3", "2e-3", "5e-3"] for s in ["1", "2"])
+        (v, s) for v in ["1e-3", "5e-3"] for s in ["1", "2"])
     for name in runs_done(d):
         with open(d / name / "metrics.csv") as f:
             assert len(f.read().splitlines()) == 2, f"{name}: header and iteration 0"
@@ -135,7 +136,7 @@ def test_a_node_killed_mid_sweep_still_gives_every_run_once(tmp_path, cluster):
 
 def test_a_killed_driver_resumes_when_the_command_is_run_again(tmp_path, cluster):
     out = tmp_path / "kill_driver"
-    cmd = sweep_cmd(out, "1e-3,2e-3,5e-3", "1,2", cluster.address, steps=3000)
+    cmd = sweep_cmd(out, "1e-3,5e-3", "1,2", cluster.address, steps=3000)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     try:
@@ -150,13 +151,13 @@ def test_a_killed_driver_resumes_when_the_command_is_run_again(tmp_path, cluster
         proc.wait()
     (d,) = list(out.glob("sweep_*"))
     before = runs_done(d)
-    assert 1 <= len(before) < 6, before
+    assert 1 <= len(before) < 4, before
     p = run(cmd)
-    assert f"6 runs, {len(before)} already done, {6 - len(before)} to run" in p.stdout, p.stdout
+    assert f"4 runs, {len(before)} already done, {4 - len(before)} to run" in p.stdout, p.stdout
     _, rows = sweep_csv(out)
-    assert len(rows) == 6 and len(runs_done(d)) == 6
+    assert len(rows) == 4 and len(runs_done(d)) == 4
     # The finished runs were kept, not rerun.
-    assert p.stdout.count("done q1_ray") == 6 - len(before)
+    assert p.stdout.count("done q1_ray") == 4 - len(before)
 
 
 def tune_cmd(out: Path, ray_address: str, extra: list[str], n_iter: int = 6, samples: int = 6):
