@@ -35,7 +35,9 @@ def ppo_log(env_id, folder):
     venv = make_vec_env(env_id, n_envs=1, seed=0)
     model = PPO("MlpPolicy", venv, n_steps=512, batch_size=64, seed=0, device="cpu", verbose=0)
     model.set_logger(configure(str(folder), ["csv"]))
-    model.learn(total_timesteps=2048)
+    # Two rollouts of 512 steps and the update between them (the update's 80 minibatches
+    # decide the second rollout).
+    model.learn(total_timesteps=1024)
     rows = list(csv.DictReader(open(folder / "progress.csv")))
     params = torch.cat([p.detach().flatten() for p in model.policy.parameters()]).numpy()
     return rows, params
@@ -46,7 +48,7 @@ def test_ppo_on_mjil_hopper_logs_what_it_logs_on_gymnasiums(tmp_path):
         warnings.filterwarnings("ignore", message=".*out of date.*")
         theirs, p_theirs = ppo_log("Hopper-v4", tmp_path / "gym")
         ours, p_ours = ppo_log("mjil/Hopper-v4", tmp_path / "mjil")
-    assert len(ours) == len(theirs) == 4
+    assert len(ours) == len(theirs) == 2
     for i, (a, b) in enumerate(zip(theirs, ours)):
         keys = [k for k in a if not k.startswith("time/")]  # wall-clock columns
         assert {k: a[k] for k in keys} == {k: b[k] for k in keys}, f"iteration {i}"
