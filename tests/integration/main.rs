@@ -9,6 +9,7 @@ mod figures;
 mod hostile;
 mod hw1;
 mod lab;
+mod lab_experts;
 mod models;
 mod nn;
 mod numpy_blas;
