@@ -1,6 +1,9 @@
 //! Adam with `torch.optim.Adam`'s semantics: betas (0.9, 0.999), eps 1e-8, bias correction,
 //! and `weight_decay` added to the gradient (L2, not AdamW).
 
+/// Fewest elements half a tensor's update gets on a core of its own.
+const MIN_HALF: usize = 16 * 1024;
+
 #[derive(Debug, Clone)]
 pub struct Adam {
     pub lr: f64,
@@ -70,12 +73,21 @@ impl Adam {
             self.eps as f32,
             self.weight_decay as f32,
         );
-        adam_kernel(
-            param,
-            grad,
-            m,
-            v,
-            [b1, b2, one_minus_b2, eps, wd, step_size, bc2_sqrt],
+        let c = [b1, b2, one_minus_b2, eps, wd, step_size, bc2_sqrt];
+        // Element by element, so halves on two cores give the same bits; small tensors
+        // (all of run_hw1's) stay on this thread.
+        if param.len() < 2 * MIN_HALF {
+            adam_kernel(param, grad, m, v, c);
+            return;
+        }
+        let mid = param.len() / 2;
+        let (p0, p1) = param.split_at_mut(mid);
+        let (g0, g1) = grad.split_at(mid);
+        let (m0, m1) = m.split_at_mut(mid);
+        let (v0, v1) = v.split_at_mut(mid);
+        rayon::join(
+            || adam_kernel(p0, g0, m0, v0, c),
+            || adam_kernel(p1, g1, m1, v1, c),
         );
     }
 }
@@ -96,5 +108,58 @@ fn adam_kernel(param: &mut [f32], grad: &[f32], m: &mut [f32], v: &mut [f32], c:
         *v = *v * b2 + one_minus_b2 * g * g;
         let denom = v.sqrt() / bc2_sqrt + eps;
         *p -= step_size * (*m / denom);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tensor large enough to be updated in halves on two cores gives the bits of one
+    /// pass over it, step after step, on a pool of one thread and of two.
+    #[test]
+    fn halves_of_a_large_tensor_update_as_the_whole() {
+        let n = 2 * MIN_HALF + 3;
+        let grad: Vec<f32> = (0..n)
+            .map(|i| ((i * 7919) % 1000) as f32 / 500.0 - 1.0)
+            .collect();
+        let whole = |steps: usize| {
+            let (mut p, mut m, mut v) = (vec![0.5f32; n], vec![0.0; n], vec![0.0; n]);
+            let mut adam = Adam::new(1e-3);
+            for t in 1..=steps {
+                adam.step = t as u64;
+                let bc1 = 1.0 - adam.beta1.powi(t as i32);
+                let bc2 = (1.0 - adam.beta2.powi(t as i32)).sqrt() as f32;
+                let (b1, b2) = ((1.0 - adam.beta1) as f32, adam.beta2 as f32);
+                let c = [
+                    b1,
+                    b2,
+                    (1.0 - adam.beta2) as f32,
+                    adam.eps as f32,
+                    0.0,
+                    (adam.lr / bc1) as f32,
+                    bc2,
+                ];
+                adam_kernel(&mut p, &grad, &mut m, &mut v, c);
+            }
+            p
+        };
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let halves = pool.install(|| {
+                let mut adam = Adam::new(1e-3);
+                let mut p = vec![0.5f32; n];
+                for _ in 0..3 {
+                    adam.begin_step();
+                    adam.update(0, &mut p, &grad);
+                }
+                p
+            });
+            assert!(halves != vec![0.5f32; n], "the update moved the parameters");
+            assert_eq!(halves, whole(3), "{threads} threads");
+        }
     }
 }

@@ -59,6 +59,8 @@ struct Scratch {
     pass: ActorPass,
     q1: QPass,
     q2: QPass,
+    target1: QPass,
+    target2: QPass,
     eps: Vec<f32>,
     dq1: Vec<f32>,
     dq2: Vec<f32>,
@@ -130,6 +132,19 @@ impl Agent {
         cfg: &SacConfig,
         global_step: usize,
         batch: &Batch<'_>,
+        noise: &mut (impl Noise + Send),
+    ) -> Losses {
+        // On a thread of rayon's pool, a join lets the other thread steal its second half; from
+        // outside the pool each of the update's joins would be handed to the pool and waited
+        // for (about 10% of an update on two cores).
+        rayon::scope(|_| self.update_in_pool(cfg, global_step, batch, noise))
+    }
+
+    fn update_in_pool(
+        &mut self,
+        cfg: &SacConfig,
+        global_step: usize,
+        batch: &Batch<'_>,
         noise: &mut impl Noise,
     ) -> Losses {
         let mut losses = self.critic_step(cfg, batch, noise);
@@ -145,8 +160,12 @@ impl Agent {
             }
         }
         if global_step.is_multiple_of(cfg.target_network_frequency) {
-            self.qf1_target.net.soft_update_from(&self.qf1.net, cfg.tau);
-            self.qf2_target.net.soft_update_from(&self.qf2.net, cfg.tau);
+            let (t1, t2) = (&mut self.qf1_target.net, &mut self.qf2_target.net);
+            let (q1, q2) = (&self.qf1.net, &self.qf2.net);
+            rayon::join(
+                || t1.soft_update_from(q1, cfg.tau),
+                || t2.soft_update_from(q2, cfg.tau),
+            );
         }
         losses
     }
@@ -155,28 +174,41 @@ impl Agent {
         let (rows, act) = (b.rows, self.actor.act_dim());
         let s = &mut self.scratch;
         noise.normals(rows * act, &mut s.eps);
-        self.actor.sample(b.next_obs, rows, &s.eps, &mut s.pass);
-        // The twin networks are independent: each runs on its own core, each alone
+        // The twin networks are independent, and the critics' values of the batch's actions
+        // do not wait for the next actions: each pass runs where a core is free, each alone
         // sequential, so the numbers do not depend on the thread count.
-        let next = &s.pass.action;
-        let (t1, t2) = (&self.qf1_target, &self.qf2_target);
+        let (actor, pass, eps) = (&self.actor, &mut s.pass, &s.eps);
+        let (t1, t2, target1, target2) = (
+            &self.qf1_target,
+            &self.qf2_target,
+            &mut s.target1,
+            &mut s.target2,
+        );
+        let (qf1, qf2, q1, q2) = (&self.qf1, &self.qf2, &mut s.q1, &mut s.q2);
         rayon::join(
-            || t1.forward(b.next_obs, next, rows, &mut s.q1),
-            || t2.forward(b.next_obs, next, rows, &mut s.q2),
+            || {
+                actor.sample(b.next_obs, rows, eps, pass);
+                let next = &pass.action;
+                rayon::join(
+                    || t1.forward(b.next_obs, next, rows, target1),
+                    || t2.forward(b.next_obs, next, rows, target2),
+                );
+            },
+            || {
+                rayon::join(
+                    || qf1.forward(b.obs, b.actions, rows, q1),
+                    || qf2.forward(b.obs, b.actions, rows, q2),
+                )
+            },
         );
         let gamma = cfg.gamma as f32;
         let target: Vec<f32> = (0..rows)
             .map(|i| {
-                let min_next =
-                    s.q1.values()[i].min(s.q2.values()[i]) - self.alpha * s.pass.log_pi[i];
+                let min_next = s.target1.values()[i].min(s.target2.values()[i])
+                    - self.alpha * s.pass.log_pi[i];
                 b.rewards[i] + (1.0 - b.terminations[i]) * gamma * min_next
             })
             .collect();
-        let (qf1, qf2) = (&self.qf1, &self.qf2);
-        rayon::join(
-            || qf1.forward(b.obs, b.actions, rows, &mut s.q1),
-            || qf2.forward(b.obs, b.actions, rows, &mut s.q2),
-        );
         let mse = |q: &[f32], d: &mut Vec<f32>| -> f64 {
             d.clear();
             let mut sum = 0.0f64;
