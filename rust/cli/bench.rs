@@ -11,7 +11,7 @@ use crate::nn::{Adam, Loss, Mlp, Workspace};
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// envs | single | vec | train | expert
+    /// envs | single | vec | train | expert | sac_update
     pub what: String,
     /// For `expert`: the Ant expert policy and its expert data (observations to relabel).
     #[arg(long = "expert_policy_file")]
@@ -21,6 +21,9 @@ pub struct BenchArgs {
     /// Env steps (per env) or train steps to time.
     #[arg(long, default_value_t = 20000)]
     pub steps: usize,
+    /// For `sac_update`: updates to time (after 20 of warm-up).
+    #[arg(long, default_value_t = 200)]
+    pub updates: usize,
     /// Print JSON lines instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -350,8 +353,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "envs" => envs(args.steps, args.json),
         "train" => train(args.steps, args.json),
         "expert" => expert(args),
+        "sac_update" => super::bench_sac::sac_update(args),
         other => anyhow::bail!(
-            "unknown benchmark '{other}'; expected envs, single, vec, train or expert"
+            "unknown benchmark '{other}'; expected envs, single, vec, train, expert or sac_update"
         ),
     }
 }

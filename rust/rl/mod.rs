@@ -5,6 +5,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod inputs;
 pub mod networks;
+pub mod products;
 pub mod replay;
 pub mod sac;
 pub mod update;
