@@ -82,9 +82,13 @@ impl Linear {
         product(gw, Accum::Replace, dy.transpose(), x, rows);
         column_sums(dy, &mut self.grad_bias);
         if let Some(dx) = dx {
-            let w = MatRef::from_row_major_slice(&self.weight, self.out_dim, self.in_dim);
-            product(dx, Accum::Replace, dy, w, rows);
+            self.input_gradient_rows(dy, dx, rows);
         }
+    }
+
+    /// `dx = dy W` alone, its product run as `rows` says.
+    pub fn input_gradient_rows(&self, dy: MatRef<'_, f32>, dx: MatMut<'_, f32>, rows: Rows) {
+        product(dx, Accum::Replace, dy, self.weight_ref(), rows);
     }
 }
 

@@ -82,6 +82,22 @@ impl ReluMlp {
     /// layer's `grad_weight` and `grad_bias` are replaced; with `dx`, d loss / d input is
     /// written there.
     pub fn backward(&mut self, tape: &mut Tape, dout: &[f32], dx: Option<&mut Vec<f32>>) {
+        self.backward_pass(tape, dout, dx, true);
+    }
+
+    /// d loss / d input of the last forward pass (`tape`) from `dout`, into `dx`, and no
+    /// parameter gradient (each layer's are left as they were).
+    pub fn input_gradient(&mut self, tape: &mut Tape, dout: &[f32], dx: &mut Vec<f32>) {
+        self.backward_pass(tape, dout, Some(dx), false);
+    }
+
+    fn backward_pass(
+        &mut self,
+        tape: &mut Tape,
+        dout: &[f32],
+        dx: Option<&mut Vec<f32>>,
+        params: bool,
+    ) {
         let rows = tape.rows;
         assert_eq!(dout.len(), rows * self.out_dim(), "output gradient size");
         let mut grad = std::mem::take(&mut tape.grad);
@@ -96,7 +112,11 @@ impl ReluMlp {
             next.resize(rows * layer.in_dim, 0.0);
             let dxm = want_dx
                 .then(|| faer::MatMut::from_row_major_slice_mut(&mut next, rows, layer.in_dim));
-            layer.backward_rows(x, dy, dxm, Rows::Halves);
+            match dxm {
+                _ if params => layer.backward_rows(x, dy, dxm, Rows::Halves),
+                Some(dxm) => layer.input_gradient_rows(dy, dxm, Rows::Halves),
+                None => {}
+            }
             if i > 0 {
                 // The layer's input was a ReLU's output: the gradient passes where it is > 0.
                 relu_backward_in_place(&mut next, &tape.acts[i]);

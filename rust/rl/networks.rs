@@ -55,19 +55,21 @@ impl SoftQ {
         self.net.forward(&pass.input, rows, &mut pass.tape);
     }
 
-    /// The parameter gradients from `dq` (d loss / d Q per row); with `d_action`, d loss /
-    /// d action is written there.
-    pub fn backward(&mut self, pass: &mut QPass, dq: &[f32], d_action: Option<&mut Vec<f32>>) {
-        let want = d_action.is_some();
+    /// The parameter gradients from `dq` (d loss / d Q per row).
+    pub fn backward(&mut self, pass: &mut QPass, dq: &[f32]) {
+        self.net.backward(&mut pass.tape, dq, None);
+    }
+
+    /// d loss / d action alone from `dq`, into `d_action`: the parameter gradients are not
+    /// made (the actor's step does not step the critics; CleanRL's torch makes and discards
+    /// them).
+    pub fn action_gradient(&mut self, pass: &mut QPass, dq: &[f32], d_action: &mut Vec<f32>) {
         let mut dx = std::mem::take(&mut pass.dx);
-        self.net
-            .backward(&mut pass.tape, dq, want.then_some(&mut dx));
-        if let Some(da) = d_action {
-            let width = self.net.in_dim();
-            da.clear();
-            for row in dx.chunks(width) {
-                da.extend_from_slice(&row[self.obs_dim..]);
-            }
+        self.net.input_gradient(&mut pass.tape, dq, &mut dx);
+        let width = self.net.in_dim();
+        d_action.clear();
+        for row in dx.chunks(width) {
+            d_action.extend_from_slice(&row[self.obs_dim..]);
         }
         pass.dx = dx;
     }
@@ -445,7 +447,8 @@ mod tests {
         q.forward(&obs, &actions, rows, &mut p);
         let mut da = Vec::new();
         let mut q2 = q.clone();
-        q2.backward(&mut p, &dq, Some(&mut da));
+        q2.action_gradient(&mut p, &dq, &mut da);
+        assert_eq!(q2, q, "no parameter gradient is made");
         assert_eq!(da.len(), rows * act);
         let h = 1e-3f32;
         for k in 0..rows * act {

@@ -42,16 +42,17 @@ struct LayerPasses {
 /// Every product of one env step's update at CleanRL's schedule: one critic step (next
 /// actions, both targets and both critics forward, both critics backward without the input
 /// gradient), and on average one actor step (the actor forward, both critics forward and
-/// backward to the action, the actor backward) and one α step (the actor forward): every
-/// `policy_frequency` steps, that many actor steps, each with its α step. `batch` rows each.
+/// back to the action without their parameter gradients, the actor backward) and one α step
+/// (the actor forward): every `policy_frequency` steps, that many actor steps, each with its
+/// α step. `batch` rows each.
 pub fn update_products(obs: usize, act: usize, hidden: usize, batch: usize) -> Vec<Product> {
     // Q: cat(obs, action) → hidden → hidden → 1. Forward: 2 targets + 2 critics in the critic
-    // step, 2 critics in the actor step; backward: 2 in each step, the actor step's to the
-    // action (layer 0's input gradient too).
+    // step, 2 critics in the actor step; backward: 2 in each step, the critic step's for the
+    // parameters, the actor step's to the action (layer 0's input gradient too).
     let q = [
-        ((obs + act, hidden), 6, 4, 2),
-        ((hidden, hidden), 6, 4, 4),
-        ((hidden, 1), 6, 4, 4),
+        ((obs + act, hidden), 6, 2, 2),
+        ((hidden, hidden), 6, 2, 4),
+        ((hidden, 1), 6, 2, 4),
     ];
     // The actor: obs → hidden → hidden, then the mean and log-std heads. Forward: the next
     // actions, the actor step's and the α step's; backward: the actor step's (no input
@@ -107,16 +108,17 @@ mod tests {
     use super::*;
 
     /// The list against a count by whole networks: 5 actor forwards' worth (3 forward, one
-    /// backward at twice a forward) and 14 of a critic's (6 forward, 4 backward), less the
-    /// input gradients no pass takes (the observations', and the critics' in the critic step).
+    /// backward at twice a forward) and 12 of a critic's (6 forward, 2 backward, 2 backward
+    /// to the action at one forward each), less the input gradients no pass takes (the
+    /// observations', and the critics' in the critic step).
     #[test]
     fn the_update_counts_each_networks_passes() {
         let (o, a, h, b) = (17, 6, 256, 256);
         let actor = b * (o * h + h * h + 2 * h * a);
         let q = b * ((o + a) * h + h * h + h);
         let unused = b * o * h + 2 * b * (o + a) * h;
-        assert_eq!(update_macs(o, a, h, b), 5 * actor + 14 * q - unused);
-        // CleanRL's sizes on HalfCheetah: 0.692 GFLOP a step.
-        assert_eq!(2 * update_macs(o, a, h, b), 692_322_304);
+        assert_eq!(update_macs(o, a, h, b), 5 * actor + 12 * q - unused);
+        // CleanRL's sizes on HalfCheetah: 0.619 GFLOP a step.
+        assert_eq!(2 * update_macs(o, a, h, b), 618_921_984);
     }
 }

@@ -230,10 +230,7 @@ impl Agent {
         };
         let (qf1, qf2) = (&mut self.qf1, &mut self.qf2);
         let (q1, q2, dq1, dq2) = (&mut s.q1, &mut s.q2, &s.dq1, &s.dq2);
-        rayon::join(
-            || qf1.backward(q1, dq1, None),
-            || qf2.backward(q2, dq2, None),
-        );
+        rayon::join(|| qf1.backward(q1, dq1), || qf2.backward(q2, dq2));
         self.q_optimizer.begin_step();
         let params = self.qf1.net.params_mut().chain(self.qf2.net.params_mut());
         for (i, (p, g)) in params.enumerate() {
@@ -278,8 +275,8 @@ impl Agent {
         let (q1, q2, dq1, dq2, da1, da2) =
             (&mut s.q1, &mut s.q2, &s.dq1, &s.dq2, &mut s.da1, &mut s.da2);
         rayon::join(
-            || qf1.backward(q1, dq1, Some(da1)),
-            || qf2.backward(q2, dq2, Some(da2)),
+            || qf1.action_gradient(q1, dq1, da1),
+            || qf2.action_gradient(q2, dq2, da2),
         );
         let d_action: Vec<f32> = s.da1.iter().zip(&s.da2).map(|(a, b)| a + b).collect();
         let d_log_pi = vec![(1.0 / n) * self.alpha; rows];
