@@ -206,7 +206,7 @@ def test_tune_with_asha_stops_a_bad_trial_early_and_says_why(tmp_path, cluster):
 
 def test_an_interrupted_tune_resumes(tmp_path, cluster):
     out = tmp_path / "tune_resume"
-    cmd = tune_cmd(out, cluster.address, ["--seed", "2"], n_iter=3)
+    cmd = tune_cmd(out, cluster.address, ["--seed", "2"], n_iter=3, samples=4)
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
     try:
@@ -223,13 +223,13 @@ def test_an_interrupted_tune_resumes(tmp_path, cluster):
             proc.wait()
     assert proc.returncode != 0
     before = len(list(out.glob("tune_*/trials/*/done")))
-    assert before < 6
+    assert before < 4
     resume = cmd[:2] + ["--resume"] + cmd[2:]
     p = run(resume)
     assert "tune: resuming" in p.stdout, p.stdout
     d, rows = tune_rows(out)
-    assert len(rows) == 6 and all(r["status"] == "completed" for r in rows), rows
-    assert len(list(d.glob("trials/*/done"))) == 6
+    assert len(rows) == 4 and all(r["status"] == "completed" for r in rows), rows
+    assert len(list(d.glob("trials/*/done"))) == 4
 
 
 def test_tune_under_fifo_completes_every_trial_whatever_it_reported(tmp_path, cluster):
