@@ -16,6 +16,7 @@ mod numpy_blas;
 mod report;
 mod rng;
 mod sac;
+mod sac_golden;
 mod stops;
 mod suite;
 mod sweep;
