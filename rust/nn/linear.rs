@@ -78,11 +78,27 @@ impl Linear {
         dx: Option<MatMut<'_, f32>>,
         rows: Rows,
     ) {
-        let gw = MatMut::from_row_major_slice_mut(&mut self.grad_weight, self.out_dim, self.in_dim);
-        product(gw, Accum::Replace, dy.transpose(), x, rows);
-        column_sums(dy, &mut self.grad_bias);
-        if let Some(dx) = dx {
-            self.input_gradient_rows(dy, dx, rows);
+        let (in_dim, out_dim, weight) = (self.in_dim, self.out_dim, &self.weight);
+        let (grad_weight, grad_bias) = (&mut self.grad_weight, &mut self.grad_bias);
+        let mut params = |rows| {
+            let gw = MatMut::from_row_major_slice_mut(grad_weight, out_dim, in_dim);
+            product(gw, Accum::Replace, dy.transpose(), x, rows);
+            column_sums(dy, grad_bias);
+        };
+        let w = MatRef::from_row_major_slice(weight, out_dim, in_dim);
+        match (dx, rows) {
+            (None, _) => params(rows),
+            (Some(dx), Rows::Whole) => {
+                params(rows);
+                product(dx, Accum::Replace, dy, w, rows);
+            }
+            // Two products of about the same size: each whole on its own thread.
+            (Some(dx), Rows::Halves) => {
+                rayon::join(
+                    || params(Rows::Whole),
+                    || product(dx, Accum::Replace, dy, w, Rows::Whole),
+                );
+            }
         }
     }
 
@@ -93,7 +109,8 @@ impl Linear {
 }
 
 /// How a layer's matrix products run: whole, or with the rows of the result cut in two
-/// halves that `rayon::join` runs side by side (SAC's update on two cores). The cut is fixed,
+/// halves that `rayon::join` runs side by side (SAC's update on two cores; a backward pass
+/// with an input gradient runs its two products side by side instead). The cut is fixed,
 /// so the numbers do not depend on the thread count; and each element is the same dot product
 /// either way, so at SAC's sizes the halves equal the whole bit for bit (test
 /// `halves_equal_whole_products`; below faer's 16³ threshold a product takes another kernel).
@@ -106,6 +123,12 @@ pub enum Rows {
 /// Fewest rows a half gets: below this the product is too small to share.
 const MIN_HALF_ROWS: usize = 32;
 
+/// Where `Rows::Halves` cuts `rows` rows (none below two halves' worth): the first half's
+/// length. A pass cut there runs each of its products on the rows `Rows::Halves` would.
+pub fn split_point(rows: usize) -> Option<usize> {
+    (rows >= 2 * MIN_HALF_ROWS).then_some(rows / 2)
+}
+
 /// `dst = lhs · rhs` (or `+=` with `Accum::Add`), as `rows` says.
 fn product(
     dst: MatMut<'_, f32>,
@@ -114,12 +137,10 @@ fn product(
     rhs: MatRef<'_, f32>,
     rows: Rows,
 ) {
-    let m = dst.nrows();
-    if rows == Rows::Whole || m < 2 * MIN_HALF_ROWS {
-        matmul(dst, accum, lhs, rhs, 1.0, Par::Seq);
-        return;
-    }
-    let mid = m / 2;
+    let mid = match (rows, split_point(dst.nrows())) {
+        (Rows::Halves, Some(mid)) => mid,
+        _ => return matmul(dst, accum, lhs, rhs, 1.0, Par::Seq),
+    };
     let (top, bottom) = dst.split_at_row_mut(mid);
     let (lhs_top, lhs_bottom) = lhs.split_at_row(mid);
     rayon::join(

@@ -3,7 +3,7 @@
 use rand::RngExt;
 use rand_pcg::Pcg64;
 
-use super::networks::{Actor, ActorPass};
+use super::actor::{Actor, ActorPass};
 use crate::il::Trajectory;
 use crate::nn::Adam;
 

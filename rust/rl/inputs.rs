@@ -3,9 +3,9 @@
 //! checked against the env.
 use std::path::Path;
 
+use super::actor::Actor;
 use super::bc::BcData;
 use super::config::SacConfig;
-use super::networks::Actor;
 use crate::env::{Env, EnvOptions, EnvSpec, make};
 use crate::error::{Error, Result};
 use crate::il::Roller;

@@ -1,13 +1,14 @@
 //! Reinforcement learning: soft actor-critic (CleanRL's `sac_continuous_action.py`), its
 //! networks, update, replay buffer and the actor's behaviour-cloning warm start.
+pub mod actor;
 pub mod bc;
 pub mod checkpoint;
 pub mod config;
 pub mod inputs;
-pub mod networks;
 pub mod products;
 pub mod replay;
 pub mod sac;
+pub mod soft_q;
 pub mod update;
 
 pub use config::SacConfig;

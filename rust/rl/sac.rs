@@ -12,11 +12,11 @@ use std::time::Instant;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 
+use super::actor::ActorPass;
 use super::bc::clone_expert;
 use super::checkpoint::{self, Chunks, LoopState};
 use super::config::SacConfig;
 use super::inputs::SacInputs;
-use super::networks::ActorPass;
 use super::replay::{Replay, Sample};
 use super::update::{Agent, Losses, RngNoise, normals};
 use crate::env::{Env, EnvOptions, EnvSpec};

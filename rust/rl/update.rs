@@ -5,8 +5,9 @@
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
+use super::actor::{Actor, ActorPass};
 use super::config::SacConfig;
-use super::networks::{Actor, ActorPass, QPass, SoftQ};
+use super::soft_q::{QPass, SoftQ};
 use crate::nn::Adam;
 
 /// A minibatch of transitions, row-major.

@@ -7,7 +7,7 @@ use crate::error::Result;
 use crate::il::video::{MAX_NVIDEO, video_iteration};
 use crate::il::{Policy, return_stats};
 use crate::nn::actor_file::save_actor;
-use crate::rl::networks::{Actor, ActorPass};
+use crate::rl::actor::{Actor, ActorPass};
 
 /// The deterministic policy (`tanh(mean)`), for evaluation rollouts.
 struct Deterministic<'a>(&'a Actor);

@@ -1,79 +1,16 @@
-//! SAC's networks as CleanRL's `sac_continuous_action.py` defines them: the soft Q-network
-//! (`cat(obs, action)` → 256 → 256 → 1, ReLU) and the tanh-squashed Gaussian actor
-//! (obs → 256 → 256, ReLU, then a mean head and a log-std head bounded to [-5, 2]), each with
-//! its backward pass, in float32.
+//! SAC's tanh-squashed Gaussian actor as CleanRL's `sac_continuous_action.py` defines it:
+//! obs → 256 → 256, ReLU, then a mean head and a log-std head bounded to [-5, 2], with its
+//! sample, log-probability and backward pass, in float32.
 use faer::{MatMut, MatRef};
 use rand::Rng;
 
 use crate::nn::actor_file::ActorFile;
-use crate::nn::linear::Rows;
+use crate::nn::linear::{Rows, split_point};
 use crate::nn::relu_mlp::{ReluMlp, Tape, relu_backward_in_place, relu_in_place};
 use crate::nn::{Linear, tanh};
 
 pub const LOG_STD_MAX: f32 = 2.0;
 pub const LOG_STD_MIN: f32 = -5.0;
-
-/// Q(obs, action): one value per row.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SoftQ {
-    pub net: ReluMlp,
-    pub obs_dim: usize,
-}
-
-/// A Q pass's input (the concatenation) and activations.
-#[derive(Debug, Clone, Default)]
-pub struct QPass {
-    input: Vec<f32>,
-    tape: Tape,
-    dx: Vec<f32>,
-}
-
-impl QPass {
-    pub fn values(&self) -> &[f32] {
-        self.tape.output()
-    }
-}
-
-impl SoftQ {
-    pub fn new(obs_dim: usize, act_dim: usize, hidden: usize, rng: &mut impl Rng) -> SoftQ {
-        SoftQ {
-            net: ReluMlp::new(&[obs_dim + act_dim, hidden, hidden, 1], rng),
-            obs_dim,
-        }
-    }
-
-    /// Q of each row of `obs` and `actions` into `pass`.
-    pub fn forward(&self, obs: &[f32], actions: &[f32], rows: usize, pass: &mut QPass) {
-        let act_dim = self.net.in_dim() - self.obs_dim;
-        pass.input.clear();
-        for r in 0..rows {
-            pass.input
-                .extend_from_slice(&obs[r * self.obs_dim..(r + 1) * self.obs_dim]);
-            pass.input
-                .extend_from_slice(&actions[r * act_dim..(r + 1) * act_dim]);
-        }
-        self.net.forward(&pass.input, rows, &mut pass.tape);
-    }
-
-    /// The parameter gradients from `dq` (d loss / d Q per row).
-    pub fn backward(&mut self, pass: &mut QPass, dq: &[f32]) {
-        self.net.backward(&mut pass.tape, dq, None);
-    }
-
-    /// d loss / d action alone from `dq`, into `d_action`: the parameter gradients are not
-    /// made (the actor's step does not step the critics; CleanRL's torch makes and discards
-    /// them).
-    pub fn action_gradient(&mut self, pass: &mut QPass, dq: &[f32], d_action: &mut Vec<f32>) {
-        let mut dx = std::mem::take(&mut pass.dx);
-        self.net.input_gradient(&mut pass.tape, dq, &mut dx);
-        let width = self.net.in_dim();
-        d_action.clear();
-        for row in dx.chunks(width) {
-            d_action.extend_from_slice(&row[self.obs_dim..]);
-        }
-        pass.dx = dx;
-    }
-}
 
 /// The actor: a trunk and two heads.
 #[derive(Debug, Clone, PartialEq)]
@@ -93,6 +30,8 @@ pub struct ActorPass {
     tape: Tape,
     h: Vec<f32>,
     mean: Vec<f32>,
+    /// The log-std head's output.
+    raw: Vec<f32>,
     /// tanh of the log-std head's output.
     t: Vec<f32>,
     std: Vec<f32>,
@@ -104,8 +43,74 @@ pub struct ActorPass {
     /// log π(action | obs), one per row.
     pub log_pi: Vec<f32>,
     dh: Vec<f32>,
+    dh_mean: Vec<f32>,
+    dh_std: Vec<f32>,
     dmean: Vec<f32>,
     draw: Vec<f32>,
+}
+
+/// One block of rows of a sample: the input and every buffer cut to those rows.
+struct SampleBlock<'a> {
+    rows: usize,
+    /// The trunk's activations, the observations first.
+    acts: Vec<&'a mut [f32]>,
+    eps: &'a [f32],
+    h: &'a mut [f32],
+    mean: &'a mut [f32],
+    raw: &'a mut [f32],
+    t: &'a mut [f32],
+    std: &'a mut [f32],
+    x: &'a mut [f32],
+    y: &'a mut [f32],
+    action: &'a mut [f32],
+    log_pi: &'a mut [f32],
+}
+
+impl<'a> SampleBlock<'a> {
+    /// The first `mid` rows and the rest.
+    fn split(self, actor: &Actor, mid: usize) -> (SampleBlock<'a>, SampleBlock<'a>) {
+        let (a, hidden) = (mid * actor.act_dim(), mid * actor.mean.in_dim);
+        let (acts0, acts1) = actor.trunk.split_block(self.acts, mid);
+        let (eps0, eps1) = self.eps.split_at(a);
+        let (h0, h1) = self.h.split_at_mut(hidden);
+        let (mean0, mean1) = self.mean.split_at_mut(a);
+        let (raw0, raw1) = self.raw.split_at_mut(a);
+        let (t0, t1) = self.t.split_at_mut(a);
+        let (std0, std1) = self.std.split_at_mut(a);
+        let (x0, x1) = self.x.split_at_mut(a);
+        let (y0, y1) = self.y.split_at_mut(a);
+        let (action0, action1) = self.action.split_at_mut(a);
+        let (lp0, lp1) = self.log_pi.split_at_mut(mid);
+        let top = SampleBlock {
+            rows: mid,
+            acts: acts0,
+            eps: eps0,
+            h: h0,
+            mean: mean0,
+            raw: raw0,
+            t: t0,
+            std: std0,
+            x: x0,
+            y: y0,
+            action: action0,
+            log_pi: lp0,
+        };
+        let bottom = SampleBlock {
+            rows: self.rows - mid,
+            acts: acts1,
+            eps: eps1,
+            h: h1,
+            mean: mean1,
+            raw: raw1,
+            t: t1,
+            std: std1,
+            x: x1,
+            y: y1,
+            action: action1,
+            log_pi: lp1,
+        };
+        (top, bottom)
+    }
 }
 
 impl Actor {
@@ -134,27 +139,19 @@ impl Actor {
         self.mean.out_dim
     }
 
-    fn heads(&self, obs: &[f32], rows: usize, p: &mut ActorPass) -> Vec<f32> {
-        let (hidden, act) = (self.mean.in_dim, self.act_dim());
+    /// The deterministic action, `tanh(mean) · scale + bias` (CleanRL's evaluation).
+    pub fn mean_action(&self, obs: &[f32], rows: usize, p: &mut ActorPass) -> Vec<f32> {
+        let act = self.act_dim();
         self.trunk.forward(obs, rows, &mut p.tape);
         p.h.clear();
         p.h.extend_from_slice(p.tape.output());
         relu_in_place(&mut p.h);
-        let h = MatRef::from_row_major_slice(&p.h, rows, hidden);
         p.mean.resize(rows * act, 0.0);
-        let halves = Rows::Halves;
-        let mean = MatMut::from_row_major_slice_mut(&mut p.mean, rows, act);
-        self.mean.forward_rows(h, mean, halves);
-        let mut raw = vec![0.0; rows * act];
-        let log_std = MatMut::from_row_major_slice_mut(&mut raw, rows, act);
-        self.log_std.forward_rows(h, log_std, halves);
-        raw
-    }
-
-    /// The deterministic action, `tanh(mean) · scale + bias` (CleanRL's evaluation).
-    pub fn mean_action(&self, obs: &[f32], rows: usize, p: &mut ActorPass) -> Vec<f32> {
-        self.heads(obs, rows, p);
-        let act = self.act_dim();
+        self.mean.forward_rows(
+            MatRef::from_row_major_slice(&p.h, rows, self.mean.in_dim),
+            MatMut::from_row_major_slice_mut(&mut p.mean, rows, act),
+            Rows::Halves,
+        );
         p.mean
             .iter()
             .enumerate()
@@ -164,42 +161,81 @@ impl Actor {
 
     /// CleanRL's `get_action` with the standard normal draws `eps` (`[rows × act]`): the
     /// squashed sample and its log-probability, as torch's `Normal.rsample` and `log_prob`
-    /// compute them.
+    /// compute them. The two halves of the batch run side by side, each on its rows alone
+    /// (the products `Rows::Halves` would run): one join, the same numbers on any thread count.
     pub fn sample(&self, obs: &[f32], rows: usize, eps: &[f32], p: &mut ActorPass) {
-        let act = self.act_dim();
+        let (act, hidden) = (self.act_dim(), self.mean.in_dim);
         assert_eq!(eps.len(), rows * act, "one draw per action value");
-        let raw = self.heads(obs, rows, p);
         p.rows = rows;
-        let half_range = 0.5 * (LOG_STD_MAX - LOG_STD_MIN);
-        let ln_sqrt_2pi = (2.0 * std::f64::consts::PI).sqrt().ln() as f32;
-        p.t.clear();
-        p.std.clear();
-        p.x.clear();
-        p.y.clear();
-        p.action.clear();
         p.eps.clear();
         p.eps.extend_from_slice(eps);
-        p.log_pi.clear();
+        p.h.resize(rows * hidden, 0.0);
+        for v in [
+            &mut p.mean,
+            &mut p.raw,
+            &mut p.t,
+            &mut p.std,
+            &mut p.x,
+            &mut p.y,
+            &mut p.action,
+        ] {
+            v.resize(rows * act, 0.0);
+        }
+        p.log_pi.resize(rows, 0.0);
+        let block = SampleBlock {
+            rows,
+            acts: self.trunk.prepare(obs, rows, &mut p.tape),
+            eps: &p.eps,
+            h: &mut p.h,
+            mean: &mut p.mean,
+            raw: &mut p.raw,
+            t: &mut p.t,
+            std: &mut p.std,
+            x: &mut p.x,
+            y: &mut p.y,
+            action: &mut p.action,
+            log_pi: &mut p.log_pi,
+        };
+        match split_point(rows) {
+            None => self.sample_block(block),
+            Some(mid) => {
+                let (top, bottom) = block.split(self, mid);
+                rayon::join(|| self.sample_block(top), || self.sample_block(bottom));
+            }
+        }
+    }
+
+    /// `sample` of one block of rows, on this thread.
+    fn sample_block(&self, mut b: SampleBlock<'_>) {
+        let (rows, act, hidden) = (b.rows, self.act_dim(), self.mean.in_dim);
+        self.trunk.forward_block(&mut b.acts, rows);
+        b.h.copy_from_slice(b.acts.last().expect("the trunk's output"));
+        relu_in_place(b.h);
+        let h = MatRef::from_row_major_slice(b.h, rows, hidden);
+        let whole = Rows::Whole;
+        let mean = MatMut::from_row_major_slice_mut(b.mean, rows, act);
+        self.mean.forward_rows(h, mean, whole);
+        let log_std = MatMut::from_row_major_slice_mut(b.raw, rows, act);
+        self.log_std.forward_rows(h, log_std, whole);
+        let half_range = 0.5 * (LOG_STD_MAX - LOG_STD_MIN);
+        let ln_sqrt_2pi = (2.0 * std::f64::consts::PI).sqrt().ln() as f32;
         for r in 0..rows {
             let mut lp = 0.0f32;
             for j in 0..act {
                 let i = r * act + j;
-                let t = tanh(raw[i]);
+                let t = tanh(b.raw[i]);
                 let log_std = LOG_STD_MIN + half_range * (t + 1.0);
                 let std = log_std.exp();
-                let x = p.mean[i] + std * eps[i];
+                let x = b.mean[i] + std * b.eps[i];
                 let y = tanh(x);
                 let (scale, bias) = (self.action_scale[j], self.action_bias[j]);
-                let d = x - p.mean[i];
+                let d = x - b.mean[i];
                 let normal = -(d * d) / (2.0 * (std * std)) - std.ln() - ln_sqrt_2pi;
                 lp += normal - (scale * (1.0 - y * y) + 1e-6).ln();
-                p.t.push(t);
-                p.std.push(std);
-                p.x.push(x);
-                p.y.push(y);
-                p.action.push(y * scale + bias);
+                (b.t[i], b.std[i], b.x[i], b.y[i]) = (t, std, x, y);
+                b.action[i] = y * scale + bias;
             }
-            p.log_pi.push(lp);
+            b.log_pi[r] = lp;
         }
     }
 
@@ -230,25 +266,36 @@ impl Actor {
             }
         }
         let h = MatRef::from_row_major_slice(&p.h, rows, hidden);
-        let mut dh_mean = vec![0.0; rows * hidden];
-        let mut dh_std = vec![0.0; rows * hidden];
-        self.mean.backward_rows(
-            h,
-            MatRef::from_row_major_slice(&p.dmean, rows, act),
-            Some(MatMut::from_row_major_slice_mut(&mut dh_mean, rows, hidden)),
-            Rows::Halves,
-        );
-        self.log_std.backward_rows(
-            h,
-            MatRef::from_row_major_slice(&p.draw, rows, act),
-            Some(MatMut::from_row_major_slice_mut(&mut dh_std, rows, hidden)),
-            Rows::Halves,
+        // Kept in the pass: fresh buffers of this size are fresh pages, faulted in each step.
+        p.dh_mean.resize(rows * hidden, 0.0);
+        p.dh_std.resize(rows * hidden, 0.0);
+        // The two heads side by side, each whole.
+        let (mean, log_std) = (&mut self.mean, &mut self.log_std);
+        let (dh_mean, dh_std) = (&mut p.dh_mean, &mut p.dh_std);
+        let (dmean, draw) = (&p.dmean, &p.draw);
+        rayon::join(
+            || {
+                mean.backward_rows(
+                    h,
+                    MatRef::from_row_major_slice(dmean, rows, act),
+                    Some(MatMut::from_row_major_slice_mut(dh_mean, rows, hidden)),
+                    Rows::Whole,
+                )
+            },
+            || {
+                log_std.backward_rows(
+                    h,
+                    MatRef::from_row_major_slice(draw, rows, act),
+                    Some(MatMut::from_row_major_slice_mut(dh_std, rows, hidden)),
+                    Rows::Whole,
+                )
+            },
         );
         p.dh.clear();
-        p.dh.extend(dh_mean.iter().zip(&dh_std).map(|(a, b)| a + b));
+        p.dh.extend(p.dh_mean.iter().zip(&p.dh_std).map(|(a, b)| a + b));
         relu_backward_in_place(&mut p.dh, &p.h);
         let dh = std::mem::take(&mut p.dh);
-        self.trunk.backward(&mut p.tape, &dh, None);
+        self.trunk.backward(&mut p.tape, &dh, None, Rows::Halves);
         p.dh = dh;
     }
 
@@ -329,7 +376,42 @@ fn scale_and_bias(low: &[f64], high: &[f64]) -> (Vec<f32>, Vec<f32>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
+    use rand::{RngExt, SeedableRng};
+
+    /// `sample` cuts a batch in two halves: each half's actions and log-probabilities are
+    /// the ones a sample of that half alone gives, bit for bit (a misplaced cut or draw
+    /// would show here; the PyTorch golden's batch is too small to be cut).
+    #[test]
+    fn a_sample_by_halves_is_each_halfs_own_sample() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+        let (obs_dim, act) = (17, 6);
+        let actor = Actor::new(obs_dim, act, 256, &[-1.0; 6], &[1.0; 6], &mut rng);
+        for rows in [256, 131] {
+            let obs: Vec<f32> = (0..rows * obs_dim)
+                .map(|_| rng.random::<f32>() - 0.5)
+                .collect();
+            let eps: Vec<f32> = (0..rows * act).map(|_| rng.random::<f32>() - 0.5).collect();
+            let run = |lo: usize, hi: usize| {
+                let mut p = ActorPass::default();
+                let (o, e) = (&obs[lo * obs_dim..hi * obs_dim], &eps[lo * act..hi * act]);
+                actor.sample(o, hi - lo, e, &mut p);
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                (bits(&p.action), bits(&p.log_pi))
+            };
+            let mid = split_point(rows).expect("a batch this size is cut");
+            let (whole, top, bottom) = (run(0, rows), run(0, mid), run(mid, rows));
+            assert_eq!(
+                whole.0,
+                [top.0, bottom.0].concat(),
+                "actions of {rows} rows"
+            );
+            assert_eq!(
+                whole.1,
+                [top.1, bottom.1].concat(),
+                "log-probabilities of {rows} rows"
+            );
+        }
+    }
 
     /// The actor's backward pass (through the squash, the reparameterized sample and the
     /// Gaussian log-density) against central differences of a loss that weighs the actions
@@ -417,49 +499,6 @@ mod tests {
                 actor.trunk.layers[0].grad_weight[k],
                 &up,
                 &down,
-            );
-        }
-    }
-
-    /// dQ/d action against central differences.
-    #[test]
-    fn q_action_gradient_matches_finite_differences() {
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
-        let (obs_dim, act, rows) = (3, 2, 4);
-        let q = SoftQ::new(obs_dim, act, 8, &mut rng);
-        let obs: Vec<f32> = (0..rows * obs_dim)
-            .map(|i| ((i * 7 % 5) as f32 - 2.0) / 2.0)
-            .collect();
-        let actions: Vec<f32> = (0..rows * act)
-            .map(|i| ((i * 3 % 7) as f32 - 3.0) / 4.0)
-            .collect();
-        let dq = [1.0f32, -0.5, 0.25, 2.0];
-        let value = |a: &[f32]| -> f64 {
-            let mut p = QPass::default();
-            q.forward(&obs, a, rows, &mut p);
-            p.values()
-                .iter()
-                .zip(&dq)
-                .map(|(&v, &w)| (v * w) as f64)
-                .sum()
-        };
-        let mut p = QPass::default();
-        q.forward(&obs, &actions, rows, &mut p);
-        let mut da = Vec::new();
-        let mut q2 = q.clone();
-        q2.action_gradient(&mut p, &dq, &mut da);
-        assert_eq!(q2, q, "no parameter gradient is made");
-        assert_eq!(da.len(), rows * act);
-        let h = 1e-3f32;
-        for k in 0..rows * act {
-            let (mut up, mut down) = (actions.clone(), actions.clone());
-            up[k] += h;
-            down[k] -= h;
-            let fd = (value(&up) - value(&down)) / (2.0 * h as f64);
-            assert!(
-                (fd - da[k] as f64).abs() < 1e-2 * (1.0 + fd.abs()),
-                "da[{k}]: {fd} vs {}",
-                da[k]
             );
         }
     }
