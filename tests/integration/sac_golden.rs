@@ -1,6 +1,7 @@
 //! SAC's update against CleanRL's in PyTorch: tests/golden/sac_update.npz holds four global
 //! steps of `sac_continuous_action.py`'s update from fixed weights, batches and draws, and
-//! mjil's update, fed the same, matches every parameter, α and the losses.
+//! mjil's update, fed the same, matches every parameter, α and the losses; and a short run at
+//! CleanRL's sizes trains to tests/golden/sac_run.json's bits on AVX2 and AVX-512 CPUs alike.
 
 /// The golden file's arrays (tests/golden/sac_update.npz, written by
 /// scripts/make_golden_sac.py with torch 2.15.0: CleanRL's update in PyTorch).
@@ -160,4 +161,59 @@ fn sac_updates_match_cleanrls_pytorch_update() {
         }
     }
     eprintln!("worst relative difference from PyTorch over {steps} updates: {worst:.2e}");
+}
+
+/// A short run at CleanRL's sizes (tests/golden/sac_run.json's arguments: 200 updates of
+/// 256-256 networks at batch 256) writes the golden's every metrics cell, as the CPU it names
+/// wrote them (scripts/make_golden_sac_run). faer takes AVX-512 kernels for training's products
+/// on AVX-512 CPUs and AVX2 ones elsewhere; this pins that they give the same bits, so a seed
+/// trains to the same policy on either. Without AVX2 and FMA faer's scalar kernels round
+/// otherwise: skipped there, said.
+#[test]
+fn a_short_run_trains_to_the_golden_bits_on_any_cpu_with_avx2() {
+    #[cfg(target_arch = "x86_64")]
+    let simd = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
+    #[cfg(not(target_arch = "x86_64"))]
+    let simd = false;
+    if !simd {
+        crate::common::skipped("this CPU has no AVX2 and FMA: faer's scalar kernels");
+        return;
+    }
+    let path = crate::common::root().join("tests/golden/sac_run.json");
+    let golden: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let strings = |v: &serde_json::Value| -> Vec<String> {
+        v.as_array()
+            .expect("an array")
+            .iter()
+            .map(|s| s.as_str().expect("a string").to_string())
+            .collect()
+    };
+    let out = crate::common::tempdir();
+    let o = std::process::Command::new(crate::common::mjil_bin())
+        .arg("sac")
+        .args(strings(&golden["args"]))
+        .arg("--output_dir")
+        .arg(out.path())
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .expect("start mjil sac");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = crate::common::only_logdir(out.path());
+    let mut reader = csv::Reader::from_path(run.join("metrics.csv")).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    let want_rows = golden["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), want_rows.len(), "rows");
+    let made_on = golden["made_on"].as_str().unwrap_or("?");
+    for (i, (row, want)) in rows.iter().zip(want_rows).enumerate() {
+        for (name, want) in strings(&golden["columns"]).iter().zip(strings(want)) {
+            let c = header.iter().position(|h| h == name).expect(name);
+            assert_eq!(
+                row[c], want,
+                "row {i}, {name}: this CPU wrote {}, the golden (made on {made_on}) {want}",
+                &row[c]
+            );
+        }
+    }
 }
