@@ -19,6 +19,7 @@ mod report;
 mod rng;
 mod sac;
 mod sac_golden;
+mod sac_init;
 mod stops;
 mod suite;
 mod sweep;
