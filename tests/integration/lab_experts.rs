@@ -1,6 +1,8 @@
 //! The lab's own experts (experts/*.safetensors): each scores as experts/README.md states,
 //! episode for episode against tests/golden/lab_expert_returns.json, on any CPU that runs the
-//! suite (their rollouts take no kernel that depends on the CPU's vector width).
+//! suite: the policies' products take the same SIMD path on AVX2 and AVX-512, and the envs'
+//! norms (Reacher's, Pusher's) follow numpy's OpenBLAS kernel, pinned to Haswell's here as in
+//! scripts/expert-returns (SkylakeX's fused norms move some returns by an ulp).
 use std::path::Path;
 use std::process::Command;
 
@@ -13,6 +15,8 @@ fn expert_returns(env: &str, file: &Path, episodes: usize) -> Vec<f64> {
         .arg(episodes.to_string())
         .arg("--expert_policy_file")
         .arg(file)
+        // mjil's emulation of the kernel's summation order, whatever this CPU runs.
+        .env("OPENBLAS_CORETYPE", "Haswell")
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
