@@ -143,15 +143,9 @@ impl Actor {
     pub fn mean_action(&self, obs: &[f32], rows: usize, p: &mut ActorPass) -> Vec<f32> {
         let act = self.act_dim();
         self.trunk.forward(obs, rows, &mut p.tape);
-        p.h.clear();
-        p.h.extend_from_slice(p.tape.output());
-        relu_in_place(&mut p.h);
+        p.h.resize(rows * self.mean.in_dim, 0.0);
         p.mean.resize(rows * act, 0.0);
-        self.mean.forward_rows(
-            MatRef::from_row_major_slice(&p.h, rows, self.mean.in_dim),
-            MatMut::from_row_major_slice_mut(&mut p.mean, rows, act),
-            Rows::Halves,
-        );
+        self.hidden_and_mean(p.tape.output(), &mut p.h, &mut p.mean, rows, Rows::Halves);
         p.mean
             .iter()
             .enumerate()
@@ -205,18 +199,31 @@ impl Actor {
         }
     }
 
+    /// The trunk's ReLU into `h`, then the mean head of `h` into `mean` (both `rows` rows).
+    fn hidden_and_mean(
+        &self,
+        trunk_out: &[f32],
+        h: &mut [f32],
+        mean: &mut [f32],
+        rows: usize,
+        as_: Rows,
+    ) {
+        h.copy_from_slice(trunk_out);
+        relu_in_place(h);
+        let hm = MatRef::from_row_major_slice(h, rows, self.mean.in_dim);
+        let out = MatMut::from_row_major_slice_mut(mean, rows, self.act_dim());
+        self.mean.forward_rows(hm, out, as_);
+    }
+
     /// `sample` of one block of rows, on this thread.
     fn sample_block(&self, mut b: SampleBlock<'_>) {
         let (rows, act, hidden) = (b.rows, self.act_dim(), self.mean.in_dim);
         self.trunk.forward_block(&mut b.acts, rows);
-        b.h.copy_from_slice(b.acts.last().expect("the trunk's output"));
-        relu_in_place(b.h);
+        let trunk_out = b.acts.last().expect("the trunk's output");
+        self.hidden_and_mean(trunk_out, b.h, b.mean, rows, Rows::Whole);
         let h = MatRef::from_row_major_slice(b.h, rows, hidden);
-        let whole = Rows::Whole;
-        let mean = MatMut::from_row_major_slice_mut(b.mean, rows, act);
-        self.mean.forward_rows(h, mean, whole);
         let log_std = MatMut::from_row_major_slice_mut(b.raw, rows, act);
-        self.log_std.forward_rows(h, log_std, whole);
+        self.log_std.forward_rows(h, log_std, Rows::Whole);
         let half_range = 0.5 * (LOG_STD_MAX - LOG_STD_MIN);
         let ln_sqrt_2pi = (2.0 * std::f64::consts::PI).sqrt().ln() as f32;
         for r in 0..rows {
