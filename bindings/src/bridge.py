@@ -355,12 +355,30 @@ def versions():
             out[name] = md.version(name)
         except Exception:
             out[name] = ""
+    out["openblas"] = openblas()
     try:
         import gymnasium, os
         out["gymnasium_assets"] = os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets")
     except Exception:
         out["gymnasium_assets"] = ""
     return out
+
+def openblas():
+    """numpy's bundled OpenBLAS as this process runs it ("SkylakeX kernel, 1 thread"), or ""
+    where numpy has none (a numpy built on another BLAS)."""
+    import ctypes, glob, os
+    try:
+        import numpy as np
+    except Exception:
+        return ""
+    libs = os.path.join(os.path.dirname(os.path.dirname(np.__file__)), "numpy.libs")
+    found = glob.glob(os.path.join(libs, "libscipy_openblas64_*.so"))
+    if len(found) != 1:
+        return ""
+    lib = ctypes.CDLL(found[0])
+    lib.scipy_openblas_get_corename64_.restype = ctypes.c_char_p
+    n = lib.scipy_openblas_get_num_threads64_()
+    return f"{lib.scipy_openblas_get_corename64_().decode()} kernel, {n} thread{'' if n == 1 else 's'}"
 
 def ffmpeg_exe():
     import imageio_ffmpeg

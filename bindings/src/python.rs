@@ -138,6 +138,30 @@ pub(crate) fn py_err(py: Python<'_>, e: PyErr) -> BridgeError {
 // thread blocking on a plain OnceLock while holding the GIL would deadlock.
 static HELPER_MODULE: PyOnceLock<Result<Py<PyModule>, String>> = PyOnceLock::new();
 
+/// Gives numpy's OpenBLAS one thread in the binaries' embedded interpreter and the helpers they
+/// start (render workers, the Ray driver), unless the user set a count (`OPENBLAS_NUM_THREADS`,
+/// `GOTO_NUM_THREADS` or `OMP_NUM_THREADS`). They use numpy for arrays only, never for a product
+/// large enough to share out, and OpenBLAS starts a thread per core when it loads, each spinning
+/// about 0.1 s before it sleeps: a quarter of a short `run_hw1`'s CPU time on 2 cores. The
+/// count changes no result (OpenBLAS splits only large products, by rows and columns).
+///
+/// # Safety
+/// It changes the process environment: call it before any other thread exists (first in
+/// `main`), when nothing can read the environment at the same time.
+pub unsafe fn one_blas_thread() {
+    let chosen = [
+        "OPENBLAS_NUM_THREADS",
+        "GOTO_NUM_THREADS",
+        "OMP_NUM_THREADS",
+    ]
+    .iter()
+    .any(|v| std::env::var_os(v).is_some());
+    if !chosen {
+        // SAFETY: the caller runs this while no other thread exists.
+        unsafe { std::env::set_var("OPENBLAS_NUM_THREADS", "1") };
+    }
+}
+
 static INTERPRETER: OnceLock<Result<(), String>> = OnceLock::new();
 
 /// Whether this library runs inside a Python process (the `mjil` package's extension) rather
@@ -495,7 +519,8 @@ pub fn npz_bytes(arrays: &[(String, NdArray)]) -> Result<Vec<u8>, BridgeError> {
 }
 
 /// What the embedded interpreter sees: Python version and prefix, the versions of mujoco,
-/// gymnasium and numpy, and gymnasium's MuJoCo asset folder (empty strings where missing).
+/// gymnasium and numpy, numpy's OpenBLAS (its kernel and threads) and gymnasium's MuJoCo
+/// asset folder (empty strings where missing).
 #[derive(Debug, Clone)]
 pub struct PythonInfo {
     pub python: String,
@@ -503,6 +528,7 @@ pub struct PythonInfo {
     pub mujoco: String,
     pub gymnasium: String,
     pub numpy: String,
+    pub openblas: String,
     pub gymnasium_assets: PathBuf,
 }
 
@@ -520,6 +546,7 @@ pub fn python_info() -> Result<PythonInfo, BridgeError> {
             mujoco: get("mujoco")?,
             gymnasium: get("gymnasium")?,
             numpy: get("numpy")?,
+            openblas: get("openblas")?,
             gymnasium_assets: PathBuf::from(get("gymnasium_assets")?),
         })
     })

@@ -43,6 +43,11 @@ pub fn run() -> Result<bool> {
                 };
                 line("gymnasium", need(info.gymnasium, "gymnasium"));
                 line("numpy", need(info.numpy, "numpy"));
+                // One thread unless the user set a count (one_blas_thread): numpy serves
+                // arrays only here.
+                if !info.openblas.is_empty() {
+                    line("openblas", Ok(info.openblas));
+                }
                 line("py-mujoco", need(info.mujoco, "mujoco"));
             }
             Err(e) => line("python", Err(format!("{e}; {setup}"))),

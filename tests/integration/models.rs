@@ -74,6 +74,32 @@ fn doctor_reports_versions_and_how_to_fix_a_missing_venv() {
         "{text}"
     );
     assert!(text.contains("gymnasium/envs/mujoco/assets"), "{text}");
+    // numpy's OpenBLAS in the binaries: one thread (its idle threads spin at start-up), or
+    // the count the user set.
+    let kernel = mjil::env::OpenBlasKernel::numpy().name();
+    let blas = |vars: &[(&str, &str)]| {
+        let mut c = std::process::Command::new(crate::common::mjil_bin());
+        c.arg("doctor")
+            .env_remove("OPENBLAS_NUM_THREADS")
+            .env_remove("GOTO_NUM_THREADS")
+            .env_remove("OMP_NUM_THREADS")
+            .envs(vars.iter().copied());
+        let o = c.output().unwrap();
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        let line = text.lines().find(|l| l.starts_with("openblas "));
+        line.unwrap_or_else(|| panic!("no openblas line: {text}"))
+            .to_string()
+    };
+    assert_eq!(blas(&[]), format!("openblas     {kernel} kernel, 1 thread"));
+    // OpenBLAS takes at most one thread per core.
+    let two = match std::thread::available_parallelism().map_or(1, |n| n.get()) {
+        1 => "1 thread",
+        _ => "2 threads",
+    };
+    for var in ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"] {
+        let want = format!("openblas     {kernel} kernel, {two}");
+        assert_eq!(blas(&[(var, "2")]), want, "{var}=2");
+    }
     let missing = std::process::Command::new(crate::common::mjil_bin())
         .arg("doctor")
         .env("MJIL_VENV", "/nonexistent-venv")
