@@ -31,11 +31,20 @@ pub fn python_cwd() -> &'static Path {
     DIR.get_or_init(tempdir).path()
 }
 
+/// `.venv/bin/python ARGS` in `python_cwd()`, with one OpenBLAS thread as the binaries give
+/// numpy (`one_blas_thread`): the references take no product large enough to share out, and
+/// each idle thread of OpenBLAS spins about 0.1 s after it starts.
+pub fn python_command(args: &[&str]) -> Command {
+    let mut cmd = Command::new(python());
+    cmd.args(args)
+        .current_dir(python_cwd())
+        .env("OPENBLAS_NUM_THREADS", "1");
+    cmd
+}
+
 /// Runs `.venv/bin/python ARGS` (in `python_cwd()`), panicking with its stderr when it fails.
 pub fn run_python(args: &[&str]) -> String {
-    let out = Command::new(python())
-        .args(args)
-        .current_dir(python_cwd())
+    let out = python_command(args)
         .output()
         .expect("start .venv/bin/python");
     assert!(
@@ -49,8 +58,7 @@ pub fn run_python(args: &[&str]) -> String {
 /// Runs `.venv/bin/python ARGS` as `run_python` does, with `OPENBLAS_CORETYPE` set to
 /// `coretype` (None: removed), so numpy's OpenBLAS loads that kernel.
 pub fn run_python_coretype(args: &[&str], coretype: Option<&str>) -> String {
-    let mut cmd = Command::new(python());
-    cmd.args(args).current_dir(python_cwd());
+    let mut cmd = python_command(args);
     match coretype {
         Some(c) => cmd.env("OPENBLAS_CORETYPE", c),
         None => cmd.env_remove("OPENBLAS_CORETYPE"),

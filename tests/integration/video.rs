@@ -362,8 +362,7 @@ fn frames_equal_gymnasiums_own_loop_rendering_its_own_states() {
         );
         let out = dir.path().join(format!("{id}_frames.npz"));
         let backend = mjil_bindings::render::gl_backend().unwrap();
-        let o = Command::new(crate::common::python())
-            .current_dir(crate::common::python_cwd())
+        let o = crate::common::python_command(&[])
             .arg(crate::common::root().join("tests/gym_render_frames.py"))
             .args([id, &seed.to_string(), &w.to_string(), &h.to_string()])
             .arg(&act_path)
