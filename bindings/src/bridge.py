@@ -375,10 +375,14 @@ def openblas():
     found = glob.glob(os.path.join(libs, "libscipy_openblas64_*.so"))
     if len(found) != 1:
         return ""
-    lib = ctypes.CDLL(found[0])
-    lib.scipy_openblas_get_corename64_.restype = ctypes.c_char_p
-    n = lib.scipy_openblas_get_num_threads64_()
-    return f"{lib.scipy_openblas_get_corename64_().decode()} kernel, {n} thread{'' if n == 1 else 's'}"
+    try:
+        lib = ctypes.CDLL(found[0])
+        lib.scipy_openblas_get_corename64_.restype = ctypes.c_char_p
+        n = lib.scipy_openblas_get_num_threads64_()
+        name = lib.scipy_openblas_get_corename64_().decode()
+    except (OSError, AttributeError):  # another build of OpenBLAS: doctor's other lines still count
+        return ""
+    return f"{name} kernel, {n} thread{'' if n == 1 else 's'}"
 
 def ffmpeg_exe():
     import imageio_ffmpeg
