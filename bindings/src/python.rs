@@ -142,7 +142,7 @@ static HELPER_MODULE: PyOnceLock<Result<Py<PyModule>, String>> = PyOnceLock::new
 /// start (render workers, the Ray driver), unless the user set a count (`OPENBLAS_NUM_THREADS`,
 /// `GOTO_NUM_THREADS` or `OMP_NUM_THREADS`). They use numpy for arrays only, never for a product
 /// large enough to share out, and OpenBLAS starts a thread per core when it loads, each spinning
-/// about 0.1 s before it sleeps: a quarter of a short `run_hw1`'s CPU time on 2 cores. The
+/// about 0.1 s before it sleeps: a third of a short `run_hw1`'s CPU time on 2 cores. The
 /// count changes no result (OpenBLAS splits only large products, by rows and columns).
 ///
 /// # Safety
