@@ -21,105 +21,10 @@ pub const INSTALL_HINT: &str = "install OSMesa for CPU rendering (Debian/Ubuntu:
      libosmesa6`; ./scripts/setup does it when run as root), or use a machine with a GPU for EGL; \
      --video_log_freq -1 turns video logging off";
 
-// The check that a backend renders: a 16x16 frame of a sphere, in a fresh interpreter (one
-// that fails half-way leaves PyOpenGL bound to its platform for the rest of the process):
-// run alone as the probe of `gl_backend`, and by a render worker before its env.
-const GL_CHECK: &str = r#"
-import sys
+// The GL probe (`_gl_check()`) and the render worker (`main()`): see the file's head.
+const WORKER_PY: &str = include_str!("render_worker.py");
 
-def _gl_check():
-    import mujoco
-    m = mujoco.MjModel.from_xml_string(
-        "<mujoco><worldbody><light pos='0 0 3'/><geom size='1'/></worldbody></mujoco>")
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)
-    r = mujoco.Renderer(m, 16, 16)
-    r.update_scene(d)
-    px = r.render()
-    r.close()
-    assert px.shape == (16, 16, 3) and px.max() > 0, "blank frame"
-"#;
-
-// A render worker: a child interpreter holding one `gymnasium.make(id, render_mode="rgb_array")`.
-// Own processes draw in parallel (the GIL would serialize threads) and keep GL out of ours.
-// Protocol on stdin/stdout, little-endian u64s: it answers its start with GL_OK once its GL
-// backend renders (probed by the worker itself when asked), then (nq, nv, nu); each
-// request is (n, has_ctrl), then n qpos rows, n qvel rows and, when has_ctrl, n ctrl rows as
-// f64; the answer is n frames of height x width x 3 bytes. EOF ends it.
-const WORKER: &str = r#"
-import struct, sys, warnings
-import numpy as np
-
-def _value(k, v):
-    # mjil's option syntax back to Python values: numbers, "low,high" ranges, true/false.
-    import ast
-    if v.lower() in ("true", "false"):
-        return k, v.lower() == "true"
-    try:
-        return k, ast.literal_eval(v)
-    except (ValueError, SyntaxError):
-        return k, v
-
-def main():
-    env_id = sys.argv[1]
-    width, height, shadowsize, frame_skip, probe = map(int, sys.argv[2:7])
-    kwargs = dict(_value(*a.split("=", 1)) for a in sys.argv[7:])
-    out = sys.stdout.buffer
-    if probe:
-        # The backend's probe, when the parent has none yet: it saves a probe interpreter
-        # per backend, and what fails here is GL, nothing else.
-        _gl_check()
-    # GL works: what fails from here on is the env or the worker, not the backend.
-    out.write(struct.pack("<Q", GL_OK))
-    out.flush()
-    import gymnasium, mujoco
-    # The parent process has loaded this model and reported its MuJoCo warnings; here they
-    # would only go to MUJOCO_LOG.TXT in the user's working folder.
-    mujoco.set_mju_user_warning(lambda message: None)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        env = gymnasium.make(env_id, render_mode="rgb_array", width=width, height=height,
-                             **kwargs)
-        env.reset(seed=0)
-    u = env.unwrapped
-    if shadowsize > 0:
-        # Read when the GL context is made, at the first render.
-        u.model.vis.quality.shadowsize = shadowsize
-    nq, nv, nu = u.model.nq, u.model.nv, u.model.nu
-    inp = sys.stdin.buffer
-    out.write(struct.pack("<3Q", nq, nv, nu))
-    out.flush()
-
-    def read(k):
-        b = inp.read(k)
-        if len(b) != k:
-            raise EOFError
-        return b
-
-    while True:
-        try:
-            n, has_ctrl = struct.unpack("<2Q", read(16))
-        except EOFError:
-            break
-        qpos = np.frombuffer(read(8 * n * nq), "<f8").reshape(n, nq)
-        qvel = np.frombuffer(read(8 * n * nv), "<f8").reshape(n, nv)
-        ctrl = np.frombuffer(read(8 * n * nu), "<f8").reshape(n, nu) if has_ctrl else None
-        for i in range(n):
-            u.set_state(qpos[i], qvel[i])
-            if ctrl is not None:
-                # After mj_step MuJoCo's poses (xpos, geom_xpos, ...) are those of the last
-                # substep's start, not of the new qpos: redo Gymnasium's step so the frame
-                # shows exactly what env.render() shows after env.step.
-                u.do_simulation(ctrl[i], frame_skip)
-            out.write(np.ascontiguousarray(env.render()).tobytes())
-        out.flush()
-    env.close()
-
-GL_OK = 0x6b6f5f6c67  # b"gl_ok", little-endian
-main()
-"#;
-
-/// The worker's first word: its GL backend renders (`_gl_check` of [`GL_CHECK`] passed, or
+/// The worker's first word: its GL backend renders (`_gl_check` of [`WORKER_PY`] passed, or
 /// was not asked for).
 const GL_OK: u64 = 0x6b6f5f6c67;
 
@@ -163,7 +68,7 @@ pub fn probe_backend(name: &str) -> Result<(), String> {
         .process_group(0)
         .arg("-I")
         .arg("-c")
-        .arg(format!("{GL_CHECK}\n_gl_check()\nprint('ok')\n"))
+        .arg(format!("{WORKER_PY}\n_gl_check()\nprint('ok')\n"))
         .env("MUJOCO_GL", name)
         .env("PYOPENGL_PLATFORM", name)
         .output()
@@ -207,7 +112,8 @@ pub fn ffmpeg_exe() -> Result<PathBuf, BridgeError> {
 
 /// One env's renderer, a child interpreter: Gymnasium's `rgb_array` frames of given states.
 pub struct Renderer {
-    env_id: String,
+    args: WorkerArgs,
+    backend: String,
     child: Child,
     stdin: Option<ChildStdin>,
     stdout: ChildStdout,
@@ -215,8 +121,10 @@ pub struct Renderer {
     nq: usize,
     nv: usize,
     nu: usize,
-    width: usize,
-    height: usize,
+    // The first request this renderer answered: a worker started in place of a crashed one
+    // draws it first, so that a free camera is aimed where the first worker's was.
+    first: Option<Vec<u8>>,
+    restarts: usize,
 }
 
 /// How a worker's start failed: its GL backend did not render (the probe's answer), or
@@ -227,14 +135,27 @@ enum StartError {
 }
 
 /// What a render worker is started with.
-struct WorkerArgs<'a> {
-    env_id: &'a str,
-    kwargs: &'a [(String, String)],
+#[derive(Clone)]
+struct WorkerArgs {
+    env_id: String,
+    kwargs: Vec<(String, String)>,
     size: (usize, usize),
     shadowsize: usize,
     frame_skip: usize,
     cpu_threads: usize,
 }
+
+/// The signals a crash in native code dies of (glibc's heap checks abort; a bad access is
+/// SIGSEGV or SIGBUS): Mesa's software GL has been seen to corrupt its heap under load, once
+/// in many runs. Drawing is a function of the states sent, so a new worker draws the same
+/// frames; any other end (a Python error, a kill) is an error.
+const CRASH_SIGNALS: [i32; 5] = [
+    libc::SIGABRT,
+    libc::SIGSEGV,
+    libc::SIGBUS,
+    libc::SIGILL,
+    libc::SIGFPE,
+];
 
 impl Renderer {
     /// Starts `gymnasium.make(env_id, render_mode="rgb_array", width, height, **kwargs)` in a
@@ -253,8 +174,8 @@ impl Renderer {
         cpu_threads: usize,
     ) -> Result<Renderer, BridgeError> {
         let args = WorkerArgs {
-            env_id,
-            kwargs,
+            env_id: env_id.to_string(),
+            kwargs: kwargs.to_vec(),
             size,
             shadowsize,
             frame_skip,
@@ -293,7 +214,7 @@ impl Renderer {
     }
 }
 
-impl WorkerArgs<'_> {
+impl WorkerArgs {
     fn fail(&self, message: String) -> BridgeError {
         BridgeError::Python {
             message: format!("the renderer of {}: {message}", self.env_id),
@@ -316,8 +237,8 @@ impl WorkerArgs<'_> {
         let mut child = cmd
             .arg("-I")
             .arg("-c")
-            .arg(format!("{GL_CHECK}{WORKER}"))
-            .arg(self.env_id)
+            .arg(format!("{WORKER_PY}\nmain()\n"))
+            .arg(&self.env_id)
             .args(
                 [
                     width,
@@ -341,7 +262,8 @@ impl WorkerArgs<'_> {
         let (stdin, stdout) = (child.stdin.take(), child.stdout.take().expect("piped"));
         let stderr = drain(child.stderr.take().expect("piped"));
         let mut r = Renderer {
-            env_id: self.env_id.to_string(),
+            args: self.clone(),
+            backend: backend.to_string(),
             child,
             stdin,
             stdout,
@@ -349,8 +271,8 @@ impl WorkerArgs<'_> {
             nq: 0,
             nv: 0,
             nu: 0,
-            width,
-            height,
+            first: None,
+            restarts: 0,
         };
         let mut gl = [0u8; 8];
         if r.stdout.read_exact(&mut gl).is_err() || u64::from_le_bytes(gl) != GL_OK {
@@ -367,7 +289,7 @@ impl WorkerArgs<'_> {
     fn ready(&self, mut r: Renderer) -> Result<Renderer, BridgeError> {
         let mut dims = [0u8; 24];
         if r.stdout.read_exact(&mut dims).is_err() {
-            return Err(self.fail(r.failure()));
+            return Err(self.fail(r.failure().0));
         }
         let word = |i: usize| u64::from_le_bytes(dims[8 * i..8 * i + 8].try_into().unwrap());
         (r.nq, r.nv, r.nu) = (word(0) as usize, word(1) as usize, word(2) as usize);
@@ -401,20 +323,115 @@ fn drain(mut pipe: std::process::ChildStderr) -> Arc<Mutex<String>> {
 impl Renderer {
     /// The frames' (width, height).
     pub fn size(&self) -> (usize, usize) {
-        (self.width, self.height)
+        self.args.size
     }
 
-    /// Why the child stopped: its exit status and the last lines it printed.
-    fn failure(&mut self) -> String {
+    /// The worker's process id (a new one after a restart).
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// How many workers were started in place of crashed ones.
+    pub fn restarts(&self) -> usize {
+        self.restarts
+    }
+
+    /// Why the child stopped (its exit status and the last lines it printed), and whether
+    /// it died of one of [`CRASH_SIGNALS`].
+    fn failure(&mut self) -> (String, bool) {
+        use std::os::unix::process::ExitStatusExt;
         drop(self.stdin.take());
-        let status = self.child.wait().map(|s| s.to_string()).unwrap_or_default();
-        format!("{status}: {}", child_wait_message(&self.stderr))
+        let status = self.child.wait();
+        let crashed = status
+            .as_ref()
+            .ok()
+            .and_then(|s| s.signal())
+            .is_some_and(|s| CRASH_SIGNALS.contains(&s));
+        let status = status.map(|s| s.to_string()).unwrap_or_default();
+        let said = child_wait_message(&self.stderr);
+        let why = if said.is_empty() {
+            status
+        } else {
+            format!("{status}: {said}")
+        };
+        (why, crashed)
+    }
+
+    /// Sends one request of `n` states and reads its frames; `None` when the worker stopped.
+    fn exchange(&mut self, msg: &[u8], n: usize) -> Option<Vec<u8>> {
+        let (width, height) = self.args.size;
+        // The child reads the whole request before it answers, so writing first is safe.
+        let mut frames = vec![0u8; n * width * height * 3];
+        let sent = self
+            .stdin
+            .as_mut()
+            .map(|w| w.write_all(msg).and_then(|_| w.flush()));
+        let read = matches!(sent, Some(Ok(()))) && self.stdout.read_exact(&mut frames).is_ok();
+        read.then_some(frames)
+    }
+
+    /// Puts a new worker on the same backend in place of a crashed one; it draws this
+    /// renderer's first state first (the frame dropped), as the crashed one had.
+    fn restart(&mut self) -> Result<(), String> {
+        let fresh = match self.args.spawn(&self.backend, false) {
+            Ok(r) => self.args.ready(r).map_err(|e| e.to_string())?,
+            Err(StartError::NoGl(why)) => return Err(why),
+            Err(StartError::Failed(e)) => return Err(e.to_string()),
+        };
+        if (fresh.nq, fresh.nv, fresh.nu) != (self.nq, self.nv, self.nu) {
+            return Err(format!(
+                "it has nq {} / nv {} / nu {}, not {} / {} / {}",
+                fresh.nq, fresh.nv, fresh.nu, self.nq, self.nv, self.nu
+            ));
+        }
+        let mut fresh = fresh;
+        // (The crashed child is reaped; its pipes close as `fresh` drops them.)
+        std::mem::swap(&mut self.child, &mut fresh.child);
+        std::mem::swap(&mut self.stdin, &mut fresh.stdin);
+        std::mem::swap(&mut self.stdout, &mut fresh.stdout);
+        std::mem::swap(&mut self.stderr, &mut fresh.stderr);
+        if let Some(first) = self.first.clone()
+            && self.exchange(&first, 1).is_none()
+        {
+            return Err(self.failure().0);
+        }
+        Ok(())
+    }
+
+    /// The frames of a request whose worker stopped: drawn again by a new worker when the
+    /// old one crashed (once per request), else the error.
+    fn redraw(&mut self, msg: &[u8], n: usize) -> Result<Vec<u8>, BridgeError> {
+        let env_id = self.args.env_id.clone();
+        let stopped = |why: String| BridgeError::Python {
+            message: format!("the renderer of {env_id} stopped: {why}"),
+        };
+        let (why, crashed) = self.failure();
+        if !crashed {
+            return Err(stopped(why));
+        }
+        let again = self
+            .restart()
+            .and_then(|()| self.exchange(msg, n).ok_or_else(|| self.failure().0));
+        match again {
+            Ok(frames) => {
+                self.restarts += 1;
+                eprintln!(
+                    "mjil: the renderer of {env_id} crashed ({why}); a new one drew its frames \
+                     again"
+                );
+                Ok(frames)
+            }
+            Err(e) => Err(stopped(format!(
+                "{why}; the worker started in its place failed too: {e}"
+            ))),
+        }
     }
 
     /// `n` RGB frames (`height × width × 3` bytes each, top row first) of the states in
     /// `qpos` (`n × nq`) and `qvel` (`n × nv`), row-major. With `ctrl` (`n × nu`), frame i
     /// is Gymnasium's env after stepping from state i with action i, which is what
     /// `env.render()` shows after `env.step` (MuJoCo's poses then lag the last substep).
+    /// A worker that crashes is replaced, and the new one draws the same frames.
     pub fn render(
         &mut self,
         qpos: &[f64],
@@ -439,26 +456,30 @@ impl Renderer {
                 ),
             });
         }
-        let mut msg = Vec::with_capacity(16 + 8 * (qpos.len() + qvel.len() + n * self.nu));
-        msg.extend_from_slice(&(n as u64).to_le_bytes());
-        msg.extend_from_slice(&(ctrl.is_some() as u64).to_le_bytes());
-        for v in [qpos, qvel, ctrl.unwrap_or(&[])] {
-            msg.extend(v.iter().flat_map(|x| x.to_le_bytes()));
-        }
-        // The child reads the whole request before it answers, so writing first is safe.
-        let mut frames = vec![0u8; n * self.width * self.height * 3];
-        let sent = self
-            .stdin
-            .as_mut()
-            .map(|w| w.write_all(&msg).and_then(|_| w.flush()));
-        if !matches!(sent, Some(Ok(()))) || self.stdout.read_exact(&mut frames).is_err() {
-            let why = self.failure();
-            return Err(BridgeError::Python {
-                message: format!("the renderer of {} stopped: {why}", self.env_id),
-            });
+        let msg = request(n, qpos, qvel, ctrl);
+        let frames = match self.exchange(&msg, n) {
+            Some(frames) => frames,
+            None => self.redraw(&msg, n)?,
+        };
+        if self.first.is_none() && n > 0 {
+            let (nq, nv, nu) = (self.nq, self.nv, self.nu);
+            let ctrl = ctrl.map(|c| &c[..nu]);
+            self.first = Some(request(1, &qpos[..nq], &qvel[..nv], ctrl));
         }
         Ok(frames)
     }
+}
+
+/// A worker's request: (n, has_ctrl), then the rows of qpos, qvel and ctrl.
+fn request(n: usize, qpos: &[f64], qvel: &[f64], ctrl: Option<&[f64]>) -> Vec<u8> {
+    let len = ctrl.map_or(0, <[f64]>::len);
+    let mut msg = Vec::with_capacity(16 + 8 * (qpos.len() + qvel.len() + len));
+    msg.extend_from_slice(&(n as u64).to_le_bytes());
+    msg.extend_from_slice(&(ctrl.is_some() as u64).to_le_bytes());
+    for v in [qpos, qvel, ctrl.unwrap_or(&[])] {
+        msg.extend(v.iter().flat_map(|x| x.to_le_bytes()));
+    }
+    msg
 }
 
 /// What an exited child printed last (the drained tail of its stderr).

@@ -15,6 +15,7 @@ mod lab_flags;
 mod models;
 mod nn;
 mod numpy_blas;
+mod render_crash;
 mod report;
 mod rng;
 mod sac;
