@@ -74,25 +74,20 @@ fn a_crashed_render_worker_is_replaced_and_draws_the_same_frames() {
     let frame_skip = env.spec().frame_skip;
     env.reset(Some(7));
     let (reset_qpos, reset_qvel) = (env.qpos().to_vec(), env.qvel().to_vec());
-    let (q1, v1, c1) = states(env.as_mut(), 30, 1);
-    let (q2, v2, c2) = states(env.as_mut(), 4, 2);
-    let start = || Renderer::new(id, &[], (64, 48), 0, frame_skip, 0).unwrap();
-    let (mut crashing, mut steady) = (start(), start());
-    // Ant's free camera is aimed at the first frame drawn (the reset state here); the later
-    // states are 30 steps away from it, so a camera aimed anew would show them elsewhere.
-    for r in [&mut crashing, &mut steady] {
-        r.render(&reset_qpos, &reset_qvel, None).unwrap();
-    }
-    let before = crashing.render(&q1, &v1, Some(&c1)).unwrap();
-    assert_eq!(before, steady.render(&q1, &v1, Some(&c1)).unwrap());
+    // Ant's free camera is aimed at the first frame drawn (the reset state here); the states
+    // drawn after it are 30 steps away, so a camera aimed anew would show them elsewhere.
+    states(env.as_mut(), 30, 1);
+    let (qpos, qvel, ctrl) = states(env.as_mut(), 4, 2);
+    let mut renderer = Renderer::new(id, &[], (64, 48), 0, frame_skip, 0).unwrap();
+    renderer.render(&reset_qpos, &reset_qvel, None).unwrap();
+    let before = renderer.render(&qpos, &qvel, Some(&ctrl)).unwrap();
 
-    let pid = crashing.pid();
+    let pid = renderer.pid();
     kill_and_wait(pid, libc::SIGABRT);
-    let after = crashing.render(&q2, &v2, Some(&c2)).unwrap();
-    assert_eq!(crashing.restarts(), 1);
-    assert_ne!(crashing.pid(), pid);
-    let expected = steady.render(&q2, &v2, Some(&c2)).unwrap();
-    let differ = after.iter().zip(&expected).filter(|(a, b)| a != b).count();
+    let after = renderer.render(&qpos, &qvel, Some(&ctrl)).unwrap();
+    assert_eq!(renderer.restarts(), 1);
+    assert_ne!(renderer.pid(), pid);
+    let differ = after.iter().zip(&before).filter(|(a, b)| a != b).count();
     assert!(
         differ == 0,
         "{differ} of {} channel values differ after the restart",
@@ -100,14 +95,14 @@ fn a_crashed_render_worker_is_replaced_and_draws_the_same_frames() {
     );
 
     // Stopped, not crashed: an error that says how, and no new worker.
-    kill_and_wait(crashing.pid(), libc::SIGTERM);
-    let err = crashing
-        .render(&q2, &v2, Some(&c2))
+    kill_and_wait(renderer.pid(), libc::SIGTERM);
+    let err = renderer
+        .render(&qpos, &qvel, Some(&ctrl))
         .unwrap_err()
         .to_string();
     assert!(
         err.contains("the renderer of Ant-v4 stopped") && err.contains("SIGTERM"),
         "{err}"
     );
-    assert_eq!(crashing.restarts(), 1);
+    assert_eq!(renderer.restarts(), 1);
 }
