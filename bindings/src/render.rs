@@ -121,8 +121,8 @@ pub struct Renderer {
     nq: usize,
     nv: usize,
     nu: usize,
-    // The first request this renderer answered: a worker started in place of a crashed one
-    // draws it first, so that a free camera is aimed where the first worker's was.
+    // The first state this renderer drew, as a one-state request: a worker started in place
+    // of a crashed one draws it first, so that a free camera is aimed where the first one's was.
     first: Option<Vec<u8>>,
     restarts: usize,
 }
@@ -146,8 +146,8 @@ struct WorkerArgs {
 }
 
 /// The signals a crash in native code dies of (glibc's heap checks abort; a bad access is
-/// SIGSEGV or SIGBUS): Mesa's software GL has been seen to corrupt its heap under load, once
-/// in many runs. Drawing is a function of the states sent, so a new worker draws the same
+/// SIGSEGV or SIGBUS): a worker (Gymnasium, mujoco and Mesa's software GL) was seen to abort
+/// on a corrupted heap under load, once in many suite runs. Drawing is a function of the states sent, so a new worker draws the same
 /// frames; any other end (a Python error, a kill) is an error.
 const CRASH_SIGNALS: [i32; 5] = [
     libc::SIGABRT,
@@ -373,23 +373,14 @@ impl Renderer {
     /// Puts a new worker on the same backend in place of a crashed one; it draws this
     /// renderer's first state first (the frame dropped), as the crashed one had.
     fn restart(&mut self) -> Result<(), String> {
-        let fresh = match self.args.spawn(&self.backend, false) {
+        let mut fresh = match self.args.spawn(&self.backend, false) {
             Ok(r) => self.args.ready(r).map_err(|e| e.to_string())?,
             Err(StartError::NoGl(why)) => return Err(why),
             Err(StartError::Failed(e)) => return Err(e.to_string()),
         };
-        if (fresh.nq, fresh.nv, fresh.nu) != (self.nq, self.nv, self.nu) {
-            return Err(format!(
-                "it has nq {} / nv {} / nu {}, not {} / {} / {}",
-                fresh.nq, fresh.nv, fresh.nu, self.nq, self.nv, self.nu
-            ));
-        }
-        let mut fresh = fresh;
-        // (The crashed child is reaped; its pipes close as `fresh` drops them.)
-        std::mem::swap(&mut self.child, &mut fresh.child);
-        std::mem::swap(&mut self.stdin, &mut fresh.stdin);
-        std::mem::swap(&mut self.stdout, &mut fresh.stdout);
-        std::mem::swap(&mut self.stderr, &mut fresh.stderr);
+        (fresh.first, fresh.restarts) = (self.first.take(), self.restarts);
+        // (The crashed child is reaped already: dropping it waits for nothing.)
+        *self = fresh;
         if let Some(first) = self.first.clone()
             && self.exchange(&first, 1).is_none()
         {

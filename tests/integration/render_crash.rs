@@ -1,5 +1,5 @@
-//! A render worker that crashes (glibc aborts on a corrupted heap, as Mesa's software GL has
-//! been seen to do under load) is replaced by a new one that draws the same frames, its free
+//! A render worker that crashes (one was seen to abort on a corrupted heap under load) is
+//! replaced by a new one that draws the same frames, its free
 //! camera aimed where the first one's was; a worker stopped any other way is an error.
 use std::time::{Duration, Instant};
 
@@ -9,7 +9,7 @@ use rand::{RngExt, SeedableRng};
 
 use crate::common::gl;
 
-/// `n` states of Ant-v4 from `env`'s current one on random actions: (qpos, qvel, ctrl) rows.
+/// `n` states of `env` from its current one on random actions: (qpos, qvel, ctrl) rows.
 fn states(env: &mut dyn mjil::env::Env, n: usize, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let spec = env.spec().clone();
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
