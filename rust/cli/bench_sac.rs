@@ -13,7 +13,7 @@ use rand_pcg::Pcg64;
 use super::bench::BenchArgs;
 use crate::rl::SacConfig;
 use crate::rl::products::{Layout, Product, update_macs, update_products};
-use crate::rl::update::{Agent, Batch, RngNoise};
+use crate::rl::update::{Agent, Minibatch, RngNoise};
 
 const OBS: usize = 17;
 const ACT: usize = 6;
@@ -77,7 +77,7 @@ fn time_update(cfg: &SacConfig, updates: usize, rng: &mut Pcg64) -> Result<f64> 
     let actions = uniform(rows * ACT, rng);
     let rewards = uniform(rows, rng);
     let terminations = vec![0.0; rows];
-    let batch = Batch {
+    let batch = Minibatch {
         rows,
         obs: &obs,
         next_obs: &next_obs,

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 
 use crate::env::EnvOptions;
-use crate::il::{Actor, ExpertPolicy, Roller, return_stats, save_paths};
+use crate::il::{ExpertPolicy, Roller, RolloutActor, return_stats, save_paths};
 
 #[derive(Debug, clap::Args)]
 pub struct CollectArgs {
@@ -35,8 +35,9 @@ pub struct CollectArgs {
     /// The paths file to write (.pkl, or .npz by its name); never overwritten.
     #[arg(long)]
     pub output: PathBuf,
-    #[arg(long = "num_threads", default_value_t = super::expert::default_threads(), value_parser = super::hw1::count)]
-    pub num_threads: usize,
+    /// Rollout threads (default: all cores); the data does not depend on it.
+    #[arg(long = "num_threads", value_parser = super::hw1::count)]
+    pub num_threads: Option<usize>,
 }
 
 pub fn run(args: &CollectArgs) -> Result<()> {
@@ -60,7 +61,10 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     }
     let file = crate::resolve_expert_path(&args.expert_policy_file).map_err(anyhow::Error::msg)?;
     let expert = ExpertPolicy::load(&file)?;
-    let threads = args.num_threads.clamp(1, crate::il::MAX_THREADS);
+    let threads = args
+        .num_threads
+        .unwrap_or_else(super::expert::default_threads)
+        .clamp(1, crate::il::MAX_THREADS);
     let options = EnvOptions::with_max_episode_steps(args.ep_len);
     let mut roller = Roller::new(&args.env_name, &options, threads)?;
     let spec = roller.env().spec().clone();
@@ -73,7 +77,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
             spec.act_dim
         );
     }
-    let actor = Actor {
+    let actor = RolloutActor {
         learner: &expert,
         expert: None,
         beta: 0.0,

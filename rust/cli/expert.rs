@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 
 use crate::env::EnvOptions;
-use crate::il::{Actor, ExpertPolicy, Roller, return_stats};
+use crate::il::{ExpertPolicy, Roller, RolloutActor, return_stats};
 
 #[derive(Debug, clap::Args)]
 pub struct ExpertArgs {
@@ -21,8 +21,9 @@ pub struct ExpertArgs {
     /// Episode length limit (Gymnasium's 1000).
     #[arg(long = "ep_len")]
     pub ep_len: Option<usize>,
-    #[arg(long = "num_threads", default_value_t = default_threads())]
-    pub num_threads: usize,
+    /// Rollout threads (default: all cores); the returns do not depend on it.
+    #[arg(long = "num_threads")]
+    pub num_threads: Option<usize>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -36,10 +37,10 @@ pub fn run(args: &ExpertArgs) -> Result<()> {
     let mut roller = Roller::new(
         &args.env,
         &EnvOptions::with_max_episode_steps(args.ep_len),
-        args.num_threads,
+        args.num_threads.unwrap_or_else(default_threads),
     )?;
     let ep_len = roller.env().spec().max_episode_steps;
-    let actor = Actor {
+    let actor = RolloutActor {
         learner: &expert,
         expert: None,
         beta: 0.0,

@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 
 use crate::env::{EnvOptions, make};
 use crate::il::{
-    Actor, ExpertPolicy, Policy, VideoRecorder, VideoSettings, progress_bar, record_episode,
+    ExpertPolicy, Policy, RolloutActor, VideoRecorder, VideoSettings, progress_bar, record_episode,
 };
 use crate::nn::load_policy;
 
@@ -79,7 +79,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         tb_gif: false,
     };
     let mut recorder = VideoRecorder::new(&spec, &options, settings, 1)?;
-    let actor = Actor {
+    let actor = RolloutActor {
         learner: policy.as_ref(),
         expert: None,
         beta: 0.0,

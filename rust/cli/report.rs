@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use super::runs::{Run, read_run};
 use crate::exp::setting::value_text;
 use crate::exp::{Report, Setting};
-use crate::il::Hw1Config;
+use crate::il::BcDaggerConfig;
 use crate::log::value_label;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -33,7 +33,7 @@ pub struct ReportArgs {
 /// The settings a report states of this kind (`Report::Homework` or `Report::Lab`), in
 /// their declared rank.
 fn stated_settings(lab: bool) -> Vec<&'static Setting> {
-    let mut out: Vec<(u8, &'static Setting)> = Hw1Config::SETTINGS
+    let mut out: Vec<(u8, &'static Setting)> = BcDaggerConfig::SETTINGS
         .iter()
         .filter_map(|s| match s.meta.report {
             Report::Homework(rank) if !lab => Some((rank, s)),

@@ -1,6 +1,6 @@
 //! What an algorithm gives the experiment core: its config (declared with `settings!`), its
 //! inputs read and checked before any folder exists, and its training run into a folder the
-//! runner made. BC/DAgger (`il::Hw1`) is one; the runner, the command line, sweeps, tune,
+//! runner made. BC/DAgger (`il::BcDagger`) is one; the runner, the command line, sweeps, tune,
 //! Ray and Python reach any algorithm through this trait.
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -120,7 +120,7 @@ pub trait Algorithm {
 /// The algorithms by name (`Algorithm::NAME`), for messages: the same list as
 /// `with_algorithm!`'s.
 pub const ALGORITHMS: &[&str] = &[
-    <crate::il::Hw1 as Algorithm>::NAME,
+    <crate::il::BcDagger as Algorithm>::NAME,
     <crate::rl::Sac as Algorithm>::NAME,
 ];
 
@@ -131,8 +131,8 @@ pub const ALGORITHMS: &[&str] = &[
 macro_rules! with_algorithm {
     ($name:expr, $a:ident => $body:expr, $other:ident => $unknown:expr) => {{
         let $other: &str = $name;
-        if $other == <$crate::il::Hw1 as $crate::exp::Algorithm>::NAME {
-            type $a = $crate::il::Hw1;
+        if $other == <$crate::il::BcDagger as $crate::exp::Algorithm>::NAME {
+            type $a = $crate::il::BcDagger;
             $body
         } else if $other == <$crate::rl::Sac as $crate::exp::Algorithm>::NAME {
             type $a = $crate::rl::Sac;

@@ -1,4 +1,4 @@
-//! BC and DAgger's settings (`Hw1Config`: CS285's names and mjil's extensions, declared
+//! BC and DAgger's settings (`BcDaggerConfig`: CS285's names and mjil's extensions, declared
 //! once) and their rules, and DAgger's β schedules.
 use std::path::PathBuf;
 
@@ -132,7 +132,7 @@ crate::settings! {
     /// BC and DAgger's settings: CS285 hw1's flags (names, aliases and defaults unchanged)
     /// and mjil's, declared once. The command line, Python, sweeps, tune, the report,
     /// params.json and the resume check all read this declaration.
-    pub struct Hw1Config {
+    pub struct BcDaggerConfig {
         /// The expert policy pickle.
         expert_policy_file: PathBuf, { aliases: &["-epf"], }
         /// The expert data pickle.
@@ -241,7 +241,7 @@ crate::settings! {
     }
 }
 
-impl Hw1Config {
+impl BcDaggerConfig {
     /// The episode length rollouts run to: `--ep_len`, else the env's registered time limit
     /// (Reacher's 50, Pusher's 100, the others' 1000).
     pub fn episode_limit(&self) -> usize {

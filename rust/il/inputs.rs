@@ -1,10 +1,10 @@
 //! What a run reads and checks before it writes anything: the env, the expert and the expert
 //! data (checked against each other and against the env's physics), and whether the run fits
 //! in memory; bad input fails here, before a log folder exists.
-use super::config::Hw1Config;
+use super::config::BcDaggerConfig;
 use super::expert::ExpertPolicy;
 use super::paths::{Trajectory, check_widths, load_paths};
-use super::rollout::{Actor, Roller, derive_seed};
+use super::rollout::{Roller, RolloutActor, derive_seed};
 use super::trainer::STREAM_EXPERT_CHECK;
 use crate::env::EnvOptions;
 use crate::error::{Error, Result};
@@ -38,7 +38,7 @@ pub struct Inputs {
 
 impl Inputs {
     /// The checks that need no file: the flags, the env id, the memory the run will need.
-    pub fn check_config(cfg: &Hw1Config) -> Result<crate::env::EnvSpec> {
+    pub fn check_config(cfg: &BcDaggerConfig) -> Result<crate::env::EnvSpec> {
         cfg.validate()?;
         let spec = crate::env::make(&cfg.env_name, &EnvOptions::default())?
             .spec()
@@ -47,7 +47,7 @@ impl Inputs {
         Ok(spec)
     }
 
-    pub fn load(cfg: &Hw1Config) -> Result<Inputs> {
+    pub fn load(cfg: &BcDaggerConfig) -> Result<Inputs> {
         let spec = Inputs::check_config(cfg)?;
         let options = EnvOptions::with_max_episode_steps(cfg.ep_len);
         let roller = Roller::new(&cfg.env_name, &options, cfg.num_threads)?;
@@ -115,7 +115,12 @@ impl Inputs {
 
 /// The lab settings a run takes, confirmed: the expert data it trains on when
 /// `--num_expert_trajs` cuts it, the warm start, the observation history.
-fn notes(cfg: &Hw1Config, paths: &[Trajectory], in_file: usize, obs_dim: usize) -> Vec<String> {
+fn notes(
+    cfg: &BcDaggerConfig,
+    paths: &[Trajectory],
+    in_file: usize,
+    obs_dim: usize,
+) -> Vec<String> {
     let mut notes = Vec::new();
     if cfg.num_expert_trajs.is_some() {
         notes.push(format!(
@@ -149,7 +154,7 @@ fn notes(cfg: &Hw1Config, paths: &[Trajectory], in_file: usize, obs_dim: usize) 
 /// history_len), else an error naming both.
 fn load_init_policy(
     path: &std::path::Path,
-    cfg: &Hw1Config,
+    cfg: &BcDaggerConfig,
     spec: &crate::env::EnvSpec,
 ) -> Result<Mlp> {
     let file = load_policy(path, Some((spec.obs_dim, spec.act_dim, &spec.id)))?;
@@ -182,7 +187,7 @@ const EXPERT_CHECK_STEPS: usize = 200;
 /// a warning when it earns far less per step than the expert data, which usually means a
 /// policy and data of different envs or versions.
 fn expert_below_data(
-    cfg: &Hw1Config,
+    cfg: &BcDaggerConfig,
     roller: &mut Roller,
     expert: &ExpertPolicy,
     paths: &[Trajectory],
@@ -192,7 +197,7 @@ fn expert_below_data(
     if data <= 0.0 {
         return Ok(None);
     }
-    let actor = Actor {
+    let actor = RolloutActor {
         learner: expert,
         expert: None,
         beta: 0.0,
@@ -222,7 +227,7 @@ fn expert_below_data(
 /// Refuses a run whose policy, optimizer, buffers and rollouts would not fit in the memory
 /// this machine has free, before any of it is allocated (`--size 100000` would otherwise
 /// abort the process on a failed 40 GB allocation).
-pub fn check_memory(cfg: &Hw1Config, obs_dim: usize, act_dim: usize) -> Result<()> {
+pub fn check_memory(cfg: &BcDaggerConfig, obs_dim: usize, act_dim: usize) -> Result<()> {
     let need = estimate_bytes(cfg, obs_dim, act_dim);
     let available = available_memory();
     match (need, available) {
@@ -258,7 +263,7 @@ fn human_bytes(n: u128) -> String {
 }
 
 /// An upper estimate of a run's memory, in checked arithmetic (`None`: beyond u128).
-fn estimate_bytes(cfg: &Hw1Config, obs_dim: usize, act_dim: usize) -> Option<u128> {
+fn estimate_bytes(cfg: &BcDaggerConfig, obs_dim: usize, act_dim: usize) -> Option<u128> {
     let u = |x: usize| x as u128;
     let (n_layers, size) = (u(cfg.n_layers), u(cfg.size));
     // The policy reads history_len observations at once.

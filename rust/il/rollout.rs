@@ -26,7 +26,7 @@ pub fn derive_seed(seed: u64, stream: u64, k: u64) -> u64 {
 }
 
 /// Who acts: the learner, or with probability `beta` per step the expert (DAgger's β-mixture).
-pub struct Actor<'a> {
+pub struct RolloutActor<'a> {
     pub learner: &'a dyn Policy,
     pub expert: Option<&'a dyn Policy>,
     pub beta: f64,
@@ -38,8 +38,8 @@ pub struct Actor<'a> {
 }
 
 /// One `sample_trajectories` request: who acts, how many steps, which seed stream.
-pub struct Batch<'a, 'b> {
-    pub actor: &'a Actor<'b>,
+pub struct RolloutBatch<'a, 'b> {
+    pub actor: &'a RolloutActor<'b>,
     pub min_timesteps: usize,
     pub stream: u64,
 }
@@ -94,13 +94,13 @@ impl Roller {
     /// `min_timesteps` steps; episode k resets with `derive_seed(seed, stream, k)`.
     pub fn sample_trajectories(
         &mut self,
-        actor: &Actor<'_>,
+        actor: &RolloutActor<'_>,
         min_timesteps: usize,
         max_path_length: usize,
         seed: u64,
         stream: u64,
     ) -> Result<Vec<Trajectory>> {
-        let batch = Batch {
+        let batch = RolloutBatch {
             actor,
             min_timesteps,
             stream,
@@ -115,7 +115,7 @@ impl Roller {
     /// paths are exactly those it would get alone.
     pub fn sample_batches(
         &mut self,
-        batches: &[Batch<'_, '_>],
+        batches: &[RolloutBatch<'_, '_>],
         max_path_length: usize,
         seed: u64,
     ) -> Result<Vec<Vec<Trajectory>>> {
@@ -166,7 +166,7 @@ impl Roller {
     /// `n` whole episodes of at most `max_path_length` steps (for videos and `mjil expert`).
     pub fn sample_n_trajectories(
         &mut self,
-        actor: &Actor<'_>,
+        actor: &RolloutActor<'_>,
         n: usize,
         max_path_length: usize,
         seed: u64,
@@ -203,7 +203,7 @@ impl Roller {
 /// One episode: reset with `seed`, act until terminated, truncated or `max_path_length`.
 pub fn sample_trajectory(
     env: &mut dyn Env,
-    actor: &Actor<'_>,
+    actor: &RolloutActor<'_>,
     max_path_length: usize,
     seed: u64,
 ) -> Result<Trajectory> {
@@ -222,7 +222,7 @@ pub struct StateLog {
 /// `sample_trajectory`, also keeping each step's state and action in `states` when given.
 pub fn sample_trajectory_states(
     env: &mut dyn Env,
-    actor: &Actor<'_>,
+    actor: &RolloutActor<'_>,
     max_path_length: usize,
     seed: u64,
     mut states: Option<&mut StateLog>,

@@ -14,13 +14,13 @@ use rand_pcg::Pcg64;
 
 use super::buffer::ReplayBuffer;
 use super::checkpoint::{self, Checkpoint};
-use super::config::Hw1Config;
+use super::config::BcDaggerConfig;
 use super::expert::ExpertPolicy;
 use super::inputs::Inputs;
 use super::metrics::{COLUMNS, IterationMetrics, LOSS_WINDOW};
 use super::paths::{Trajectory, load_paths, save_paths};
 use super::policy::Learner;
-use super::rollout::{Actor, Batch, Roller, derive_seed};
+use super::rollout::{Roller, RolloutActor, RolloutBatch, derive_seed};
 use super::validation::{held_out, record_split};
 use super::video::{MAX_NVIDEO, VideoRecorder, video_iteration};
 use crate::env::{EnvOptions, EnvSpec};
@@ -75,7 +75,7 @@ struct Losses {
 
 /// One run's state, from the first iteration to the last.
 pub struct Trainer<'a> {
-    cfg: &'a Hw1Config,
+    cfg: &'a BcDaggerConfig,
     dir: &'a RunDir,
     stop: &'a AtomicBool,
     spec: EnvSpec,
@@ -116,7 +116,7 @@ impl<'a> Trainer<'a> {
     /// made for this run (or, with `dir.resume`, the stopped run's). `stop` (Ctrl-C, SIGTERM)
     /// ends the run after the current step.
     pub fn new(
-        cfg: &'a Hw1Config,
+        cfg: &'a BcDaggerConfig,
         dir: &'a RunDir,
         inputs: Inputs,
         stop: &'a AtomicBool,
@@ -300,7 +300,7 @@ impl<'a> Trainer<'a> {
                     mlp: &self.policy,
                     history_len: cfg.history_len,
                 };
-                let actor = Actor {
+                let actor = RolloutActor {
                     learner: &learner,
                     expert: Some(&self.expert),
                     beta: self.beta_at(itr),
@@ -459,27 +459,27 @@ impl<'a> Trainer<'a> {
             mlp: &self.policy,
             history_len: cfg.history_len,
         };
-        let eval_actor = Actor {
+        let eval_actor = RolloutActor {
             learner: &learner,
             expert: None,
             beta: 0.0,
             action_noise: 0.0,
             stop: Some(self.stop),
         };
-        let collect_actor = Actor {
+        let collect_actor = RolloutActor {
             learner: &learner,
             expert: Some(&self.expert),
             beta: self.beta_at(itr + 1),
             action_noise: 0.0,
             stop: Some(self.stop),
         };
-        let mut batches = vec![Batch {
+        let mut batches = vec![RolloutBatch {
             actor: &eval_actor,
             min_timesteps: cfg.eval_batch_size,
             stream: STREAM_EVAL + itr as u64,
         }];
         if cfg.do_dagger && itr + 1 < cfg.n_iter {
-            batches.push(Batch {
+            batches.push(RolloutBatch {
                 actor: &collect_actor,
                 min_timesteps: cfg.batch_size,
                 stream: STREAM_COLLECT + itr as u64 + 1,
@@ -547,7 +547,7 @@ impl<'a> Trainer<'a> {
             mlp: &self.policy,
             history_len: cfg.history_len,
         };
-        let actor = Actor {
+        let actor = RolloutActor {
             learner: &learner,
             expert: None,
             beta: 0.0,

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use indicatif::ProgressBar;
 use mjil_bindings::render::{Renderer, ffmpeg_exe};
 
-use super::rollout::{Actor, StateLog, derive_seed, sample_trajectory_states};
+use super::rollout::{RolloutActor, StateLog, derive_seed, sample_trajectory_states};
 use crate::env::{Env, EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
 use crate::log::video::GIF_SCALE;
@@ -62,7 +62,7 @@ pub struct StateEpisode {
 /// Runs one episode with `actor`, keeping its states and actions.
 pub fn record_episode(
     env: &mut dyn Env,
-    actor: &Actor<'_>,
+    actor: &RolloutActor<'_>,
     max_path_length: usize,
     seed: u64,
 ) -> Result<StateEpisode> {
@@ -286,7 +286,7 @@ impl Encoder {
 /// own seed, so recording them changes no other number of the run.
 pub fn record_eval_episodes(
     env: &mut dyn Env,
-    actor: &Actor<'_>,
+    actor: &RolloutActor<'_>,
     max_path_length: usize,
     seed: u64,
     stream: u64,
@@ -330,7 +330,7 @@ pub fn video_settings(shadowsize: usize, free_camera: bool, no_tb_video: bool) -
 pub fn video_iteration(
     recorder: &mut VideoRecorder,
     env: &mut dyn Env,
-    actor: &Actor<'_>,
+    actor: &RolloutActor<'_>,
     max_steps: usize,
     (seed, stream): (u64, u64),
     (logdir, itr, step): (&Path, usize, usize),

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use rand_pcg::Pcg64;
 use safetensors::tensor::SafeTensors;
 
-use super::replay::{Chunk, Replay};
+use super::replay::{Chunk, TransitionReplay};
 use super::update::{Agent, Losses};
 use crate::env::EnvState;
 use crate::error::{Error, Result};
@@ -117,7 +117,7 @@ impl Chunks {
         &mut self,
         logdir: &Path,
         agent: &Agent,
-        replay: &Replay,
+        replay: &TransitionReplay,
         state: &LoopState,
     ) -> Result<()> {
         let dir = logdir.join(DIR);
@@ -141,7 +141,7 @@ impl Chunks {
     }
 }
 
-fn save_chunk(path: &Path, c: &Chunk, replay: &Replay) -> Result<()> {
+fn save_chunk(path: &Path, c: &Chunk, replay: &TransitionReplay) -> Result<()> {
     let (n, o, a) = (c.len(), replay.obs_dim(), replay.act_dim());
     let tensors = vec![
         ("obs".to_string(), vec![n, o], f32_bytes(&c.obs)),
@@ -255,13 +255,17 @@ impl Read {
 pub struct Loaded {
     pub state: LoopState,
     pub agent: Agent,
-    pub replay: Replay,
+    pub replay: TransitionReplay,
     pub chunks: Chunks,
 }
 
 /// The checkpoint in `logdir` (`None` when the run stopped before its first evaluation),
 /// restored into `fresh` (a new agent of the run's settings) and `replay` (an empty buffer).
-pub fn load(logdir: &Path, mut agent: Agent, mut replay: Replay) -> Result<Option<Loaded>> {
+pub fn load(
+    logdir: &Path,
+    mut agent: Agent,
+    mut replay: TransitionReplay,
+) -> Result<Option<Loaded>> {
     let path = state_path(logdir);
     if !path.exists() {
         return Ok(None);
@@ -348,7 +352,7 @@ fn restore_agent(file: &Read, agent: &mut Agent, s: &Scalars) -> Result<()> {
     Ok(())
 }
 
-fn load_chunk(path: &Path, start: usize, end: usize, replay: &Replay) -> Result<Chunk> {
+fn load_chunk(path: &Path, start: usize, end: usize, replay: &TransitionReplay) -> Result<Chunk> {
     let file = Read::open(path.to_path_buf(), REPLAY_FORMAT)?;
     if end < start {
         return Err(file.bad(

@@ -3,7 +3,7 @@
 //! `ReplayBuffer`, which CleanRL uses, draws indices the same way).
 use rand::{Rng, RngExt};
 
-use super::update::Batch;
+use super::update::Minibatch;
 
 /// Transitions `start..start + len` (global indices) in float32, as a checkpoint keeps them.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -27,7 +27,7 @@ impl Chunk {
 }
 
 #[derive(Debug, Clone)]
-pub struct Replay {
+pub struct TransitionReplay {
     obs_dim: usize,
     act_dim: usize,
     capacity: usize,
@@ -53,8 +53,8 @@ pub struct Sample {
 }
 
 impl Sample {
-    pub fn batch(&self) -> Batch<'_> {
-        Batch {
+    pub fn batch(&self) -> Minibatch<'_> {
+        Minibatch {
             rows: self.rows,
             obs: &self.obs,
             next_obs: &self.next_obs,
@@ -65,10 +65,10 @@ impl Sample {
     }
 }
 
-impl Replay {
+impl TransitionReplay {
     /// An empty buffer; its storage grows with what is added, up to `capacity` transitions.
-    pub fn new(obs_dim: usize, act_dim: usize, capacity: usize) -> Replay {
-        Replay {
+    pub fn new(obs_dim: usize, act_dim: usize, capacity: usize) -> TransitionReplay {
+        TransitionReplay {
             obs_dim,
             act_dim,
             capacity,

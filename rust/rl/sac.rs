@@ -17,7 +17,7 @@ use super::bc::clone_expert;
 use super::checkpoint::{self, Chunks, LoopState};
 use super::config::SacConfig;
 use super::inputs::SacInputs;
-use super::replay::{Replay, Sample};
+use super::replay::{Sample, TransitionReplay};
 use super::update::{Agent, Losses, RngNoise, normals};
 use crate::env::{Env, EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
@@ -159,7 +159,7 @@ struct Run<'a> {
     env: Box<dyn Env>,
     eval: Roller,
     agent: Agent,
-    replay: Replay,
+    replay: TransitionReplay,
     sample: Sample,
     rng_explore: Pcg64,
     rng_batch: Pcg64,
@@ -218,7 +218,7 @@ impl<'a> Run<'a> {
             None
         };
         let stream = |s| Pcg64::seed_from_u64(derive_seed(cfg.seed, s, 0));
-        let replay = Replay::new(spec.obs_dim, spec.act_dim, cfg.buffer_size);
+        let replay = TransitionReplay::new(spec.obs_dim, spec.act_dim, cfg.buffer_size);
         let finished = dir.resume && crate::il::checkpoint::finished(&dir.logdir)?.is_some();
         let loaded = if dir.resume && !finished {
             checkpoint::load(&dir.logdir, agent.clone(), replay.clone())?

@@ -11,7 +11,7 @@ use super::soft_q::{QPass, SoftQ};
 use crate::nn::Adam;
 
 /// A minibatch of transitions, row-major.
-pub struct Batch<'a> {
+pub struct Minibatch<'a> {
     pub rows: usize,
     pub obs: &'a [f32],
     pub next_obs: &'a [f32],
@@ -132,7 +132,7 @@ impl Agent {
         &mut self,
         cfg: &SacConfig,
         global_step: usize,
-        batch: &Batch<'_>,
+        batch: &Minibatch<'_>,
         noise: &mut (impl Noise + Send),
     ) -> Losses {
         // On a thread of rayon's pool, a join lets the other thread steal its second half; from
@@ -145,7 +145,7 @@ impl Agent {
         &mut self,
         cfg: &SacConfig,
         global_step: usize,
-        batch: &Batch<'_>,
+        batch: &Minibatch<'_>,
         noise: &mut impl Noise,
     ) -> Losses {
         let mut losses = self.critic_step(cfg, batch, noise);
@@ -171,7 +171,12 @@ impl Agent {
         losses
     }
 
-    fn critic_step(&mut self, cfg: &SacConfig, b: &Batch<'_>, noise: &mut impl Noise) -> Losses {
+    fn critic_step(
+        &mut self,
+        cfg: &SacConfig,
+        b: &Minibatch<'_>,
+        noise: &mut impl Noise,
+    ) -> Losses {
         let (rows, act) = (b.rows, self.actor.act_dim());
         let s = &mut self.scratch;
         noise.normals(rows * act, &mut s.eps);
@@ -241,7 +246,7 @@ impl Agent {
     }
 
     /// The actor toward min(Q1, Q2) − α log π on the batch's observations.
-    fn actor_step(&mut self, b: &Batch<'_>, noise: &mut impl Noise) -> f64 {
+    fn actor_step(&mut self, b: &Minibatch<'_>, noise: &mut impl Noise) -> f64 {
         let (rows, act) = (b.rows, self.actor.act_dim());
         let s = &mut self.scratch;
         noise.normals(rows * act, &mut s.eps);
@@ -290,7 +295,7 @@ impl Agent {
     }
 
     /// log α toward the target entropy, on a fresh sample of the updated actor.
-    fn alpha_step(&mut self, b: &Batch<'_>, noise: &mut impl Noise) -> f64 {
+    fn alpha_step(&mut self, b: &Minibatch<'_>, noise: &mut impl Noise) -> f64 {
         let (rows, act) = (b.rows, self.actor.act_dim());
         let s = &mut self.scratch;
         noise.normals(rows * act, &mut s.eps);

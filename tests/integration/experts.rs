@@ -2,7 +2,9 @@
 //! (tests/expert_numpy.py), crafted pickles are refused without running, data round-trips.
 
 use mjil::env::{EnvOptions, make};
-use mjil::il::{Actor, ExpertPolicy, Roller, check_widths, load_paths, return_stats, save_paths};
+use mjil::il::{
+    ExpertPolicy, Roller, RolloutActor, check_widths, load_paths, return_stats, save_paths,
+};
 use mjil_bindings::python::load_npz;
 
 use crate::common::{expert, run_python, tempdir};
@@ -22,7 +24,7 @@ fn experts_reach_the_reference_returns_on_v4() {
         };
         let policy = ExpertPolicy::load(&file).unwrap();
         let mut roller = Roller::new(&format!("{name}-v4"), &EnvOptions::default(), 2).unwrap();
-        let actor = Actor {
+        let actor = RolloutActor {
             learner: &policy,
             expert: None,
             beta: 0.0,

@@ -454,7 +454,7 @@ fn progress_bars_end_at_their_totals() {
         indicatif::ProgressDrawTarget::hidden(),
     );
     roller.set_progress(bar.clone());
-    let actor = mjil::il::Actor {
+    let actor = mjil::il::RolloutActor {
         learner: &expert,
         expert: None,
         beta: 0.0,

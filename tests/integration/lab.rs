@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use mjil::il::{
-    Actor, BetaSchedule, Policy, ReplayBuffer, Trajectory, held_out, load_paths, sample_trajectory,
-    window_into,
+    BetaSchedule, Policy, ReplayBuffer, RolloutActor, Trajectory, held_out, load_paths,
+    sample_trajectory, window_into,
 };
 use mjil::log::read_metrics_csv;
 use mjil::nn::{Workspace, load_policy};
@@ -240,7 +240,7 @@ fn rollouts_give_the_learner_the_windows_the_buffer_trains_on() {
         k: 3,
         seen: Default::default(),
     };
-    let actor = Actor {
+    let actor = RolloutActor {
         learner: &learner,
         expert: None,
         beta: 0.0,

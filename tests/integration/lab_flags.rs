@@ -160,7 +160,7 @@ fn lab_flags_sweep_and_report_as_columns() {
 #[test]
 fn run_hw1_flags_are_one_typed_config_from_every_face() {
     use mjil::exp::setting::{from_given, from_record, given_from_argv};
-    use mjil::il::Hw1Config;
+    use mjil::il::BcDaggerConfig;
     let base = [
         "-epf", "E.pkl", "-ed", "D.pkl", "-env", "Ant-v4", "-exp", "x",
     ];
@@ -197,22 +197,23 @@ fn run_hw1_flags_are_one_typed_config_from_every_face() {
         let given =
             mjil::cli::hw1::parse(std::iter::once("run_hw1".to_string()).chain(argv.clone()))
                 .unwrap_or_else(|e| panic!("{extra:?}: {e}"));
-        let cli: Hw1Config = from_given(Hw1Config::SETTINGS, &given).unwrap();
+        let cli: BcDaggerConfig = from_given(BcDaggerConfig::SETTINGS, &given).unwrap();
         // Python's list of words, without clap.
-        let words: Hw1Config = from_given(
-            Hw1Config::SETTINGS,
-            &given_from_argv(Hw1Config::SETTINGS, &argv).unwrap(),
+        let words: BcDaggerConfig = from_given(
+            BcDaggerConfig::SETTINGS,
+            &given_from_argv(BcDaggerConfig::SETTINGS, &argv).unwrap(),
         )
         .unwrap();
         assert_eq!(words, cli, "{extra:?}");
         // Ray and Python's keyword arguments: the config as JSON data, by name.
         let json = serde_json::to_value(&cli).unwrap();
-        let data: Hw1Config = from_given(Hw1Config::SETTINGS, json.as_object().unwrap()).unwrap();
+        let data: BcDaggerConfig =
+            from_given(BcDaggerConfig::SETTINGS, json.as_object().unwrap()).unwrap();
         assert_eq!(data, cli, "{extra:?}");
         // params.json's record, read back for a resume.
         let record = cli.recorded();
-        let again: Hw1Config =
-            from_record(Hw1Config::SETTINGS, record.as_object().unwrap()).unwrap();
+        let again: BcDaggerConfig =
+            from_record(BcDaggerConfig::SETTINGS, record.as_object().unwrap()).unwrap();
         assert_eq!(again.beta_schedule(), cli.beta_schedule(), "{extra:?}");
         assert_eq!(again.recorded(), record, "{extra:?}");
     }
@@ -226,7 +227,7 @@ fn run_hw1_flags_are_one_typed_config_from_every_face() {
         .map(String::from),
     )
     .unwrap();
-    let cfg: Hw1Config = from_given(Hw1Config::SETTINGS, &given).unwrap();
+    let cfg: BcDaggerConfig = from_given(BcDaggerConfig::SETTINGS, &given).unwrap();
     assert!(cfg.do_dagger);
     assert_eq!((cfg.n_iter, cfg.learning_rate), (5, 1e-4));
     assert_eq!(cfg.loss, mjil::nn::Loss::Mse);
@@ -241,7 +242,7 @@ fn run_hw1_flags_are_one_typed_config_from_every_face() {
 #[test]
 fn settings_from_data_are_checked_by_name_and_type() {
     use mjil::exp::setting::from_given;
-    use mjil::il::Hw1Config;
+    use mjil::il::BcDaggerConfig;
     let with = |extra: serde_json::Value| {
         let mut m = serde_json::json!({
             "expert_policy_file": "E.pkl", "expert_data": "D.pkl", "env_name": "Ant-v4",
@@ -250,7 +251,7 @@ fn settings_from_data_are_checked_by_name_and_type() {
         m.as_object_mut()
             .unwrap()
             .extend(extra.as_object().unwrap().clone());
-        from_given::<Hw1Config>(Hw1Config::SETTINGS, m.as_object().unwrap())
+        from_given::<BcDaggerConfig>(BcDaggerConfig::SETTINGS, m.as_object().unwrap())
     };
     let err = with(serde_json::json!({"n_itr": 5})).unwrap_err();
     assert!(
@@ -281,7 +282,7 @@ fn settings_from_data_are_checked_by_name_and_type() {
     // Text where a number is due reads as the command line reads it; None is the default.
     let cfg = with(serde_json::json!({"n_iter": "3", "ep_len": null, "seed": 7})).unwrap();
     assert_eq!((cfg.n_iter, cfg.ep_len, cfg.seed), (3, None, 7));
-    let err = from_given::<Hw1Config>(Hw1Config::SETTINGS, &serde_json::Map::new())
+    let err = from_given::<BcDaggerConfig>(BcDaggerConfig::SETTINGS, &serde_json::Map::new())
         .unwrap_err()
         .to_string();
     assert!(

@@ -58,7 +58,7 @@ fn named(agent: &mjil::rl::update::Agent) -> Vec<(String, Vec<f32>)> {
 #[test]
 fn sac_updates_match_cleanrls_pytorch_update() {
     use mjil::rl::SacConfig;
-    use mjil::rl::update::{Agent, Batch};
+    use mjil::rl::update::{Agent, Minibatch};
     let g = golden();
     let (ob, ac, b, steps) = (8, 3, 16, 4);
     let given =
@@ -109,7 +109,7 @@ fn sac_updates_match_cleanrls_pytorch_update() {
             rows("batch.rewards", t, 1),
             rows("batch.terminations", t, 1),
         );
-        let batch = Batch {
+        let batch = Minibatch {
             rows: b,
             obs: &obs,
             next_obs: &next_obs,

@@ -29,8 +29,8 @@ impl Policy for Deterministic<'_> {
 
 impl Deterministic<'_> {
     /// Rollouts by this policy alone, stopped by `stop`.
-    fn actor<'b>(&'b self, stop: &'b AtomicBool) -> crate::il::Actor<'b> {
-        crate::il::Actor {
+    fn actor<'b>(&'b self, stop: &'b AtomicBool) -> crate::il::RolloutActor<'b> {
+        crate::il::RolloutActor {
             learner: self,
             expert: None,
             beta: 0.0,

@@ -1,9 +1,9 @@
 //! BC and DAgger as an `Algorithm` of the experiment core: CS285 hw1's run, from its config
-//! (`Hw1Config`) to the `Trainer`.
+//! (`BcDaggerConfig`) to the `Trainer`.
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
-use super::config::Hw1Config;
+use super::config::BcDaggerConfig;
 use super::inputs::Inputs;
 use super::trainer::{Trainer, logdir_name};
 use super::video::MAX_NVIDEO;
@@ -11,17 +11,17 @@ use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
 
 /// CS285 hw1: behaviour cloning (`n_iter` 1) and DAgger (`--do_dagger`).
-pub struct Hw1;
+pub struct BcDagger;
 
-impl Algorithm for Hw1 {
-    type Config = Hw1Config;
+impl Algorithm for BcDagger {
+    type Config = BcDaggerConfig;
     type Inputs = Inputs;
 
     const NAME: &'static str = "hw1";
     const ABOUT: &'static str = "Behaviour cloning and DAgger, with CS285 hw1's flags";
 
     fn settings() -> &'static [Setting] {
-        Hw1Config::SETTINGS
+        BcDaggerConfig::SETTINGS
     }
 
     fn command() -> &'static str {
@@ -32,26 +32,26 @@ impl Algorithm for Hw1 {
         &super::COLUMNS
     }
 
-    fn env_name(cfg: &Hw1Config) -> &str {
+    fn env_name(cfg: &BcDaggerConfig) -> &str {
         &cfg.env_name
     }
 
-    fn iterations(cfg: &Hw1Config) -> usize {
+    fn iterations(cfg: &BcDaggerConfig) -> usize {
         cfg.n_iter
     }
 
-    fn method(cfg: &Hw1Config) -> &'static str {
+    fn method(cfg: &BcDaggerConfig) -> &'static str {
         if cfg.do_dagger { "DAgger" } else { "BC" }
     }
 
-    fn input_files(cfg: &Hw1Config) -> Vec<PathBuf> {
+    fn input_files(cfg: &BcDaggerConfig) -> Vec<PathBuf> {
         let mut files = vec![cfg.expert_policy_file.clone(), cfg.expert_data.clone()];
         files.extend(cfg.init_policy.clone());
         files
     }
 
     /// The homework's names: `q1_` for BC, `q2_` for DAgger, then the experiment and env.
-    fn sweep_run_name(cfg: &Hw1Config, param: &str, value: &str, seed: u64) -> String {
+    fn sweep_run_name(cfg: &BcDaggerConfig, param: &str, value: &str, seed: u64) -> String {
         let prefix = if cfg.do_dagger { "q2_" } else { "q1_" };
         format!(
             "{prefix}{}_{}_{param}{value}_seed{seed}",
@@ -59,7 +59,7 @@ impl Algorithm for Hw1 {
         )
     }
 
-    fn sweep_notes(cfg: &Hw1Config) -> Vec<String> {
+    fn sweep_notes(cfg: &BcDaggerConfig) -> Vec<String> {
         if cfg.video_log_freq == -1 {
             return Vec::new();
         }
@@ -70,7 +70,7 @@ impl Algorithm for Hw1 {
         )]
     }
 
-    fn place(cfg: &Hw1Config) -> Place<'_> {
+    fn place(cfg: &BcDaggerConfig) -> Place<'_> {
         Place {
             resume: cfg.resume.as_deref(),
             logdir: cfg.logdir.as_deref(),
@@ -78,18 +78,18 @@ impl Algorithm for Hw1 {
         }
     }
 
-    fn set_resume(cfg: &mut Hw1Config, dir: PathBuf) {
+    fn set_resume(cfg: &mut BcDaggerConfig, dir: PathBuf) {
         cfg.resume = Some(dir);
         cfg.logdir = None;
     }
 
-    fn validate(cfg: &Hw1Config) -> Result<()> {
+    fn validate(cfg: &BcDaggerConfig) -> Result<()> {
         Inputs::check_config(cfg).map(|_| ())
     }
 
     /// The homework's expert paths (`cs285/policies/experts/Ant.pkl`) resolved through the
     /// expert folders when they do not exist as given.
-    fn resolve_paths(cfg: &mut Hw1Config) -> Result<()> {
+    fn resolve_paths(cfg: &mut BcDaggerConfig) -> Result<()> {
         for (name, path) in [
             ("expert_policy_file", &mut cfg.expert_policy_file),
             ("expert_data", &mut cfg.expert_data),
@@ -109,11 +109,11 @@ impl Algorithm for Hw1 {
         Ok(())
     }
 
-    fn record(cfg: &Hw1Config) -> serde_json::Value {
+    fn record(cfg: &BcDaggerConfig) -> serde_json::Value {
         cfg.recorded()
     }
 
-    fn load(cfg: &Hw1Config) -> Result<(Inputs, Vec<String>)> {
+    fn load(cfg: &BcDaggerConfig) -> Result<(Inputs, Vec<String>)> {
         let mut notes = Vec::new();
         if cfg.no_gpu || cfg.which_gpu != 0 {
             notes.push(
@@ -129,12 +129,12 @@ impl Algorithm for Hw1 {
         Ok((inputs, notes))
     }
 
-    fn folder_name(cfg: &Hw1Config) -> String {
+    fn folder_name(cfg: &BcDaggerConfig) -> String {
         logdir_name(cfg.do_dagger, &cfg.exp_name, &cfg.env_name)
     }
 
     fn train(
-        cfg: &Hw1Config,
+        cfg: &BcDaggerConfig,
         inputs: Inputs,
         dir: &RunDir,
         stop: &AtomicBool,
@@ -147,7 +147,7 @@ impl Algorithm for Hw1 {
 }
 
 /// What the video settings will cost, and an evaluation too short for a spread.
-fn costs(cfg: &Hw1Config) -> Vec<String> {
+fn costs(cfg: &BcDaggerConfig) -> Vec<String> {
     let mut out = Vec::new();
     let ep_len = cfg.episode_limit();
     if cfg.video_log_freq > 0 {
