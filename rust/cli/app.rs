@@ -1,7 +1,7 @@
 //! The `mjil` command line: subcommands and the exit-code rule (2 for any error).
 use clap::{Parser, Subcommand};
 
-use super::{bench, collect, doctor, expert, plot, render, replay, report, sweep, tune};
+use super::{bench, collect, doctor, expert, manual, plot, render, replay, report, sweep, tune};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -20,19 +20,21 @@ pub enum Command {
     Doctor,
     /// Replay an action sequence and write the trajectory (.npz).
     Replay(replay::ReplayArgs),
-    /// Roll a CS285 expert out and print its returns.
+    /// Roll an expert (a CS285 pickle or a lab SAC actor) out and print its returns.
     Expert(expert::ExpertArgs),
     /// Expert data (CS285's paths format) from an expert on an env, with optional action noise.
     Collect(collect::CollectArgs),
-    /// Throughput benchmarks (envs, train); ./scripts/bench runs them with their anchors.
+    /// The Rust side of ./scripts/bench, which runs each beside its anchor (envs, train, SAC).
     Bench(bench::BenchArgs),
-    /// Sweep one run_hw1 flag over values and seeds, in parallel; sweep.csv/png/svg.
+    /// Sweep one setting of run_hw1 or SAC over values and seeds, in parallel;
+    /// sweep.csv/png/svg.
     Sweep(sweep::SweepArgs),
     /// Soft actor-critic (CleanRL's settings): trains a policy with RL; metrics.csv per
     /// evaluation. `mjil sac --help` lists its settings.
     #[command(disable_help_flag = true)]
     Sac(SacArgs),
-    /// Tune run_hw1 flags on Ray Tune (random or Optuna search, ASHA); tune.csv, tune.png.
+    /// Tune settings of run_hw1 or SAC on Ray Tune (random or Optuna search, ASHA);
+    /// tune.csv, tune.png.
     Tune(tune::TuneArgs),
     /// One episode of a policy or expert as an MP4, with Gymnasium's camera.
     Render(render::RenderArgs),
@@ -40,6 +42,10 @@ pub enum Command {
     Plot(plot::PlotArgs),
     /// The homework's table from run or sweep folders (Markdown, LaTeX, CSV); --submission.
     Report(report::ReportArgs),
+    /// The manual's generated tables written anew (--write) or the manual checked against
+    /// the parsers (for contributors: scripts/docs).
+    #[command(hide = true)]
+    Docs(manual::DocsArgs),
 }
 
 /// `mjil sac`'s own words, parsed by its settings' command line (`super::sac`).
@@ -65,6 +71,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Plot(args) => plot::run(&args).map(|_| 0),
         Command::Report(args) => report::run(&args),
         Command::Render(args) => render::run(&args).map(|_| 0),
+        Command::Docs(args) => manual::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -30,10 +30,13 @@ pub struct PlotArgs {
     /// computes it (100 points, population std). Alias -std.
     #[arg(long = "plot_mean_std")]
     pub plot_mean_std: bool,
+    /// The figure's title, in place of the metric's name.
     #[arg(long, short = 't')]
     pub title: Option<String>,
+    /// The x axis's label, in place of the default.
     #[arg(long = "x_label_name", short = 'x')]
     pub x_label_name: Option<String>,
+    /// The y axis's label, in place of the default.
     #[arg(long = "y_label_name", short = 'y')]
     pub y_label_name: Option<String>,
     /// .png, .svg or .pdf

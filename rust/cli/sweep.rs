@@ -74,8 +74,10 @@ pub struct SweepArgs {
     /// The figure's title (default: what was swept, on which env, by which method).
     #[arg(long)]
     pub title: Option<String>,
+    /// The figure's x label, in place of the default.
     #[arg(long = "x_label_name")]
     pub x_label_name: Option<String>,
+    /// The figure's y label, in place of the default.
     #[arg(long = "y_label_name")]
     pub y_label_name: Option<String>,
     /// Run on Ray: `auto` (the cluster this machine belongs to), `local` (start one here) or
@@ -158,7 +160,7 @@ pub fn value_positions(param: &str, kind: Kind, values: &[String]) -> Result<Vec
 }
 
 /// The swept values as given: split on ',' (by clap), or on ';' for free text.
-fn split_values(kind: Kind, values: &[String]) -> Vec<String> {
+pub(crate) fn split_values(kind: Kind, values: &[String]) -> Vec<String> {
     match kind {
         Kind::Text => values
             .join(",")
@@ -297,7 +299,11 @@ pub fn run(args: &SweepArgs) -> Result<i32> {
     crate::with_algorithm!(args.algorithm.as_str(), A => run_with::<A>(args), other => Err(unknown_algorithm(other)))
 }
 
-fn run_with<A: Algorithm>(args: &SweepArgs) -> Result<i32> {
+/// A sweep's runs as its flags give them, every config checked (no file is read, no folder
+/// made): the swept setting, its values, the base flags and the runs.
+type Planned<C> = (&'static str, Vec<String>, Vec<String>, Vec<Job<C>>);
+
+fn planned<A: Algorithm>(args: &SweepArgs) -> Result<Planned<A::Config>> {
     let Some((param, kind)) = param_kind(A::settings(), &args.param) else {
         bail!(
             "unknown sweep parameter '{}'; {} flags a sweep can vary: {}",
@@ -322,7 +328,17 @@ fn run_with<A: Algorithm>(args: &SweepArgs) -> Result<i32> {
     let given = given_flags::<A>(&base)?;
     // Every run's settings are checked before any folder is made, and every value before
     // the input files are looked for.
-    let mut jobs = plan::<A>(args, param, &values, &given)?;
+    let jobs = plan::<A>(args, param, &values, &given)?;
+    Ok((param, values, base, jobs))
+}
+
+/// The flags of `mjil sweep` checked without a folder or a file (the manual's check too).
+pub(crate) fn check_args<A: Algorithm>(args: &SweepArgs) -> Result<()> {
+    planned::<A>(args).map(|_| ())
+}
+
+fn run_with<A: Algorithm>(args: &SweepArgs) -> Result<i32> {
+    let (param, values, base, mut jobs) = planned::<A>(args)?;
     for note in A::sweep_notes(&jobs[0].config) {
         eprintln!("{note}");
     }

@@ -138,7 +138,21 @@ pub fn run(args: &TuneArgs) -> Result<i32> {
     crate::with_algorithm!(args.algorithm.as_str(), A => run_with::<A>(args), other => Err(unknown_algorithm(other)))
 }
 
-fn run_with<A: Algorithm>(args: &TuneArgs) -> Result<i32> {
+/// What a tune's flags give, checked before anything is made.
+struct Checked<C> {
+    params: Vec<Param>,
+    names: Vec<String>,
+    base: Vec<String>,
+    probe: C,
+    max_t: usize,
+}
+
+/// The flags of `mjil tune` checked without a folder, a file or Ray (the manual's check too).
+pub(crate) fn check_args<A: Algorithm>(args: &TuneArgs) -> Result<()> {
+    checked::<A>(args).map(|_| ())
+}
+
+fn checked<A: Algorithm>(args: &TuneArgs) -> Result<Checked<A::Config>> {
     let params = args
         .param
         .iter()
@@ -171,7 +185,7 @@ fn run_with<A: Algorithm>(args: &TuneArgs) -> Result<i32> {
         }
         Ok(from_given(A::settings(), &given)?)
     };
-    let mut probe = config(&[])?;
+    let probe = config(&[])?;
     A::validate(&probe)?;
     // Every end of every range and every choice must make a valid run; ASHA's `max_t` is the
     // most rows any of them logs.
@@ -190,6 +204,23 @@ fn run_with<A: Algorithm>(args: &TuneArgs) -> Result<i32> {
             A::columns().join(", ")
         );
     }
+    Ok(Checked {
+        names: names.iter().map(|n| n.to_string()).collect(),
+        params,
+        base,
+        probe,
+        max_t,
+    })
+}
+
+fn run_with<A: Algorithm>(args: &TuneArgs) -> Result<i32> {
+    let Checked {
+        params,
+        names,
+        base,
+        mut probe,
+        max_t,
+    } = checked::<A>(args)?;
     A::resolve_paths(&mut probe)?;
     let inputs = A::input_files(&probe);
     // The trials' config: the tuned settings are Tune's to give; each trial one thread.
@@ -197,7 +228,7 @@ fn run_with<A: Algorithm>(args: &TuneArgs) -> Result<i32> {
     trial["num_threads"] = 1.into();
     if let Value::Object(m) = &mut trial {
         for n in &names {
-            m.remove(*n);
+            m.remove(n);
         }
     }
     let mut spec = serde_json::json!({

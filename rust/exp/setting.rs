@@ -47,6 +47,9 @@ pub struct Meta {
     pub conflicts: &'static [&'static str],
     /// What no value means, in words (a report's cell for `--num_expert_trajs`: "all").
     pub unset: Option<&'static str>,
+    /// The default in words, where its value depends on the machine (`all cores`): what
+    /// the manual states.
+    pub default_words: Option<&'static str>,
 }
 
 impl Meta {
@@ -57,6 +60,7 @@ impl Meta {
         resume_may_change: false,
         conflicts: &[],
         unset: None,
+        default_words: None,
     };
 }
 
@@ -84,7 +88,7 @@ pub struct Setting {
 impl Setting {
     /// The help line: the doc comment, the default and the aliases.
     pub fn help(&self) -> String {
-        let mut out = self.doc.split_whitespace().collect::<Vec<_>>().join(" ");
+        let mut out = self.doc_line();
         if !self.is_switch() && !self.required {
             out += &format!(" [default: {}]", self.default_text());
         }
@@ -92,6 +96,25 @@ impl Setting {
             out += &format!(" [alias: {}]", self.meta.aliases.join(", "));
         }
         out
+    }
+
+    /// The default as the manual and Python's docstrings state it: `required`, `off` for a
+    /// switch, the words of a machine's default (`all cores`), else `default_text`.
+    pub fn default_words(&self) -> String {
+        if self.required {
+            "required".into()
+        } else if self.is_switch() {
+            "off".into()
+        } else if let Some(words) = self.meta.default_words {
+            words.into()
+        } else {
+            self.default_text()
+        }
+    }
+
+    /// The doc comment as one line: what the setting does, in the words of `--help`.
+    pub fn doc_line(&self) -> String {
+        self.doc.split_whitespace().collect::<Vec<_>>().join(" ")
     }
 
     /// The default as a command line writes it (`5e-3` is `0.005`; none: its `unset` words).

@@ -217,7 +217,7 @@ crate::settings! {
         /// refused).
         allow_env_mismatch: bool = false, {}
         /// mjil: threads for rollouts (default: all cores). Results do not depend on it.
-        num_threads: usize = default_threads(), { resume_may_change: true, }
+        num_threads: usize = default_threads(), { resume_may_change: true, default_words: Some("all cores"), }
         /// mjil: shadow-map size of video frames; 0 keeps the model's own 4096 (twice the
         /// cost).
         video_shadowsize: usize = VideoSettings::default().shadowsize, {}

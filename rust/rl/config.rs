@@ -76,7 +76,7 @@ crate::settings! {
         critic_warmup_steps: usize = 0, { sweep: true, }
         /// mjil: threads for the evaluation rollouts (default: all cores). Results do not
         /// depend on it.
-        num_threads: usize = default_threads(), { resume_may_change: true, }
+        num_threads: usize = default_threads(), { resume_may_change: true, default_words: Some("all cores"), }
         /// Continue the stopped run in this log folder.
         resume: Option<PathBuf> = None, { resume_may_change: true, }
         /// Where log folders go.

@@ -1,6 +1,7 @@
 //! mjil's one integration test binary (as ripgrep has one): each module tests one part.
 mod alloc;
 mod common;
+mod docs;
 mod env_facts;
 mod env_parity;
 mod env_state;

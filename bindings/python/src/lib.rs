@@ -29,6 +29,7 @@ fn _mjil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(policy::load_paths, m)?)?;
     m.add_function(wrap_pyfunction!(policy::save_paths, m)?)?;
     m.add_function(wrap_pyfunction!(train::run, m)?)?;
+    m.add_function(wrap_pyfunction!(train::settings_help, m)?)?;
     m.add_function(wrap_pyfunction!(files::write_csv, m)?)?;
     m.add_function(wrap_pyfunction!(files::read_csv, m)?)?;
     m.add_function(wrap_pyfunction!(files::write_atomic, m)?)?;

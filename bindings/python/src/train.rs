@@ -51,6 +51,20 @@ pub fn run(
     )
 }
 
+/// The settings of `algorithm` as `(name, default, help)`, in the declaration's order: the
+/// words of `--help` and the manual's flag tables, for the Python functions' docstrings.
+#[pyfunction]
+pub fn settings_help(algorithm: &str) -> PyResult<Vec<(&'static str, String, String)>> {
+    mjil::with_algorithm!(
+        algorithm,
+        A => Ok(A::settings().iter().map(|s| (s.name, s.default_words(), s.doc_line())).collect()),
+        other => Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "unknown algorithm '{other}'; mjil has {}",
+            mjil::exp::ALGORITHMS.join(", ")
+        )))
+    )
+}
+
 fn run_algorithm<A: Algorithm>(
     py: Python<'_>,
     args: &[String],

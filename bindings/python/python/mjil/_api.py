@@ -109,8 +109,9 @@ def save_paths(path: str | os.PathLike, paths: list[dict[str, Any]]) -> None:
     _mjil.save_paths(os.fspath(path), list(paths))
 
 
-class Hw1Result(NamedTuple):
-    """What ``run_hw1`` returns: the log folder and its last row of ``metrics.csv``."""
+class RunResult(NamedTuple):
+    """What ``run_hw1`` and ``sac`` return: the log folder and its last row of
+    ``metrics.csv``."""
 
     logdir: Path
     metrics: dict[str, Any]
@@ -144,7 +145,7 @@ def _last_metrics(logdir: Path) -> dict[str, Any]:
 
 
 def run_hw1(args: list[str] | None = None, *, on_iteration: Callable[[int, dict], Any] | None = None,
-            **flags: Any) -> Hw1Result:
+            **flags: Any) -> RunResult:
     """Runs CS285's ``run_hw1`` in this process, with the GIL released: either a list of
     command-line arguments (``["-env", "Hopper-v4", ...]``) or the flags by name
     (``env_name="Hopper-v4", do_dagger=True, n_iter=5``; ``None`` leaves a setting at its
@@ -158,18 +159,18 @@ def run_hw1(args: list[str] | None = None, *, on_iteration: Callable[[int, dict]
     return _run("hw1", args, on_iteration, flags)
 
 
-def _run(algorithm: str, args, on_iteration, flags: dict[str, Any]) -> Hw1Result:
+def _run(algorithm: str, args, on_iteration, flags: dict[str, Any]) -> RunResult:
     argv = [str(a) for a in (args or [])]
     settings = json.dumps({k: v for k, v in flags.items() if v is not None}, default=_setting_json)
     code, logdir = _mjil.run(algorithm, argv, settings, on_iteration)
     if logdir is None:
         raise RuntimeError(f"{algorithm} ended with exit code {code} before making a log folder")
     logdir = Path(logdir)
-    return Hw1Result(logdir, _last_metrics(logdir))
+    return RunResult(logdir, _last_metrics(logdir))
 
 
 def sac(args: list[str] | None = None, *, on_iteration: Callable[[int, dict], Any] | None = None,
-        **settings: Any) -> Hw1Result:
+        **settings: Any) -> RunResult:
     """Runs ``mjil sac`` (CleanRL's SAC) in this process, with the GIL released, with the
     command line's settings by name (``env_name="HalfCheetah-v4", total_timesteps=50000``) or
     as a list of its words. Returns the log folder and its last ``metrics.csv`` row (one row
@@ -177,3 +178,16 @@ def sac(args: list[str] | None = None, *, on_iteration: Callable[[int, dict], An
     next step, with every file valid, and raises ``KeyboardInterrupt``; a bad value raises
     ``ValueError`` and an unknown setting ``TypeError``, each naming it."""
     return _run("sac", args, on_iteration, settings)
+
+
+def _settings_doc(algorithm: str) -> str:
+    """The settings section of a function's docstring: each setting's name, default and help
+    from its declaration, the words of ``--help`` and of the manual's flag tables."""
+    lines = ["", "", "Settings (by name; the command line's, with the same defaults):", ""]
+    for name, default, text in _mjil.settings_help(algorithm):
+        lines.append(f"    {name} (default: {default}): {text}")
+    return "\n".join(lines)
+
+
+run_hw1.__doc__ = (run_hw1.__doc__ or "") + _settings_doc("hw1")
+sac.__doc__ = (sac.__doc__ or "") + _settings_doc("sac")
