@@ -13,9 +13,10 @@ use crate::nn::{Adam, Loss, Mlp, Workspace};
 pub struct BenchArgs {
     /// envs | single | vec | train | expert | sac_update
     pub what: String,
-    /// For `expert`: the Ant expert policy and its expert data (observations to relabel).
+    /// For `expert`: the Ant expert policy.
     #[arg(long = "expert_policy_file")]
     pub expert_policy_file: Option<std::path::PathBuf>,
+    /// For `expert`: the expert data whose observations are relabelled.
     #[arg(long = "expert_data")]
     pub expert_data: Option<std::path::PathBuf>,
     /// Env steps (per env) or train steps to time.
@@ -27,11 +28,13 @@ pub struct BenchArgs {
     /// Print JSON lines instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// For `vec`: the env, the numbers of envs and the thread counts to time.
+    /// For `vec`: the env to time.
     #[arg(long = "env", default_value = "Hopper-v4")]
     pub env: String,
+    /// For `vec`: the numbers of envs to time, comma-separated.
     #[arg(long = "num_envs", value_delimiter = ',', default_values_t = [8usize, 64])]
     pub num_envs: Vec<usize>,
+    /// For `vec`: the thread counts to time, comma-separated.
     #[arg(long = "threads", value_delimiter = ',', default_values_t = [1usize, 2])]
     pub threads: Vec<usize>,
     /// For `vec`: float32 actions `[rounds, num_envs, act_dim]` (.npy) to step instead of

@@ -20,6 +20,8 @@ pub struct CollectArgs {
     /// Whole episodes to collect.
     #[arg(long = "num_trajs", value_parser = super::hw1::count, allow_hyphen_values = true)]
     pub num_trajs: usize,
+    /// The seed each episode's reset seed derives from: the same seed gives the episodes
+    /// `mjil expert` rolls out.
     #[arg(long, default_value_t = 0, value_parser = super::replay::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Episode length limit (Gymnasium's 1000).

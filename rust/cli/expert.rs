@@ -14,8 +14,11 @@ pub struct ExpertArgs {
     /// The expert pickle (CS285 GaussianPolicy format).
     #[arg(long = "expert_policy_file")]
     pub expert_policy_file: PathBuf,
+    /// Episodes to roll out.
     #[arg(long, default_value_t = 5)]
     pub episodes: usize,
+    /// The seed each episode's reset seed derives from: the same seed gives the episodes
+    /// `mjil collect` writes.
     #[arg(long, default_value_t = 0, value_parser = super::replay::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Episode length limit (Gymnasium's 1000).

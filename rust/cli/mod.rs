@@ -16,6 +16,7 @@ pub mod replay;
 pub mod report;
 pub mod runs;
 pub mod sac;
+pub mod submission;
 pub mod sweep;
 pub mod sweep_figure;
 pub mod tune;

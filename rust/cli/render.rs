@@ -26,13 +26,16 @@ pub struct RenderArgs {
     /// The MP4 to write.
     #[arg(long)]
     pub out: PathBuf,
+    /// The seed the episode's reset derives from.
     #[arg(long, default_value_t = 0, value_parser = super::replay::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Most steps (frames) of the episode; it also ends where the env terminates.
     #[arg(long, default_value_t = crate::env::MAX_EPISODE_STEPS)]
     pub steps: usize,
+    /// The frame's width in pixels.
     #[arg(long, default_value_t = VideoSettings::default().width)]
     pub width: usize,
+    /// The frame's height in pixels.
     #[arg(long, default_value_t = VideoSettings::default().height)]
     pub height: usize,
     /// Shadow-map size; 0 keeps the model's own (4096), at twice the cost per frame.

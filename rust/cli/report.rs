@@ -3,7 +3,7 @@
 //! report must state; Markdown, LaTeX or CSV. `--submission data/` sizes the zip to hand in.
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 
 use super::runs::{Run, read_run};
 use crate::exp::setting::value_text;
@@ -65,9 +65,6 @@ fn lab_stated() -> Vec<(&'static str, String)> {
         })
         .collect()
 }
-
-/// The course's limit on the zipped `data/` folder, videos excluded.
-pub const SUBMISSION_LIMIT: u64 = 15 * 1000 * 1000;
 
 struct Row {
     cells: Vec<String>,
@@ -149,7 +146,7 @@ fn expert_data_size(run: &Run) -> Option<usize> {
 /// Prints the table (or sizes a submission); returns the exit code.
 pub fn run(args: &ReportArgs) -> Result<i32> {
     if let Some(dir) = &args.submission {
-        return submission(dir);
+        return super::submission::run(dir);
     }
     if args.logdirs.is_empty() {
         bail!("no folders: give run folders or sweep folders (or --submission data/)");
@@ -232,7 +229,7 @@ fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
         ]
         .map(String::from),
     );
-    let rows = groups
+    let rows: Vec<Row> = groups
         .iter()
         .zip(&data)
         .map(|((_, entries), data)| {
@@ -268,7 +265,12 @@ fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
             cells.push(rollouts_per_run(&g));
             let expert = first.metrics.last("Initial_DataCollection_AverageReturn");
             cells.push(format!("{expert:.1}"));
-            cells.push(format!("{:.1}", 100.0 * mean / expert));
+            // A share of a cost (Reacher's and Pusher's returns are negative) means nothing.
+            cells.push(if expert > 0.0 {
+                format!("{:.1}", 100.0 * mean / expert)
+            } else {
+                "—".into()
+            });
             Row { cells }
         })
         .collect();
@@ -295,9 +297,17 @@ fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
     } else {
         "± is the std over the final evaluation's rollouts"
     };
+    let costs = rows
+        .iter()
+        .any(|r| r.cells.last().is_some_and(|c| c == "—"));
     let caption = format!(
-        "Final iteration's Eval_AverageReturn. MLP policy (tanh); {}; {data}; {spread}.",
-        fixed.join(", ")
+        "Final iteration's Eval_AverageReturn. MLP policy (tanh); {}; {data}; {spread}{}.",
+        fixed.join(", "),
+        if costs {
+            "; — where the expert's return is not positive (a cost), whose share means nothing"
+        } else {
+            ""
+        }
     );
     (header, rows, caption)
 }
@@ -356,7 +366,7 @@ fn numeric(rows: &[Row], c: usize) -> bool {
     rows.iter().all(|r| {
         r.cells
             .get(c)
-            .is_some_and(|v| v.parse::<f64>().is_ok() || v == "?")
+            .is_some_and(|v| v.parse::<f64>().is_ok() || v == "?" || v == "—")
     })
 }
 
@@ -416,93 +426,4 @@ fn render(format: Format, header: &[String], rows: &[Row], caption: &str) -> Str
         }
     }
     out
-}
-
-/// Every file under `dir` with its size.
-fn files(dir: &Path, out: &mut Vec<(PathBuf, u64)>) -> Result<()> {
-    for e in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
-        let e = e?;
-        let meta = e.metadata()?;
-        if meta.is_dir() {
-            files(&e.path(), out)?;
-        } else if meta.is_file() {
-            out.push((e.path(), meta.len()));
-        }
-    }
-    Ok(())
-}
-
-/// The deflated size of a file, as a zip would store it.
-fn deflated(path: &Path) -> Result<u64> {
-    use std::io::Write;
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut enc = flate2::write::DeflateEncoder::new(Vec::new(), flate2::Compression::default());
-    enc.write_all(&bytes)?;
-    Ok(enc.finish()?.len() as u64)
-}
-
-/// What the zip of `dir` would weigh without videos, and what to drop when over the limit.
-/// Sizes the submission's zip; the exit code is 1 when it is over the limit.
-fn submission(dir: &Path) -> Result<i32> {
-    let mut all = Vec::new();
-    files(dir, &mut all)?;
-    let is_video = |p: &Path| p.extension().is_some_and(|e| e == "mp4");
-    let mut kinds: Vec<(&'static str, u64, usize)> = Vec::new();
-    let mut total = 0u64;
-    let mut videos = 0u64;
-    for (path, len) in &all {
-        if is_video(path) {
-            videos += len;
-            continue;
-        }
-        let z = deflated(path)? + 100; // + the zip's per-file headers
-        total += z;
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let in_checkpoint = path
-            .parent()
-            .and_then(|d| d.file_name())
-            .is_some_and(|d| d == crate::il::checkpoint::DIR);
-        let kind = if in_checkpoint {
-            "checkpoint/ (what --resume needs; a finished run keeps only its marker)"
-        } else if name == "dagger_data.pkl" {
-            "dagger_data.pkl (rerun with --save_dagger_data only where needed)"
-        } else if name.starts_with("events.out.tfevents") {
-            "TensorBoard event files (rollout GIFs: --no_tb_video)"
-        } else if name.ends_with(".safetensors") {
-            "policy_itr_*.safetensors (--save_params)"
-        } else {
-            "metrics, params and figures"
-        };
-        match kinds.iter_mut().find(|k| k.0 == kind) {
-            Some(k) => {
-                k.1 += z;
-                k.2 += 1;
-            }
-            None => kinds.push((kind, z, 1)),
-        }
-    }
-    kinds.sort_by_key(|k| std::cmp::Reverse(k.1));
-    let mb = |b: u64| b as f64 / 1e6;
-    println!(
-        "{}: the zip without videos would be about {:.2} MB (limit {:.0} MB); {:.1} MB of MP4s left out",
-        dir.display(),
-        mb(total),
-        mb(SUBMISSION_LIMIT),
-        mb(videos)
-    );
-    for (kind, z, n) in &kinds {
-        println!("  {:>8.2} MB  {n:>4} files  {kind}", mb(*z));
-    }
-    if total > SUBMISSION_LIMIT {
-        println!(
-            "over the limit by {:.2} MB: drop the largest kinds above first",
-            mb(total - SUBMISSION_LIMIT)
-        );
-        return Ok(1);
-    }
-    println!("within the limit");
-    Ok(0)
 }
