@@ -76,6 +76,10 @@ pub enum Error {
         action: &'static str,
         message: String,
     },
+    #[error(
+        "{path}: {holder} is writing this run folder; wait for it to end or stop it (one writer per folder)"
+    )]
+    Busy { path: PathBuf, holder: String },
     #[error("interrupted")]
     Interrupted,
     #[error("invalid setting {name}: {message}")]

@@ -126,6 +126,54 @@ pub fn create_dir_exclusive(parent: &Path, name: &str) -> Result<PathBuf> {
     })
 }
 
+/// An exclusive lock on a run's folder for as long as the value lives: one writer per folder,
+/// new or resumed. It is a `flock` on the folder itself, so no lock file is left behind and a
+/// killed holder's lock is gone with it.
+#[derive(Debug)]
+pub struct FolderLock {
+    _dir: File,
+}
+
+/// Locks `dir` for this value's life, or says which process holds it.
+pub fn lock_folder(dir: &Path) -> Result<FolderLock> {
+    let f = OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_DIRECTORY | O_CLOEXEC)
+        .open(dir)
+        .map_err(|e| io_error(dir, &e))?;
+    match f.try_lock() {
+        Ok(()) => Ok(FolderLock { _dir: f }),
+        Err(std::fs::TryLockError::WouldBlock) => Err(Error::Busy {
+            path: dir.to_path_buf(),
+            holder: lock_holder(&f).map_or_else(
+                || "another mjil process".to_string(),
+                |pid| format!("process {pid}"),
+            ),
+        }),
+        Err(std::fs::TryLockError::Error(e)) => Err(io_error(dir, &e)),
+    }
+}
+
+/// The process holding a `flock` on `f`'s inode, from `/proc/locks` (Linux's list of every
+/// lock: `1: FLOCK  ADVISORY  WRITE <pid> <major>:<minor>:<inode> 0 EOF`, numbers in hex but
+/// the inode).
+fn lock_holder(f: &File) -> Option<u32> {
+    use std::os::unix::fs::MetadataExt;
+    let meta = f.metadata().ok()?;
+    let dev = meta.dev();
+    let major = ((dev >> 8) & 0xfff) | ((dev >> 32) & !0xfff);
+    let minor = (dev & 0xff) | ((dev >> 12) & !0xff);
+    let id = format!("{major:02x}:{minor:02x}:{}", meta.ino());
+    let locks = std::fs::read_to_string("/proc/locks").ok()?;
+    locks.lines().find_map(|line| {
+        let fields: Vec<&str> = line.split_whitespace().collect();
+        // A waiter's line has "->" after the number; the holder's does not.
+        (fields.get(1) == Some(&"FLOCK") && fields.get(5) == Some(&id.as_str()))
+            .then(|| fields.get(4)?.parse().ok())
+            .flatten()
+    })
+}
+
 /// A file that only grows by whole records: each `append` either lands completely or, on a
 /// write error such as a full disk, is cut back so the file ends at the previous record.
 pub struct AppendLog {
@@ -196,6 +244,21 @@ impl AppendLog {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_locked_folder_is_refused_naming_the_holder_and_free_once_it_is_dropped() {
+        let dir = std::env::temp_dir().join(format!("mjil_lock_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let held = lock_folder(&dir).unwrap();
+        let err = lock_folder(&dir).unwrap_err().to_string();
+        assert!(
+            err.contains(&format!("process {}", std::process::id())),
+            "{err}"
+        );
+        drop(held);
+        lock_folder(&dir).expect("free once the holder is gone");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn a_log_appears_with_its_first_record_and_never_over_a_file_or_symlink() {

@@ -13,7 +13,7 @@ use super::setting::{self, Setting};
 use super::signals::Signals;
 use crate::error::{Error, Result};
 use crate::log::console;
-use crate::outputs::{create_dir_exclusive, write_atomic};
+use crate::outputs::{create_dir_exclusive, lock_folder, write_atomic};
 
 /// Where a run's stop request comes from.
 pub enum Stop {
@@ -211,6 +211,9 @@ pub fn run<A: Algorithm>(
     }
     let resume = A::place(cfg).resume.is_some();
     let logdir = make_logdir::<A>(cfg)?;
+    // Held until the run returns: a second run on this folder (a resume started twice, or
+    // while the run itself goes on) is refused instead of writing beside it.
+    let _lock = lock_folder(&logdir)?;
     if let Some(s) = &signals {
         s.outputs_started();
     }

@@ -45,6 +45,36 @@ struct Scalars {
     initial_return_bits: Option<u64>,
 }
 
+/// The run's checkpoint folder, made when `create` and missing. Anything else at its name (a
+/// symlink to another folder, a file) is refused: a run writes and deletes only inside its
+/// own folder, and reads its state from there alone.
+pub fn own_dir(logdir: &Path, create: bool) -> Result<PathBuf> {
+    let dir = logdir.join(DIR);
+    match std::fs::symlink_metadata(&dir) {
+        Ok(m) if m.file_type().is_dir() => Ok(dir),
+        Ok(m) => Err(Error::BadFile {
+            path: dir,
+            field: "(kind)".into(),
+            message: format!(
+                "is a {}, not a folder of the run's own: mjil writes, reads and deletes a run's \
+                 checkpoint only inside the run's folder (remove it to start the run over)",
+                if m.file_type().is_symlink() {
+                    "symlink"
+                } else {
+                    "file"
+                }
+            ),
+        }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            if create {
+                std::fs::create_dir(&dir).map_err(|e| Error::io(&dir, e))?;
+            }
+            Ok(dir)
+        }
+        Err(e) => Err(Error::io(&dir, e)),
+    }
+}
+
 /// Where DAgger iteration `itr`'s relabelled paths are kept for a resume.
 pub fn paths_file(logdir: &Path, itr: usize) -> PathBuf {
     logdir.join(DIR).join(format!("paths_itr_{itr}.npz"))
@@ -58,9 +88,8 @@ const COMPLETE: &str = "complete";
 /// otherwise stay in every log folder, and in the homework's submission. The marker is written first, so a stop
 /// in between leaves a run that still reads as finished.
 pub fn finish(logdir: &Path, n_iter: usize) -> Result<()> {
-    let dir = logdir.join(DIR);
     // A run whose only checkpoint would have been its last (SAC with one evaluation) has none.
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let dir = own_dir(logdir, true)?;
     write_atomic(&dir.join(COMPLETE), format!("{n_iter}\n").as_bytes())?;
     for entry in std::fs::read_dir(&dir)
         .map_err(|e| Error::io(&dir, e))?
@@ -79,7 +108,7 @@ pub fn finish(logdir: &Path, n_iter: usize) -> Result<()> {
 
 /// The iterations of a finished run (`finish`), `None` for one that stopped before its end.
 pub fn finished(logdir: &Path) -> Result<Option<usize>> {
-    let path = logdir.join(DIR).join(COMPLETE);
+    let path = own_dir(logdir, false)?.join(COMPLETE);
     match std::fs::read_to_string(&path) {
         Ok(text) => text.trim().parse().map(Some).map_err(|_| Error::BadFile {
             path: path.clone(),
@@ -93,8 +122,7 @@ pub fn finished(logdir: &Path) -> Result<Option<usize>> {
 
 impl Checkpoint {
     pub fn save(&self, logdir: &Path) -> Result<()> {
-        let dir = logdir.join(DIR);
-        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        let dir = own_dir(logdir, true)?;
         let path = dir.join(STATE);
         let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
         for (l, layer) in self.policy.layers.iter().enumerate() {
@@ -150,7 +178,7 @@ impl Checkpoint {
     /// The checkpoint in `logdir`, `None` when the run stopped before its first iteration
     /// ended. `like` is a fresh policy of the run's architecture: the file must match it.
     pub fn load(logdir: &Path, like: &Mlp) -> Result<Option<Checkpoint>> {
-        let path = logdir.join(DIR).join(STATE);
+        let path = own_dir(logdir, false)?.join(STATE);
         if !path.exists() {
             return Ok(None);
         }

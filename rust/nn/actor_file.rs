@@ -6,7 +6,7 @@ use std::path::Path;
 
 use safetensors::tensor::SafeTensors;
 
-use super::io::{f32_bytes, f32_values, write_f32_tensors};
+use super::io::{f32_bytes, weight_values, write_f32_tensors};
 use super::linear::Linear;
 use crate::error::{Error, Result};
 
@@ -111,7 +111,7 @@ pub fn load_actor(path: &Path) -> Result<ActorFile> {
     let (ob, ac, hidden) = (num("ob_dim")?, num("ac_dim")?, num("hidden")?);
     let tensor = |n: &str, len: usize| -> Result<Vec<f32>> {
         let t = st.tensor(n).map_err(|_| bad(n, "missing tensor".into()))?;
-        f32_values(&t, len).map_err(|m| bad(n, m))
+        weight_values(&t, len).map_err(|m| bad(n, m))
     };
     let dims = [(ob, hidden), (hidden, hidden), (hidden, ac), (hidden, ac)];
     let layers = LAYERS

@@ -44,6 +44,19 @@ pub fn f32_values(t: &TensorView<'_>, len: usize) -> std::result::Result<Vec<f32
         .collect())
 }
 
+/// A stored weight tensor's values (`f32_values`), all finite: a NaN or an infinity in a
+/// policy's weights would be carried into every action and every policy saved after it.
+pub fn weight_values(t: &TensorView<'_>, len: usize) -> std::result::Result<Vec<f32>, String> {
+    let v = f32_values(t, len)?;
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(v),
+        Some(i) => Err(format!(
+            "value {i} is {}: a policy's weights must be finite",
+            v[i]
+        )),
+    }
+}
+
 /// torch's Sequential index of layer `l` (Linear, Tanh, Linear, ...): 0, 2, 4, ...
 fn name(l: usize, what: &str) -> String {
     format!("mean_net.{}.{what}", 2 * l)
@@ -206,7 +219,7 @@ pub fn load_policy(path: &Path, expect: Option<(usize, usize, &str)>) -> Result<
                 ),
             });
         }
-        f32_values(&t, len).map_err(|message| Error::BadFile {
+        weight_values(&t, len).map_err(|message| Error::BadFile {
             path: path.to_path_buf(),
             field: n.to_string(),
             message,

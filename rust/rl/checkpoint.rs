@@ -13,7 +13,7 @@ use super::replay::{Chunk, TransitionReplay};
 use super::update::{Agent, Losses};
 use crate::env::EnvState;
 use crate::error::{Error, Result};
-use crate::il::checkpoint::DIR;
+use crate::il::checkpoint::{DIR, own_dir};
 use crate::nn::Linear;
 use crate::nn::io::{f32_bytes, f32_values, write_f32_tensors};
 
@@ -120,8 +120,7 @@ impl Chunks {
         replay: &TransitionReplay,
         state: &LoopState,
     ) -> Result<()> {
-        let dir = logdir.join(DIR);
-        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        own_dir(logdir, true)?;
         let from = self.0.last().map_or(0, |&(_, end)| end);
         let chunk = replay.chunk_since(from);
         if !chunk.is_empty() {
@@ -266,6 +265,7 @@ pub fn load(
     mut agent: Agent,
     mut replay: TransitionReplay,
 ) -> Result<Option<Loaded>> {
+    own_dir(logdir, false)?;
     let path = state_path(logdir);
     if !path.exists() {
         return Ok(None);

@@ -19,6 +19,7 @@ mod numpy_blas;
 mod render_crash;
 mod report;
 mod rng;
+mod run_folder;
 mod sac;
 mod sac_golden;
 mod sac_init;

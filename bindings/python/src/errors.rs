@@ -32,7 +32,8 @@ pub fn to_py(e: Error) -> PyErr {
         | Error::Config { .. }
         | Error::UnknownEnv { .. } => PyValueError::new_err(text),
         Error::Interrupted => PyKeyboardInterrupt::new_err(text),
-        Error::Mujoco(_) => PyRuntimeError::new_err(text),
+        // Another process holds the run's folder: not this call's input, a state of the world.
+        Error::Mujoco(_) | Error::Busy { .. } => PyRuntimeError::new_err(text),
         Error::Bridge(_)
         | Error::MissingAssets { .. }
         | Error::BadFile { .. }

@@ -90,15 +90,17 @@ impl Run<'_> {
         }
         self.csv.row(itr, &row)?;
         self.events.flush()?;
+        // What the evaluation made lands before the checkpoint that says it is done: a stop
+        // in between redoes the evaluation on resume, writing the same files again.
+        if self.cfg.save_params {
+            let path = self.logdir.join(format!("policy_step_{steps}.safetensors"));
+            save_actor(&path, &self.agent.actor.to_file(&self.spec.id))?;
+        }
         // The last row needs no checkpoint: the run then finishes, which removes it.
         if steps < self.cfg.total_timesteps {
             let state = self.loop_state();
             self.chunks
                 .save(&self.logdir, &self.agent, &self.replay, &state)?;
-        }
-        if self.cfg.save_params {
-            let path = self.logdir.join(format!("policy_step_{steps}.safetensors"));
-            save_actor(&path, &self.agent.actor.to_file(&self.spec.id))?;
         }
         self.progress
             .set_message(format!("Eval_AverageReturn {:.1}", eval.mean));

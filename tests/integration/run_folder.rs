@@ -1,0 +1,291 @@
+//! A run folder is the run's alone: one writer at a time (a second run on the folder is
+//! refused naming the holder, and a killed holder's lock is gone with it), nothing written,
+//! read or deleted through a symlinked checkpoint folder, what an evaluation writes before the
+//! checkpoint that says it is done, and no policy with non-finite weights taken.
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::common::{expert, mjil_bin, root, run_hw1_bin, tempdir};
+
+fn wait_until(what: &str, mut f: impl FnMut() -> bool) {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !f() {
+        assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+fn only_dir(out: &Path) -> Option<PathBuf> {
+    std::fs::read_dir(out)
+        .ok()?
+        .flatten()
+        .map(|e| e.path())
+        .next()
+}
+
+fn rows(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("metrics.csv"))
+        .map_or(0, |t| t.lines().count().saturating_sub(1))
+}
+
+fn signal(child: &Child, sig: &str) {
+    let ok = Command::new("kill")
+        .args([sig, &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill {sig}");
+}
+
+fn resume(dir: &Path) -> std::process::Output {
+    Command::new(run_hw1_bin())
+        .args(["--resume", dir.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn one_writer_per_run_folder_and_no_write_or_delete_through_a_symlinked_checkpoint() {
+    let (Some(epf), Some(ed)) = (expert("Hopper.pkl"), expert("expert_data_Hopper-v4.pkl")) else {
+        return;
+    };
+    let out = tempdir();
+    let mut child = Command::new(run_hw1_bin())
+        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
+        .args([
+            "-env",
+            "Hopper-v4",
+            "-exp",
+            "lock",
+            "--do_dagger",
+            "--n_iter",
+            "4",
+        ])
+        .args([
+            "--num_agent_train_steps_per_iter",
+            "200",
+            "--video_log_freq",
+            "-1",
+        ])
+        .args([
+            "--num_threads",
+            "1",
+            "--output_dir",
+            out.path().to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_until("two logged iterations", || {
+        only_dir(out.path()).is_some_and(|d| rows(&d) >= 2)
+    });
+    // Stopped, the run still holds its folder: a resume beside it is refused, naming it.
+    signal(&child, "-STOP");
+    let dir = only_dir(out.path()).unwrap();
+    let before = std::fs::read(dir.join("metrics.csv")).unwrap();
+    let o = resume(&dir);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "process {} is writing this run folder",
+            child.id()
+        )),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(dir.join("metrics.csv")).unwrap(),
+        before,
+        "the refused resume wrote nothing"
+    );
+    signal(&child, "-KILL");
+    child.wait().unwrap();
+
+    // The checkpoint folder replaced by a symlink to another folder: refused, the other
+    // folder's files untouched.
+    let other = tempdir();
+    let ck = dir.join("checkpoint");
+    for e in std::fs::read_dir(&ck).unwrap().flatten() {
+        std::fs::rename(e.path(), other.path().join(e.file_name())).unwrap();
+    }
+    std::fs::write(other.path().join("keep.txt"), "not the run's").unwrap();
+    std::fs::remove_dir(&ck).unwrap();
+    std::os::unix::fs::symlink(other.path(), &ck).unwrap();
+    let listed = |p: &Path| {
+        let mut v: Vec<_> = std::fs::read_dir(p)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        v.sort();
+        v
+    };
+    let files = listed(other.path());
+    let o = resume(&dir);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("checkpoint") && stderr.contains("is a symlink"),
+        "{stderr}"
+    );
+    assert_eq!(
+        listed(other.path()),
+        files,
+        "nothing deleted through the link"
+    );
+
+    // Put back, and with the killed holder gone, the resume finishes the run.
+    std::fs::remove_file(&ck).unwrap();
+    std::fs::create_dir(&ck).unwrap();
+    for e in std::fs::read_dir(other.path()).unwrap().flatten() {
+        if e.file_name() != "keep.txt" {
+            std::fs::rename(e.path(), ck.join(e.file_name())).unwrap();
+        }
+    }
+    let o = resume(&dir);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(rows(&dir), 4);
+}
+
+#[test]
+fn a_sac_evaluations_policy_lands_before_the_checkpoint_that_says_it_is_done() {
+    let out = tempdir();
+    let mut child = Command::new(mjil_bin())
+        .args([
+            "sac",
+            "--env_name",
+            "InvertedPendulum-v4",
+            "--total_timesteps",
+            "3000",
+        ])
+        .args([
+            "--learning_starts",
+            "200",
+            "--eval_freq",
+            "1000",
+            "--eval_episodes",
+            "1",
+        ])
+        .args([
+            "--hidden_size",
+            "32",
+            "--batch_size",
+            "32",
+            "--save_params",
+            "--num_threads",
+            "1",
+        ])
+        .args(["--output_dir", out.path().to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Each time a checkpoint's state appears (or is replaced), its evaluation's policy is there.
+    let mut seen = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while child.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < deadline, "the run did not end");
+        let Some(dir) = only_dir(out.path()) else {
+            continue;
+        };
+        let Ok(meta) = std::fs::metadata(dir.join("checkpoint/state.safetensors")) else {
+            continue;
+        };
+        let stamp = meta.modified().unwrap();
+        if seen.last().is_some_and(|(s, _)| *s == stamp) {
+            continue;
+        }
+        // The state's own step count is in the file; the evaluations so far are 1000 apart.
+        let done = seen.len() + 1;
+        let policy = dir.join(format!("policy_step_{}.safetensors", 1000 * done));
+        seen.push((stamp, policy.is_file()));
+    }
+    assert!(child.wait().unwrap().success());
+    assert!(
+        !seen.is_empty(),
+        "no checkpoint was seen while the run went on"
+    );
+    assert!(
+        seen.iter().all(|(_, policy)| *policy),
+        "a checkpoint came before its policy: {seen:?}"
+    );
+}
+
+/// `path`'s copy at `to` with the first value of its first tensor (in the header's order)
+/// set to `value`.
+fn with_first_value(path: &Path, to: &Path, value: f32) -> String {
+    let mut bytes = std::fs::read(path).unwrap();
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+    let (name, start) = header
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(k, _)| *k != "__metadata__")
+        .map(|(k, v)| (k.clone(), v["data_offsets"][0].as_u64().unwrap() as usize))
+        .min_by_key(|(_, s)| *s)
+        .unwrap();
+    bytes[8 + n + start..8 + n + start + 4].copy_from_slice(&value.to_le_bytes());
+    std::fs::write(to, bytes).unwrap();
+    name
+}
+
+#[test]
+fn a_policy_with_a_non_finite_weight_is_refused_naming_the_tensor() {
+    let dir = tempdir();
+    let bad = dir.path().join("nan_actor.safetensors");
+    let tensor = with_first_value(
+        &root().join("experts/Hopper-v4.safetensors"),
+        &bad,
+        f32::NAN,
+    );
+    let o = Command::new(mjil_bin())
+        .args([
+            "expert",
+            "--env",
+            "Hopper-v4",
+            "--episodes",
+            "1",
+            "--expert_policy_file",
+        ])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains(&tensor) && stderr.contains("must be finite"),
+        "{stderr}"
+    );
+    // The same file as SAC's starting actor.
+    let o = Command::new(mjil_bin())
+        .args([
+            "sac",
+            "--env_name",
+            "Hopper-v4",
+            "--output_dir",
+            dir.path().to_str().unwrap(),
+        ])
+        .arg("--init_policy")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("must be finite"), "{stderr}");
+    assert!(
+        !std::fs::read_dir(dir.path())
+            .unwrap()
+            .flatten()
+            .any(|e| e.path().is_dir()),
+        "no run folder"
+    );
+}
