@@ -6,6 +6,7 @@ pub mod env;
 pub mod error;
 pub mod exp;
 pub mod il;
+pub mod input_file;
 mod locate;
 pub mod log;
 pub mod nn;

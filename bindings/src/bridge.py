@@ -2,7 +2,7 @@
 for CS285's files with its checked stand-ins and limits, numpy file I/O that checks before it
 reads, and version queries. Only plain nodes leave it; scripts/fuzz_loaders.py fuzzes it.
 """
-import io, os, pickle, sys, zipfile
+import io, os, pickle, pickletools, stat, sys, zipfile
 import numpy as np
 
 # Limits on what one input file may produce (docs: README "Limits on input files"). Counts
@@ -15,6 +15,7 @@ MAX_DEPTH = 64                  # nesting of lists and dicts
 MAX_NPZ_MEMBERS = 100_000
 MAX_EXPANSION = 16              # what a pickle may produce, as a multiple of its own size
 MAX_NPZ_EXPANSION = 256         # what an .npz may inflate to, as a multiple of its size
+MAX_OPCODES = 1 << 21           # a pickle's opcodes (the course's files hold a few hundred)
 
 class Refused(Exception):
     pass
@@ -231,18 +232,64 @@ def convert(root, where, file_bytes):
 
     return (visit(root, where, 0), table)
 
-def check_size(path):
-    size = os.path.getsize(path)
-    if size > MAX_FILE_BYTES:
-        raise Refused(f"file is {size} bytes, more than the limit of {MAX_FILE_BYTES}")
-    return size
+KINDS = [(stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+         (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+         (stat.S_ISSOCK, "a socket")]
+
+def read_input(path):
+    """The whole of the regular file at `path`, at most MAX_FILE_BYTES, whatever stat says (a
+    link to /dev/zero says 0): a FIFO, a device or a folder is refused at once, by kind
+    (O_NONBLOCK: opening a FIFO would otherwise wait for a writer forever)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            kind = next((k for test, k in KINDS if test(mode)), "not a regular file")
+            raise Refused(f"is {kind}; expected a regular file")
+        # In pieces: a signal is handled between two reads, never after a gigabyte's.
+        raw = bytearray()
+        while len(raw) <= MAX_FILE_BYTES:
+            piece = os.read(fd, 1 << 24)
+            if not piece:
+                break
+            raw += piece
+    finally:
+        os.close(fd)
+    if len(raw) > MAX_FILE_BYTES:
+        raise Refused(f"file holds more than {MAX_FILE_BYTES} bytes, the limit")
+    return bytes(raw)
+
+MEMO_PUTS = {"PUT", "BINPUT", "LONG_BINPUT"}
+MEMO_GETS = {"GET", "BINGET", "LONG_BINGET"}
+
+def check_memo(raw):
+    """A pickle's memo indices, read from its opcodes before it is unpickled: each put is at
+    most the count of entries so far (as a pickler numbers them) and each get refers to one,
+    so the unpickler's memo table, which grows to the largest index, stays as small as the
+    file's own entries (a 9-byte pickle putting at index 2^27 took 2.1 GB)."""
+    # The whole stream is read first (a malformed one raises ValueError, "not a readable
+    # pickle"), so a file that is no pickle at all is not reported as a memo bomb.
+    entries, wrong = 0, None
+    for n, (op, arg, at) in enumerate(pickletools.genops(raw)):
+        if n >= MAX_OPCODES:
+            raise Refused(f"holds more than {MAX_OPCODES} pickle opcodes, the limit")
+        if op.name == "MEMOIZE":
+            entries += 1
+        elif op.name in MEMO_PUTS:
+            if int(arg) > entries and wrong is None:
+                wrong = f"memo index {arg} at byte {at} skips past the {entries} entries so far"
+            entries = max(entries, int(arg) + 1)
+        elif op.name in MEMO_GETS and int(arg) >= entries and wrong is None:
+            wrong = f"memo index {arg} at byte {at} refers to no entry ({entries} so far)"
+    if wrong:
+        raise Refused(wrong)
 
 def load_pickle(path):
     try:
-        size = check_size(path)
-        with open(path, "rb") as f:
-            raw = f.read()
+        raw = read_input(path)
+        size = len(raw)
         try:
+            check_memo(raw)
             obj = SafeUnpickler(io.BytesIO(raw)).load()
         except RefusedGlobal as e:
             return ("refused_global", str(e))
@@ -288,10 +335,11 @@ def array_node(a, what):
     return convert(a, what, a.nbytes)[1][0]
 
 def load_npz(path):
-    size = check_size(path)
+    raw = read_input(path)
+    size = len(raw)
     most = min(MAX_ELEMENTS * 8, MAX_NPZ_EXPANSION * size + (1 << 24))
     out, total = [], 0
-    with zipfile.ZipFile(path) as z:
+    with zipfile.ZipFile(io.BytesIO(raw)) as z:
         infos = z.infolist()
         if len(infos) > MAX_NPZ_MEMBERS:
             raise Refused(f"holds {len(infos)} entries, more than the limit of {MAX_NPZ_MEMBERS}")
@@ -307,9 +355,8 @@ def load_npz(path):
     return out
 
 def load_npy(path):
-    check_size(path)
-    with open(path, "rb") as f:
-        return array_node(read_npy(f, os.path.getsize(path), os.path.basename(path)), "array")
+    raw = read_input(path)
+    return array_node(read_npy(io.BytesIO(raw), len(raw), os.path.basename(path)), "array")
 
 def build(node):
     tag, payload = node

@@ -360,9 +360,8 @@ fn to_node<'py>(py: Python<'py>, data: &PyData) -> PyResult<Bound<'py, PyAny>> {
 }
 
 fn check_exists(path: &Path) -> Result<(), BridgeError> {
-    // Not `is_file`: a named pipe or a device is read like a file (and a read that blocks is
-    // what Ctrl-C must be able to interrupt).
-    if !path.exists() || path.is_dir() {
+    // Not `is_file`: a folder, a FIFO or a device is refused by the helper's reader, by kind.
+    if !path.exists() {
         return Err(BridgeError::MissingFile {
             path: path.to_path_buf(),
         });

@@ -54,7 +54,7 @@ pub fn configure<A: Algorithm>(given: &Map<String, Value>) -> Result<A::Config> 
             return Ok(cfg);
         }
     };
-    let record = read_record(&resume)?;
+    let record = read_record::<A>(&resume)?;
     let before: A::Config = setting::from_record(settings, &record)?;
     let mut merged = record.clone();
     for (name, v) in given {
@@ -84,21 +84,48 @@ fn names(settings: &[Setting]) -> String {
         .join(", ")
 }
 
-/// params.json's `args` in a stopped run's folder.
-fn read_record(logdir: &Path) -> Result<Map<String, Value>> {
+/// params.json's `args` in a stopped run's folder: a run of algorithm `A` (a folder another
+/// algorithm made names the command that continues it), every setting one `A` has.
+fn read_record<A: Algorithm>(logdir: &Path) -> Result<Map<String, Value>> {
     let path = logdir.join("params.json");
     let bad = |message: String| Error::Config {
         name: "resume".into(),
         message: format!("{}: {message}", path.display()),
     };
-    let text = std::fs::read_to_string(&path).map_err(|e| bad(format!("cannot be read ({e})")))?;
+    let text = crate::input_file::read_limited(&path, 1 << 20)
+        .map_err(|e| bad(format!("cannot be read ({e})")))?;
     let params: Value =
-        serde_json::from_str(&text).map_err(|e| bad(format!("is not JSON ({e})")))?;
-    params
+        serde_json::from_slice(&text).map_err(|e| bad(format!("is not JSON ({e})")))?;
+    // Folders made before params.json named the algorithm are run_hw1's.
+    let made_by = params
+        .get("algorithm")
+        .and_then(Value::as_str)
+        .unwrap_or("hw1");
+    if made_by != A::NAME {
+        let command = crate::with_algorithm!(made_by, B => B::command(), other => other);
+        return Err(bad(format!(
+            "records a run of {made_by}, not of {}: continue it with {command} --resume {}",
+            A::NAME,
+            logdir.display()
+        )));
+    }
+    let args = params
         .get("args")
         .and_then(|a| a.as_object())
         .cloned()
-        .ok_or_else(|| bad("has no \"args\" object".into()))
+        .ok_or_else(|| bad("has no \"args\" object".into()))?;
+    let known = A::settings();
+    if let Some(k) = args
+        .keys()
+        .find(|k| !known.iter().any(|s| s.name == k.as_str()))
+    {
+        return Err(bad(format!(
+            "records a setting '{k}' that {} does not have; settings: {}",
+            A::command(),
+            names(known)
+        )));
+    }
+    Ok(args)
 }
 
 /// A resumed run's settings must be the recorded ones, but for those a resume may change.

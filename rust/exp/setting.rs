@@ -210,9 +210,12 @@ impl SettingValue for i64 {
 impl SettingValue for f64 {
     const SWEEP: Option<SweepKind> = Some(SweepKind::Float);
     fn parse_text(s: &str) -> std::result::Result<f64, String> {
-        s.trim()
-            .parse()
-            .map_err(|_| format!("'{s}' is not a number"))
+        match s.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            // JSON (params.json, Python's settings) has no NaN or infinity to record it with.
+            Ok(_) => Err(format!("'{s}' is not a finite number")),
+            Err(_) => Err(format!("'{s}' is not a number")),
+        }
     }
 }
 

@@ -182,7 +182,7 @@ impl Checkpoint {
         if !path.exists() {
             return Ok(None);
         }
-        let raw = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+        let raw = crate::input_file::read_input(&path)?;
         let bad = |field: &str, message: String| Error::BadFile {
             path: path.clone(),
             field: field.to_string(),

@@ -253,7 +253,7 @@ pub fn check_memory(cfg: &BcDaggerConfig, obs_dim: usize, act_dim: usize) -> Res
     }
 }
 
-fn human_bytes(n: u128) -> String {
+pub(crate) fn human_bytes(n: u128) -> String {
     let gib = n as f64 / (1u64 << 30) as f64;
     if gib >= 1.0 {
         format!("{gib:.1} GiB")

@@ -60,7 +60,7 @@ fn f32_at(b: &[u8]) -> f64 {
 
 /// Every scalar of one event file.
 pub fn read_scalars(path: &Path) -> Result<Scalars> {
-    let raw = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let raw = crate::input_file::read_input(path)?;
     let corrupt = |what: &str| Error::BadFile {
         path: path.to_path_buf(),
         field: "record".into(),

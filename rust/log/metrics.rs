@@ -31,7 +31,16 @@ impl MetricsCsv {
             // Stopped before the file was made.
             return MetricsCsv::create(path, columns);
         }
-        let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        // The run's own file only: one that links elsewhere is neither read nor shown.
+        if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) {
+            return Err(Error::BadFile {
+                path: path.to_path_buf(),
+                field: "(file)".into(),
+                message: "is a symlink: a resumed run reads and rewrites only its own metrics.csv"
+                    .into(),
+            });
+        }
+        let text = crate::input_file::read_input(path)?;
         let want = header(columns);
         if !text.starts_with(&want) {
             let first = String::from_utf8_lossy(&text);

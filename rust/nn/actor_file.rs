@@ -34,7 +34,7 @@ pub fn is_actor_file(path: &Path) -> bool {
 /// anything else) is not loaded twice, and a huge file costs nothing here.
 pub fn file_format(path: &Path) -> Option<String> {
     use std::io::Read;
-    let mut f = std::fs::File::open(path).ok()?;
+    let mut f = crate::input_file::open_regular(path).ok()?;
     let mut len = [0u8; 8];
     f.read_exact(&mut len).ok()?;
     // safetensors' own bound on a header (100 MB); an actor's is a few hundred bytes.
@@ -84,7 +84,7 @@ pub fn load_actor(path: &Path) -> Result<ActorFile> {
         field: field.to_string(),
         message,
     };
-    let raw = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let raw = crate::input_file::read_input(path)?;
     let st = SafeTensors::deserialize(&raw)
         .map_err(|e| Error::io(path, format!("not a safetensors file: {e}")))?;
     let (_, header) = SafeTensors::read_metadata(&raw).map_err(|e| Error::io(path, e))?;

@@ -139,7 +139,7 @@ fn sorted_header(bytes: &[u8]) -> std::result::Result<Vec<u8>, String> {
 /// mismatch an error naming both. A file without `history_len` (mjil before it) reads one
 /// observation.
 pub fn load_policy(path: &Path, expect: Option<(usize, usize, &str)>) -> Result<PolicyFile> {
-    let raw = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let raw = crate::input_file::read_input(path)?;
     let st = SafeTensors::deserialize(&raw)
         .map_err(|e| Error::io(path, format!("not a safetensors file: {e}")))?;
     let (_, header) = SafeTensors::read_metadata(&raw).map_err(|e| Error::io(path, e))?;

@@ -214,7 +214,7 @@ struct Read {
 
 impl Read {
     fn open(path: PathBuf, format: &str) -> Result<Read> {
-        let raw = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+        let raw = crate::input_file::read_input(&path)?;
         let (_, header) = SafeTensors::read_metadata(&raw).map_err(|e| Error::BadFile {
             path: path.clone(),
             field: "header".into(),

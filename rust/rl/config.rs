@@ -111,6 +111,16 @@ impl SacConfig {
                 return bad(name, "must be positive (got 0)".into());
             }
         }
+        if self.num_threads > crate::il::MAX_THREADS {
+            return bad(
+                "num_threads",
+                format!(
+                    "must be at most {} (got {}); each thread steps its own env",
+                    crate::il::MAX_THREADS,
+                    self.num_threads
+                ),
+            );
+        }
         for (name, v, lo, hi) in [("gamma", self.gamma, 0.0, 1.0), ("tau", self.tau, 0.0, 1.0)] {
             if !(lo..=hi).contains(&v) {
                 return bad(name, format!("must lie in [{lo}, {hi}] (got {v})"));

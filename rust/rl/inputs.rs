@@ -26,6 +26,7 @@ impl SacInputs {
     /// the console prints.
     pub fn load(cfg: &SacConfig) -> Result<(SacInputs, Vec<String>)> {
         let env = make(&cfg.env_name, &EnvOptions::default())?;
+        super::memory::check_memory(cfg, env.spec().obs_dim, env.spec().act_dim)?;
         let eval = Roller::new(&cfg.env_name, &EnvOptions::default(), cfg.num_threads)?;
         let mut notes = Vec::new();
         let init_actor = match &cfg.init_policy {
@@ -84,6 +85,8 @@ fn load_init_actor(path: &Path, cfg: &SacConfig, spec: &EnvSpec) -> Result<Actor
         name: "init_policy".into(),
         message: format!("{}: {message}", path.display()),
     };
+    // A folder, a FIFO or a device is refused by kind (and at once) before its format is read.
+    crate::input_file::open_regular(path)?;
     match file_format(path).as_deref() {
         Some(ACTOR_FORMAT) => {}
         Some(POLICY_FORMAT) => {

@@ -5,6 +5,7 @@ pub mod bc;
 pub mod checkpoint;
 pub mod config;
 pub mod inputs;
+pub mod memory;
 pub mod products;
 pub mod replay;
 pub mod sac;

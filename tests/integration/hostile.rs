@@ -10,7 +10,7 @@ use crate::common::{mjil_bin, run_hw1_bin, run_python, tempdir};
 
 /// Runs `bin args` under `ulimit -v` (2 GB of address space: a loader that balloons fails
 /// instead of swapping) and a 60 s timeout; returns the output and the wall time.
-fn bounded(bin: &Path, args: &[&str], dir: &Path) -> (Output, Duration) {
+pub(crate) fn bounded(bin: &Path, args: &[&str], dir: &Path) -> (Output, Duration) {
     let t = Instant::now();
     let out = Command::new("bash")
         .arg("-c")
@@ -25,14 +25,14 @@ fn bounded(bin: &Path, args: &[&str], dir: &Path) -> (Output, Duration) {
 }
 
 /// `mjil expert` rolling the policy file out once on Hopper-v4.
-fn expert_args(policy: &str) -> Vec<&str> {
+pub(crate) fn expert_args(policy: &str) -> Vec<&str> {
     let head = ["expert", "--env", "Hopper-v4", "--episodes", "1"];
     head.into_iter()
         .chain(["--expert_policy_file", policy])
         .collect()
 }
 
-fn check_refused(file: &str, needle: &str, out: &Output, took: Duration, marker: &Path) {
+pub(crate) fn check_refused(file: &str, needle: &str, out: &Output, took: Duration, marker: &Path) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(
         out.status.code(),

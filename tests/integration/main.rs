@@ -1,5 +1,6 @@
 //! mjil's one integration test binary (as ripgrep has one): each module tests one part.
 mod alloc;
+mod bounded_inputs;
 mod common;
 mod docs;
 mod env_facts;

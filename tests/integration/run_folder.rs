@@ -289,3 +289,79 @@ fn a_policy_with_a_non_finite_weight_is_refused_naming_the_tensor() {
         "no run folder"
     );
 }
+
+fn exit2(cmd: &mut Command, needle: &str) {
+    let o = cmd.output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{needle}: {stderr}");
+    assert!(stderr.contains(needle), "expected {needle:?} in: {stderr}");
+}
+
+#[test]
+fn a_resume_names_the_algorithm_and_settings_its_folder_records() {
+    let (Some(epf), Some(ed)) = (expert("Hopper.pkl"), expert("expert_data_Hopper-v4.pkl")) else {
+        return;
+    };
+    let out = tempdir();
+    let o = Command::new(run_hw1_bin())
+        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
+        .args([
+            "-env",
+            "Hopper-v4",
+            "-exp",
+            "bc",
+            "--num_agent_train_steps_per_iter",
+            "10",
+        ])
+        .args(["--eval_batch_size", "100", "--video_log_freq", "-1"])
+        .args(["--output_dir", out.path().to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = only_dir(out.path()).unwrap();
+    let d = dir.to_str().unwrap();
+    exit2(
+        Command::new(mjil_bin()).args(["sac", "--resume", d]),
+        &format!("records a run of hw1, not of sac: continue it with run_hw1 --resume {d}"),
+    );
+    let params = dir.join("params.json");
+    let mut p: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&params).unwrap()).unwrap();
+    p["args"]["buffer_size"] = 5.into();
+    std::fs::write(&params, serde_json::to_vec(&p).unwrap()).unwrap();
+    exit2(
+        Command::new(run_hw1_bin()).args(["--resume", d]),
+        "records a setting 'buffer_size' that run_hw1 does not have",
+    );
+}
+
+#[test]
+fn sizes_this_machine_cannot_hold_and_non_finite_numbers_are_refused_before_any_folder() {
+    let out = tempdir();
+    let o = out.path().to_str().unwrap();
+    let sac = |extra: &[&str]| {
+        let mut c = Command::new(mjil_bin());
+        c.args(["sac", "--env_name", "Hopper-v4", "--output_dir", o])
+            .args(extra);
+        c
+    };
+    exit2(
+        &mut sac(&["--hidden_size", "1000000"]),
+        "hidden_size 1000000",
+    );
+    exit2(
+        &mut sac(&["--batch_size", "100000000", "--buffer_size", "100000000"]),
+        "available",
+    );
+    exit2(&mut sac(&["--num_threads", "1000"]), "must be at most 256");
+    for v in ["nan", "inf", "1e400"] {
+        exit2(
+            &mut sac(&["--q_lr", v]),
+            &format!("'{v}' is not a finite number"),
+        );
+    }
+    assert!(
+        std::fs::read_dir(out.path()).unwrap().next().is_none(),
+        "a folder was made"
+    );
+}

@@ -1,7 +1,6 @@
 //! Stops and collisions: SIGTERM and kill -9 in the middle of a DAgger run (each triggered
 //! by the state of the run's folder, and checked to have hit it), a full disk, runs started in the same second, a symlink planted where
 //! the next log folder will be, and sweeps started together.
-use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -383,39 +382,43 @@ fn sweeps_started_together_share_nothing_or_wait() {
     assert!(!out.path().join("dup").exists());
 }
 
-/// A load that blocks (here a named pipe nobody writes, as a stalled network file system
-/// would) is interrupted by the first Ctrl-C or SIGTERM: nothing is written yet, so the run
-/// exits at once, leaving no log folder.
+/// A signal while the inputs are being read (as a stalled network file system holds a read)
+/// ends the run at once: nothing is written yet, so it exits without a log folder. The run is
+/// caught inside the read: stopped (SIGSTOP) while it holds the expert file open, signalled,
+/// then continued. (A FIFO, which once stood in for the stalled read, is refused by kind.)
 #[test]
-fn a_signal_interrupts_a_blocked_load_at_once() {
+fn a_signal_during_the_load_ends_the_run_at_once() {
     let Some((_, ed)) = hopper() else { return };
     for (sig, code) in [("-INT", 130), ("-TERM", 143)] {
         let out = tempdir();
-        let fifo = out.path().join("Hopper.pkl");
-        assert!(
-            Command::new("mkfifo")
-                .arg(&fifo)
-                .status()
-                .unwrap()
-                .success()
-        );
+        // 900 MB of zeros, sparse: no disk, and its read takes a while.
+        let big = out.path().join("Hopper.pkl");
+        std::fs::File::create(&big)
+            .unwrap()
+            .set_len(900 << 20)
+            .unwrap();
         let logs = out.path().join("logs");
-        let child = hw1(&fifo, &ed, &logs, "blocked", &[]).spawn().unwrap();
-        // The load is blocked once the run holds the pipe open for reading: a non-blocking
-        // open for writing succeeds only then (ENXIO before). The writer stays open and writes
-        // nothing, so the load stays blocked in read() until the signal.
-        let mut writer = None;
-        wait_until("the run to open the pipe", || {
-            writer = std::fs::OpenOptions::new()
-                .write(true)
-                .custom_flags(libc::O_NONBLOCK)
-                .open(&fifo)
-                .ok();
-            writer.is_some()
+        let child = hw1(&big, &ed, &logs, "loading", &[]).spawn().unwrap();
+        let fds = format!("/proc/{}/fd", child.id());
+        let holds_it = || {
+            std::fs::read_dir(&fds).is_ok_and(|rd| {
+                rd.flatten()
+                    .any(|e| std::fs::read_link(e.path()).is_ok_and(|t| t == big))
+            })
+        };
+        wait_until("the run to open the expert file", || {
+            holds_it() && {
+                signal(&child, "-STOP");
+                // Still inside the read once stopped, else let it go and look again.
+                holds_it() || {
+                    signal(&child, "-CONT");
+                    false
+                }
+            }
         });
-        std::thread::sleep(Duration::from_millis(100));
-        let t = Instant::now();
         signal(&child, sig);
+        let t = Instant::now();
+        signal(&child, "-CONT");
         let o = child.wait_with_output().unwrap();
         assert_eq!(
             o.status.code(),

@@ -1,0 +1,101 @@
+//! SAC's memory before its folder exists: the networks with their Adams, the replay buffer
+//! and a minibatch's passes, against what this machine has available, so that a setting too
+//! large for it (`--hidden_size 1000000`, `--batch_size 100000000`) is refused, naming it,
+//! instead of aborting on the allocation.
+use super::config::SacConfig;
+use crate::error::{Error, Result};
+use crate::il::inputs::{available_memory, human_bytes};
+
+/// An upper estimate of a run's memory, in checked arithmetic (`None`: beyond u128).
+fn estimate_bytes(cfg: &SacConfig, obs_dim: usize, act_dim: usize) -> Option<u128> {
+    let u = |x: usize| x as u128;
+    let (h, obs, act) = (u(cfg.hidden_size), u(obs_dim), u(act_dim));
+    let layer = |i: u128, o: u128| i.checked_mul(o)?.checked_add(o);
+    // The actor: two hidden layers, the mean and log-std heads.
+    let actor = layer(obs, h)?
+        .checked_add(layer(h, h)?)?
+        .checked_add(layer(h, act)?.checked_mul(2)?)?;
+    // A critic of (observation, action): two hidden layers and one value.
+    let critic = layer(obs.checked_add(act)?, h)?
+        .checked_add(layer(h, h)?)?
+        .checked_add(layer(h, 1)?)?;
+    // f32 weights, gradients and Adam's two moments of the actor and both critics; the two
+    // targets hold weights only.
+    let trained = actor.checked_add(critic.checked_mul(2)?)?.checked_mul(16)?;
+    let targets = critic.checked_mul(2)?.checked_mul(4)?;
+    // A minibatch through every network: activations and their gradients, forward and back,
+    // of the widest layer, for the actor and the four critic passes, as f32.
+    let widest = h.max(obs.checked_add(act)?);
+    let passes = u(cfg.batch_size)
+        .checked_mul(widest)?
+        .checked_mul(16)?
+        .checked_mul(6)?;
+    // The replay buffer: observation, next observation, action, reward and done flag, f32.
+    let row = obs
+        .checked_mul(2)?
+        .checked_add(act)?
+        .checked_add(2)?
+        .checked_mul(4)?;
+    let replay = u(cfg.buffer_size)
+        .min(u(cfg.total_timesteps))
+        .checked_mul(row)?;
+    trained
+        .checked_add(targets)?
+        .checked_add(passes)?
+        .checked_add(replay)
+}
+
+/// Refuses a run this machine cannot hold, naming the settings that size it.
+pub fn check_memory(cfg: &SacConfig, obs_dim: usize, act_dim: usize) -> Result<()> {
+    let need = estimate_bytes(cfg, obs_dim, act_dim);
+    let available = available_memory();
+    match (need, available) {
+        (Some(n), Some(a)) if n <= a as u128 => Ok(()),
+        (Some(_), None) => Ok(()),
+        (n, a) => Err(Error::Config {
+            name: "hidden_size/batch_size/buffer_size".into(),
+            message: format!(
+                "the run would need {} of memory (hidden_size {}, batch_size {}, buffer_size {}, \
+                 total_timesteps {}); this machine has {} available",
+                n.map_or_else(|| "more than 2^128 bytes".into(), human_bytes),
+                cfg.hidden_size,
+                cfg.batch_size,
+                cfg.buffer_size,
+                cfg.total_timesteps,
+                a.map_or_else(|| "unknown".into(), |a| human_bytes(a as u128)),
+            ),
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cleanrls_sizes_fit_and_absurd_ones_are_refused_naming_them() {
+        let cfg: SacConfig = crate::exp::setting::from_given(
+            SacConfig::SETTINGS,
+            &serde_json::from_str(r#"{"env_name": "HalfCheetah-v4"}"#).unwrap(),
+        )
+        .unwrap();
+        // CleanRL's defaults on HalfCheetah: the 1M-row buffer is most of it, about 150 MB.
+        let n = estimate_bytes(&cfg, 17, 6).unwrap();
+        assert!((100 << 20..300 << 20).contains(&n), "{n}");
+        let huge = SacConfig {
+            hidden_size: 1_000_000,
+            ..cfg.clone()
+        };
+        let e = check_memory(&huge, 17, 6).unwrap_err().to_string();
+        assert!(
+            e.contains("hidden_size 1000000") && e.contains("available"),
+            "{e}"
+        );
+        let batch = SacConfig {
+            batch_size: 100_000_000,
+            buffer_size: 100_000_000,
+            ..cfg
+        };
+        assert!(check_memory(&batch, 17, 6).is_err());
+    }
+}
