@@ -228,32 +228,42 @@ fn expert_below_data(
 /// this machine has free, before any of it is allocated (`--size 100000` would otherwise
 /// abort the process on a failed 40 GB allocation).
 pub fn check_memory(cfg: &BcDaggerConfig, obs_dim: usize, act_dim: usize) -> Result<()> {
-    let need = estimate_bytes(cfg, obs_dim, act_dim);
-    let available = available_memory();
-    match (need, available) {
+    let sizes = format!(
+        "n_layers {}, size {}, train_batch_size {}, batch_size {}, eval_batch_size {}, ep_len \
+         {:?}, max_replay_buffer_size {}",
+        cfg.n_layers,
+        cfg.size,
+        cfg.train_batch_size,
+        cfg.batch_size,
+        cfg.eval_batch_size,
+        cfg.ep_len,
+        cfg.max_replay_buffer_size,
+    );
+    fits(
+        estimate_bytes(cfg, obs_dim, act_dim),
+        "n_layers/size/batch sizes",
+        &sizes,
+    )
+}
+
+/// A run's estimated need (`None`: beyond u128) against this machine's available memory: an
+/// error naming the settings (`name`) and their values (`sizes`) when it does not fit.
+pub(crate) fn fits(need: Option<u128>, name: &str, sizes: &str) -> Result<()> {
+    match (need, available_memory()) {
         (Some(n), Some(a)) if n <= a as u128 => Ok(()),
         (Some(_), None) => Ok(()),
         (n, a) => Err(Error::Config {
-            name: "n_layers/size/batch sizes".into(),
+            name: name.into(),
             message: format!(
-                "the run would need {} of memory (n_layers {}, size {}, train_batch_size {}, \
-                 batch_size {}, eval_batch_size {}, ep_len {:?}, max_replay_buffer_size {}); \
-                 this machine has {} available",
+                "the run would need {} of memory ({sizes}); this machine has {} available",
                 n.map_or_else(|| "more than 2^128 bytes".into(), human_bytes),
-                cfg.n_layers,
-                cfg.size,
-                cfg.train_batch_size,
-                cfg.batch_size,
-                cfg.eval_batch_size,
-                cfg.ep_len,
-                cfg.max_replay_buffer_size,
                 a.map_or_else(|| "unknown".into(), |a| human_bytes(a as u128)),
             ),
         }),
     }
 }
 
-pub(crate) fn human_bytes(n: u128) -> String {
+fn human_bytes(n: u128) -> String {
     let gib = n as f64 / (1u64 << 30) as f64;
     if gib >= 1.0 {
         format!("{gib:.1} GiB")

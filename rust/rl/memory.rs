@@ -3,8 +3,8 @@
 //! large for it (`--hidden_size 1000000`, `--batch_size 100000000`) is refused, naming it,
 //! instead of aborting on the allocation.
 use super::config::SacConfig;
-use crate::error::{Error, Result};
-use crate::il::inputs::{available_memory, human_bytes};
+use crate::error::Result;
+use crate::il::inputs::fits;
 
 /// An upper estimate of a run's memory, in checked arithmetic (`None`: beyond u128).
 fn estimate_bytes(cfg: &SacConfig, obs_dim: usize, act_dim: usize) -> Option<u128> {
@@ -47,25 +47,15 @@ fn estimate_bytes(cfg: &SacConfig, obs_dim: usize, act_dim: usize) -> Option<u12
 
 /// Refuses a run this machine cannot hold, naming the settings that size it.
 pub fn check_memory(cfg: &SacConfig, obs_dim: usize, act_dim: usize) -> Result<()> {
-    let need = estimate_bytes(cfg, obs_dim, act_dim);
-    let available = available_memory();
-    match (need, available) {
-        (Some(n), Some(a)) if n <= a as u128 => Ok(()),
-        (Some(_), None) => Ok(()),
-        (n, a) => Err(Error::Config {
-            name: "hidden_size/batch_size/buffer_size".into(),
-            message: format!(
-                "the run would need {} of memory (hidden_size {}, batch_size {}, buffer_size {}, \
-                 total_timesteps {}); this machine has {} available",
-                n.map_or_else(|| "more than 2^128 bytes".into(), human_bytes),
-                cfg.hidden_size,
-                cfg.batch_size,
-                cfg.buffer_size,
-                cfg.total_timesteps,
-                a.map_or_else(|| "unknown".into(), |a| human_bytes(a as u128)),
-            ),
-        }),
-    }
+    let sizes = format!(
+        "hidden_size {}, batch_size {}, buffer_size {}, total_timesteps {}",
+        cfg.hidden_size, cfg.batch_size, cfg.buffer_size, cfg.total_timesteps
+    );
+    fits(
+        estimate_bytes(cfg, obs_dim, act_dim),
+        "hidden_size/batch_size/buffer_size",
+        &sizes,
+    )
 }
 
 #[cfg(test)]
