@@ -1,6 +1,7 @@
 //! The experiment core: settings declared once, the algorithm trait, and the runner that
 //! owns a run's folder, params.json, resume and stop requests.
 pub mod algorithm;
+pub mod binding;
 pub mod runner;
 pub mod setting;
 pub mod signals;

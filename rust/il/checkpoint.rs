@@ -163,7 +163,7 @@ impl Checkpoint {
                 .filter(|r| r.is_finite())
                 .map(f64::to_bits),
         };
-        let meta: HashMap<String, String> = [
+        let mut meta: HashMap<String, String> = [
             ("format".to_string(), FORMAT.to_string()),
             (
                 "state".to_string(),
@@ -171,6 +171,7 @@ impl Checkpoint {
             ),
         ]
         .into();
+        meta.extend(crate::exp::binding::stamp(logdir, &owned)?.map(|(k, v)| (k.to_string(), v)));
         let data = safetensors::serialize(views, Some(meta)).map_err(|e| Error::io(&path, e))?;
         write_atomic(&path, &data)
     }
@@ -198,6 +199,7 @@ impl Checkpoint {
                 format!("expected {FORMAT}, found {:?}", meta.get("format")),
             ));
         }
+        crate::exp::binding::check(&path, logdir, &raw, &meta)?;
         let state = meta
             .get("state")
             .ok_or_else(|| bad("metadata.state", "missing".into()))?;

@@ -124,7 +124,7 @@ impl Chunks {
         let from = self.0.last().map_or(0, |&(_, end)| end);
         let chunk = replay.chunk_since(from);
         if !chunk.is_empty() {
-            save_chunk(&chunk_path(logdir, chunk.start), &chunk, replay)?;
+            save_chunk(logdir, &chunk, replay)?;
             self.0.push((chunk.start, chunk.start + chunk.len()));
         }
         let oldest_kept = replay.total() - replay.len();
@@ -140,7 +140,8 @@ impl Chunks {
     }
 }
 
-fn save_chunk(path: &Path, c: &Chunk, replay: &TransitionReplay) -> Result<()> {
+fn save_chunk(logdir: &Path, c: &Chunk, replay: &TransitionReplay) -> Result<()> {
+    let path = &chunk_path(logdir, c.start);
     let (n, o, a) = (c.len(), replay.obs_dim(), replay.act_dim());
     let tensors = vec![
         ("obs".to_string(), vec![n, o], f32_bytes(&c.obs)),
@@ -153,10 +154,11 @@ fn save_chunk(path: &Path, c: &Chunk, replay: &TransitionReplay) -> Result<()> {
             f32_bytes(&c.terminations),
         ),
     ];
-    let meta = [
+    let mut meta = vec![
         ("format", REPLAY_FORMAT.to_string()),
         ("start", c.start.to_string()),
     ];
+    meta.extend(crate::exp::binding::stamp(logdir, &tensors)?);
     write_f32_tensors(path, &tensors, &meta)
 }
 
@@ -195,13 +197,14 @@ fn save_state(
         adam_steps: optimizers(agent).map(|(_, o)| o.steps()),
         chunks: chunks.to_vec(),
     };
-    let meta = [
+    let mut meta = vec![
         ("format", FORMAT.to_string()),
         (
             "state",
             serde_json::to_string(&scalars).map_err(|e| Error::io(&path, e))?,
         ),
     ];
+    meta.extend(crate::exp::binding::stamp(logdir, &tensors)?);
     write_f32_tensors(&path, &tensors, &meta)
 }
 
@@ -213,7 +216,8 @@ struct Read {
 }
 
 impl Read {
-    fn open(path: PathBuf, format: &str) -> Result<Read> {
+    /// The file at `path` of `logdir`'s run, checked for `format` and its binding.
+    fn open(path: PathBuf, logdir: &Path, format: &str) -> Result<Read> {
         let raw = crate::input_file::read_input(&path)?;
         let (_, header) = SafeTensors::read_metadata(&raw).map_err(|e| Error::BadFile {
             path: path.clone(),
@@ -228,6 +232,7 @@ impl Read {
                 format!("expected {format}, found {:?}", read.meta.get("format")),
             ));
         }
+        crate::exp::binding::check(&read.path, logdir, &read.raw, &read.meta)?;
         Ok(read)
     }
 
@@ -270,7 +275,7 @@ pub fn load(
     if !path.exists() {
         return Ok(None);
     }
-    let file = Read::open(path, FORMAT)?;
+    let file = Read::open(path, logdir, FORMAT)?;
     let text = file
         .meta
         .get("state")
@@ -279,7 +284,7 @@ pub fn load(
         serde_json::from_str(text).map_err(|e| file.bad("metadata.state", e.to_string()))?;
     restore_agent(&file, &mut agent, &s)?;
     for &(start, end) in &s.chunks {
-        let chunk = load_chunk(&chunk_path(logdir, start), start, end, &replay)?;
+        let chunk = load_chunk(logdir, start, end, &replay)?;
         replay.restore_chunk(&chunk).map_err(|expected| {
             file.bad(
                 "metadata.state.chunks",
@@ -352,8 +357,8 @@ fn restore_agent(file: &Read, agent: &mut Agent, s: &Scalars) -> Result<()> {
     Ok(())
 }
 
-fn load_chunk(path: &Path, start: usize, end: usize, replay: &TransitionReplay) -> Result<Chunk> {
-    let file = Read::open(path.to_path_buf(), REPLAY_FORMAT)?;
+fn load_chunk(logdir: &Path, start: usize, end: usize, replay: &TransitionReplay) -> Result<Chunk> {
+    let file = Read::open(chunk_path(logdir, start), logdir, REPLAY_FORMAT)?;
     if end < start {
         return Err(file.bad(
             "metadata.start",

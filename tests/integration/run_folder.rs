@@ -1,7 +1,9 @@
 //! A run folder is the run's alone: one writer at a time (a second run on the folder is
 //! refused naming the holder, and a killed holder's lock is gone with it), nothing written,
 //! read or deleted through a symlinked checkpoint folder, what an evaluation writes before the
-//! checkpoint that says it is done, and no policy with non-finite weights taken.
+//! checkpoint that says it is done, checkpoints bound to their run's params.json and their own
+//! bytes, a resume that names the algorithm and settings its folder records, and no policy
+//! with non-finite weights or size this machine cannot hold taken.
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -145,6 +147,20 @@ fn one_writer_per_run_folder_and_no_write_or_delete_through_a_symlinked_checkpoi
             std::fs::rename(e.path(), ck.join(e.file_name())).unwrap();
         }
     }
+    // run_hw1's checkpoint is bound to its run too: params.json edited (its seed) is refused.
+    let params = dir.join("params.json");
+    let original = std::fs::read(&params).unwrap();
+    let mut p: serde_json::Value = serde_json::from_slice(&original).unwrap();
+    p["args"]["seed"] = 7.into();
+    std::fs::write(&params, serde_json::to_vec_pretty(&p).unwrap()).unwrap();
+    let o = resume(&dir);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("params.json was edited after the run started"),
+        "{stderr}"
+    );
+    std::fs::write(&params, &original).unwrap();
     let o = resume(&dir);
     assert_eq!(
         o.status.code(),
@@ -364,4 +380,94 @@ fn sizes_this_machine_cannot_hold_and_non_finite_numbers_are_refused_before_any_
         std::fs::read_dir(out.path()).unwrap().next().is_none(),
         "a folder was made"
     );
+}
+
+/// `path`'s byte at `at` bytes past its safetensors header, flipped.
+fn flip_data_byte(path: &Path, at: usize) {
+    let mut bytes = std::fs::read(path).unwrap();
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    bytes[8 + n + at] ^= 0x40;
+    std::fs::write(path, bytes).unwrap();
+}
+
+/// A SAC run on InvertedPendulum-v4 with `seed`, killed once its first checkpoint is written.
+fn stopped_sac(out: &Path, seed: &str) -> PathBuf {
+    let mut child = Command::new(mjil_bin())
+        .args([
+            "sac",
+            "--env_name",
+            "InvertedPendulum-v4",
+            "--total_timesteps",
+            "3000",
+        ])
+        .args([
+            "--learning_starts",
+            "200",
+            "--eval_freq",
+            "1000",
+            "--eval_episodes",
+            "1",
+        ])
+        .args([
+            "--hidden_size",
+            "32",
+            "--batch_size",
+            "32",
+            "--num_threads",
+            "1",
+        ])
+        .args(["--seed", seed, "--output_dir", out.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_until("the first checkpoint", || {
+        only_dir(out).is_some_and(|d| d.join("checkpoint/state.safetensors").is_file())
+    });
+    signal(&child, "-KILL");
+    child.wait().unwrap();
+    only_dir(out).unwrap()
+}
+
+#[test]
+fn a_checkpoint_is_bound_to_its_run_and_its_own_bytes() {
+    let (a, b) = (tempdir(), tempdir());
+    let run = stopped_sac(a.path(), "1");
+    let other = stopped_sac(b.path(), "2");
+    let resume_sac = |dir: &Path| {
+        let mut c = Command::new(mjil_bin());
+        c.args(["sac", "--resume", dir.to_str().unwrap()])
+            .stdout(Stdio::null());
+        c
+    };
+    let chunk = run.join("checkpoint/replay_0.safetensors");
+    let kept = std::fs::read(&chunk).unwrap();
+    // Another run's replay chunk of the same transitions' place.
+    std::fs::copy(other.join("checkpoint/replay_0.safetensors"), &chunk).unwrap();
+    exit2(&mut resume_sac(&run), "this file comes from another run");
+    // One byte of the run's own chunk flipped.
+    std::fs::write(&chunk, &kept).unwrap();
+    flip_data_byte(&chunk, 100);
+    exit2(&mut resume_sac(&run), "the file is damaged");
+    std::fs::write(&chunk, &kept).unwrap();
+    // params.json edited after the run started (its seed), the state then taken as it is.
+    let params = run.join("params.json");
+    let original = std::fs::read(&params).unwrap();
+    let mut p: serde_json::Value = serde_json::from_slice(&original).unwrap();
+    p["args"]["seed"] = 7.into();
+    std::fs::write(&params, serde_json::to_vec_pretty(&p).unwrap()).unwrap();
+    exit2(
+        &mut resume_sac(&run),
+        "params.json was edited after the run started",
+    );
+    std::fs::write(&params, &original).unwrap();
+    let state = run.join("checkpoint/state.safetensors");
+    let state_bytes = std::fs::read(&state).unwrap();
+    flip_data_byte(&state, 7);
+    exit2(&mut resume_sac(&run), "the file is damaged");
+    // Everything back as the run left it: the resume finishes it.
+    std::fs::write(&state, &state_bytes).unwrap();
+    let o = resume_sac(&run).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(rows(&run), 3);
 }

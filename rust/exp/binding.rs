@@ -1,0 +1,81 @@
+//! A checkpoint file bound to its run and to its own bytes: the checksum of the run's
+//! `params.json` (written once, when the run's folder is made, and never by a resume) and of
+//! the file's tensors, kept in the file's metadata and checked when a run resumes. An edited
+//! `params.json`, a state or replay chunk copied from another run, or a flipped byte is then
+//! refused, naming what does not match, instead of training a hybrid.
+use std::collections::HashMap;
+use std::path::Path;
+
+use safetensors::tensor::SafeTensors;
+
+use crate::error::{Error, Result};
+
+/// The metadata key of the run's `params.json` checksum.
+pub const PARAMS_KEY: &str = "params_crc32c";
+/// The metadata key of the tensors' checksum.
+pub const TENSORS_KEY: &str = "tensors_crc32c";
+
+/// crc32c of the run's `params.json`, as hex.
+pub fn params_crc(logdir: &Path) -> Result<String> {
+    let raw = crate::input_file::read_limited(&logdir.join("params.json"), 1 << 20)?;
+    Ok(format!("{:08x}", crc32c::crc32c(&raw)))
+}
+
+/// crc32c of tensors (name, bytes), in name order (the order a file's layout does not fix).
+pub fn tensors_crc<'a>(tensors: impl Iterator<Item = (&'a str, &'a [u8])>) -> String {
+    let mut sorted: Vec<(&str, &[u8])> = tensors.collect();
+    sorted.sort_by_key(|(name, _)| *name);
+    let crc = sorted.iter().fold(0u32, |crc, (name, data)| {
+        crc32c::crc32c_append(crc32c::crc32c_append(crc, name.as_bytes()), data)
+    });
+    format!("{crc:08x}")
+}
+
+/// The two checksums of a checkpoint file about to be written into `logdir`'s run.
+pub fn stamp(
+    logdir: &Path,
+    tensors: &[(String, Vec<usize>, Vec<u8>)],
+) -> Result<[(&'static str, String); 2]> {
+    let crc = tensors_crc(tensors.iter().map(|(n, _, d)| (n.as_str(), d.as_slice())));
+    Ok([(PARAMS_KEY, params_crc(logdir)?), (TENSORS_KEY, crc)])
+}
+
+/// Checks a checkpoint file read from `path` in `logdir`'s run against its checksums. A file
+/// without them (an earlier mjil's) is taken as it is.
+pub fn check(path: &Path, logdir: &Path, raw: &[u8], meta: &HashMap<String, String>) -> Result<()> {
+    let bad = |field: &str, message: String| Error::BadFile {
+        path: path.to_path_buf(),
+        field: format!("metadata.{field}"),
+        message,
+    };
+    if let Some(want) = meta.get(TENSORS_KEY) {
+        let st = SafeTensors::deserialize(raw)
+            .map_err(|e| bad(TENSORS_KEY, format!("not a safetensors file: {e}")))?;
+        let all = st.tensors();
+        let got = tensors_crc(all.iter().map(|(n, t)| (n.as_str(), t.data())));
+        if &got != want {
+            return Err(bad(
+                TENSORS_KEY,
+                format!(
+                    "the tensors' checksum is {got}, the file says {want}: the file is damaged; \
+                     remove the run's checkpoint/ to start the run over"
+                ),
+            ));
+        }
+    }
+    if let Some(want) = meta.get(PARAMS_KEY) {
+        let got = params_crc(logdir)?;
+        if &got != want {
+            return Err(bad(
+                PARAMS_KEY,
+                format!(
+                    "written for a params.json of checksum {want}, but {}'s is {got}: \
+                     params.json was edited after the run started, or this file comes from \
+                     another run; a resume continues only the run that wrote its checkpoint",
+                    logdir.join("params.json").display()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
