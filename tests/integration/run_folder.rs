@@ -171,37 +171,43 @@ fn one_writer_per_run_folder_and_no_write_or_delete_through_a_symlinked_checkpoi
     assert_eq!(rows(&dir), 4);
 }
 
+/// A short SAC run of small networks on InvertedPendulum-v4 (3 evaluations, 1000 steps apart).
+fn small_sac(out: &Path, seed: &str) -> Command {
+    let mut c = Command::new(mjil_bin());
+    c.args([
+        "sac",
+        "--env_name",
+        "InvertedPendulum-v4",
+        "--total_timesteps",
+        "3000",
+    ])
+    .args([
+        "--learning_starts",
+        "200",
+        "--eval_freq",
+        "1000",
+        "--eval_episodes",
+        "1",
+    ])
+    .args([
+        "--hidden_size",
+        "32",
+        "--batch_size",
+        "32",
+        "--num_threads",
+        "1",
+    ])
+    .args(["--seed", seed, "--output_dir", out.to_str().unwrap()])
+    .stdout(Stdio::null())
+    .stderr(Stdio::null());
+    c
+}
+
 #[test]
 fn a_sac_evaluations_policy_lands_before_the_checkpoint_that_says_it_is_done() {
     let out = tempdir();
-    let mut child = Command::new(mjil_bin())
-        .args([
-            "sac",
-            "--env_name",
-            "InvertedPendulum-v4",
-            "--total_timesteps",
-            "3000",
-        ])
-        .args([
-            "--learning_starts",
-            "200",
-            "--eval_freq",
-            "1000",
-            "--eval_episodes",
-            "1",
-        ])
-        .args([
-            "--hidden_size",
-            "32",
-            "--batch_size",
-            "32",
-            "--save_params",
-            "--num_threads",
-            "1",
-        ])
-        .args(["--output_dir", out.path().to_str().unwrap()])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
+    let mut child = small_sac(out.path(), "1")
+        .arg("--save_params")
         .spawn()
         .unwrap();
     // Each time a checkpoint's state appears (or is replaced), its evaluation's policy is there.
@@ -392,35 +398,7 @@ fn flip_data_byte(path: &Path, at: usize) {
 
 /// A SAC run on InvertedPendulum-v4 with `seed`, killed once its first checkpoint is written.
 fn stopped_sac(out: &Path, seed: &str) -> PathBuf {
-    let mut child = Command::new(mjil_bin())
-        .args([
-            "sac",
-            "--env_name",
-            "InvertedPendulum-v4",
-            "--total_timesteps",
-            "3000",
-        ])
-        .args([
-            "--learning_starts",
-            "200",
-            "--eval_freq",
-            "1000",
-            "--eval_episodes",
-            "1",
-        ])
-        .args([
-            "--hidden_size",
-            "32",
-            "--batch_size",
-            "32",
-            "--num_threads",
-            "1",
-        ])
-        .args(["--seed", seed, "--output_dir", out.to_str().unwrap()])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = small_sac(out, seed).spawn().unwrap();
     wait_until("the first checkpoint", || {
         only_dir(out).is_some_and(|d| d.join("checkpoint/state.safetensors").is_file())
     });
