@@ -107,15 +107,35 @@ pub fn finish(logdir: &Path, n_iter: usize) -> Result<()> {
 }
 
 /// The iterations of a finished run (`finish`), `None` for one that stopped before its end.
+/// A resume's first look at the checkpoint: a folder whose checkpoint is gone (neither the
+/// marker nor a state) although it logged rows that a checkpoint followed is refused rather
+/// than trained again from scratch over its rows.
 pub fn finished(logdir: &Path) -> Result<Option<usize>> {
-    let path = own_dir(logdir, false)?.join(COMPLETE);
+    let dir = own_dir(logdir, false)?;
+    let path = dir.join(COMPLETE);
     match std::fs::read_to_string(&path) {
         Ok(text) => text.trim().parse().map(Some).map_err(|_| Error::BadFile {
             path: path.clone(),
             field: "(contents)".into(),
             message: format!("expected a number of iterations, found {:?}", text.trim()),
         }),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            // The first checkpoint follows the first row; one row may be a run stopped between.
+            let rows = std::fs::read(logdir.join("metrics.csv"))
+                .map_or(0, |t| t.split(|&b| b == b'\n').count().saturating_sub(2));
+            if rows >= 2 && !dir.join(STATE).exists() {
+                return Err(Error::BadFile {
+                    path: dir,
+                    field: "(contents)".into(),
+                    message: format!(
+                        "holds neither {COMPLETE} nor {STATE}, but metrics.csv has {rows} rows: \
+                         the run's checkpoint was removed, and a resume would train it again \
+                         from scratch over them; start a new run instead"
+                    ),
+                });
+            }
+            Ok(None)
+        }
         Err(e) => Err(Error::io(&path, e)),
     }
 }

@@ -1,6 +1,6 @@
 //! A TensorBoard event-file writer for scalars and images: TFRecord framing (masked CRC-32C) around
 //! hand-encoded `Event` protos, which is all `tensorboard --logdir` needs to plot them.
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::error::Result;
 use crate::outputs::AppendLog;
@@ -8,7 +8,10 @@ use crate::outputs::AppendLog;
 /// Records are gathered in memory and appended together at `flush`, whole, so the file never
 /// ends inside a record (TensorBoard would stop reading there).
 pub struct EventWriter {
-    out: AppendLog,
+    dir: PathBuf,
+    /// Made at the first flush with records to write, so a run that logs nothing (a finished
+    /// run resumed, one that fails before its first row) leaves no empty event file.
+    out: Option<AppendLog>,
     pending: Vec<u8>,
 }
 
@@ -60,30 +63,34 @@ fn now() -> f64 {
 }
 
 impl EventWriter {
-    /// Creates `events.out.tfevents.<time>.<host>` in `dir`.
+    /// A writer of `events.out.tfevents.<time>.<host>` in `dir`, made when it first has
+    /// records to write.
     pub fn create(dir: &Path) -> Result<EventWriter> {
+        Ok(EventWriter {
+            dir: dir.to_path_buf(),
+            out: None,
+            pending: Vec::new(),
+        })
+    }
+
+    /// The file, made now, holding its version event (never empty).
+    fn open(&self) -> Result<AppendLog> {
         let host = std::fs::read_to_string("/etc/hostname")
             .map(|h| h.trim().to_string())
             .unwrap_or_else(|_| "localhost".into());
         let stamp = now() as u64;
         // A resumed run may start a second file within the same second as the first.
-        let mut path = dir.join(format!("events.out.tfevents.{stamp}.{host}"));
+        let mut path = self.dir.join(format!("events.out.tfevents.{stamp}.{host}"));
         for k in 1.. {
             if !path.exists() {
                 break;
             }
-            path = dir.join(format!("events.out.tfevents.{stamp}.{host}.{k}"));
+            path = self
+                .dir
+                .join(format!("events.out.tfevents.{stamp}.{host}.{k}"));
         }
-        // The file appears holding its version event (never empty).
         let first = event(now(), 0, |e| field_bytes(3, b"brain.Event:2", e));
-        Ok(EventWriter {
-            out: AppendLog::create(&path, &framed(&first))?,
-            pending: Vec::new(),
-        })
-    }
-
-    pub fn path(&self) -> &Path {
-        self.out.path()
+        AppendLog::create(&path, &framed(&first))
     }
 
     fn record(&mut self, data: &[u8]) -> Result<()> {
@@ -133,7 +140,11 @@ impl EventWriter {
         if self.pending.is_empty() {
             return Ok(());
         }
-        let result = self.out.append(&self.pending);
+        if self.out.is_none() {
+            self.out = Some(self.open()?);
+        }
+        let out = self.out.as_mut().expect("opened above");
+        let result = out.append(&self.pending);
         self.pending.clear();
         result
     }

@@ -331,7 +331,14 @@ fn a_resume_names_the_algorithm_and_settings_its_folder_records() {
             "-env",
             "Hopper-v4",
             "-exp",
-            "bc",
+            "dagger",
+            "--do_dagger",
+            "-n",
+            "2",
+        ])
+        .args([
+            "--batch_size",
+            "200",
             "--num_agent_train_steps_per_iter",
             "10",
         ])
@@ -342,6 +349,32 @@ fn a_resume_names_the_algorithm_and_settings_its_folder_records() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let dir = only_dir(out.path()).unwrap();
     let d = dir.to_str().unwrap();
+    // A finished run resumed has nothing to do, and leaves nothing (no empty event file).
+    let listed = || {
+        let mut v: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        v.sort();
+        v
+    };
+    let before = listed();
+    let o = Command::new(run_hw1_bin())
+        .args(["--resume", d])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(listed(), before, "a finished run's resume added files");
+    // Its checkpoint's marker deleted: refused, not trained again over its two rows.
+    let marker = dir.join("checkpoint/complete");
+    let kept = std::fs::read(&marker).unwrap();
+    std::fs::remove_file(&marker).unwrap();
+    exit2(
+        Command::new(run_hw1_bin()).args(["--resume", d]),
+        "the run's checkpoint was removed",
+    );
+    std::fs::write(&marker, kept).unwrap();
     exit2(
         Command::new(mjil_bin()).args(["sac", "--resume", d]),
         &format!("records a run of hw1, not of sac: continue it with run_hw1 --resume {d}"),
