@@ -63,6 +63,9 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     }
     let file = crate::resolve_expert_path(&args.expert_policy_file).map_err(anyhow::Error::msg)?;
     let expert = ExpertPolicy::load(&file)?;
+    if let Some(note) = expert.check_env(&args.env_name)? {
+        eprintln!("{note}");
+    }
     let threads = args
         .num_threads
         .unwrap_or_else(super::expert::default_threads)

@@ -37,6 +37,9 @@ pub use crate::il::default_threads;
 pub fn run(args: &ExpertArgs) -> Result<()> {
     let file = crate::resolve_expert_path(&args.expert_policy_file).map_err(anyhow::Error::msg)?;
     let expert = ExpertPolicy::load(&file)?;
+    if let Some(note) = expert.check_env(&args.env)? {
+        eprintln!("{note}");
+    }
     let mut roller = Roller::new(
         &args.env,
         &EnvOptions::with_max_episode_steps(args.ep_len),

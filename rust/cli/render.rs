@@ -60,6 +60,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         (None, Some(p)) => {
             let p = crate::resolve_expert_path(p).map_err(anyhow::Error::msg)?;
             let expert = ExpertPolicy::load(&p)?;
+            if let Some(note) = expert.check_env(&spec.id)? {
+                eprintln!("{note}");
+            }
             // As in run_hw1: observations are zero-padded to the expert's input (CS285's Ant
             // expert reads 111 values, Ant-v4 gives 27), but the actions must fit.
             if expert.act_dim() != act_dim {

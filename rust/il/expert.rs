@@ -42,6 +42,8 @@ pub struct ExpertPolicy {
     squash: Option<(Vec<f32>, Vec<f32>)>,
     /// The course's experts normalize observations; a SAC actor reads them as they are.
     normalize: bool,
+    /// The env a SAC actor was trained on (a course pickle does not say).
+    trained_on: Option<String>,
 }
 
 fn bad(path: &Path, field: &str, message: impl Into<String>) -> Error {
@@ -188,6 +190,7 @@ impl ExpertPolicy {
             b: l.bias.clone(),
         };
         let ob = a.layers[0].in_dim;
+        let trained_on = Some(a.env.clone());
         Ok(ExpertPolicy {
             path: path.to_path_buf(),
             obs_mean: vec![0.0; ob],
@@ -198,6 +201,7 @@ impl ExpertPolicy {
             logstd: Vec::new(),
             squash: Some((a.action_scale, a.action_bias)),
             normalize: false,
+            trained_on,
         })
     }
 
@@ -321,11 +325,22 @@ impl ExpertPolicy {
             logstd,
             squash: None,
             normalize: true,
+            trained_on: None,
         })
     }
 
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// This expert on `env`: a SAC actor trained on another task is refused; on another
+    /// version of its own task it is taken, with a note saying so. A course pickle records no
+    /// env (its widths are checked where it is used).
+    pub fn check_env(&self, env: &str) -> Result<Option<String>> {
+        match &self.trained_on {
+            Some(trained) => crate::nn::actor_file::check_env(&self.path, trained, env),
+            None => Ok(None),
+        }
     }
     /// The observation width the expert was trained on (Ant: 111).
     pub fn obs_dim(&self) -> usize {

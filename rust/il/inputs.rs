@@ -52,6 +52,7 @@ impl Inputs {
         let options = EnvOptions::with_max_episode_steps(cfg.ep_len);
         let roller = Roller::new(&cfg.env_name, &options, cfg.num_threads)?;
         let expert = ExpertPolicy::load(&cfg.expert_policy_file)?;
+        let env_note = expert.check_env(&cfg.env_name)?;
         if expert.act_dim() != spec.act_dim {
             return Err(Error::WidthMismatch {
                 path: cfg.expert_policy_file.clone(),
@@ -101,7 +102,8 @@ impl Inputs {
         let warnings = expert_below_data(cfg, &mut roller, &expert, &expert_paths)?
             .into_iter()
             .collect();
-        let notes = notes(cfg, &expert_paths, in_file, spec.obs_dim);
+        let mut notes = notes(cfg, &expert_paths, in_file, spec.obs_dim);
+        notes.extend(env_note);
         Ok(Inputs {
             roller,
             expert,

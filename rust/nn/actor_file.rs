@@ -24,6 +24,34 @@ pub struct ActorFile {
     pub env: String,
 }
 
+/// The task of an env id: `Hopper` of `Hopper-v4`.
+fn task(id: &str) -> &str {
+    id.rsplit_once("-v").map_or(id, |(t, _)| t)
+}
+
+/// An actor trained on `trained` used on `env`: the same id is taken; another version of the
+/// same task too (their widths are checked where the actor is used), with a note saying so;
+/// another task is refused, whatever its widths (Walker2d's 17/6 are HalfCheetah's).
+pub fn check_env(path: &Path, trained: &str, env: &str) -> Result<Option<String>> {
+    if trained == env {
+        Ok(None)
+    } else if task(trained) == task(env) {
+        Ok(Some(format!(
+            "{}: an actor trained on {trained}, used on {env} (another version of its task)",
+            path.display()
+        )))
+    } else {
+        Err(Error::BadFile {
+            path: path.to_path_buf(),
+            field: "metadata.env".into(),
+            message: format!(
+                "the actor was trained on {trained}, not on {env}: another task, whose \
+                 observations and actions mean other things even where the widths match"
+            ),
+        })
+    }
+}
+
 /// Whether `path` is an actor file (a safetensors file whose metadata names this format).
 pub fn is_actor_file(path: &Path) -> bool {
     file_format(path).as_deref() == Some(FORMAT)

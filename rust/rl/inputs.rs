@@ -101,6 +101,9 @@ fn load_init_actor(path: &Path, cfg: &SacConfig, spec: &EnvSpec) -> Result<Actor
         _ => return Err(bad("not a SAC actor file (mjil sac --save_params)".into())),
     }
     let file = load_actor(path)?;
+    if let Some(note) = crate::nn::actor_file::check_env(path, &file.env, &spec.id)? {
+        eprintln!("{note}");
+    }
     let (low, high) = (&spec.action_low, &spec.action_high);
     Actor::from_file(file, spec.obs_dim, cfg.hidden_size, low, high).map_err(bad)
 }

@@ -482,3 +482,43 @@ fn a_checkpoint_is_bound_to_its_run_and_its_own_bytes() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(rows(&run), 3);
 }
+
+#[test]
+fn an_actor_on_another_task_is_refused_and_on_another_version_is_said() {
+    let walker = root().join("experts/Walker2d-v4.safetensors");
+    let w = walker.to_str().unwrap();
+    // Walker2d-v4's widths are HalfCheetah-v4's (17 and 6): only the recorded env tells.
+    let said = "the actor was trained on Walker2d-v4, not on HalfCheetah-v4";
+    exit2(
+        Command::new(mjil_bin())
+            .args(["expert", "--env", "HalfCheetah-v4", "--episodes", "1"])
+            .args(["--expert_policy_file", w]),
+        said,
+    );
+    let out = tempdir();
+    exit2(
+        Command::new(mjil_bin())
+            .args(["sac", "--env_name", "HalfCheetah-v4", "--init_policy", w])
+            .args(["--output_dir", out.path().to_str().unwrap()]),
+        said,
+    );
+    let hopper = root().join("experts/Hopper-v4.safetensors");
+    let o = Command::new(mjil_bin())
+        .args([
+            "expert",
+            "--env",
+            "Hopper-v5",
+            "--episodes",
+            "1",
+            "--expert_policy_file",
+        ])
+        .arg(&hopper)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("used on Hopper-v5 (another version of its task)"),
+        "{stderr}"
+    );
+}
