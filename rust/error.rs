@@ -77,7 +77,7 @@ pub enum Error {
         message: String,
     },
     #[error(
-        "{path}: {holder} is writing this run folder; wait for it to end or stop it (one writer per folder)"
+        "{path}: {holder} is writing this folder; wait for it to end or stop it (one writer per folder)"
     )]
     Busy { path: PathBuf, holder: String },
     #[error("interrupted")]

@@ -145,13 +145,22 @@ pub fn lock_folder(dir: &Path) -> Result<FolderLock> {
         Ok(()) => Ok(FolderLock { _dir: f }),
         Err(std::fs::TryLockError::WouldBlock) => Err(Error::Busy {
             path: dir.to_path_buf(),
-            holder: lock_holder(&f).map_or_else(
-                || "another mjil process".to_string(),
-                |pid| format!("process {pid}"),
-            ),
+            holder: holder_words(lock_holder(&f)),
         }),
         Err(std::fs::TryLockError::Error(e)) => Err(io_error(dir, &e)),
     }
+}
+
+/// Who holds the lock on `dir`, in words (`process 1234`), for a message.
+pub fn folder_holder(dir: &Path) -> String {
+    holder_words(File::open(dir).ok().as_ref().and_then(lock_holder))
+}
+
+fn holder_words(pid: Option<u32>) -> String {
+    pid.map_or_else(
+        || "another mjil process".to_string(),
+        |pid| format!("process {pid}"),
+    )
 }
 
 /// The process holding a `flock` on `f`'s inode, from `/proc/locks` (Linux's list of every

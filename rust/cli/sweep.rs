@@ -364,7 +364,8 @@ fn run_with<A: Algorithm>(args: &SweepArgs) -> Result<i32> {
     let lock = lock_handle(&dir)?;
     if lock.try_lock().is_err() {
         println!(
-            "another sweep is running in {}; waiting for it to finish (Ctrl-C to leave it)",
+            "{} is running this sweep in {}; waiting for it to finish (Ctrl-C to leave it)",
+            crate::outputs::folder_holder(&dir),
             dir.display()
         );
         lock.lock()

@@ -10,8 +10,7 @@ use serde_json::Value;
 
 use super::experiment::expand_aliases;
 use super::sweep::{
-    Kind, folders_with_spec, given_flags, lock_handle, param_kind, parse_value, unknown_algorithm,
-    without,
+    Kind, folders_with_spec, given_flags, param_kind, parse_value, unknown_algorithm, without,
 };
 use crate::exp::setting::{find, from_given};
 use crate::exp::{Algorithm, Setting};
@@ -246,10 +245,8 @@ fn run_with<A: Algorithm>(args: &TuneArgs) -> Result<i32> {
         A::env_name(&probe),
         &spec,
     )?;
-    let lock = lock_handle(&dir)?;
-    if lock.try_lock().is_err() {
-        bail!("another mjil tune is running in {}", dir.display());
-    }
+    // One tune at a time in a folder: a second is refused, naming the first.
+    let _lock = crate::outputs::lock_folder(&dir)?;
     println!("tune {}: {} trials", dir.display(), args.num_samples);
     let driver = serde_json::json!({
         "address": args.ray, "wheel": super::ray::wheel()?, "dir": dir,

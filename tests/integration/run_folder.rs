@@ -92,10 +92,7 @@ fn one_writer_per_run_folder_and_no_write_or_delete_through_a_symlinked_checkpoi
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     assert!(
-        stderr.contains(&format!(
-            "process {} is writing this run folder",
-            child.id()
-        )),
+        stderr.contains(&format!("process {} is writing this folder", child.id())),
         "{stderr}"
     );
     assert_eq!(
