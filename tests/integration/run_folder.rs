@@ -200,21 +200,19 @@ fn small_sac(out: &Path, seed: &str) -> Command {
     c
 }
 
-#[test]
-fn a_sac_evaluations_policy_lands_before_the_checkpoint_that_says_it_is_done() {
-    let out = tempdir();
-    let mut child = small_sac(out.path(), "1")
-        .arg("--save_params")
-        .spawn()
-        .unwrap();
-    // Each time a checkpoint's state appears (or is replaced), its evaluation's policy is there.
+/// Whether, each time the run's checkpoint state appeared or was replaced while `child`
+/// ran, the file `made(dir, k)` its k-th checkpoint (from 1) follows was already there. A
+/// checkpoint the polling misses only makes it look for an earlier file, never a later one.
+fn each_checkpoint_follows(
+    child: &mut Child,
+    out: &Path,
+    made: impl Fn(&Path, usize) -> PathBuf,
+) -> Vec<bool> {
     let mut seen = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(120);
     while child.try_wait().unwrap().is_none() {
         assert!(Instant::now() < deadline, "the run did not end");
-        let Some(dir) = only_dir(out.path()) else {
-            continue;
-        };
+        let Some(dir) = only_dir(out) else { continue };
         let Ok(meta) = std::fs::metadata(dir.join("checkpoint/state.safetensors")) else {
             continue;
         };
@@ -222,19 +220,71 @@ fn a_sac_evaluations_policy_lands_before_the_checkpoint_that_says_it_is_done() {
         if seen.last().is_some_and(|(s, _)| *s == stamp) {
             continue;
         }
-        // The state's own step count is in the file; the evaluations so far are 1000 apart.
-        let done = seen.len() + 1;
-        let policy = dir.join(format!("policy_step_{}.safetensors", 1000 * done));
-        seen.push((stamp, policy.is_file()));
+        let there = made(&dir, seen.len() + 1).is_file();
+        seen.push((stamp, there));
     }
     assert!(child.wait().unwrap().success());
     assert!(
         !seen.is_empty(),
         "no checkpoint was seen while the run went on"
     );
+    seen.into_iter().map(|(_, there)| there).collect()
+}
+
+#[test]
+fn what_an_iteration_writes_lands_before_the_checkpoint_that_says_it_is_done() {
+    // SAC: evaluation k (every 1000 steps) writes policy_step_<1000k>.
+    let out = tempdir();
+    let mut child = small_sac(out.path(), "1")
+        .arg("--save_params")
+        .spawn()
+        .unwrap();
+    let seen = each_checkpoint_follows(&mut child, out.path(), |d, k| {
+        d.join(format!("policy_step_{}.safetensors", 1000 * k))
+    });
     assert!(
-        seen.iter().all(|(_, policy)| *policy),
-        "a checkpoint came before its policy: {seen:?}"
+        seen.iter().all(|&p| p),
+        "a SAC checkpoint came before its policy: {seen:?}"
+    );
+    // run_hw1: iteration k − 1 writes policy_itr_<k−1> (and its DAgger paths) first.
+    let (Some(epf), Some(ed)) = (expert("Hopper.pkl"), expert("expert_data_Hopper-v4.pkl")) else {
+        return;
+    };
+    let out = tempdir();
+    let mut child = Command::new(run_hw1_bin())
+        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
+        .args([
+            "-env",
+            "Hopper-v4",
+            "-exp",
+            "order",
+            "--do_dagger",
+            "-n",
+            "4",
+            "--save_params",
+        ])
+        .args([
+            "--num_agent_train_steps_per_iter",
+            "200",
+            "--video_log_freq",
+            "-1",
+        ])
+        .args([
+            "--num_threads",
+            "1",
+            "--output_dir",
+            out.path().to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let seen = each_checkpoint_follows(&mut child, out.path(), |d, k| {
+        d.join(format!("policy_itr_{}.safetensors", k - 1))
+    });
+    assert!(
+        seen.iter().all(|&p| p),
+        "a run_hw1 checkpoint came before its policy: {seen:?}"
     );
 }
 
