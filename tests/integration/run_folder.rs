@@ -48,21 +48,17 @@ fn resume(dir: &Path) -> std::process::Output {
         .unwrap()
 }
 
-#[test]
-fn one_writer_per_run_folder_and_no_write_or_delete_through_a_symlinked_checkpoint() {
-    let (Some(epf), Some(ed)) = (expert("Hopper.pkl"), expert("expert_data_Hopper-v4.pkl")) else {
-        return;
-    };
-    let out = tempdir();
-    let mut child = Command::new(run_hw1_bin())
-        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
+/// A short DAgger run on Hopper-v4 (4 iterations of 200 training steps), quiet.
+fn small_dagger(epf: &Path, ed: &Path, out: &Path) -> Command {
+    let mut c = Command::new(run_hw1_bin());
+    c.args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
         .args([
             "-env",
             "Hopper-v4",
             "-exp",
-            "lock",
+            "small",
             "--do_dagger",
-            "--n_iter",
+            "-n",
             "4",
         ])
         .args([
@@ -71,16 +67,19 @@ fn one_writer_per_run_folder_and_no_write_or_delete_through_a_symlinked_checkpoi
             "--video_log_freq",
             "-1",
         ])
-        .args([
-            "--num_threads",
-            "1",
-            "--output_dir",
-            out.path().to_str().unwrap(),
-        ])
+        .args(["--num_threads", "1", "--output_dir", out.to_str().unwrap()])
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+        .stderr(Stdio::null());
+    c
+}
+
+#[test]
+fn one_writer_per_run_folder_and_no_write_or_delete_through_a_symlinked_checkpoint() {
+    let (Some(epf), Some(ed)) = (expert("Hopper.pkl"), expert("expert_data_Hopper-v4.pkl")) else {
+        return;
+    };
+    let out = tempdir();
+    let mut child = small_dagger(&epf, &ed, out.path()).spawn().unwrap();
     wait_until("two logged iterations", || {
         only_dir(out.path()).is_some_and(|d| rows(&d) >= 2)
     });
@@ -251,32 +250,8 @@ fn what_an_iteration_writes_lands_before_the_checkpoint_that_says_it_is_done() {
         return;
     };
     let out = tempdir();
-    let mut child = Command::new(run_hw1_bin())
-        .args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
-        .args([
-            "-env",
-            "Hopper-v4",
-            "-exp",
-            "order",
-            "--do_dagger",
-            "-n",
-            "4",
-            "--save_params",
-        ])
-        .args([
-            "--num_agent_train_steps_per_iter",
-            "200",
-            "--video_log_freq",
-            "-1",
-        ])
-        .args([
-            "--num_threads",
-            "1",
-            "--output_dir",
-            out.path().to_str().unwrap(),
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
+    let mut child = small_dagger(&epf, &ed, out.path())
+        .arg("--save_params")
         .spawn()
         .unwrap();
     let seen = each_checkpoint_follows(&mut child, out.path(), |d, k| {
