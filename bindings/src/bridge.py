@@ -257,7 +257,7 @@ def read_input(path):
         os.close(fd)
     if len(raw) > MAX_FILE_BYTES:
         raise Refused(f"file holds more than {MAX_FILE_BYTES} bytes, the limit")
-    return bytes(raw)
+    return raw  # a bytearray: its readers take one as they take bytes, without a second copy
 
 MEMO_PUTS = {"PUT", "BINPUT", "LONG_BINPUT"}
 MEMO_GETS = {"GET", "BINGET", "LONG_BINGET"}

@@ -121,7 +121,7 @@ pub fn finished(logdir: &Path) -> Result<Option<usize>> {
         }),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             // The first checkpoint follows the first row; one row may be a run stopped between.
-            let rows = std::fs::read(logdir.join("metrics.csv"))
+            let rows = crate::input_file::read_input(&logdir.join("metrics.csv"))
                 .map_or(0, |t| t.split(|&b| b == b'\n').count().saturating_sub(2));
             if rows >= 2 && !dir.join(STATE).exists() {
                 return Err(Error::BadFile {

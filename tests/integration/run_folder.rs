@@ -9,22 +9,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::common::{expert, mjil_bin, root, run_hw1_bin, tempdir};
-
-fn wait_until(what: &str, mut f: impl FnMut() -> bool) {
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while !f() {
-        assert!(Instant::now() < deadline, "timed out waiting for {what}");
-        std::thread::sleep(Duration::from_millis(1));
-    }
-}
-
-fn only_dir(out: &Path) -> Option<PathBuf> {
-    std::fs::read_dir(out)
-        .ok()?
-        .flatten()
-        .map(|e| e.path())
-        .next()
-}
+use crate::stops::{only_dir, wait_until};
 
 fn rows(dir: &Path) -> usize {
     std::fs::read_to_string(dir.join("metrics.csv"))

@@ -40,7 +40,7 @@ fn dagger(n_iter: &'static str, eval_batch_size: &'static str) -> Vec<&'static s
     ]
 }
 
-fn only_dir(out: &Path) -> Option<PathBuf> {
+pub(crate) fn only_dir(out: &Path) -> Option<PathBuf> {
     std::fs::read_dir(out)
         .ok()?
         .flatten()
@@ -48,7 +48,7 @@ fn only_dir(out: &Path) -> Option<PathBuf> {
         .next()
 }
 
-fn wait_until(what: &str, mut f: impl FnMut() -> bool) {
+pub(crate) fn wait_until(what: &str, mut f: impl FnMut() -> bool) {
     let deadline = Instant::now() + Duration::from_secs(120);
     while !f() {
         assert!(Instant::now() < deadline, "timed out waiting for {what}");
