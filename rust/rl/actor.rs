@@ -361,6 +361,25 @@ impl Actor {
 
     /// The parameter tensors and their gradients in `nn.Module.parameters()`' order (fc1,
     /// fc2, fc_mean, fc_logstd; each weight, then bias).
+    /// Its layers by name (`actor.trunk.<i>`, `actor.mean`, `actor.log_std`), in
+    /// `params_mut`'s order, as checkpoints keep them.
+    pub fn named_linears(&self) -> Vec<(String, &Linear)> {
+        let mut out: Vec<(String, &Linear)> = (self.trunk.layers.iter().enumerate())
+            .map(|(i, l)| (format!("actor.trunk.{i}"), l))
+            .collect();
+        out.push(("actor.mean".to_string(), &self.mean));
+        out.push(("actor.log_std".to_string(), &self.log_std));
+        out
+    }
+
+    /// The same layers, in the same order, to restore.
+    pub fn linears_mut(&mut self) -> Vec<&mut Linear> {
+        let mut out: Vec<&mut Linear> = self.trunk.layers.iter_mut().collect();
+        out.push(&mut self.mean);
+        out.push(&mut self.log_std);
+        out
+    }
+
     pub fn params_mut(&mut self) -> Vec<(&mut Vec<f32>, &Vec<f32>)> {
         let mut out: Vec<(&mut Vec<f32>, &Vec<f32>)> = self.trunk.params_mut().collect();
         for l in [&mut self.mean, &mut self.log_std] {

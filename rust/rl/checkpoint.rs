@@ -1,7 +1,7 @@
-//! A SAC run's checkpoint (`--resume`), written after each evaluation: the transitions added
-//! since the last one as a chunk file (`replay_<start>.safetensors`, written once), then one
-//! state file, written atomically, with every network, the three Adams, log α, the RNG
-//! states, the env's state and the loop's counters. A stop at any moment leaves the last
+//! An off-policy run's checkpoint (`--resume`), written after each evaluation: the
+//! transitions added since the last one as a chunk file (`replay_<start>.safetensors`, written
+//! once), then one state file, written atomically, with the learner's every network, Adam and
+//! scalar (log α, its last losses), the RNG states, the env's state and the loop's counters. A stop at any moment leaves the last
 //! complete pair; a finished run keeps only the marker (`il::checkpoint::finish`).
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use rand_pcg::Pcg64;
 use safetensors::tensor::SafeTensors;
 
+use super::learner::Learner;
 use super::replay::{Chunk, TransitionReplay};
-use super::update::{Agent, Losses};
 use crate::env::EnvState;
 use crate::error::{Error, Result};
 use crate::il::checkpoint::{DIR, own_dir};
@@ -18,10 +18,9 @@ use crate::nn::Linear;
 use crate::nn::io::{f32_bytes, f32_values, write_f32_tensors};
 
 const STATE: &str = "state.safetensors";
-const FORMAT: &str = "mjil-sac-checkpoint-1";
 const REPLAY_FORMAT: &str = "mjil-sac-replay-1";
 
-/// Everything a SAC run carries past an evaluation, the replay buffer aside.
+/// Everything the loop carries past an evaluation, the learner and the replay buffer aside.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct LoopState {
     /// Env steps taken: the resumed run's next `global_step`.
@@ -35,7 +34,6 @@ pub struct LoopState {
     /// Returns of the episodes finished since the last row.
     #[serde(with = "crate::bits::many")]
     pub episode_returns: Vec<f64>,
-    pub losses: Losses,
     /// Wall seconds the run had run (`TimeSinceStart` goes on from it).
     #[serde(with = "crate::bits::one")]
     pub seconds: f64,
@@ -44,9 +42,10 @@ pub struct LoopState {
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Scalars {
     state: LoopState,
-    log_alpha_bits: u32,
-    alpha_bits: u32,
-    adam_steps: [u64; 3],
+    /// The learner's own (`Learner::scalars`).
+    learner: serde_json::Value,
+    /// Each optimizer's step count, in the learner's order.
+    adam_steps: Vec<u64>,
     /// The replay chunks that hold the buffer, as (start, end) transition indices.
     chunks: Vec<(usize, usize)>,
 }
@@ -63,60 +62,13 @@ fn chunk_path(logdir: &Path, start: usize) -> PathBuf {
     logdir.join(DIR).join(format!("replay_{start}.safetensors"))
 }
 
-/// Every linear layer of the agent by name: the actor, the critics and their targets.
-fn linears(agent: &Agent) -> Vec<(String, &Linear)> {
-    let mut out = Vec::new();
-    for (i, l) in agent.actor.trunk.layers.iter().enumerate() {
-        out.push((format!("actor.trunk.{i}"), l));
-    }
-    out.push(("actor.mean".to_string(), &agent.actor.mean));
-    out.push(("actor.log_std".to_string(), &agent.actor.log_std));
-    for (name, net) in [
-        ("qf1", &agent.qf1.net),
-        ("qf2", &agent.qf2.net),
-        ("qf1_target", &agent.qf1_target.net),
-        ("qf2_target", &agent.qf2_target.net),
-    ] {
-        for (i, l) in net.layers.iter().enumerate() {
-            out.push((format!("{name}.{i}"), l));
-        }
-    }
-    out
-}
-
-fn optimizers(agent: &Agent) -> [(&'static str, &crate::nn::Adam); 3] {
-    [
-        ("actor_optimizer", &agent.actor_optimizer),
-        ("q_optimizer", &agent.q_optimizer),
-        ("a_optimizer", &agent.a_optimizer),
-    ]
-}
-
-/// The parameter sizes each optimizer steps, in its order (the moments must match them).
-fn optimized_sizes(agent: &mut Agent) -> [Vec<usize>; 3] {
-    let actor = agent
-        .actor
-        .params_mut()
-        .iter()
-        .map(|(p, _)| p.len())
-        .collect();
-    let q = agent
-        .qf1
-        .net
-        .params_mut()
-        .chain(agent.qf2.net.params_mut())
-        .map(|(p, _)| p.len())
-        .collect();
-    [actor, q, vec![1]]
-}
-
 impl Chunks {
     /// Saves the checkpoint after `state.steps_done` steps: the new transitions' chunk, the
     /// state, then removes the chunks the buffer no longer holds.
     pub fn save(
         &mut self,
         logdir: &Path,
-        agent: &Agent,
+        learner: &impl Learner,
         replay: &TransitionReplay,
         state: &LoopState,
     ) -> Result<()> {
@@ -131,7 +83,7 @@ impl Chunks {
         let (gone, kept): (Vec<_>, Vec<_>) =
             self.0.iter().partition(|&&(_, end)| end <= oldest_kept);
         self.0 = kept;
-        save_state(logdir, agent, state, &self.0)?;
+        save_state(logdir, learner, state, &self.0)?;
         for (start, _) in gone {
             let path = chunk_path(logdir, start);
             std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
@@ -164,13 +116,13 @@ fn save_chunk(logdir: &Path, c: &Chunk, replay: &TransitionReplay) -> Result<()>
 
 fn save_state(
     logdir: &Path,
-    agent: &Agent,
+    learner: &impl Learner,
     state: &LoopState,
     chunks: &[(usize, usize)],
 ) -> Result<()> {
     let path = state_path(logdir);
     let mut tensors = Vec::new();
-    for (name, l) in linears(agent) {
+    for (name, l) in learner.linears() {
         let w = (
             format!("{name}.weight"),
             vec![l.out_dim, l.in_dim],
@@ -179,8 +131,9 @@ fn save_state(
         tensors.push(w);
         tensors.push((format!("{name}.bias"), vec![l.out_dim], f32_bytes(&l.bias)));
     }
-    for (name, opt) in optimizers(agent) {
-        let (m, v) = opt.moments();
+    let optimizers = learner.optimizers();
+    for o in &optimizers {
+        let (name, (m, v)) = (o.name, o.adam.moments());
         for (i, (m, v)) in m.iter().zip(v).enumerate() {
             tensors.push((format!("{name}.exp_avg.{i}"), vec![m.len()], f32_bytes(m)));
             tensors.push((
@@ -192,13 +145,12 @@ fn save_state(
     }
     let scalars = Scalars {
         state: state.clone(),
-        log_alpha_bits: agent.log_alpha.to_bits(),
-        alpha_bits: agent.alpha.to_bits(),
-        adam_steps: optimizers(agent).map(|(_, o)| o.steps()),
+        learner: learner.scalars(),
+        adam_steps: optimizers.iter().map(|o| o.adam.steps()).collect(),
         chunks: chunks.to_vec(),
     };
     let mut meta = vec![
-        ("format", FORMAT.to_string()),
+        ("format", learner.checkpoint_format().to_string()),
         (
             "state",
             serde_json::to_string(&scalars).map_err(|e| Error::io(&path, e))?,
@@ -255,19 +207,18 @@ impl Read {
     }
 }
 
-/// What a resumed run continues from.
+/// What a resumed run continues from (the learner restored in place).
 pub struct Loaded {
     pub state: LoopState,
-    pub agent: Agent,
     pub replay: TransitionReplay,
     pub chunks: Chunks,
 }
 
 /// The checkpoint in `logdir` (`None` when the run stopped before its first evaluation),
-/// restored into `fresh` (a new agent of the run's settings) and `replay` (an empty buffer).
+/// restored into `learner` (a new one of the run's settings) and `replay` (an empty buffer).
 pub fn load(
     logdir: &Path,
-    mut agent: Agent,
+    learner: &mut impl Learner,
     mut replay: TransitionReplay,
 ) -> Result<Option<Loaded>> {
     own_dir(logdir, false)?;
@@ -275,14 +226,14 @@ pub fn load(
     if !path.exists() {
         return Ok(None);
     }
-    let file = Read::open(path, logdir, FORMAT)?;
+    let file = Read::open(path, logdir, learner.checkpoint_format())?;
     let text = file
         .meta
         .get("state")
         .ok_or_else(|| file.bad("metadata.state", "missing".into()))?;
     let s: Scalars =
         serde_json::from_str(text).map_err(|e| file.bad("metadata.state", e.to_string()))?;
-    restore_agent(&file, &mut agent, &s)?;
+    restore_learner(&file, learner, &s)?;
     for &(start, end) in &s.chunks {
         let chunk = load_chunk(logdir, start, end, &replay)?;
         replay.restore_chunk(&chunk).map_err(|expected| {
@@ -305,15 +256,14 @@ pub fn load(
     }
     Ok(Some(Loaded {
         state: s.state,
-        agent,
         replay,
         chunks: Chunks(s.chunks),
     }))
 }
 
-fn restore_agent(file: &Read, agent: &mut Agent, s: &Scalars) -> Result<()> {
-    let sizes = optimized_sizes(agent);
-    let names: Vec<(String, usize, usize)> = linears(agent)
+fn restore_learner(file: &Read, learner: &mut impl Learner, s: &Scalars) -> Result<()> {
+    let names: Vec<(String, usize, usize)> = learner
+        .linears()
         .into_iter()
         .map(|(n, l)| (n, l.weight.len(), l.bias.len()))
         .collect();
@@ -323,38 +273,41 @@ fn restore_agent(file: &Read, agent: &mut Agent, s: &Scalars) -> Result<()> {
         let bias = file.tensor(&format!("{name}.bias"), *b)?;
         values.push((weight, bias));
     }
-    let mut layers: Vec<&mut Linear> = agent.actor.trunk.layers.iter_mut().collect();
-    layers.push(&mut agent.actor.mean);
-    layers.push(&mut agent.actor.log_std);
-    for net in [
-        &mut agent.qf1.net,
-        &mut agent.qf2.net,
-        &mut agent.qf1_target.net,
-        &mut agent.qf2_target.net,
-    ] {
-        layers.extend(net.layers.iter_mut());
-    }
-    for (layer, (weight, bias)) in layers.into_iter().zip(values) {
+    for (layer, (weight, bias)) in learner.linears_mut().into_iter().zip(values) {
         *layer = Linear::from_parts(layer.in_dim, layer.out_dim, weight, bias);
     }
-    let opts = [
-        ("actor_optimizer", &mut agent.actor_optimizer),
-        ("q_optimizer", &mut agent.q_optimizer),
-        ("a_optimizer", &mut agent.a_optimizer),
-    ];
-    for (k, (name, opt)) in opts.into_iter().enumerate() {
+    let shapes: Vec<(&'static str, Vec<usize>)> = learner
+        .optimizers()
+        .into_iter()
+        .map(|o| (o.name, o.sizes))
+        .collect();
+    if s.adam_steps.len() != shapes.len() {
+        return Err(file.bad(
+            "metadata.state.adam_steps",
+            format!(
+                "expected {} optimizers, found {}",
+                shapes.len(),
+                s.adam_steps.len()
+            ),
+        ));
+    }
+    let mut moments = Vec::new();
+    for ((name, sizes), &steps) in shapes.iter().zip(&s.adam_steps) {
         let (mut m, mut v) = (Vec::new(), Vec::new());
-        if s.adam_steps[k] > 0 {
-            for (i, &len) in sizes[k].iter().enumerate() {
+        if steps > 0 {
+            for (i, &len) in sizes.iter().enumerate() {
                 m.push(file.tensor(&format!("{name}.exp_avg.{i}"), len)?);
                 v.push(file.tensor(&format!("{name}.exp_avg_sq.{i}"), len)?);
             }
         }
-        opt.restore(s.adam_steps[k], m, v);
+        moments.push((steps, m, v));
     }
-    agent.log_alpha = f32::from_bits(s.log_alpha_bits);
-    agent.alpha = f32::from_bits(s.alpha_bits);
-    Ok(())
+    for (opt, (steps, m, v)) in learner.optimizers_mut().into_iter().zip(moments) {
+        opt.restore(steps, m, v);
+    }
+    learner
+        .restore_scalars(&s.learner)
+        .map_err(|m| file.bad("metadata.state.learner", m))
 }
 
 fn load_chunk(logdir: &Path, start: usize, end: usize, replay: &TransitionReplay) -> Result<Chunk> {

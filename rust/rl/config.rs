@@ -3,64 +3,101 @@
 use std::path::PathBuf;
 
 use crate::error::{Error, Result};
-use crate::exp::Report;
-use crate::il::default_threads;
 use crate::il::video::{VideoSettings, check_video_log_freq, video_settings};
 
-crate::settings! {
+/// `offpolicy_settings! { pub struct C { own settings } }`: `settings!` with the settings every
+/// algorithm on the off-policy loop has (env, seed, evaluations, videos, threads, output),
+/// declared here once, after the algorithm's own.
+#[macro_export]
+macro_rules! offpolicy_settings {
+    ($(#[$outer:meta])* pub struct $config:ident { $($own:tt)* }) => {
+        $crate::settings! {
+            $(#[$outer])*
+            pub struct $config {
+                /// Env id, e.g. HalfCheetah-v4.
+                env_name: String, { aliases: &["-env"], }
+                $($own)*
+                /// The discount factor.
+                gamma: f64 = 0.99, { sweep: true, report: $crate::exp::Report::Homework(3), }
+                /// The target networks' smoothing coefficient (Polyak averaging).
+                tau: f64 = 0.005, { sweep: true, report: $crate::exp::Report::Homework(4), }
+                /// mjil: units per hidden layer of the actor and the critics (CleanRL's 256).
+                hidden_size: usize = 256, { sweep: true, }
+                /// The run's one seed: every random number derives from it.
+                seed: u64 = 1, { report: $crate::exp::Report::Homework(7), }
+                /// Evaluate the deterministic policy every N env steps (one metrics.csv row each).
+                eval_freq: usize = 5000, {}
+                /// Episodes per evaluation.
+                eval_episodes: usize = 10, {}
+                /// Save the actor as a policy file at every evaluation (policy_step_<N>.safetensors).
+                save_params: bool = false, {}
+                /// Record MAX_NVIDEO = 2 rollouts of the deterministic policy as videos every N
+                /// evaluations (-1: never; run_hw1's flag, which counts iterations).
+                video_log_freq: i64 = -1, {}
+                /// mjil: shadow-map size of video frames; 0 keeps the model's own 4096 (twice the
+                /// cost).
+                video_shadowsize: usize = $crate::il::video::VideoSettings::default().shadowsize, {}
+                /// mjil: videos through the model's `track` camera (the default; run_hw1's flag).
+                video_track: bool = false, {}
+                /// mjil: videos through Gymnasium 1.x's own default camera, a free camera that stays
+                /// where the first frame was; default: `track`.
+                video_free_camera: bool = false, { conflicts: &["video_track"], }
+                /// mjil: no rollout GIF in the TensorBoard event file (the MP4s are still written).
+                no_tb_video: bool = false, {}
+                /// mjil: threads for the evaluation rollouts (default: all cores). Results do not
+                /// depend on it.
+                num_threads: usize = $crate::il::default_threads(), { resume_may_change: true, default_words: Some("all cores"), }
+                /// Continue the stopped run in this log folder.
+                resume: Option<std::path::PathBuf> = None, { resume_may_change: true, }
+                /// Where log folders go.
+                output_dir: std::path::PathBuf = std::path::PathBuf::from("data"), { resume_may_change: true, }
+                /// Write into exactly this new folder instead of a timestamped one in --output_dir.
+                logdir: Option<std::path::PathBuf> = None, { resume_may_change: true, conflicts: &["resume"], }
+            }
+        }
+    };
+}
+
+/// `sac_settings! { pub struct C { own settings } }`: `offpolicy_settings!` with SAC's
+/// learner's settings (CleanRL's names and defaults) after the algorithm's own: SAC and the
+/// methods that train SAC's learner on another reward (SQIL) declare them here once.
+#[macro_export]
+macro_rules! sac_settings {
+    ($(#[$outer:meta])* pub struct $config:ident { $($own:tt)* }) => {
+        $crate::offpolicy_settings! {
+            $(#[$outer])*
+            pub struct $config {
+                /// Env steps of the whole run.
+                total_timesteps: usize = 1_000_000, { sweep: true, report: $crate::exp::Report::Homework(0), }
+                /// Transitions the replay buffer keeps (the oldest go first).
+                buffer_size: usize = 1_000_000, { sweep: true, }
+                /// Transitions per gradient step.
+                batch_size: usize = 256, { sweep: true, report: $crate::exp::Report::Homework(5), }
+                /// Env steps of uniform random actions before learning starts.
+                learning_starts: usize = 5000, { sweep: true, report: $crate::exp::Report::Homework(6), }
+                /// The actor's Adam learning rate.
+                policy_lr: f64 = 3e-4, { sweep: true, report: $crate::exp::Report::Homework(1), }
+                /// The critics' (and the entropy coefficient's) Adam learning rate.
+                q_lr: f64 = 1e-3, { sweep: true, report: $crate::exp::Report::Homework(2), }
+                /// Update the actor every N steps, N times (delayed, as TD3 does).
+                policy_frequency: usize = 2, { sweep: true, }
+                /// Update the target networks every N steps.
+                target_network_frequency: usize = 1, { sweep: true, }
+                /// The entropy coefficient when it is not tuned.
+                alpha: f64 = 0.2, { sweep: true, }
+                /// Tune the entropy coefficient toward the target entropy -|A|.
+                autotune: bool = true, {}
+                $($own)*
+            }
+        }
+    };
+}
+
+crate::sac_settings! {
     /// Soft actor-critic's settings: CleanRL's (names with underscores, its defaults) and
     /// mjil's. The command line, Python, sweeps, params.json and the resume check read this
     /// declaration.
     pub struct SacConfig {
-        /// Env id, e.g. HalfCheetah-v4.
-        env_name: String, { aliases: &["-env"], }
-        /// Env steps of the whole run.
-        total_timesteps: usize = 1_000_000, { sweep: true, report: Report::Homework(0), }
-        /// Transitions the replay buffer keeps (the oldest go first).
-        buffer_size: usize = 1_000_000, { sweep: true, }
-        /// The discount factor.
-        gamma: f64 = 0.99, { sweep: true, report: Report::Homework(3), }
-        /// The target networks' smoothing coefficient (Polyak averaging).
-        tau: f64 = 0.005, { sweep: true, report: Report::Homework(4), }
-        /// Transitions per gradient step.
-        batch_size: usize = 256, { sweep: true, report: Report::Homework(5), }
-        /// Env steps of uniform random actions before learning starts.
-        learning_starts: usize = 5000, { sweep: true, report: Report::Homework(6), }
-        /// The actor's Adam learning rate.
-        policy_lr: f64 = 3e-4, { sweep: true, report: Report::Homework(1), }
-        /// The critics' (and the entropy coefficient's) Adam learning rate.
-        q_lr: f64 = 1e-3, { sweep: true, report: Report::Homework(2), }
-        /// Update the actor every N steps, N times (delayed, as TD3 does).
-        policy_frequency: usize = 2, { sweep: true, }
-        /// Update the target networks every N steps.
-        target_network_frequency: usize = 1, { sweep: true, }
-        /// The entropy coefficient when it is not tuned.
-        alpha: f64 = 0.2, { sweep: true, }
-        /// Tune the entropy coefficient toward the target entropy -|A|.
-        autotune: bool = true, {}
-        /// mjil: units per hidden layer of the actor and the critics (CleanRL's 256).
-        hidden_size: usize = 256, { sweep: true, }
-        /// The run's one seed: every random number derives from it.
-        seed: u64 = 1, { report: Report::Homework(7), }
-        /// Evaluate the deterministic policy every N env steps (one metrics.csv row each).
-        eval_freq: usize = 5000, {}
-        /// Episodes per evaluation.
-        eval_episodes: usize = 10, {}
-        /// Save the actor as a policy file at every evaluation (policy_step_<N>.safetensors).
-        save_params: bool = false, {}
-        /// Record MAX_NVIDEO = 2 rollouts of the deterministic policy as videos every N
-        /// evaluations (-1: never; run_hw1's flag, which counts iterations).
-        video_log_freq: i64 = -1, {}
-        /// mjil: shadow-map size of video frames; 0 keeps the model's own 4096 (twice the
-        /// cost).
-        video_shadowsize: usize = VideoSettings::default().shadowsize, {}
-        /// mjil: videos through the model's `track` camera (the default; run_hw1's flag).
-        video_track: bool = false, {}
-        /// mjil: videos through Gymnasium 1.x's own default camera, a free camera that stays
-        /// where the first frame was; default: `track`.
-        video_free_camera: bool = false, { conflicts: &["video_track"], }
-        /// mjil: no rollout GIF in the TensorBoard event file (the MP4s are still written).
-        no_tb_video: bool = false, {}
         /// mjil: start the actor from this SAC actor file (mjil sac --save_params) of the
         /// env's widths and this --hidden_size; the critics start fresh. run_hw1's policies
         /// are refused: a tanh MLP is not SAC's squashed-Gaussian ReLU actor.
@@ -74,15 +111,6 @@ crate::settings! {
         /// mjil: the first N learning steps (after learning_starts) update only the critics,
         /// the actor and α held: a critic warm-up for a cloned or loaded actor.
         critic_warmup_steps: usize = 0, { sweep: true, }
-        /// mjil: threads for the evaluation rollouts (default: all cores). Results do not
-        /// depend on it.
-        num_threads: usize = default_threads(), { resume_may_change: true, default_words: Some("all cores"), }
-        /// Continue the stopped run in this log folder.
-        resume: Option<PathBuf> = None, { resume_may_change: true, }
-        /// Where log folders go.
-        output_dir: PathBuf = PathBuf::from("data"), { resume_may_change: true, }
-        /// Write into exactly this new folder instead of a timestamped one in --output_dir.
-        logdir: Option<PathBuf> = None, { resume_may_change: true, conflicts: &["resume"], }
     }
 }
 

@@ -1,42 +1,24 @@
-//! Soft actor-critic as an `Algorithm` of the experiment core, reading top to bottom as
-//! CleanRL's `sac_continuous_action.py`: uniform random actions until `learning_starts`, then
-//! the actor's samples; every transition into the replay buffer (terminations cut the
-//! bootstrap, truncations do not); one update per step after `learning_starts`; an evaluation
-//! of the deterministic policy every `eval_freq` steps, one metrics.csv row each.
-mod evaluation;
-
+//! Soft actor-critic as an `Algorithm` of the experiment core: CleanRL's
+//! `sac_continuous_action.py` as the off-policy loop (`rl::offpolicy`) with SAC's own learner,
+//! the twin critics' update on batches of the run's replay buffer.
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::sync::atomic::AtomicBool;
 
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
-use super::actor::ActorPass;
-use super::bc::clone_expert;
-use super::checkpoint::{self, Chunks, LoopState};
+use super::actor::Actor;
+use super::bc::{BcData, clone_expert};
 use super::config::SacConfig;
 use super::inputs::SacInputs;
-use super::replay::{Sample, TransitionReplay};
-use super::update::{Agent, Losses, RngNoise, normals};
-use crate::env::{Env, EnvOptions, EnvSpec};
+use super::learner::{Batches, Learner, Optimized, param_sizes};
+use super::offpolicy::{LoopInputs, LoopSettings, STREAM_BC, STREAM_INIT, rows_after};
+use super::replay::Sample;
+use super::update::{Agent, Losses, RngNoise};
 use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
-use crate::il::video::{MAX_NVIDEO, VideoRecorder};
-use crate::il::{Roller, derive_seed};
-use crate::log::{EventWriter, MetricsCsv};
-
-use evaluation::progress_bar;
-
-/// Seed streams derived from the one run seed.
-const STREAM_INIT: u64 = 1;
-const STREAM_EXPLORE: u64 = 2;
-const STREAM_BATCH: u64 = 3;
-const STREAM_UPDATE: u64 = 4;
-const STREAM_RESET: u64 = 5;
-const STREAM_BC: u64 = 6;
-const STREAM_VIDEO: u64 = 10_000;
-const STREAM_EVAL: u64 = 1000;
+use crate::il::derive_seed;
+use crate::nn::{Adam, Linear};
 
 /// metrics.csv's columns after `itr` (the evaluation's index).
 pub const COLUMNS: [&str; 16] = [
@@ -86,7 +68,7 @@ impl Algorithm for Sac {
     }
 
     fn iterations(cfg: &SacConfig) -> usize {
-        rows_after(cfg, cfg.total_timesteps)
+        rows_after(cfg.eval_freq, cfg.total_timesteps)
     }
 
     fn method(_cfg: &SacConfig) -> &'static str {
@@ -146,55 +128,6 @@ impl Algorithm for Sac {
         stop: &AtomicBool,
         observer: Option<Observer<'_>>,
     ) -> Result<RunSummary> {
-        Run::new(cfg, inputs, dir, stop, observer)?.run()
-    }
-}
-
-/// One run's state.
-struct Run<'a> {
-    cfg: &'a SacConfig,
-    stop: &'a AtomicBool,
-    observer: Option<Observer<'a>>,
-    spec: EnvSpec,
-    env: Box<dyn Env>,
-    eval: Roller,
-    agent: Agent,
-    replay: TransitionReplay,
-    sample: Sample,
-    rng_explore: Pcg64,
-    rng_batch: Pcg64,
-    rng_update: Pcg64,
-    csv: MetricsCsv,
-    events: EventWriter,
-    start: Instant,
-    /// Returns of the episodes finished since the last row, and of the one under way.
-    episode_returns: Vec<f64>,
-    episode_return: f64,
-    /// Env steps taken (by this process and, resumed, the stopped one).
-    steps_done: usize,
-    /// The replay chunks the checkpoint has written.
-    chunks: Chunks,
-    /// The observation a step acts on (a buffer kept between steps).
-    obs: Vec<f64>,
-    /// The run had finished all its steps before this process (a resume of a done run).
-    finished: bool,
-    losses: Losses,
-    logdir: PathBuf,
-    /// Steps, steps/s and the last evaluation (drawn only on a terminal).
-    progress: indicatif::ProgressBar,
-    /// Draws the videos (`--video_log_freq`).
-    recorder: Option<VideoRecorder>,
-    verbose: bool,
-}
-
-impl<'a> Run<'a> {
-    fn new(
-        cfg: &'a SacConfig,
-        inputs: SacInputs,
-        dir: &RunDir,
-        stop: &'a AtomicBool,
-        observer: Option<Observer<'a>>,
-    ) -> Result<Run<'a>> {
         let spec = inputs.env.spec().clone();
         let mut rng_init = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_INIT, 0));
         let mut agent = Agent::new(
@@ -208,247 +141,214 @@ impl<'a> Run<'a> {
         if let Some(actor) = inputs.init_actor {
             agent.actor = actor;
         }
-
-        // Made before any work, so a machine without GL fails at once with what to install.
-        let recorder = if cfg.video_log_freq > 0 {
-            let settings = cfg.video_settings();
-            let options = EnvOptions::default();
-            Some(VideoRecorder::new(&spec, &options, settings, MAX_NVIDEO)?)
-        } else {
-            None
+        let learner = SacLearner {
+            agent,
+            cfg: cfg.clone(),
+            bc_data: inputs.bc_data,
+            sample: Sample::default(),
+            losses: Losses::default(),
+            updated: false,
         };
-        let stream = |s| Pcg64::seed_from_u64(derive_seed(cfg.seed, s, 0));
-        let replay = TransitionReplay::new(spec.obs_dim, spec.act_dim, cfg.buffer_size);
-        let finished = dir.resume && crate::il::checkpoint::finished(&dir.logdir)?.is_some();
-        let loaded = if dir.resume && !finished {
-            checkpoint::load(&dir.logdir, agent.clone(), replay.clone())?
-        } else {
-            None
-        };
-        // A fresh start clones the expert first (a resume has the cloned actor, trained on).
-        if let Some(data) = inputs
-            .bc_data
-            .as_ref()
-            .filter(|_| loaded.is_none() && !finished)
-        {
-            let mut rng = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_BC, 0));
-            let (steps, batch, lr) = (cfg.bc_steps, cfg.batch_size, cfg.policy_lr);
-            let loss = clone_expert(&mut agent.actor, data, steps, batch, lr, &mut rng);
-            if dir.verbose {
-                let line = format!("bc_data: cloned, the last minibatch's MSE {loss:.6}");
-                crate::log::console::line(&line);
-            }
-        }
-        // A finished run keeps every row: its steps were all done.
-        let steps_done = match &loaded {
-            Some(l) => l.state.steps_done,
-            None if finished => cfg.total_timesteps,
-            None => 0,
-        };
-        let csv_path = dir.logdir.join("metrics.csv");
-        let csv = if dir.resume {
-            MetricsCsv::resume(&csv_path, &COLUMNS, rows_after(cfg, steps_done))?
-        } else {
-            MetricsCsv::create(&csv_path, &COLUMNS)?
-        };
-        let mut run = Run {
-            cfg,
-            stop,
-            observer,
-            replay,
-            spec,
+        let loop_inputs = LoopInputs {
             env: inputs.env,
             eval: inputs.eval,
-            agent,
-            sample: Sample::default(),
-            rng_explore: stream(STREAM_EXPLORE),
-            rng_batch: stream(STREAM_BATCH),
-            rng_update: stream(STREAM_UPDATE),
-            csv,
-            events: EventWriter::create(&dir.logdir)?,
-            start: Instant::now(),
-            episode_returns: Vec::new(),
-            episode_return: 0.0,
-            steps_done,
-            chunks: Chunks::default(),
-            obs: Vec::new(),
-            finished,
-            losses: Losses::default(),
-            logdir: dir.logdir.clone(),
-            progress: progress_bar(dir.verbose, cfg.total_timesteps as u64),
-            recorder,
-            verbose: dir.verbose,
+            expert: None,
         };
-        match loaded {
-            Some(l) => run.restore(l)?,
-            None if !finished => {
-                run.env.reset(Some(derive_seed(cfg.seed, STREAM_RESET, 0)));
-            }
-            None => {}
-        }
-        Ok(run)
-    }
-
-    /// Continues from a checkpoint.
-    fn restore(&mut self, l: checkpoint::Loaded) -> Result<()> {
-        let s = l.state;
-        self.env.restore(&s.env)?;
-        self.agent = l.agent;
-        self.replay = l.replay;
-        self.chunks = l.chunks;
-        self.rng_explore = s.rng_explore;
-        self.rng_batch = s.rng_batch;
-        self.rng_update = s.rng_update;
-        self.episode_return = s.episode_return;
-        self.episode_returns = s.episode_returns;
-        self.losses = s.losses;
-        self.steps_done = s.steps_done;
-        self.start = Instant::now()
-            .checked_sub(std::time::Duration::from_secs_f64(s.seconds.max(0.0)))
-            .unwrap_or_else(Instant::now);
-        Ok(())
-    }
-
-    /// What the checkpoint keeps besides the agent and the buffer.
-    fn loop_state(&self) -> LoopState {
-        LoopState {
-            steps_done: self.steps_done,
-            rng_explore: self.rng_explore.clone(),
-            rng_batch: self.rng_batch.clone(),
-            rng_update: self.rng_update.clone(),
-            env: self.env.state(),
-            episode_return: self.episode_return,
-            episode_returns: self.episode_returns.clone(),
-            losses: self.losses,
-            seconds: self.start.elapsed().as_secs_f64(),
-        }
-    }
-
-    /// CleanRL's loop, one env step per iteration.
-    fn run(mut self) -> Result<RunSummary> {
-        let cfg = self.cfg;
-        let mut summary = RunSummary {
-            iterations_done: rows_after(cfg, self.steps_done),
-            ..RunSummary::default()
-        };
-        if self.finished {
-            self.say(format!(
-                "{} finished all {} steps already",
-                self.logdir.display(),
-                cfg.total_timesteps
-            ));
-            return Ok(summary);
-        }
-        if self.steps_done > 0 {
-            self.say(format!(
-                "resuming {}: {} of {} steps were done",
-                self.logdir.display(),
-                self.steps_done,
-                cfg.total_timesteps
-            ));
-        }
-        self.progress.set_position(self.steps_done as u64);
-        for global_step in self.steps_done..cfg.total_timesteps {
-            if self.stop.load(Ordering::Relaxed) || crate::log::console::closed() {
-                summary.interrupted = true;
-                break;
-            }
-            self.step(global_step)?;
-            let steps = global_step + 1;
-            self.steps_done = steps;
-            self.progress.set_position(steps as u64);
-            if steps.is_multiple_of(cfg.eval_freq) || steps == cfg.total_timesteps {
-                match self.log(rows_after(cfg, steps) - 1, steps) {
-                    Ok(row) => {
-                        summary.iterations_done = rows_after(cfg, steps);
-                        summary.last_metrics = Some(row);
-                    }
-                    Err(Error::Interrupted) => {
-                        summary.interrupted = true;
-                        break;
-                    }
-                    Err(e) => return Err(e),
-                }
-            }
-        }
-        self.progress.finish_and_clear();
-        self.events.flush()?;
-        if !summary.interrupted && self.steps_done == cfg.total_timesteps {
-            crate::il::checkpoint::finish(&self.logdir, cfg.total_timesteps)?;
-        }
-        summary.physics_seconds = self.env.physics_seconds() + self.eval.physics_seconds();
-        Ok(summary)
-    }
-
-    /// Env step `global_step`: act, store the transition, and one update after
-    /// `learning_starts`.
-    fn step(&mut self, global_step: usize) -> Result<()> {
-        let cfg = self.cfg;
-        // The observation before the step, in a buffer the run keeps (no copy per step).
-        let mut obs = std::mem::take(&mut self.obs);
-        obs.clear();
-        obs.extend_from_slice(self.env.obs());
-        let action = self.act(global_step, &obs);
-        let step = self.env.step_f32(&action)?;
-        let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
-        // The next observation as the env gave it, the final one of a truncated episode
-        // included (CleanRL's `real_next_obs`).
-        self.replay.add(&obs, step.obs, &action, reward, terminated);
-        self.obs = obs;
-        self.episode_return += reward;
-        if terminated || truncated {
-            self.episode_returns.push(self.episode_return);
-            self.episode_return = 0.0;
-            self.env.reset(None);
-        }
-        if global_step > cfg.learning_starts {
-            self.replay
-                .sample_into(cfg.batch_size, &mut self.rng_batch, &mut self.sample);
-            let l = self.agent.update(
-                cfg,
-                global_step,
-                &self.sample.batch(),
-                &mut RngNoise(&mut self.rng_update),
-            );
-            // The actor and α are updated every policy_frequency steps: a row shows their
-            // last losses.
-            self.losses = Losses {
-                actor_loss: l.actor_loss.or(self.losses.actor_loss),
-                alpha_loss: l.alpha_loss.or(self.losses.alpha_loss),
-                ..l
-            };
-        }
-        Ok(())
-    }
-
-    /// A line of the run's log (stdout, above the progress bar).
-    fn say(&self, line: String) {
-        self.progress.suspend(|| crate::log::console::line(&line));
-    }
-
-    /// Uniform random actions until `learning_starts`, then the actor's sample.
-    fn act(&mut self, global_step: usize, obs: &[f64]) -> Vec<f32> {
-        let spec = &self.spec;
-        if global_step < self.cfg.learning_starts {
-            return (0..spec.act_dim)
-                .map(|j| {
-                    let (lo, hi) = (spec.action_low[j], spec.action_high[j]);
-                    (lo + (hi - lo) * self.rng_explore.random::<f64>()) as f32
-                })
-                .collect();
-        }
-        let x: Vec<f32> = obs.iter().map(|&v| v as f32).collect();
-        let mut eps = Vec::new();
-        normals(&mut self.rng_explore, spec.act_dim, &mut eps);
-        let mut pass = ActorPass::default();
-        self.agent.actor.sample(&x, 1, &eps, &mut pass);
-        pass.action
+        let settings = loop_settings(cfg);
+        super::offpolicy::train(
+            settings,
+            &COLUMNS,
+            learner,
+            loop_inputs,
+            dir,
+            stop,
+            observer,
+        )
     }
 }
 
-/// metrics.csv's rows after `steps` env steps: one per `eval_freq` steps, and one more at the
-/// end after a `total_timesteps` that is no multiple of it. Row `itr` (0-based, as run_hw1's
-/// iterations) is the evaluation after `(itr + 1) · eval_freq` steps.
-fn rows_after(cfg: &SacConfig, steps: usize) -> usize {
-    steps.div_ceil(cfg.eval_freq)
+/// The loop's settings of a SAC run: CleanRL's random actions until `learning_starts`.
+fn loop_settings(cfg: &SacConfig) -> LoopSettings {
+    LoopSettings {
+        name: Sac::NAME,
+        total_timesteps: cfg.total_timesteps,
+        random_steps: cfg.learning_starts,
+        learning_starts: cfg.learning_starts,
+        buffer_size: cfg.buffer_size,
+        eval_freq: cfg.eval_freq,
+        eval_episodes: cfg.eval_episodes,
+        seed: cfg.seed,
+        save_params: cfg.save_params,
+        video_log_freq: cfg.video_log_freq,
+        video: cfg.video_settings(),
+    }
+}
+
+/// SAC's learner: the agent's update on a batch of the run's buffer.
+pub struct SacLearner {
+    pub agent: Agent,
+    cfg: SacConfig,
+    /// `--bc_data`: cloned into the actor before a run from scratch.
+    bc_data: Option<BcData>,
+    sample: Sample,
+    losses: Losses,
+    /// An update has run (a row before the first has no losses).
+    updated: bool,
+}
+
+/// What SAC's checkpoint keeps besides the networks and Adams.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SacScalars {
+    log_alpha_bits: u32,
+    alpha_bits: u32,
+    losses: Losses,
+    updated: bool,
+}
+
+impl Learner for SacLearner {
+    fn actor(&self) -> &Actor {
+        &self.agent.actor
+    }
+
+    fn actor_mut(&mut self) -> &mut Actor {
+        &mut self.agent.actor
+    }
+
+    fn alpha(&self) -> f64 {
+        self.agent.alpha as f64
+    }
+
+    fn fresh_start(&mut self) -> Option<String> {
+        let data = self.bc_data.as_ref()?;
+        let cfg = &self.cfg;
+        let mut rng = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_BC, 0));
+        let (steps, batch, lr) = (cfg.bc_steps, cfg.batch_size, cfg.policy_lr);
+        let loss = clone_expert(&mut self.agent.actor, data, steps, batch, lr, &mut rng);
+        Some(format!(
+            "bc_data: cloned, the last minibatch's MSE {loss:.6}"
+        ))
+    }
+
+    fn update(&mut self, global_step: usize, b: Batches<'_>, noise: &mut RngNoise<'_, Pcg64>) {
+        let cfg = &self.cfg;
+        b.online
+            .sample_into(cfg.batch_size, b.rng, &mut self.sample);
+        let l = self
+            .agent
+            .update(cfg, global_step, &self.sample.batch(), noise);
+        // The actor and α are updated every policy_frequency steps: a row shows their last
+        // losses.
+        self.losses = Losses {
+            actor_loss: l.actor_loss.or(self.losses.actor_loss),
+            alpha_loss: l.alpha_loss.or(self.losses.alpha_loss),
+            ..l
+        };
+        self.updated = true;
+    }
+
+    fn row(&mut self) -> Vec<(&'static str, f64)> {
+        if !self.updated {
+            return Vec::new();
+        }
+        let l = self.losses;
+        let mut row = vec![
+            ("qf1_loss", l.qf1_loss),
+            ("qf2_loss", l.qf2_loss),
+            ("qf1_values", l.qf1_values),
+            ("qf2_values", l.qf2_values),
+        ];
+        row.extend(l.actor_loss.map(|v| ("actor_loss", v)));
+        row.extend(l.alpha_loss.map(|v| ("alpha_loss", v)));
+        row
+    }
+
+    fn checkpoint_format(&self) -> &'static str {
+        "mjil-sac-checkpoint-2"
+    }
+
+    fn linears(&self) -> Vec<(String, &Linear)> {
+        let a = &self.agent;
+        let mut out = a.actor.named_linears();
+        for (name, net) in [
+            ("qf1", &a.qf1.net),
+            ("qf2", &a.qf2.net),
+            ("qf1_target", &a.qf1_target.net),
+            ("qf2_target", &a.qf2_target.net),
+        ] {
+            for (i, l) in net.layers.iter().enumerate() {
+                out.push((format!("{name}.{i}"), l));
+            }
+        }
+        out
+    }
+
+    fn linears_mut(&mut self) -> Vec<&mut Linear> {
+        let a = &mut self.agent;
+        let mut out = a.actor.linears_mut();
+        for net in [
+            &mut a.qf1.net,
+            &mut a.qf2.net,
+            &mut a.qf1_target.net,
+            &mut a.qf2_target.net,
+        ] {
+            out.extend(net.layers.iter_mut());
+        }
+        out
+    }
+
+    fn optimizers(&self) -> Vec<Optimized<'_>> {
+        let a = &self.agent;
+        let actor: Vec<&Linear> = a
+            .actor
+            .named_linears()
+            .into_iter()
+            .map(|(_, l)| l)
+            .collect();
+        let critics = a.qf1.net.layers.iter().chain(&a.qf2.net.layers);
+        vec![
+            Optimized {
+                name: "actor_optimizer",
+                adam: &a.actor_optimizer,
+                sizes: param_sizes(actor),
+            },
+            Optimized {
+                name: "q_optimizer",
+                adam: &a.q_optimizer,
+                sizes: param_sizes(critics),
+            },
+            Optimized {
+                name: "a_optimizer",
+                adam: &a.a_optimizer,
+                sizes: vec![1],
+            },
+        ]
+    }
+
+    fn optimizers_mut(&mut self) -> Vec<&mut Adam> {
+        let a = &mut self.agent;
+        vec![
+            &mut a.actor_optimizer,
+            &mut a.q_optimizer,
+            &mut a.a_optimizer,
+        ]
+    }
+
+    fn scalars(&self) -> serde_json::Value {
+        let s = SacScalars {
+            log_alpha_bits: self.agent.log_alpha.to_bits(),
+            alpha_bits: self.agent.alpha.to_bits(),
+            losses: self.losses,
+            updated: self.updated,
+        };
+        serde_json::to_value(s).expect("scalars serialize")
+    }
+
+    fn restore_scalars(&mut self, v: &serde_json::Value) -> std::result::Result<(), String> {
+        let s: SacScalars = serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+        self.agent.log_alpha = f32::from_bits(s.log_alpha_bits);
+        self.agent.alpha = f32::from_bits(s.alpha_bits);
+        self.losses = s.losses;
+        self.updated = s.updated;
+        Ok(())
+    }
 }

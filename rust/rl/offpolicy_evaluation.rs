@@ -1,5 +1,6 @@
-//! A SAC run's evaluations: the deterministic policy's rollouts, each metrics.csv row with
-//! its TensorBoard scalars, checkpoint and saved actor, the videos, and the progress bar.
+//! The off-policy loop's evaluations: the deterministic policy's rollouts, each metrics.csv
+//! row with its TensorBoard scalars, checkpoint and saved actor, the videos, and the progress
+//! bar.
 use std::sync::atomic::AtomicBool;
 
 use super::{Run, STREAM_EVAL, STREAM_VIDEO, rows_after};
@@ -8,6 +9,7 @@ use crate::il::video::{MAX_NVIDEO, video_iteration};
 use crate::il::{Policy, return_stats};
 use crate::nn::actor_file::save_actor;
 use crate::rl::actor::{Actor, ActorPass};
+use crate::rl::learner::Learner;
 
 /// The deterministic policy (`tanh(mean)`), for evaluation rollouts.
 struct Deterministic<'a>(&'a Actor);
@@ -40,10 +42,10 @@ impl Deterministic<'_> {
     }
 }
 
-impl Run<'_> {
+impl<L: Learner> Run<'_, L> {
     /// Evaluates the deterministic policy and writes row `itr`.
     pub(super) fn log(&mut self, itr: usize, steps: usize) -> Result<Vec<(&'static str, f64)>> {
-        let learner = Deterministic(&self.agent.actor);
+        let learner = Deterministic(self.learner.actor());
         let actor = learner.actor(self.stop);
         let paths = self.eval.sample_n_trajectories(
             &actor,
@@ -59,7 +61,6 @@ impl Run<'_> {
         } else {
             self.episode_returns.iter().sum::<f64>() / self.episode_returns.len() as f64
         };
-        let l = self.losses;
         let mut row = vec![
             ("Train_EnvstepsSoFar", steps as f64),
             ("Eval_AverageReturn", eval.mean),
@@ -70,17 +71,11 @@ impl Run<'_> {
             ("Train_AverageReturn", train_mean),
             ("Train_NumEpisodes", self.episode_returns.len() as f64),
         ];
-        if steps > self.cfg.learning_starts + 1 {
-            row.extend([
-                ("qf1_loss", l.qf1_loss),
-                ("qf2_loss", l.qf2_loss),
-                ("qf1_values", l.qf1_values),
-                ("qf2_values", l.qf2_values),
-            ]);
-            row.extend(l.actor_loss.map(|v| ("actor_loss", v)));
-            row.extend(l.alpha_loss.map(|v| ("alpha_loss", v)));
+        row.extend(self.learner.row());
+        row.push(("alpha", self.learner.alpha()));
+        if let Some((_, expert_return)) = &self.expert {
+            row.push(("Expert_AverageReturn", *expert_return));
         }
-        row.push(("alpha", self.agent.alpha as f64));
         row.push(("TimeSinceStart", self.start.elapsed().as_secs_f64()));
         // Before the row and its checkpoint: a run stopped while drawing redoes both.
         self.videos(itr, steps)?;
@@ -94,13 +89,13 @@ impl Run<'_> {
         // in between redoes the evaluation on resume, writing the same files again.
         if self.cfg.save_params {
             let path = self.logdir.join(format!("policy_step_{steps}.safetensors"));
-            save_actor(&path, &self.agent.actor.to_file(&self.spec.id))?;
+            save_actor(&path, &self.learner.actor().to_file(&self.spec.id))?;
         }
         // The last row needs no checkpoint: the run then finishes, which removes it.
         if steps < self.cfg.total_timesteps {
             let state = self.loop_state();
             self.chunks
-                .save(&self.logdir, &self.agent, &self.replay, &state)?;
+                .save(&self.logdir, &self.learner, &self.replay, &state)?;
         }
         self.progress
             .set_message(format!("Eval_AverageReturn {:.1}", eval.mean));
@@ -108,7 +103,10 @@ impl Run<'_> {
             crate::log::console::line(&format!(
                 "step {steps}: Eval_AverageReturn {:.1} ± {:.1} over {} episodes; \
                  Train_AverageReturn {train_mean:.1}; alpha {:.4}",
-                eval.mean, eval.std, eval.episodes, self.agent.alpha
+                eval.mean,
+                eval.std,
+                eval.episodes,
+                self.learner.alpha()
             ))
         });
         if let Some(observe) = self.observer.as_mut() {
@@ -124,9 +122,9 @@ impl Run<'_> {
         let Some(recorder) = self.recorder.as_mut().filter(|_| itr as i64 % freq == 0) else {
             return Ok(());
         };
-        let learner = Deterministic(&self.agent.actor);
+        let learner = Deterministic(self.learner.actor());
         let actor = learner.actor(self.stop);
-        let rows = rows_after(self.cfg, self.cfg.total_timesteps);
+        let rows = rows_after(self.cfg.eval_freq, self.cfg.total_timesteps);
         let left = (itr..rows).filter(|i| *i as i64 % freq == 0).count();
         let max_steps = self.spec.max_episode_steps;
         self.progress.suspend(|| -> Result<()> {
@@ -146,15 +144,15 @@ impl Run<'_> {
 }
 
 /// The run's bar: env steps, steps/s, the last evaluation; hidden unless `verbose`.
-pub(super) fn progress_bar(verbose: bool, total: u64) -> indicatif::ProgressBar {
+pub(super) fn progress_bar(name: &str, verbose: bool, total: u64) -> indicatif::ProgressBar {
     if !verbose {
         return indicatif::ProgressBar::hidden();
     }
     let pb = indicatif::ProgressBar::new(total);
     pb.set_style(
-        indicatif::ProgressStyle::with_template(
-            "sac [{bar:30}] {pos}/{len} steps {per_sec} {elapsed} {msg}",
-        )
+        indicatif::ProgressStyle::with_template(&format!(
+            "{name} [{{bar:30}}] {{pos}}/{{len}} steps {{per_sec}} {{elapsed}} {{msg}}"
+        ))
         .expect("valid template")
         .progress_chars("=> "),
     );
