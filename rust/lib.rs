@@ -7,6 +7,7 @@ pub mod error;
 pub mod exp;
 pub mod il;
 pub mod input_file;
+pub mod lfd;
 mod locate;
 pub mod log;
 pub mod nn;

@@ -32,7 +32,15 @@ pub enum Command {
     /// Soft actor-critic (CleanRL's settings): trains a policy with RL; metrics.csv per
     /// evaluation. `mjil sac --help` lists its settings.
     #[command(disable_help_flag = true)]
-    Sac(SacArgs),
+    Sac(ExperimentArgs),
+    /// SQIL from expert demonstrations: SAC with reward 1 on the expert's transitions and 0
+    /// on its own; metrics.csv per evaluation. `mjil sqil --help` lists its settings.
+    #[command(disable_help_flag = true)]
+    Sqil(ExperimentArgs),
+    /// IQ-Learn (inverse soft-Q learning) from expert demonstrations, on SAC's learner;
+    /// metrics.csv per evaluation. `mjil iqlearn --help` lists its settings.
+    #[command(disable_help_flag = true)]
+    Iqlearn(ExperimentArgs),
     /// Tune settings of run_hw1 or SAC on Ray Tune (random or Optuna search, ASHA);
     /// tune.csv, tune.png.
     Tune(tune::TuneArgs),
@@ -48,9 +56,9 @@ pub enum Command {
     Docs(manual::DocsArgs),
 }
 
-/// `mjil sac`'s own words, parsed by its settings' command line (`super::sac`).
+/// An off-policy algorithm's own words, parsed by its settings' command line (`super::sac`).
 #[derive(Debug, clap::Args)]
-pub struct SacArgs {
+pub struct ExperimentArgs {
     #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
     pub args: Vec<String>,
 }
@@ -65,9 +73,9 @@ pub fn run(cli: Cli) -> i32 {
         Command::Bench(args) => bench::run(&args).map(|_| 0),
         Command::Sweep(args) => sweep::run(&args),
         Command::Tune(args) => tune::run(&args),
-        Command::Sac(args) => {
-            return super::sac::main(std::iter::once("mjil sac".to_string()).chain(args.args));
-        }
+        Command::Sac(args) => return off_policy("sac", args),
+        Command::Sqil(args) => return off_policy("sqil", args),
+        Command::Iqlearn(args) => return off_policy("iqlearn", args),
         Command::Plot(args) => plot::run(&args).map(|_| 0),
         Command::Report(args) => report::run(&args),
         Command::Render(args) => render::run(&args).map(|_| 0),
@@ -77,6 +85,12 @@ pub fn run(cli: Cli) -> i32 {
         Ok(code) => code,
         Err(e) => report(&e),
     }
+}
+
+/// `mjil <name> ARGS...` of an off-policy algorithm; its exit code.
+fn off_policy(name: &str, args: ExperimentArgs) -> i32 {
+    let argv = std::iter::once(format!("mjil {name}")).chain(args.args);
+    super::sac::main(name, argv)
 }
 
 /// Prints the error chain (`{:#}`). Every failure here comes from input the user can fix (a

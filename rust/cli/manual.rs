@@ -36,10 +36,9 @@ pub fn commands() -> Vec<(String, Command)> {
         if sub.is_hide_set() {
             continue;
         }
-        let cmd = if sub.get_name() == "sac" {
-            super::sac::sac_command()
-        } else {
-            sub.clone()
+        let cmd = match super::sac::off_policy(sub.get_name()) {
+            Some((cmd, _)) => cmd,
+            None => sub.clone(),
         };
         out.push((format!("mjil {}", sub.get_name()), cmd));
     }
@@ -50,8 +49,7 @@ pub fn commands() -> Vec<(String, Command)> {
 fn settings_of(name: &str) -> Option<&'static [Setting]> {
     match name {
         "run_hw1" => Some(crate::il::BcDagger::settings()),
-        "mjil sac" => Some(crate::rl::Sac::settings()),
-        _ => None,
+        _ => super::sac::off_policy(name.strip_prefix("mjil ")?).map(|(_, s)| s),
     }
 }
 
@@ -460,6 +458,16 @@ fn ok_unless_empty(e: String) -> Result<(), String> {
     if e.is_empty() { Ok(()) } else { Err(e) }
 }
 
+/// `mjil <name> ARGS` of an off-policy algorithm, through its settings' parser.
+fn check_off_policy(name: &str, args: Vec<String>, partial: Option<bool>) -> Result<(), String> {
+    let (cmd, settings) = super::sac::off_policy(name).expect("an off-policy algorithm");
+    let argv = std::iter::once(format!("mjil {name}")).chain(args);
+    match super::experiment::parse(cmd, settings, argv) {
+        Ok(_) => Ok(()),
+        Err(e) => ok_unless_empty(clap_error(e, partial)),
+    }
+}
+
 fn check_mjil(argv: Vec<String>, partial: Option<bool>) -> Result<(), String> {
     use super::app::{Cli, Command as Sub};
     use clap::Parser;
@@ -469,17 +477,9 @@ fn check_mjil(argv: Vec<String>, partial: Option<bool>) -> Result<(), String> {
         Err(e) => return ok_unless_empty(clap_error(e, partial)),
     };
     match cli.command {
-        Sub::Sac(args) => {
-            let argv = std::iter::once("mjil sac".to_string()).chain(args.args);
-            match super::experiment::parse(
-                super::sac::sac_command(),
-                crate::rl::Sac::settings(),
-                argv,
-            ) {
-                Ok(_) => Ok(()),
-                Err(e) => ok_unless_empty(clap_error(e, partial)),
-            }
-        }
+        Sub::Sac(args) => check_off_policy("sac", args.args, partial),
+        Sub::Sqil(args) => check_off_policy("sqil", args.args, partial),
+        Sub::Iqlearn(args) => check_off_policy("iqlearn", args.args, partial),
         Sub::Sweep(args) => {
             crate::with_algorithm!(args.algorithm.as_str(), A => super::sweep::check_args::<A>(&args).map_err(|e| format!("{e:#}")), other => Err(super::sweep::unknown_algorithm(other).to_string()))
         }

@@ -122,6 +122,8 @@ pub trait Algorithm {
 pub const ALGORITHMS: &[&str] = &[
     <crate::il::BcDagger as Algorithm>::NAME,
     <crate::rl::Sac as Algorithm>::NAME,
+    <crate::lfd::Sqil as Algorithm>::NAME,
+    <crate::lfd::IqLearn as Algorithm>::NAME,
 ];
 
 /// `with_algorithm!(name, A => expr, other => fallback)`: `expr` with the type `A` bound to the
@@ -136,6 +138,12 @@ macro_rules! with_algorithm {
             $body
         } else if $other == <$crate::rl::Sac as $crate::exp::Algorithm>::NAME {
             type $a = $crate::rl::Sac;
+            $body
+        } else if $other == <$crate::lfd::Sqil as $crate::exp::Algorithm>::NAME {
+            type $a = $crate::lfd::Sqil;
+            $body
+        } else if $other == <$crate::lfd::IqLearn as $crate::exp::Algorithm>::NAME {
+            type $a = $crate::lfd::IqLearn;
             $body
         } else {
             $unknown

@@ -114,74 +114,96 @@ crate::sac_settings! {
     }
 }
 
+/// The rules the off-policy algorithms' settings share: `positive` counts, `unit` values in
+/// [0, 1], `rates` positive and finite, the thread cap, the video frequency and the env id.
+pub fn check_rules(
+    positive: &[(&str, usize)],
+    unit: &[(&str, f64)],
+    rates: &[(&str, f64)],
+    num_threads: usize,
+    video_log_freq: i64,
+    env_name: &str,
+) -> Result<()> {
+    let bad = |name: &str, message: String| {
+        Err(Error::Config {
+            name: name.into(),
+            message,
+        })
+    };
+    for &(name, v) in positive {
+        if v == 0 {
+            return bad(name, "must be positive (got 0)".into());
+        }
+    }
+    if num_threads > crate::il::MAX_THREADS {
+        return bad(
+            "num_threads",
+            format!(
+                "must be at most {} (got {num_threads}); each thread steps its own env",
+                crate::il::MAX_THREADS,
+            ),
+        );
+    }
+    for &(name, v) in unit {
+        if !(0.0..=1.0).contains(&v) {
+            return bad(name, format!("must lie in [0, 1] (got {v})"));
+        }
+    }
+    for &(name, v) in rates {
+        if !(v > 0.0 && v.is_finite()) {
+            return bad(name, format!("must be a positive number (got {v})"));
+        }
+    }
+    check_video_log_freq(video_log_freq)?;
+    if !crate::env::ENV_IDS.contains(&env_name) {
+        return Err(Error::UnknownEnv {
+            id: env_name.to_string(),
+            known: crate::env::ENV_IDS.join(", "),
+        });
+    }
+    Ok(())
+}
+
+/// `batch_size` no larger than `buffer_size`.
+pub fn check_batch(batch_size: usize, buffer_size: usize) -> Result<()> {
+    if batch_size > buffer_size {
+        return Err(Error::Config {
+            name: "batch_size".into(),
+            message: format!("must be at most buffer_size {buffer_size} (got {batch_size})"),
+        });
+    }
+    Ok(())
+}
+
 impl SacConfig {
     /// The settings' own rules.
     pub fn validate(&self) -> Result<()> {
-        let bad = |name: &str, message: String| {
-            Err(Error::Config {
-                name: name.into(),
-                message,
-            })
-        };
-        for (name, v) in [
-            ("total_timesteps", self.total_timesteps),
-            ("buffer_size", self.buffer_size),
-            ("batch_size", self.batch_size),
-            ("policy_frequency", self.policy_frequency),
-            ("target_network_frequency", self.target_network_frequency),
-            ("hidden_size", self.hidden_size),
-            ("eval_freq", self.eval_freq),
-            ("eval_episodes", self.eval_episodes),
-            ("num_threads", self.num_threads),
-            ("bc_steps", self.bc_steps),
-        ] {
-            if v == 0 {
-                return bad(name, "must be positive (got 0)".into());
-            }
-        }
-        if self.num_threads > crate::il::MAX_THREADS {
-            return bad(
-                "num_threads",
-                format!(
-                    "must be at most {} (got {}); each thread steps its own env",
-                    crate::il::MAX_THREADS,
-                    self.num_threads
-                ),
-            );
-        }
-        for (name, v, lo, hi) in [("gamma", self.gamma, 0.0, 1.0), ("tau", self.tau, 0.0, 1.0)] {
-            if !(lo..=hi).contains(&v) {
-                return bad(name, format!("must lie in [{lo}, {hi}] (got {v})"));
-            }
-        }
-        for (name, v) in [("policy_lr", self.policy_lr), ("q_lr", self.q_lr)] {
-            if !(v > 0.0 && v.is_finite()) {
-                return bad(name, format!("must be a positive number (got {v})"));
-            }
-        }
+        check_rules(
+            &[
+                ("total_timesteps", self.total_timesteps),
+                ("buffer_size", self.buffer_size),
+                ("batch_size", self.batch_size),
+                ("policy_frequency", self.policy_frequency),
+                ("target_network_frequency", self.target_network_frequency),
+                ("hidden_size", self.hidden_size),
+                ("eval_freq", self.eval_freq),
+                ("eval_episodes", self.eval_episodes),
+                ("num_threads", self.num_threads),
+                ("bc_steps", self.bc_steps),
+            ],
+            &[("gamma", self.gamma), ("tau", self.tau)],
+            &[("policy_lr", self.policy_lr), ("q_lr", self.q_lr)],
+            self.num_threads,
+            self.video_log_freq,
+            &self.env_name,
+        )?;
         if !(self.alpha >= 0.0 && self.alpha.is_finite()) {
-            return bad(
-                "alpha",
-                format!("must be a non-negative number (got {})", self.alpha),
-            );
-        }
-        if self.batch_size > self.buffer_size {
-            return bad(
-                "batch_size",
-                format!(
-                    "must be at most buffer_size {} (got {})",
-                    self.buffer_size, self.batch_size
-                ),
-            );
-        }
-        check_video_log_freq(self.video_log_freq)?;
-        if !crate::env::ENV_IDS.contains(&self.env_name.as_str()) {
-            return Err(Error::UnknownEnv {
-                id: self.env_name.clone(),
-                known: crate::env::ENV_IDS.join(", "),
+            return Err(Error::Config {
+                name: "alpha".into(),
+                message: format!("must be a non-negative number (got {})", self.alpha),
             });
         }
-        Ok(())
+        check_batch(self.batch_size, self.buffer_size)
     }
 
     /// How the videos are drawn (run_hw1's rule).

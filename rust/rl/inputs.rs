@@ -26,7 +26,8 @@ impl SacInputs {
     /// the console prints.
     pub fn load(cfg: &SacConfig) -> Result<(SacInputs, Vec<String>)> {
         let env = make(&cfg.env_name, &EnvOptions::default())?;
-        super::memory::check_memory(cfg, env.spec().obs_dim, env.spec().act_dim)?;
+        let sizes = super::memory::Sizes::of(cfg);
+        super::memory::check_memory(&sizes, env.spec().obs_dim, env.spec().act_dim)?;
         let eval = Roller::new(&cfg.env_name, &EnvOptions::default(), cfg.num_threads)?;
         let mut notes = Vec::new();
         let init_actor = match &cfg.init_policy {

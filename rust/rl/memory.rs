@@ -1,4 +1,4 @@
-//! SAC's memory before its folder exists: the networks with their Adams, the replay buffer
+//! An off-policy run's memory before its folder exists: the networks with their Adams, the replay buffer
 //! and a minibatch's passes, against what this machine has available, so that a setting too
 //! large for it (`--hidden_size 1000000`, `--batch_size 100000000`) is refused, naming it,
 //! instead of aborting on the allocation.
@@ -6,8 +6,29 @@ use super::config::SacConfig;
 use crate::error::Result;
 use crate::il::inputs::fits;
 
+/// What sizes an off-policy run's memory.
+#[derive(Debug, Clone, Copy)]
+pub struct Sizes {
+    pub hidden_size: usize,
+    /// Rows of one minibatch (an imitation batch holds the policy's and the expert's).
+    pub batch_rows: usize,
+    pub buffer_size: usize,
+    pub total_timesteps: usize,
+}
+
+impl Sizes {
+    pub fn of(cfg: &SacConfig) -> Sizes {
+        Sizes {
+            hidden_size: cfg.hidden_size,
+            batch_rows: cfg.batch_size,
+            buffer_size: cfg.buffer_size,
+            total_timesteps: cfg.total_timesteps,
+        }
+    }
+}
+
 /// An upper estimate of a run's memory, in checked arithmetic (`None`: beyond u128).
-fn estimate_bytes(cfg: &SacConfig, obs_dim: usize, act_dim: usize) -> Option<u128> {
+fn estimate_bytes(cfg: &Sizes, obs_dim: usize, act_dim: usize) -> Option<u128> {
     let u = |x: usize| x as u128;
     let (h, obs, act) = (u(cfg.hidden_size), u(obs_dim), u(act_dim));
     let layer = |i: u128, o: u128| i.checked_mul(o)?.checked_add(o);
@@ -26,7 +47,7 @@ fn estimate_bytes(cfg: &SacConfig, obs_dim: usize, act_dim: usize) -> Option<u12
     // A minibatch through every network: activations and their gradients, forward and back,
     // of the widest layer, for the actor and the four critic passes, as f32.
     let widest = h.max(obs.checked_add(act)?);
-    let passes = u(cfg.batch_size)
+    let passes = u(cfg.batch_rows)
         .checked_mul(widest)?
         .checked_mul(16)?
         .checked_mul(6)?;
@@ -46,10 +67,10 @@ fn estimate_bytes(cfg: &SacConfig, obs_dim: usize, act_dim: usize) -> Option<u12
 }
 
 /// Refuses a run this machine cannot hold, naming the settings that size it.
-pub fn check_memory(cfg: &SacConfig, obs_dim: usize, act_dim: usize) -> Result<()> {
+pub fn check_memory(cfg: &Sizes, obs_dim: usize, act_dim: usize) -> Result<()> {
     let sizes = format!(
         "hidden_size {}, batch_size {}, buffer_size {}, total_timesteps {}",
-        cfg.hidden_size, cfg.batch_size, cfg.buffer_size, cfg.total_timesteps
+        cfg.hidden_size, cfg.batch_rows, cfg.buffer_size, cfg.total_timesteps
     );
     fits(
         estimate_bytes(cfg, obs_dim, act_dim),
@@ -70,13 +91,15 @@ mod tests {
         )
         .unwrap();
         // CleanRL's defaults on HalfCheetah: the 1M-row buffer is most of it, about 150 MB.
-        let n = estimate_bytes(&cfg, 17, 6).unwrap();
+        let n = estimate_bytes(&Sizes::of(&cfg), 17, 6).unwrap();
         assert!((100 << 20..300 << 20).contains(&n), "{n}");
         let huge = SacConfig {
             hidden_size: 1_000_000,
             ..cfg.clone()
         };
-        let e = check_memory(&huge, 17, 6).unwrap_err().to_string();
+        let e = check_memory(&Sizes::of(&huge), 17, 6)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("hidden_size 1000000") && e.contains("available"),
             "{e}"
@@ -86,6 +109,6 @@ mod tests {
             buffer_size: 100_000_000,
             ..cfg
         };
-        assert!(check_memory(&batch, 17, 6).is_err());
+        assert!(check_memory(&Sizes::of(&batch), 17, 6).is_err());
     }
 }

@@ -53,6 +53,30 @@ pub struct Sample {
 }
 
 impl Sample {
+    /// Empties it (its storage kept).
+    pub fn clear(&mut self) {
+        self.rows = 0;
+        for v in [
+            &mut self.obs,
+            &mut self.next_obs,
+            &mut self.actions,
+            &mut self.rewards,
+            &mut self.terminations,
+        ] {
+            v.clear();
+        }
+    }
+
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Sets every reward of rows `from..` to `reward` (SQIL's 0 for the agent's, 1 for the
+    /// expert's).
+    pub fn set_rewards(&mut self, from: usize, reward: f32) {
+        self.rewards[from..].iter_mut().for_each(|r| *r = reward);
+    }
+
     pub fn batch(&self) -> Minibatch<'_> {
         Minibatch {
             rows: self.rows,
@@ -203,26 +227,32 @@ impl TransitionReplay {
     /// `rows` transitions drawn uniformly (with replacement) into `out`.
     pub fn sample_into(&self, rows: usize, rng: &mut impl Rng, out: &mut Sample) {
         assert!(self.len > 0, "sampling an empty buffer");
-        let (o, a) = (self.obs_dim, self.act_dim);
-        out.rows = rows;
-        for v in [
-            &mut out.obs,
-            &mut out.next_obs,
-            &mut out.actions,
-            &mut out.rewards,
-            &mut out.terminations,
-        ] {
-            v.clear();
-        }
+        out.clear();
         for _ in 0..rows {
             let i = rng.random_range(0..self.len);
-            out.obs.extend_from_slice(&self.obs[i * o..(i + 1) * o]);
-            out.next_obs
-                .extend_from_slice(&self.next_obs[i * o..(i + 1) * o]);
-            out.actions
-                .extend_from_slice(&self.actions[i * a..(i + 1) * a]);
-            out.rewards.push(self.rewards[i]);
-            out.terminations.push(self.terminations[i]);
+            self.push_to(i, out);
         }
+    }
+
+    /// `rows` distinct transitions (all of them when the buffer holds fewer), appended to
+    /// `out`: IQ-Learn's `Memory.sample`, `np.random.choice(..., replace=False)`.
+    pub fn append_distinct(&self, rows: usize, rng: &mut impl Rng, out: &mut Sample) {
+        assert!(self.len > 0, "sampling an empty buffer");
+        for i in rand::seq::index::sample(rng, self.len, rows.min(self.len)) {
+            self.push_to(i, out);
+        }
+    }
+
+    /// Appends the transition at ring place `i` to `out`.
+    fn push_to(&self, i: usize, out: &mut Sample) {
+        let (o, a) = (self.obs_dim, self.act_dim);
+        out.obs.extend_from_slice(&self.obs[i * o..(i + 1) * o]);
+        out.next_obs
+            .extend_from_slice(&self.next_obs[i * o..(i + 1) * o]);
+        out.actions
+            .extend_from_slice(&self.actions[i * a..(i + 1) * a]);
+        out.rewards.push(self.rewards[i]);
+        out.terminations.push(self.terminations[i]);
+        out.rows += 1;
     }
 }

@@ -141,14 +141,7 @@ impl Algorithm for Sac {
         if let Some(actor) = inputs.init_actor {
             agent.actor = actor;
         }
-        let learner = SacLearner {
-            agent,
-            cfg: cfg.clone(),
-            bc_data: inputs.bc_data,
-            sample: Sample::default(),
-            losses: Losses::default(),
-            updated: false,
-        };
+        let learner = SacLearner::new(agent, cfg.clone(), inputs.bc_data);
         let loop_inputs = LoopInputs {
             env: inputs.env,
             eval: inputs.eval,
@@ -168,7 +161,7 @@ impl Algorithm for Sac {
 }
 
 /// The loop's settings of a SAC run: CleanRL's random actions until `learning_starts`.
-fn loop_settings(cfg: &SacConfig) -> LoopSettings {
+pub fn loop_settings(cfg: &SacConfig) -> LoopSettings {
     LoopSettings {
         name: Sac::NAME,
         total_timesteps: cfg.total_timesteps,
@@ -194,6 +187,37 @@ pub struct SacLearner {
     losses: Losses,
     /// An update has run (a row before the first has no losses).
     updated: bool,
+}
+
+impl SacLearner {
+    pub fn new(agent: Agent, cfg: SacConfig, bc_data: Option<BcData>) -> SacLearner {
+        SacLearner {
+            agent,
+            cfg,
+            bc_data,
+            sample: Sample::default(),
+            losses: Losses::default(),
+            updated: false,
+        }
+    }
+
+    /// SAC's update of `global_step` on `batch` (another learner's batch: SQIL's).
+    pub fn update_on(
+        &mut self,
+        global_step: usize,
+        batch: &super::update::Minibatch<'_>,
+        noise: &mut RngNoise<'_, Pcg64>,
+    ) {
+        let l = self.agent.update(&self.cfg, global_step, batch, noise);
+        // The actor and α are updated every policy_frequency steps: a row shows their last
+        // losses.
+        self.losses = Losses {
+            actor_loss: l.actor_loss.or(self.losses.actor_loss),
+            alpha_loss: l.alpha_loss.or(self.losses.alpha_loss),
+            ..l
+        };
+        self.updated = true;
+    }
 }
 
 /// What SAC's checkpoint keeps besides the networks and Adams.

@@ -54,13 +54,29 @@ impl SoftQ {
         self.net.backward(&mut pass.tape, dq, None, Rows::Whole);
     }
 
+    /// `backward` with its products cut as `rows` says (`Halves` for a critic with no twin
+    /// beside it).
+    pub fn backward_rows(&mut self, pass: &mut QPass, dq: &[f32], rows: Rows) {
+        self.net.backward(&mut pass.tape, dq, None, rows);
+    }
+
     /// d loss / d action alone from `dq`, into `d_action`: the parameter gradients are not
     /// made (the actor's step does not step the critics; CleanRL's torch makes and discards
     /// them). On this thread, as `backward`.
     pub fn action_gradient(&mut self, pass: &mut QPass, dq: &[f32], d_action: &mut Vec<f32>) {
+        self.action_gradient_rows(pass, dq, d_action, Rows::Whole);
+    }
+
+    /// `action_gradient` with its products cut as `rows` says.
+    pub fn action_gradient_rows(
+        &mut self,
+        pass: &mut QPass,
+        dq: &[f32],
+        d_action: &mut Vec<f32>,
+        rows: Rows,
+    ) {
         let mut dx = std::mem::take(&mut pass.dx);
-        self.net
-            .input_gradient(&mut pass.tape, dq, &mut dx, Rows::Whole);
+        self.net.input_gradient(&mut pass.tape, dq, &mut dx, rows);
         let width = self.net.in_dim();
         d_action.clear();
         for row in dx.chunks(width) {

@@ -1,0 +1,113 @@
+//! The demonstrations an imitation run learns from: expert paths (CS285's format or `mjil
+//! collect`'s), the first `--num_expert_trajs` of them, checked against the env, as a replay
+//! of transitions whose `done` marks true terminations only — a path that ran to the time
+//! limit bootstraps at its end, as IQ-Learn's `done_no_lim` has it.
+use std::path::Path;
+
+use crate::env::EnvSpec;
+use crate::error::{Error, Result};
+use crate::il::Trajectory;
+use crate::rl::replay::TransitionReplay;
+
+/// The expert's transitions and what the run says about them.
+pub struct Demonstrations {
+    pub replay: TransitionReplay,
+    /// The average return of the paths taken (`Expert_AverageReturn`).
+    pub average_return: f64,
+    pub paths: usize,
+    /// Paths that end in a termination (not at the time limit).
+    pub terminated: usize,
+}
+
+/// `file`'s first `n` paths (all when `None`), widths and physics checked for `spec`'s env.
+pub fn load(file: &Path, n: Option<usize>, spec: &EnvSpec) -> Result<Demonstrations> {
+    let mut paths = crate::il::load_paths(file)?;
+    crate::il::check_widths(file, &paths, spec)?;
+    if let Some(n) = n {
+        if n > paths.len() {
+            return Err(Error::Config {
+                name: "num_expert_trajs".into(),
+                message: format!(
+                    "{n} trajectories asked for, but {} holds {}",
+                    file.display(),
+                    paths.len()
+                ),
+            });
+        }
+        paths.truncate(n);
+    }
+    crate::il::data_check::check_physics(file, &paths, &spec.id)?;
+    if paths.iter().all(Trajectory::is_empty) {
+        return Err(Error::Config {
+            name: "expert_data".into(),
+            message: format!("{} holds no transitions", file.display()),
+        });
+    }
+    Ok(demonstrations(&paths, spec.max_episode_steps))
+}
+
+/// The paths as transitions: the last of a path shorter than `max_episode_steps` is a
+/// termination (`done` 1), every other transition bootstraps (`done` 0), a time limit's too.
+pub fn demonstrations(paths: &[Trajectory], max_episode_steps: usize) -> Demonstrations {
+    let rows = paths.iter().map(|p| p.len()).sum::<usize>().max(1);
+    let (o, a) = (paths[0].ob_dim, paths[0].ac_dim);
+    let mut replay = TransitionReplay::new(o, a, rows);
+    let mut terminated = 0;
+    for p in paths {
+        let n = p.len();
+        let ends_early = n < max_episode_steps;
+        terminated += (ends_early && n > 0) as usize;
+        // The action the env was stepped with goes with its next observation (a noisy
+        // collection's executed action, not its clean label).
+        let stepped = p.stepped_actions();
+        for t in 0..n {
+            let action: Vec<f32> = stepped[t * a..(t + 1) * a]
+                .iter()
+                .map(|&v| v as f32)
+                .collect();
+            replay.add(
+                &p.observation[t * o..(t + 1) * o],
+                &p.next_observation[t * o..(t + 1) * o],
+                &action,
+                p.reward[t],
+                ends_early && t + 1 == n,
+            );
+        }
+    }
+    let returns: f64 = paths.iter().map(|p| p.total_reward()).sum();
+    Demonstrations {
+        replay,
+        average_return: returns / paths.len() as f64,
+        paths: paths.len(),
+        terminated,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn path(len: usize) -> Trajectory {
+        let mut p = Trajectory::new(2, 1);
+        for t in 0..len {
+            p.observation.extend([t as f64, 0.0]);
+            p.next_observation.extend([t as f64 + 1.0, 0.0]);
+            p.action.push(0.5);
+            p.reward.push(1.0);
+            // CS285's paths mark the last step of every path, a time limit's too.
+            p.terminal.push((t + 1 == len) as u8 as f64);
+        }
+        p
+    }
+
+    /// A path that fell (shorter than the limit) ends in a termination; one that ran to the
+    /// limit does not, though CS285's `terminal` marks both.
+    #[test]
+    fn only_a_path_that_ends_before_the_time_limit_terminates() {
+        let d = demonstrations(&[path(3), path(5)], 5);
+        assert_eq!((d.paths, d.terminated, d.replay.len()), (2, 1, 8));
+        let dones = d.replay.chunk_since(0).terminations;
+        assert_eq!(dones, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(d.average_return, 4.0);
+    }
+}

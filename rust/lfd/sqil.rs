@@ -1,0 +1,252 @@
+//! SQIL (Reddy et al. 2019, soft Q imitation learning) as an `Algorithm`: SAC's learner and
+//! settings (CleanRL's) on batches of the policy's transitions with reward 0 and as many of
+//! the expert's with reward 1 (IQ-Learn's `get_concat_samples` for `method.type=sqil`); the
+//! env's reward is never seen.
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+
+use crate::error::{Error, Result};
+use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
+use crate::il::derive_seed;
+use crate::nn::{Adam, Linear};
+use crate::rl::SacConfig;
+use crate::rl::actor::Actor;
+use crate::rl::learner::{Batches, Learner, Optimized};
+use crate::rl::memory::Sizes;
+use crate::rl::offpolicy::{LoopInputs, STREAM_INIT, rows_after};
+use crate::rl::replay::Sample;
+use crate::rl::sac::SacLearner;
+use crate::rl::update::{Agent, RngNoise};
+
+crate::sac_settings! {
+    /// SQIL's settings: SAC's (CleanRL's names and defaults) and the demonstrations'.
+    pub struct SqilConfig {
+        /// Expert paths to imitate (CS285's format or mjil collect's), checked against the
+        /// env's physics.
+        expert_data: PathBuf, { aliases: &["-ed"], }
+        /// Imitate the first N trajectories of --expert_data.
+        num_expert_trajs: Option<usize> = Some(1), { sweep: true, unset: Some("all"), }
+    }
+}
+
+impl SqilConfig {
+    /// The SAC settings its learner runs with (the demonstrations' left out).
+    pub fn sac(&self) -> SacConfig {
+        let mut v = serde_json::to_value(self).expect("a config serializes");
+        let m = v.as_object_mut().expect("an object");
+        m.remove("expert_data");
+        m.remove("num_expert_trajs");
+        crate::exp::setting::from_given(SacConfig::SETTINGS, m).expect("SQIL's settings are SAC's")
+    }
+}
+
+/// Makes `--expert_data` absolute: params.json must name it wherever a rerun or resume starts.
+pub fn resolve_expert_data(path: &mut PathBuf) -> Result<()> {
+    *path = std::path::absolute(&*path).map_err(|e| Error::io(&*path, e))?;
+    Ok(())
+}
+
+/// metrics.csv's columns after `itr`: SAC's, and the demonstrations' return.
+pub const COLUMNS: [&str; 17] = [
+    "Train_EnvstepsSoFar",
+    "Eval_AverageReturn",
+    "Eval_StdReturn",
+    "Eval_MaxReturn",
+    "Eval_MinReturn",
+    "Eval_NumRollouts",
+    "Train_AverageReturn",
+    "Train_NumEpisodes",
+    "qf1_loss",
+    "qf2_loss",
+    "qf1_values",
+    "qf2_values",
+    "actor_loss",
+    "alpha_loss",
+    "alpha",
+    "Expert_AverageReturn",
+    "TimeSinceStart",
+];
+
+/// SQIL on SAC's learner.
+pub struct Sqil;
+
+impl Algorithm for Sqil {
+    type Config = SqilConfig;
+    type Inputs = LoopInputs;
+
+    const NAME: &'static str = "sqil";
+    const ABOUT: &'static str =
+        "SQIL (SAC with reward 1 on the expert's transitions, 0 on its own) from demonstrations";
+
+    fn settings() -> &'static [Setting] {
+        SqilConfig::SETTINGS
+    }
+
+    fn command() -> &'static str {
+        "mjil sqil"
+    }
+
+    fn columns() -> &'static [&'static str] {
+        &COLUMNS
+    }
+
+    fn env_name(cfg: &SqilConfig) -> &str {
+        &cfg.env_name
+    }
+
+    fn iterations(cfg: &SqilConfig) -> usize {
+        rows_after(cfg.eval_freq, cfg.total_timesteps)
+    }
+
+    fn method(_cfg: &SqilConfig) -> &'static str {
+        "SQIL"
+    }
+
+    fn input_files(cfg: &SqilConfig) -> Vec<PathBuf> {
+        vec![cfg.expert_data.clone()]
+    }
+
+    fn place(cfg: &SqilConfig) -> Place<'_> {
+        Place {
+            resume: cfg.resume.as_deref(),
+            logdir: cfg.logdir.as_deref(),
+            output_dir: &cfg.output_dir,
+        }
+    }
+
+    fn set_resume(cfg: &mut SqilConfig, dir: PathBuf) {
+        cfg.resume = Some(dir);
+        cfg.logdir = None;
+    }
+
+    fn validate(cfg: &SqilConfig) -> Result<()> {
+        if cfg.num_expert_trajs == Some(0) {
+            return Err(Error::Config {
+                name: "num_expert_trajs".into(),
+                message: "must be positive (got 0)".into(),
+            });
+        }
+        cfg.sac().validate()
+    }
+
+    fn resolve_paths(cfg: &mut SqilConfig) -> Result<()> {
+        resolve_expert_data(&mut cfg.expert_data)
+    }
+
+    fn record(cfg: &SqilConfig) -> serde_json::Value {
+        serde_json::to_value(cfg).expect("a config serializes")
+    }
+
+    fn load(cfg: &SqilConfig) -> Result<(LoopInputs, Vec<String>)> {
+        let sizes = Sizes {
+            batch_rows: cfg.batch_size.saturating_mul(2),
+            ..Sizes::of(&cfg.sac())
+        };
+        super::inputs::load(
+            &cfg.env_name,
+            &cfg.expert_data,
+            cfg.num_expert_trajs,
+            cfg.num_threads,
+            sizes,
+        )
+    }
+
+    fn folder_name(cfg: &SqilConfig) -> String {
+        let stamp = chrono::Local::now().format("%d-%m-%Y_%H-%M-%S");
+        format!("{}_{}_{stamp}", Self::NAME, cfg.env_name)
+    }
+
+    fn train(
+        cfg: &SqilConfig,
+        inputs: LoopInputs,
+        dir: &RunDir,
+        stop: &AtomicBool,
+        observer: Option<Observer<'_>>,
+    ) -> Result<RunSummary> {
+        let sac = cfg.sac();
+        let spec = inputs.env.spec().clone();
+        let mut rng = Pcg64::seed_from_u64(derive_seed(cfg.seed, STREAM_INIT, 0));
+        let (low, high) = (&spec.action_low, &spec.action_high);
+        let agent = Agent::new(&sac, spec.obs_dim, low, high, &mut rng);
+        let learner = SqilLearner {
+            sac: SacLearner::new(agent, sac.clone(), None),
+            batch_size: cfg.batch_size,
+            sample: Sample::default(),
+        };
+        let mut settings = crate::rl::sac::loop_settings(&sac);
+        settings.name = Self::NAME;
+        crate::rl::offpolicy::train(settings, &COLUMNS, learner, inputs, dir, stop, observer)
+    }
+}
+
+/// SAC's learner on SQIL's batches.
+pub struct SqilLearner {
+    sac: SacLearner,
+    batch_size: usize,
+    sample: Sample,
+}
+
+impl Learner for SqilLearner {
+    fn actor(&self) -> &Actor {
+        self.sac.actor()
+    }
+
+    fn actor_mut(&mut self) -> &mut Actor {
+        self.sac.actor_mut()
+    }
+
+    fn alpha(&self) -> f64 {
+        self.sac.alpha()
+    }
+
+    /// `batch_size` distinct policy transitions with reward 0, then as many of the expert's
+    /// with reward 1, through SAC's update.
+    fn update(&mut self, global_step: usize, b: Batches<'_>, noise: &mut RngNoise<'_, Pcg64>) {
+        let expert = b.expert.expect("SQIL has demonstrations");
+        let mut sample = std::mem::take(&mut self.sample);
+        sample.clear();
+        b.online
+            .append_distinct(self.batch_size, b.rng, &mut sample);
+        let expert_from = sample.rows();
+        expert.append_distinct(self.batch_size, b.rng, &mut sample);
+        sample.set_rewards(0, 0.0);
+        sample.set_rewards(expert_from, 1.0);
+        self.sac.update_on(global_step, &sample.batch(), noise);
+        self.sample = sample;
+    }
+
+    fn row(&mut self) -> Vec<(&'static str, f64)> {
+        self.sac.row()
+    }
+
+    fn checkpoint_format(&self) -> &'static str {
+        "mjil-sqil-checkpoint-1"
+    }
+
+    fn linears(&self) -> Vec<(String, &Linear)> {
+        self.sac.linears()
+    }
+
+    fn linears_mut(&mut self) -> Vec<&mut Linear> {
+        self.sac.linears_mut()
+    }
+
+    fn optimizers(&self) -> Vec<Optimized<'_>> {
+        self.sac.optimizers()
+    }
+
+    fn optimizers_mut(&mut self) -> Vec<&mut Adam> {
+        self.sac.optimizers_mut()
+    }
+
+    fn scalars(&self) -> serde_json::Value {
+        self.sac.scalars()
+    }
+
+    fn restore_scalars(&mut self, v: &serde_json::Value) -> std::result::Result<(), String> {
+        self.sac.restore_scalars(v)
+    }
+}
