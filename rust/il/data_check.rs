@@ -63,6 +63,35 @@ pub fn physics_mismatch(env_id: &str, paths: &[Trajectory]) -> Result<Option<f64
     Ok(Some(ratios[ratios.len() / 2]))
 }
 
+/// Whether `path`'s last transition ends in the env's termination (a fall), not a time
+/// limit: its observation restored as the state (as `physics_mismatch` does) and its action
+/// stepped, the env says. `None` where the env's observation holds no state to restore.
+pub fn last_step_terminates(env_id: &str, path: &Trajectory) -> Result<Option<bool>> {
+    let facts = facts(env_id)?;
+    let Some(t) = path.len().checked_sub(1) else {
+        return Ok(Some(false));
+    };
+    if facts.obs_layout != ObsLayout::State {
+        return Ok(None);
+    }
+    let mut env = make(env_id, &EnvOptions::default())?;
+    let spec = env.spec().clone();
+    let skipped = facts.excluded_positions;
+    let Some(npos) = spec.nq.checked_sub(skipped) else {
+        return Ok(None);
+    };
+    let (ob, ac) = (path.ob_dim, path.ac_dim);
+    if ob < npos + spec.nv || ac != spec.act_dim {
+        return Ok(None);
+    }
+    let obs = &path.observation[t * ob..t * ob + npos + spec.nv];
+    let mut qpos = vec![0.0; spec.nq];
+    qpos[skipped..].copy_from_slice(&obs[..npos]);
+    env.set_state(&qpos, &obs[npos..])?;
+    let step = env.step(&path.stepped_actions()[t * ac..(t + 1) * ac])?;
+    Ok(Some(step.terminated))
+}
+
 fn distance(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
         .zip(b)

@@ -1,7 +1,8 @@
 //! The demonstrations an imitation run learns from: expert paths (CS285's format or `mjil
 //! collect`'s), the first `--num_expert_trajs` of them, checked against the env, as a replay
-//! of transitions whose `done` marks true terminations only — a path that ran to the time
-//! limit bootstraps at its end, as IQ-Learn's `done_no_lim` has it.
+//! of transitions whose `done` marks true terminations only — a path cut by a time limit
+//! bootstraps at its end, as IQ-Learn's `done_no_lim` has it. CS285's `terminal` marks the end
+//! of every path, so the env itself says whether a path's last step fell.
 use std::path::Path;
 
 use crate::env::EnvSpec;
@@ -43,19 +44,24 @@ pub fn load(file: &Path, n: Option<usize>, spec: &EnvSpec) -> Result<Demonstrati
             message: format!("{} holds no transitions", file.display()),
         });
     }
-    Ok(demonstrations(&paths, spec.max_episode_steps))
+    let mut ends = Vec::new();
+    for p in &paths {
+        let fell = crate::il::data_check::last_step_terminates(&spec.id, p)?;
+        // Where no state can be restored: a path shorter than the time limit fell.
+        ends.push(fell.unwrap_or(p.len() < spec.max_episode_steps));
+    }
+    Ok(demonstrations(&paths, &ends))
 }
 
-/// The paths as transitions: the last of a path shorter than `max_episode_steps` is a
-/// termination (`done` 1), every other transition bootstraps (`done` 0), a time limit's too.
-pub fn demonstrations(paths: &[Trajectory], max_episode_steps: usize) -> Demonstrations {
+/// The paths as transitions: the last of a path whose `terminates` is true is a termination
+/// (`done` 1); every other transition bootstraps (`done` 0), a time limit's too.
+pub fn demonstrations(paths: &[Trajectory], terminates: &[bool]) -> Demonstrations {
     let rows = paths.iter().map(|p| p.len()).sum::<usize>().max(1);
     let (o, a) = (paths[0].ob_dim, paths[0].ac_dim);
     let mut replay = TransitionReplay::new(o, a, rows);
     let mut terminated = 0;
-    for p in paths {
+    for (p, &ends_early) in paths.iter().zip(terminates) {
         let n = p.len();
-        let ends_early = n < max_episode_steps;
         terminated += (ends_early && n > 0) as usize;
         // The action the env was stepped with goes with its next observation (a noisy
         // collection's executed action, not its clean label).
@@ -100,11 +106,11 @@ mod tests {
         p
     }
 
-    /// A path that fell (shorter than the limit) ends in a termination; one that ran to the
-    /// limit does not, though CS285's `terminal` marks both.
+    /// Only the last step of a path that fell is a termination; the end of one cut by a time
+    /// limit is not, though CS285's `terminal` marks both.
     #[test]
-    fn only_a_path_that_ends_before_the_time_limit_terminates() {
-        let d = demonstrations(&[path(3), path(5)], 5);
+    fn only_the_last_step_of_a_path_that_fell_terminates() {
+        let d = demonstrations(&[path(3), path(5)], &[true, false]);
         assert_eq!((d.paths, d.terminated, d.replay.len()), (2, 1, 8));
         let dones = d.replay.chunk_since(0).terminations;
         assert_eq!(dones, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);

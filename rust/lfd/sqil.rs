@@ -25,7 +25,8 @@ crate::sac_settings! {
     /// SQIL's settings: SAC's (CleanRL's names and defaults) and the demonstrations'.
     pub struct SqilConfig {
         /// Expert paths to imitate (CS285's format or mjil collect's), checked against the
-        /// env's physics.
+        /// env's physics. Each gradient step takes --batch_size of the run's transitions
+        /// (reward 0) and as many of these (reward 1).
         expert_data: PathBuf, { aliases: &["-ed"], }
         /// Imitate the first N trajectories of --expert_data.
         num_expert_trajs: Option<usize> = Some(1), { sweep: true, unset: Some("all"), }

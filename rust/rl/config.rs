@@ -5,12 +5,13 @@ use std::path::PathBuf;
 use crate::error::{Error, Result};
 use crate::il::video::{VideoSettings, check_video_log_freq, video_settings};
 
-/// `offpolicy_settings! { pub struct C { own settings } }`: `settings!` with the settings every
-/// algorithm on the off-policy loop has (env, seed, evaluations, videos, threads, output),
-/// declared here once, after the algorithm's own.
+/// `offpolicy_settings! { pub struct C { own settings } extra { more } }`: `settings!` with the
+/// settings every algorithm on the off-policy loop has (env, discount, widths, seed,
+/// evaluations, videos, threads, output), declared here once; the algorithm's own come after
+/// the env, its `extra` (mjil's additions) after the discount and widths.
 #[macro_export]
 macro_rules! offpolicy_settings {
-    ($(#[$outer:meta])* pub struct $config:ident { $($own:tt)* }) => {
+    ($(#[$outer:meta])* pub struct $config:ident { $($own:tt)* } $(extra { $($extra:tt)* })?) => {
         $crate::settings! {
             $(#[$outer])*
             pub struct $config {
@@ -23,6 +24,7 @@ macro_rules! offpolicy_settings {
                 tau: f64 = 0.005, { sweep: true, report: $crate::exp::Report::Homework(4), }
                 /// mjil: units per hidden layer of the actor and the critics (CleanRL's 256).
                 hidden_size: usize = 256, { sweep: true, }
+                $($($extra)*)?
                 /// The run's one seed: every random number derives from it.
                 seed: u64 = 1, { report: $crate::exp::Report::Homework(7), }
                 /// Evaluate the deterministic policy every N env steps (one metrics.csv row each).
@@ -59,8 +61,9 @@ macro_rules! offpolicy_settings {
 }
 
 /// `sac_settings! { pub struct C { own settings } }`: `offpolicy_settings!` with SAC's
-/// learner's settings (CleanRL's names and defaults) after the algorithm's own: SAC and the
-/// methods that train SAC's learner on another reward (SQIL) declare them here once.
+/// learner's settings (CleanRL's names and defaults) first and the algorithm's own after the
+/// widths: SAC and the methods that train SAC's learner on another reward (SQIL) declare them
+/// here once.
 #[macro_export]
 macro_rules! sac_settings {
     ($(#[$outer:meta])* pub struct $config:ident { $($own:tt)* }) => {
@@ -87,8 +90,8 @@ macro_rules! sac_settings {
                 alpha: f64 = 0.2, { sweep: true, }
                 /// Tune the entropy coefficient toward the target entropy -|A|.
                 autotune: bool = true, {}
-                $($own)*
             }
+            extra { $($own)* }
         }
     };
 }

@@ -10,6 +10,7 @@ mod experts;
 mod figures;
 mod hostile;
 mod hw1;
+mod imitation;
 mod iq_golden;
 mod lab;
 mod lab_data;
