@@ -8,6 +8,7 @@ pub mod doctor;
 pub mod experiment;
 pub mod expert;
 pub mod hw1;
+pub mod imitation_table;
 pub mod manual;
 pub mod plot;
 pub mod ray;

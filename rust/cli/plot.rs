@@ -314,9 +314,9 @@ fn figure(
     colors: &[RGBColor],
 ) -> Figure {
     let key_label = args.data_key.join(", ");
-    // SAC's points are at env steps (see `read_run`).
-    let all_sac = runs.iter().all(|r| r.algorithm == "sac");
-    let x_label = if all_sac { "Env steps" } else { "Iteration" };
+    // Off-policy runs' points are at env steps (see `read_run`).
+    let by_steps = runs.iter().all(|r| r.by_env_steps());
+    let x_label = if by_steps { "Env steps" } else { "Iteration" };
     let mut fig = Figure::new(
         title,
         args.x_label_name.as_deref().unwrap_or(x_label),

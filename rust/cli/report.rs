@@ -28,6 +28,10 @@ pub struct ReportArgs {
     /// what to drop.
     #[arg(long)]
     pub submission: Option<PathBuf>,
+    /// The table of imitation runs from one demonstration in this folder (scripts/imitation):
+    /// return and fraction of the demonstrations' at 100k, 250k and 500k env steps.
+    #[arg(long)]
+    pub imitation: Option<PathBuf>,
 }
 
 /// The settings a report states of this kind (`Report::Homework` or `Report::Lab`), in
@@ -147,6 +151,10 @@ fn expert_data_size(run: &Run) -> Option<usize> {
 pub fn run(args: &ReportArgs) -> Result<i32> {
     if let Some(dir) = &args.submission {
         return super::submission::run(dir);
+    }
+    if let Some(dir) = &args.imitation {
+        print!("{}", super::imitation_table::table(dir)?);
+        return Ok(0);
     }
     if args.logdirs.is_empty() {
         bail!("no folders: give run folders or sweep folders (or --submission data/)");

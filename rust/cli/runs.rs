@@ -36,9 +36,11 @@ pub struct Run {
     pub dir: PathBuf,
     pub metrics: RunMetrics,
     pub dagger: bool,
-    /// params.json's `algorithm` (`hw1` for BC and DAgger, `sac`); runs written before it was
-    /// recorded are `hw1`, or `sac` by their folder's name.
+    /// params.json's `algorithm` (`hw1` for BC and DAgger, `sac`, `iqlearn`, ...); runs
+    /// written before it was recorded are `hw1`, or `sac` by their folder's name.
     pub algorithm: String,
+    /// What figures and tables call the method (`Algorithm::method` of its settings).
+    method: String,
     pub env: String,
     pub exp_name: String,
     /// params.json's `args` (empty when the run has none).
@@ -46,13 +48,14 @@ pub struct Run {
 }
 
 impl Run {
-    /// `BC`, `DAgger` or `SAC`.
-    pub fn method(&self) -> &'static str {
-        match (self.algorithm.as_str(), self.dagger) {
-            ("sac", _) => "SAC",
-            (_, true) => "DAgger",
-            _ => "BC",
-        }
+    /// `BC`, `DAgger`, `SAC`, `IQ-Learn`, ...
+    pub fn method(&self) -> &str {
+        &self.method
+    }
+
+    /// Its points are at env steps (an off-policy algorithm's evaluations), not iterations.
+    pub fn by_env_steps(&self) -> bool {
+        self.algorithm != <crate::il::BcDagger as crate::exp::Algorithm>::NAME
     }
     /// A flag of the run as a number (from params.json).
     pub fn arg_f64(&self, name: &str) -> Option<f64> {
@@ -93,9 +96,10 @@ pub fn read_run(path: &Path) -> Result<Run> {
             "hw1"
         })
         .to_string();
-    // The x of each point is the step its TensorBoard scalar has: run_hw1's iteration,
-    // SAC's env step (each metrics.csv row is an evaluation).
-    let x = if algorithm == "sac" {
+    // The x of each point is the step its TensorBoard scalar has: run_hw1's iteration, an
+    // off-policy algorithm's env step (each metrics.csv row is an evaluation).
+    let hw1 = <crate::il::BcDagger as crate::exp::Algorithm>::NAME;
+    let x = if algorithm != hw1 {
         "Train_EnvstepsSoFar"
     } else {
         "itr"
@@ -110,18 +114,35 @@ pub fn read_run(path: &Path) -> Result<Run> {
         args.get("exp_name").and_then(|v| v.as_str()),
     ) {
         (Some(d), Some(e), Some(x)) => (d, e.to_string(), x.to_string()),
-        (None, Some(e), None) if algorithm == "sac" => (false, e.to_string(), "sac".into()),
+        (None, Some(e), None) if algorithm != hw1 => (false, e.to_string(), algorithm.clone()),
         _ => parse_folder_name(&name),
     };
+    let method = method_of(&algorithm, dagger, &args);
     Ok(Run {
         dir,
         metrics,
         dagger,
+        method,
         algorithm,
         env,
         exp_name,
         args,
     })
+}
+
+/// The method's name as its algorithm gives it for the run's settings; BC or DAgger for
+/// run_hw1's runs, and an unknown algorithm's name as params.json has it.
+fn method_of(algorithm: &str, dagger: bool, args: &serde_json::Value) -> String {
+    use crate::exp::Algorithm;
+    if algorithm == <crate::il::BcDagger as Algorithm>::NAME {
+        return if dagger { "DAgger" } else { "BC" }.to_string();
+    }
+    crate::with_algorithm!(algorithm, A => {
+        match serde_json::from_value::<<A as Algorithm>::Config>(args.clone()) {
+            Ok(cfg) => A::method(&cfg).to_string(),
+            Err(_) => algorithm.to_uppercase(),
+        }
+    }, other => other.to_string())
 }
 
 /// (DAgger?, env, exp name) from `q1_<exp>_<env>_<time>` (or a sweep run's name).

@@ -164,6 +164,29 @@ def test_sac_in_process_gives_the_command_lines_numbers(tmp_path):
         mjil.sac(env_name="HalfCheetah-v4", gamma=2)
 
 
+
+@pytest.mark.parametrize("method", ["iqlearn", "sqil"])
+def test_imitation_in_process_gives_the_command_lines_numbers(tmp_path, method):
+    data = tmp_path / "hopper.pkl"
+    collect = subprocess.run([str(BIN / "mjil"), "collect", "--expert_policy_file",
+                              str(ROOT / "experts" / "Hopper-v4.safetensors"), "--env_name", "Hopper-v4",
+                              "--num_trajs", "1", "--output", str(data)], capture_output=True, text=True)
+    assert collect.returncode == 0, collect.stderr
+    settings = dict(env_name="Hopper-v4", expert_data=str(data), total_timesteps=600,
+                    learning_starts=200, eval_freq=300, eval_episodes=1, batch_size=32, hidden_size=16,
+                    num_threads=1)
+    logdir, metrics = getattr(mjil, method)(output_dir=str(tmp_path / "py"), **settings)
+    assert logdir.name.startswith(f"{method}_Hopper-v4_")
+    assert metrics["Train_EnvstepsSoFar"] == 600 and metrics["Expert_AverageReturn"] > 3000
+    words = [w for k, v in settings.items() for w in (f"--{k}", str(v))]
+    cli = subprocess.run([str(BIN / "mjil"), method, *words, "--output_dir", str(tmp_path / "cli")],
+                         capture_output=True, text=True, env={**os.environ, "RAYON_NUM_THREADS": "1"})
+    assert cli.returncode == 0, cli.stderr
+    lines = (next((tmp_path / "cli").iterdir()) / "metrics.csv").read_text().splitlines()
+    head, row = lines[0].split(","), lines[-1].split(",")
+    for name in ("Eval_AverageReturn", "actor_loss", "alpha"):
+        assert float(row[head.index(name)]) == metrics[name], name
+
 def test_run_hw1_takes_the_lab_flags_and_a_history_policy_reads_windows(tmp_path):
     d = need_experts()
     logdir, metrics = mjil.run_hw1(

@@ -10,6 +10,7 @@
 - ``mjil.Policy.load(path)``: a policy that run_hw1 saved (safetensors).
 - ``mjil.run_hw1(**flags)``: the trainer, in-process.
 - ``mjil.sac(**settings)``: CleanRL's SAC, in-process.
+- ``mjil.iqlearn(**settings)``, ``mjil.sqil(**settings)``: imitation from demonstrations alone.
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ except ImportError as e:
     # libmujoco the one the extension binds to.
     import mujoco as _mujoco  # noqa: F401
     from . import _mjil
-from ._api import Expert, Policy, load_expert, load_paths, make, run_hw1, sac, save_paths  # noqa: E402
+from ._api import (Expert, Policy, iqlearn, load_expert, load_paths, make, run_hw1, sac,  # noqa: E402
+                   save_paths, sqil)
 from ._env import MjilEnv  # noqa: E402
 from ._registration import register_envs  # noqa: E402
 from ._vector import MjilVectorEnv  # noqa: E402
@@ -51,5 +53,5 @@ InputError = _mjil.InputError
 
 register_envs()
 
-__all__ = ["ENV_IDS", "Expert", "InputError", "MjilEnv", "MjilVectorEnv", "Policy", "load_expert",
-           "load_paths", "make", "run_hw1", "sac", "save_paths", "__version__"]
+__all__ = ["ENV_IDS", "Expert", "InputError", "MjilEnv", "MjilVectorEnv", "Policy", "iqlearn",
+           "load_expert", "load_paths", "make", "run_hw1", "sac", "save_paths", "sqil", "__version__"]

@@ -180,6 +180,23 @@ def sac(args: list[str] | None = None, *, on_iteration: Callable[[int, dict], An
     return _run("sac", args, on_iteration, settings)
 
 
+def iqlearn(args: list[str] | None = None, *, on_iteration: Callable[[int, dict], Any] | None = None,
+            **settings: Any) -> RunResult:
+    """Runs ``mjil iqlearn`` (IQ-Learn from expert demonstrations, on SAC's learner) in this
+    process, with the GIL released, with the command line's settings by name
+    (``env_name="Hopper-v4", expert_data="expert_data_Hopper-v4.pkl"``) or as a list of its
+    words. Returns the log folder and its last ``metrics.csv`` row (one per evaluation), as
+    ``sac`` does."""
+    return _run("iqlearn", args, on_iteration, settings)
+
+
+def sqil(args: list[str] | None = None, *, on_iteration: Callable[[int, dict], Any] | None = None,
+         **settings: Any) -> RunResult:
+    """Runs ``mjil sqil`` (SAC with reward 1 on the expert's transitions and 0 on its own) in
+    this process, as ``iqlearn`` does."""
+    return _run("sqil", args, on_iteration, settings)
+
+
 def _settings_doc(algorithm: str) -> str:
     """The settings section of a function's docstring: each setting's name, default and help
     from its declaration, the words of ``--help`` and of the manual's flag tables."""
@@ -191,3 +208,5 @@ def _settings_doc(algorithm: str) -> str:
 
 run_hw1.__doc__ = (run_hw1.__doc__ or "") + _settings_doc("hw1")
 sac.__doc__ = (sac.__doc__ or "") + _settings_doc("sac")
+iqlearn.__doc__ = (iqlearn.__doc__ or "") + _settings_doc("iqlearn")
+sqil.__doc__ = (sqil.__doc__ or "") + _settings_doc("sqil")
