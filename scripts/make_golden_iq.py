@@ -2,7 +2,7 @@
 train_iq.py `iq_update` and `iq_update_critic`, iq.py's `iq_loss`, agent/sac.py's `getV`,
 `get_targetV` and `update_actor_and_alpha`) in PyTorch for several steps, from fixed initial
 weights, batches and draws, for both of its MuJoCo losses (`v0` and `value`, each with
-`method.regularize=True`, alpha 0.5).
+`method.regularize=True`, alpha 0.5). `scripts/benchmarks/torch_iq.py` times the same update.
 
 Run with the bench environment's torch: .venv-bench/bin/python scripts/make_golden_iq.py
 (./scripts/bench creates .venv-bench with torch). CI only reads the golden file.
@@ -31,11 +31,11 @@ BIAS = np.array([0.0, 0.1, -0.25], dtype=np.float32)
 
 
 class SoftQNetwork(nn.Module):
-    def __init__(self):
+    def __init__(self, ob, ac, h):
         super().__init__()
-        self.fc1 = nn.Linear(OB + AC, H)
-        self.fc2 = nn.Linear(H, H)
-        self.fc3 = nn.Linear(H, 1)
+        self.fc1 = nn.Linear(ob + ac, h)
+        self.fc2 = nn.Linear(h, h)
+        self.fc3 = nn.Linear(h, 1)
 
     def forward(self, x, a):
         x = torch.cat([x, a], 1)
@@ -45,14 +45,14 @@ class SoftQNetwork(nn.Module):
 
 
 class Actor(nn.Module):
-    def __init__(self):
+    def __init__(self, ob, ac, h, scale, bias):
         super().__init__()
-        self.fc1 = nn.Linear(OB, H)
-        self.fc2 = nn.Linear(H, H)
-        self.fc_mean = nn.Linear(H, AC)
-        self.fc_logstd = nn.Linear(H, AC)
-        self.register_buffer("action_scale", torch.tensor(SCALE))
-        self.register_buffer("action_bias", torch.tensor(BIAS))
+        self.fc1 = nn.Linear(ob, h)
+        self.fc2 = nn.Linear(h, h)
+        self.fc_mean = nn.Linear(h, ac)
+        self.fc_logstd = nn.Linear(h, ac)
+        self.register_buffer("action_scale", torch.tensor(scale))
+        self.register_buffer("action_bias", torch.tensor(bias))
 
     def sample(self, x, eps):
         x = F.relu(self.fc1(x))
@@ -70,40 +70,24 @@ class Actor(nn.Module):
         return action, log_prob.sum(1, keepdim=True)
 
 
-def params(prefix, module):
-    return {f"{prefix}.{k}": v.detach().numpy().copy() for k, v in module.named_parameters()}
+class Learner:
+    """The networks and optimizers of IQ-Learn's SAC agent (agent/sac.py) at the given sizes."""
 
+    def __init__(self, ob, ac, h, scale, bias):
+        self.actor = Actor(ob, ac, h, scale, bias)
+        self.critic, self.critic_target = SoftQNetwork(ob, ac, h), SoftQNetwork(ob, ac, h)
+        self.critic_target.load_state_dict(self.critic.state_dict())
+        self.alpha = torch.tensor(np.log(INIT_TEMP)).exp()
+        self.actor_optimizer = optim.Adam(self.actor.parameters(), lr=ACTOR_LR, betas=(0.9, 0.999))
+        self.critic_optimizer = optim.Adam(self.critic.parameters(), lr=CRITIC_LR, betas=(0.9, 0.999))
 
-def run(loss_kind, seed, out):
-    torch.manual_seed(seed)
-    rng = np.random.default_rng(seed)
-    actor, critic, critic_target = Actor(), SoftQNetwork(), SoftQNetwork()
-    critic_target.load_state_dict(critic.state_dict())
-    log_alpha = torch.tensor(np.log(INIT_TEMP))
-    alpha = log_alpha.exp()
-    actor_optimizer = optim.Adam(actor.parameters(), lr=ACTOR_LR, betas=(0.9, 0.999))
-    critic_optimizer = optim.Adam(critic.parameters(), lr=CRITIC_LR, betas=(0.9, 0.999))
-    p = f"{loss_kind}."
-    for name, m in [("actor", actor), ("critic", critic)]:
-        out.update({f"{p}init.{k}": v for k, v in params(name, m).items()})
-    f32 = lambda *shape: rng.normal(size=shape).astype(np.float32)
-    n = 2 * B
-    batches = {
-        "obs": f32(STEPS, n, OB), "next_obs": f32(STEPS, n, OB),
-        "actions": np.clip(f32(STEPS, n, AC), -1, 1) * SCALE + BIAS,
-        "terminations": (rng.random((STEPS, n)) < 0.2).astype(np.float32),
-    }
-    noise = {"eps_v": f32(STEPS, n, AC), "eps_next": f32(STEPS, n, AC),
-             "eps_v0": f32(STEPS, B, AC), "eps_pi": f32(STEPS, n, AC)}
-    out.update({f"{p}batch.{k}": v.astype(np.float32) for k, v in batches.items()})
-    out.update({f"{p}noise.{k}": v for k, v in noise.items()})
-    is_expert = torch.cat([torch.zeros(B, 1, dtype=torch.bool), torch.ones(B, 1, dtype=torch.bool)])
-    for step in range(STEPS):
-        t = lambda k: torch.tensor(batches[k][step])
-        obs, next_obs, action = t("obs"), t("next_obs"), t("actions")
-        done = t("terminations").unsqueeze(1)
-        eps = lambda k: torch.tensor(noise[k][step])
-
+    def update(self, loss_kind, obs, next_obs, action, done, eps):
+        """One `iq_update` on a batch of policy rows then as many expert rows; `eps(name)`
+        gives the stored draws. Returns the losses and the recovered reward."""
+        actor, critic, critic_target, alpha = self.actor, self.critic, self.critic_target, self.alpha
+        n = obs.shape[0]
+        is_expert = torch.cat([torch.zeros(n // 2, 1, dtype=torch.bool),
+                               torch.ones(n // 2, 1, dtype=torch.bool)])
         # iq_update_critic
         a, lp = actor.sample(obs, eps("eps_v"))
         current_V = critic(obs, a) - alpha.detach() * lp
@@ -127,30 +111,54 @@ def run(loss_kind, seed, out):
         reward = current_Q - y
         chi2_loss = 1 / (4 * METHOD_ALPHA) * (reward ** 2).mean()
         loss += chi2_loss
-        critic_optimizer.zero_grad()
+        self.critic_optimizer.zero_grad()
         loss.backward()
-        critic_optimizer.step()
-
+        self.critic_optimizer.step()
         # update_actor_and_alpha on the policy and expert observations
         pa, plp = actor.sample(obs, eps("eps_pi"))
-        actor_Q = critic(obs, pa)
-        actor_loss = (alpha.detach() * plp - actor_Q).mean()
-        actor_optimizer.zero_grad()
+        actor_loss = (alpha.detach() * plp - critic(obs, pa)).mean()
+        self.actor_optimizer.zero_grad()
         actor_loss.backward()
-        actor_optimizer.step()
-
+        self.actor_optimizer.step()
         # soft_update(critic, critic_target, tau)
         for param, target_param in zip(critic.parameters(), critic_target.parameters()):
             target_param.data.copy_(TAU * param.data + (1 - TAU) * target_param.data)
+        return {"softq_loss": softq_loss, "second_loss": second.item(),
+                "regularize_loss": chi2_loss.item(), "total_loss": loss.item(),
+                "actor_loss": actor_loss.item(), "recovered_reward": reward.detach().numpy().reshape(-1)}
 
-        for name, m in [("actor", actor), ("critic", critic), ("critic_target", critic_target)]:
+
+def params(prefix, module):
+    return {f"{prefix}.{k}": v.detach().numpy().copy() for k, v in module.named_parameters()}
+
+
+def run(loss_kind, seed, out):
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    learner = Learner(OB, AC, H, SCALE, BIAS)
+    p = f"{loss_kind}."
+    for name, m in [("actor", learner.actor), ("critic", learner.critic)]:
+        out.update({f"{p}init.{k}": v for k, v in params(name, m).items()})
+    f32 = lambda *shape: rng.normal(size=shape).astype(np.float32)
+    n = 2 * B
+    batches = {
+        "obs": f32(STEPS, n, OB), "next_obs": f32(STEPS, n, OB),
+        "actions": np.clip(f32(STEPS, n, AC), -1, 1) * SCALE + BIAS,
+        "terminations": (rng.random((STEPS, n)) < 0.2).astype(np.float32),
+    }
+    noise = {"eps_v": f32(STEPS, n, AC), "eps_next": f32(STEPS, n, AC),
+             "eps_v0": f32(STEPS, B, AC), "eps_pi": f32(STEPS, n, AC)}
+    out.update({f"{p}batch.{k}": v.astype(np.float32) for k, v in batches.items()})
+    out.update({f"{p}noise.{k}": v for k, v in noise.items()})
+    for step in range(STEPS):
+        t = lambda k: torch.tensor(batches[k][step])
+        losses = learner.update(loss_kind, t("obs"), t("next_obs"), t("actions"),
+                                t("terminations").unsqueeze(1), lambda k: torch.tensor(noise[k][step]))
+        for name, m in [("actor", learner.actor), ("critic", learner.critic),
+                        ("critic_target", learner.critic_target)]:
             out.update({f"{p}step{step}.{k}": v for k, v in params(name, m).items()})
-        out[f"{p}step{step}.softq_loss"] = np.array([softq_loss])
-        out[f"{p}step{step}.second_loss"] = np.array([second.item()])
-        out[f"{p}step{step}.regularize_loss"] = np.array([chi2_loss.item()])
-        out[f"{p}step{step}.total_loss"] = np.array([loss.item()])
-        out[f"{p}step{step}.actor_loss"] = np.array([actor_loss.item()])
-        out[f"{p}step{step}.recovered_reward"] = reward.detach().numpy().reshape(-1).copy()
+        for k, v in losses.items():
+            out[f"{p}step{step}.{k}"] = v.copy() if k == "recovered_reward" else np.array([v])
 
 
 def main():
