@@ -2,7 +2,6 @@
 //! the demonstrations, checked against the env, with the lines the console prints.
 use std::path::Path;
 
-use super::expert;
 use crate::env::{EnvOptions, make};
 use crate::error::Result;
 use crate::il::Roller;
@@ -21,7 +20,7 @@ pub fn load(
     let env = make(env_name, &EnvOptions::default())?;
     check_memory(&sizes, env.spec().obs_dim, env.spec().act_dim)?;
     let eval = Roller::new(env_name, &EnvOptions::default(), num_threads)?;
-    let demos = expert::load(expert_data, num_expert_trajs, env.spec())?;
+    let demos = crate::rl::demos::load(expert_data, num_expert_trajs, env.spec())?;
     let notes = vec![format!(
         "expert_data: {} trajectories of {} ({} transitions, {} ending in a termination), \
          average return {:.1}",

@@ -215,7 +215,9 @@ impl Learner for SqilLearner {
         expert.append_distinct(self.batch_size, b.rng, &mut sample);
         sample.set_rewards(0, 0.0);
         sample.set_rewards(expert_from, 1.0);
-        self.sac.update_on(global_step, &sample.batch(), noise);
+        let rows = sample.rows();
+        self.sac
+            .update_on(global_step, &sample.batch(), rows, noise);
         self.sample = sample;
     }
 

@@ -114,6 +114,18 @@ crate::sac_settings! {
         /// mjil: the first N learning steps (after learning_starts) update only the critics,
         /// the actor and α held: a critic warm-up for a cloned or loaded actor.
         critic_warmup_steps: usize = 0, { sweep: true, }
+        /// mjil: the share of every batch drawn from --bc_data's transitions, with their
+        /// rewards (RLPD's symmetric sampling: 0.5); 0: the run's own buffer only.
+        bc_data_ratio: f64 = 0.0, { sweep: true, }
+        /// mjil: λ of a behaviour-cloning term in the actor's loss, λ·E[‖a − a_demo‖²] on the
+        /// batch's --bc_data rows (needs --bc_data_ratio); 0: SAC's loss alone.
+        bc_weight: f64 = 0.0, { sweep: true, }
+        /// mjil: the entropy coefficient's start when it is tuned (default: 1, CleanRL's
+        /// log α = 0); a cloned actor keeps its precision under a small one.
+        init_alpha: Option<f64> = None, { sweep: true, unset: Some("1"), }
+        /// mjil: the steps before learning_starts act with the actor's samples instead of
+        /// uniform random actions (a cloned or loaded actor collects from the first step).
+        actor_warmup: bool = false, {}
     }
 }
 
@@ -200,6 +212,36 @@ impl SacConfig {
             self.video_log_freq,
             &self.env_name,
         )?;
+        if !(0.0..1.0).contains(&self.bc_data_ratio) {
+            return Err(Error::Config {
+                name: "bc_data_ratio".into(),
+                message: format!("must lie in [0, 1) (got {})", self.bc_data_ratio),
+            });
+        }
+        if self.bc_data_ratio > 0.0 && self.bc_data.is_none() {
+            return Err(Error::Config {
+                name: "bc_data_ratio".into(),
+                message: "needs --bc_data, the transitions it draws from".into(),
+            });
+        }
+        if !(self.bc_weight >= 0.0 && self.bc_weight.is_finite()) {
+            return Err(Error::Config {
+                name: "bc_weight".into(),
+                message: format!("must be a non-negative number (got {})", self.bc_weight),
+            });
+        }
+        if self.bc_weight > 0.0 && self.bc_data_ratio == 0.0 {
+            return Err(Error::Config {
+                name: "bc_weight".into(),
+                message: "needs --bc_data_ratio, the demonstration rows it clones on".into(),
+            });
+        }
+        if let Some(a) = self.init_alpha.filter(|a| !(*a > 0.0 && a.is_finite())) {
+            return Err(Error::Config {
+                name: "init_alpha".into(),
+                message: format!("must be a positive number (got {a})"),
+            });
+        }
         if !(self.alpha >= 0.0 && self.alpha.is_finite()) {
             return Err(Error::Config {
                 name: "alpha".into(),

@@ -19,6 +19,9 @@ pub struct SacInputs {
     pub(super) eval: Roller,
     pub(super) init_actor: Option<Actor>,
     pub(super) bc_data: Option<BcData>,
+    /// `--bc_data` as transitions, when `--bc_data_ratio` draws from them, and their
+    /// paths' average return.
+    pub(super) demos: Option<(super::replay::TransitionReplay, f64)>,
 }
 
 impl SacInputs {
@@ -53,11 +56,26 @@ impl SacInputs {
             }
             None => None,
         };
+        let demos = match (&cfg.bc_data, cfg.bc_data_ratio > 0.0) {
+            (Some(p), true) => {
+                let d = super::demos::load(p, None, env.spec())?;
+                notes.push(format!(
+                    "bc_data_ratio: {} of every batch from its {} transitions ({} ending in a \
+                     termination)",
+                    cfg.bc_data_ratio,
+                    d.replay.len(),
+                    d.terminated
+                ));
+                Some((d.replay, d.average_return))
+            }
+            _ => None,
+        };
         let inputs = SacInputs {
             env,
             eval,
             init_actor,
             bc_data,
+            demos,
         };
         Ok((inputs, notes))
     }

@@ -5,6 +5,7 @@ pub mod actor;
 pub mod bc;
 pub mod checkpoint;
 pub mod config;
+pub mod demos;
 pub mod inputs;
 pub mod learner;
 pub mod memory;

@@ -234,6 +234,15 @@ impl TransitionReplay {
         }
     }
 
+    /// `rows` transitions drawn uniformly (with replacement), appended to `out`.
+    pub fn append_sample(&self, rows: usize, rng: &mut impl Rng, out: &mut Sample) {
+        assert!(self.len > 0, "sampling an empty buffer");
+        for _ in 0..rows {
+            let i = rng.random_range(0..self.len);
+            self.push_to(i, out);
+        }
+    }
+
     /// `rows` distinct transitions (all of them when the buffer holds fewer), appended to
     /// `out`: IQ-Learn's `Memory.sample`, `np.random.choice(..., replace=False)`.
     pub fn append_distinct(&self, rows: usize, rng: &mut impl Rng, out: &mut Sample) {

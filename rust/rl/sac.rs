@@ -145,7 +145,7 @@ impl Algorithm for Sac {
         let loop_inputs = LoopInputs {
             env: inputs.env,
             eval: inputs.eval,
-            expert: None,
+            expert: inputs.demos,
         };
         let settings = loop_settings(cfg);
         super::offpolicy::train(
@@ -165,7 +165,11 @@ pub fn loop_settings(cfg: &SacConfig) -> LoopSettings {
     LoopSettings {
         name: Sac::NAME,
         total_timesteps: cfg.total_timesteps,
-        random_steps: cfg.learning_starts,
+        random_steps: if cfg.actor_warmup {
+            0
+        } else {
+            cfg.learning_starts
+        },
         learning_starts: cfg.learning_starts,
         buffer_size: cfg.buffer_size,
         eval_freq: cfg.eval_freq,
@@ -201,14 +205,16 @@ impl SacLearner {
         }
     }
 
-    /// SAC's update of `global_step` on `batch` (another learner's batch: SQIL's).
+    /// SAC's update of `global_step` on `batch` (another learner's batch: SQIL's), whose rows
+    /// from `demo_from` on are demonstrations.
     pub fn update_on(
         &mut self,
         global_step: usize,
         batch: &super::update::Minibatch<'_>,
+        demo_from: usize,
         noise: &mut RngNoise<'_, Pcg64>,
     ) {
-        let l = self.agent.update(&self.cfg, global_step, batch, noise);
+        let l = (self.agent).update_with_demos(&self.cfg, global_step, batch, demo_from, noise);
         // The actor and α are updated every policy_frequency steps: a row shows their last
         // losses.
         self.losses = Losses {
@@ -253,21 +259,25 @@ impl Learner for SacLearner {
         ))
     }
 
+    /// A batch of the run's buffer; with `--bc_data_ratio`, that share of it drawn from the
+    /// demonstrations (RLPD's symmetric sampling), both with replacement.
     fn update(&mut self, global_step: usize, b: Batches<'_>, noise: &mut RngNoise<'_, Pcg64>) {
-        let cfg = &self.cfg;
-        b.online
-            .sample_into(cfg.batch_size, b.rng, &mut self.sample);
-        let l = self
-            .agent
-            .update(cfg, global_step, &self.sample.batch(), noise);
-        // The actor and α are updated every policy_frequency steps: a row shows their last
-        // losses.
-        self.losses = Losses {
-            actor_loss: l.actor_loss.or(self.losses.actor_loss),
-            alpha_loss: l.alpha_loss.or(self.losses.alpha_loss),
-            ..l
+        let mut sample = std::mem::take(&mut self.sample);
+        let batch = self.cfg.batch_size;
+        let demo_from = match b.expert.filter(|_| self.cfg.bc_data_ratio > 0.0) {
+            None => {
+                b.online.sample_into(batch, b.rng, &mut sample);
+                batch
+            }
+            Some(demos) => {
+                let from_demos = (batch as f64 * self.cfg.bc_data_ratio).round() as usize;
+                b.online.sample_into(batch - from_demos, b.rng, &mut sample);
+                demos.append_sample(from_demos, b.rng, &mut sample);
+                batch - from_demos
+            }
         };
-        self.updated = true;
+        self.update_on(global_step, &sample.batch(), demo_from, noise);
+        self.sample = sample;
     }
 
     fn row(&mut self) -> Vec<(&'static str, f64)> {

@@ -106,10 +106,10 @@ impl Agent {
         let actor = Actor::new(obs_dim, act_dim, h, low, high, rng);
         let qf1 = SoftQ::new(obs_dim, act_dim, h, rng);
         let qf2 = SoftQ::new(obs_dim, act_dim, h, rng);
-        let log_alpha = if cfg.autotune {
-            0.0
-        } else {
-            (cfg.alpha as f32).ln()
+        let log_alpha = match (cfg.autotune, cfg.init_alpha) {
+            (true, None) => 0.0,
+            (true, Some(a)) => (a as f32).ln(),
+            (false, _) => (cfg.alpha as f32).ln(),
         };
         Agent {
             qf1_target: qf1.clone(),
@@ -118,7 +118,12 @@ impl Agent {
             qf1,
             qf2,
             log_alpha,
-            alpha: if cfg.autotune { 1.0 } else { cfg.alpha as f32 },
+            // Untuned, α is the setting itself; tuned, exp(log α) as CleanRL computes it.
+            alpha: if cfg.autotune {
+                log_alpha.exp()
+            } else {
+                cfg.alpha as f32
+            },
             target_entropy: -(act_dim as f32),
             actor_optimizer: Adam::new(cfg.policy_lr),
             q_optimizer: Adam::new(cfg.q_lr),
@@ -135,10 +140,24 @@ impl Agent {
         batch: &Minibatch<'_>,
         noise: &mut (impl Noise + Send),
     ) -> Losses {
+        self.update_with_demos(cfg, global_step, batch, batch.rows, noise)
+    }
+
+    /// `update` on a batch whose rows from `demo_from` on are demonstrations: with
+    /// `--bc_weight` λ, the actor's loss adds λ·E_demos[‖a − a_demo‖²] of its sampled action
+    /// (a behaviour-cloning term that holds a cloned actor near its data).
+    pub fn update_with_demos(
+        &mut self,
+        cfg: &SacConfig,
+        global_step: usize,
+        batch: &Minibatch<'_>,
+        demo_from: usize,
+        noise: &mut (impl Noise + Send),
+    ) -> Losses {
         // On a thread of rayon's pool, a join lets the other thread steal its second half; from
         // outside the pool each of the update's joins would be handed to the pool and waited
         // for (about 10% of an update on two cores).
-        rayon::scope(|_| self.update_in_pool(cfg, global_step, batch, noise))
+        rayon::scope(|_| self.update_in_pool(cfg, global_step, batch, demo_from, noise))
     }
 
     fn update_in_pool(
@@ -146,6 +165,7 @@ impl Agent {
         cfg: &SacConfig,
         global_step: usize,
         batch: &Minibatch<'_>,
+        demo_from: usize,
         noise: &mut impl Noise,
     ) -> Losses {
         let mut losses = self.critic_step(cfg, batch, noise);
@@ -154,7 +174,8 @@ impl Agent {
             && global_step <= cfg.learning_starts + cfg.critic_warmup_steps;
         if global_step.is_multiple_of(cfg.policy_frequency) && !warming {
             for _ in 0..cfg.policy_frequency {
-                losses.actor_loss = Some(self.actor_step(batch, noise));
+                let bc = (cfg.bc_weight > 0.0).then_some((demo_from, cfg.bc_weight as f32));
+                losses.actor_loss = Some(self.actor_step(batch, bc, noise));
                 if cfg.autotune {
                     losses.alpha_loss = Some(self.alpha_step(batch, noise));
                 }
@@ -245,8 +266,14 @@ impl Agent {
         losses
     }
 
-    /// The actor toward min(Q1, Q2) − α log π on the batch's observations.
-    fn actor_step(&mut self, b: &Minibatch<'_>, noise: &mut impl Noise) -> f64 {
+    /// The actor toward min(Q1, Q2) − α log π on the batch's observations; with `bc` (the
+    /// demonstrations' first row, λ), plus λ·E_demos[‖a − a_demo‖²].
+    fn actor_step(
+        &mut self,
+        b: &Minibatch<'_>,
+        bc: Option<(usize, f32)>,
+        noise: &mut impl Noise,
+    ) -> f64 {
         let (rows, act) = (b.rows, self.actor.act_dim());
         let s = &mut self.scratch;
         noise.normals(rows * act, &mut s.eps);
@@ -284,7 +311,18 @@ impl Agent {
             || qf1.action_gradient(q1, dq1, da1),
             || qf2.action_gradient(q2, dq2, da2),
         );
-        let d_action: Vec<f32> = s.da1.iter().zip(&s.da2).map(|(a, b)| a + b).collect();
+        let mut d_action: Vec<f32> = s.da1.iter().zip(&s.da2).map(|(a, b)| a + b).collect();
+        if let Some((from, weight)) = bc.filter(|&(from, _)| from < rows) {
+            let n_demo = (rows - from) as f32;
+            let (span, pass) = (from * act..rows * act, &s.pass.action);
+            let pairs = pass[span.clone()].iter().zip(&b.actions[span.clone()]);
+            for (d, (&a, &demo)) in d_action[span].iter_mut().zip(pairs) {
+                let e = a - demo;
+                // `loss` is a sum over rows, divided by their number below.
+                loss += (weight * e * e / n_demo) as f64 * n as f64;
+                *d += weight * 2.0 * e / n_demo;
+            }
+        }
         let d_log_pi = vec![(1.0 / n) * self.alpha; rows];
         self.actor.backward(&mut s.pass, &d_action, &d_log_pi);
         self.actor_optimizer.begin_step();

@@ -186,6 +186,14 @@ fn bad_sac_settings_exit_2_naming_them_and_leave_nothing() {
         (&["--batch_size", "0"][..], "batch_size"),
         (&["--autotune", "maybe"][..], "autotune"),
         (&["--resume", "nowhere"][..], "nowhere"),
+        // The fine-tuning settings need the data they draw from, and sane values.
+        (&["--bc_data_ratio", "0.5"][..], "needs --bc_data"),
+        (
+            &["--bc_data_ratio", "1", "--bc_data", "x.pkl"][..],
+            "bc_data_ratio",
+        ),
+        (&["--bc_weight", "1"][..], "needs --bc_data_ratio"),
+        (&["--init_alpha", "0"][..], "init_alpha"),
     ] {
         let o = sac(dir.path(), "1", extra);
         assert_eq!(o.status.code(), Some(2), "{extra:?}");

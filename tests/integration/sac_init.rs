@@ -182,6 +182,33 @@ fn bc_data_clones_the_expert_into_the_actor_first_and_refuses_another_envs_data(
     );
     let (before, after) = (first_eval(&plain), first_eval(&cloned));
     assert!(after > before + 50.0, "{before} -> {after}");
+    // Fine-tuning with the demonstrations in every batch and a cloning term in the actor's
+    // loss, the clone collecting from the first step, α starting small.
+    let tuned = dir.path().join("tuned");
+    let mut args = bc.to_vec();
+    args.extend(["--bc_data_ratio", "0.5", "--bc_weight", "10"]);
+    args.extend(["--actor_warmup", "--init_alpha", "0.01"]);
+    let o = sac(&tuned, "2", &args);
+    let out = String::from_utf8_lossy(&o.stdout) + String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{out}");
+    assert!(
+        out.contains("bc_data_ratio: 0.5 of every batch from its 400 transitions"),
+        "{out}"
+    );
+    let (header, rows) = read_metrics_csv(&only_logdir(&tuned).join("metrics.csv")).unwrap();
+    let alpha = header.iter().position(|h| h == "alpha").unwrap();
+    assert_eq!(rows[0][alpha], 0.01f32 as f64, "α starts at --init_alpha");
+    // The clone acted from the first step: the first row's training episodes are its own.
+    let train = header
+        .iter()
+        .position(|h| h == "Train_AverageReturn")
+        .unwrap();
+    let (h_plain, r_plain) = read_metrics_csv(&only_logdir(&plain).join("metrics.csv")).unwrap();
+    let t_plain = h_plain
+        .iter()
+        .position(|h| h == "Train_AverageReturn")
+        .unwrap();
+    assert!(rows[0][train] > r_plain[0][t_plain] + 50.0, "{:?}", rows[0]);
     let refused = dir.path().join("refused");
     let o = sac(&refused, "2", &["--bc_data", hopper.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&o.stderr);

@@ -1,14 +1,14 @@
-//! The demonstrations an imitation run learns from: expert paths (CS285's format or `mjil
-//! collect`'s), the first `--num_expert_trajs` of them, checked against the env, as a replay
-//! of transitions whose `done` marks true terminations only — a path cut by a time limit
-//! bootstraps at its end, as IQ-Learn's `done_no_lim` has it. CS285's `terminal` marks the end
-//! of every path, so the env itself says whether a path's last step fell.
+//! Demonstrations as transitions, for imitation and for SAC's fine-tuning from a clone: expert
+//! paths (CS285's format or `mjil collect`'s), the first N of them, checked against the env, as
+//! a replay of transitions whose `done` marks true terminations only — a path cut by a time
+//! limit bootstraps at its end, as IQ-Learn's `done_no_lim` has it. CS285's `terminal` marks
+//! the end of every path, so the env itself says whether a path's last step fell.
 use std::path::Path;
 
+use super::replay::TransitionReplay;
 use crate::env::EnvSpec;
 use crate::error::{Error, Result};
 use crate::il::Trajectory;
-use crate::rl::replay::TransitionReplay;
 
 /// The expert's transitions and what the run says about them.
 pub struct Demonstrations {
