@@ -16,14 +16,19 @@ pub struct BcData {
 }
 
 impl BcData {
-    pub fn new(paths: &[Trajectory]) -> BcData {
+    /// The paths' rows, actions clipped to `low`..`high` as MuJoCo clips control (the course's
+    /// Gaussian experts act beyond the bounds, where a squashed actor cannot follow).
+    pub fn new(paths: &[Trajectory], low: &[f64], high: &[f64]) -> BcData {
         let obs = paths
             .iter()
             .flat_map(|p| p.observation.iter().map(|&v| v as f32))
             .collect();
         let actions = paths
             .iter()
-            .flat_map(|p| p.action.iter().map(|&v| v as f32))
+            .flat_map(|p| p.action.chunks(low.len()))
+            .flat_map(|row| {
+                (row.iter().enumerate()).map(|(j, &v)| v.clamp(low[j], high[j]) as f32)
+            })
             .collect();
         let rows = paths.iter().map(|p| p.len()).sum();
         BcData { obs, actions, rows }
@@ -98,7 +103,7 @@ mod tests {
                 .extend_from_slice(&[0.5 * (o[0] - o[1]).tanh(), (0.8 * o[2]).clamp(-1.0, 1.0)]);
             path.reward.push(0.0);
         }
-        let data = BcData::new(&[path]);
+        let data = BcData::new(&[path], &[-1.0, -1.0], &[1.0, 1.0]);
         let fresh = Actor::new(3, 2, 32, &[-1.0, -1.0], &[1.0, 1.0], &mut rng);
         let run = |steps: usize| {
             let mut actor = fresh.clone();

@@ -50,12 +50,20 @@ pub fn load(file: &Path, n: Option<usize>, spec: &EnvSpec) -> Result<Demonstrati
         // Where no state can be restored: a path shorter than the time limit fell.
         ends.push(fell.unwrap_or(p.len() < spec.max_episode_steps));
     }
-    Ok(demonstrations(&paths, &ends))
+    let bounds = (&spec.action_low[..], &spec.action_high[..]);
+    Ok(demonstrations(&paths, &ends, bounds))
 }
 
 /// The paths as transitions: the last of a path whose `terminates` is true is a termination
-/// (`done` 1); every other transition bootstraps (`done` 0), a time limit's too.
-pub fn demonstrations(paths: &[Trajectory], terminates: &[bool]) -> Demonstrations {
+/// (`done` 1); every other transition bootstraps (`done` 0), a time limit's too. Actions are
+/// clipped to `bounds` (low, high), as MuJoCo clips the control it was given: the course's
+/// Gaussian experts act far outside them (44% of Hopper's actions), which the env never
+/// executed, a squashed actor cannot take, and a critic would tell expert from policy by.
+pub fn demonstrations(
+    paths: &[Trajectory],
+    terminates: &[bool],
+    bounds: (&[f64], &[f64]),
+) -> Demonstrations {
     let rows = paths.iter().map(|p| p.len()).sum::<usize>().max(1);
     let (o, a) = (paths[0].ob_dim, paths[0].ac_dim);
     let mut replay = TransitionReplay::new(o, a, rows);
@@ -67,9 +75,8 @@ pub fn demonstrations(paths: &[Trajectory], terminates: &[bool]) -> Demonstratio
         // collection's executed action, not its clean label).
         let stepped = p.stepped_actions();
         for t in 0..n {
-            let action: Vec<f32> = stepped[t * a..(t + 1) * a]
-                .iter()
-                .map(|&v| v as f32)
+            let action: Vec<f32> = (stepped[t * a..(t + 1) * a].iter().enumerate())
+                .map(|(j, &v)| v.clamp(bounds.0[j], bounds.1[j]) as f32)
                 .collect();
             replay.add(
                 &p.observation[t * o..(t + 1) * o],
@@ -110,10 +117,12 @@ mod tests {
     /// limit is not, though CS285's `terminal` marks both.
     #[test]
     fn only_the_last_step_of_a_path_that_fell_terminates() {
-        let d = demonstrations(&[path(3), path(5)], &[true, false]);
+        let d = demonstrations(&[path(3), path(5)], &[true, false], (&[-0.25], &[0.25]));
         assert_eq!((d.paths, d.terminated, d.replay.len()), (2, 1, 8));
         let dones = d.replay.chunk_since(0).terminations;
         assert_eq!(dones, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         assert_eq!(d.average_return, 4.0);
+        // The recorded 0.5 beyond the bounds is the 0.25 the env executed.
+        assert!(d.replay.chunk_since(0).actions.iter().all(|&a| a == 0.25));
     }
 }

@@ -87,7 +87,7 @@ fn load_bc_data(path: &Path, spec: &EnvSpec) -> Result<BcData> {
     let paths = crate::il::load_paths(path)?;
     crate::il::check_widths(path, &paths, spec)?;
     crate::il::data_check::check_physics(path, &paths, &spec.id)?;
-    let data = BcData::new(&paths);
+    let data = BcData::new(&paths, &spec.action_low, &spec.action_high);
     if data.rows() == 0 {
         return Err(Error::Config {
             name: "bc_data".into(),

@@ -233,7 +233,8 @@ fn a_demonstration_ends_in_a_termination_only_where_the_env_fell() {
     cut.terminal.truncate(k);
     let cut_ends = mjil::il::data_check::last_step_terminates("Hopper-v4", &cut).unwrap();
     assert_eq!(cut_ends, Some(false));
-    let d = mjil::rl::demos::demonstrations(&[path, cut], &[true, false]);
+    let bounds = ([-1.0; 3], [1.0; 3]);
+    let d = mjil::rl::demos::demonstrations(&[path, cut], &[true, false], (&bounds.0, &bounds.1));
     let dones = d.replay.chunk_since(0).terminations;
     assert_eq!(dones.iter().sum::<f32>(), 1.0);
     assert_eq!(dones[n - 1], 1.0);
