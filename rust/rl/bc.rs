@@ -26,9 +26,7 @@ impl BcData {
         let actions = paths
             .iter()
             .flat_map(|p| p.action.chunks(low.len()))
-            .flat_map(|row| {
-                (row.iter().enumerate()).map(|(j, &v)| v.clamp(low[j], high[j]) as f32)
-            })
+            .flat_map(|row| (row.iter().enumerate()).map(|(j, &v)| v.clamp(low[j], high[j]) as f32))
             .collect();
         let rows = paths.iter().map(|p| p.len()).sum();
         BcData { obs, actions, rows }
