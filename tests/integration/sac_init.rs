@@ -198,7 +198,99 @@ fn bc_data_clones_the_expert_into_the_actor_first_and_refuses_another_envs_data(
     let (header, rows) = read_metrics_csv(&only_logdir(&tuned).join("metrics.csv")).unwrap();
     let alpha = header.iter().position(|h| h == "alpha").unwrap();
     assert_eq!(rows[0][alpha], 0.01f32 as f64, "α starts at --init_alpha");
-    // The clone acted from the first step: the first row's training episodes are its own.
+    let refused = dir.path().join("refused");
+    for (file, hidden, says) in [
+        (&trained, "64", "hidden size 32"),
+        (&hw1, "32", "a run_hw1 policy (a tanh MLP"),
+    ] {
+        let o = Command::new(mjil_bin())
+            .args([
+                "sac",
+                "--env_name",
+                "HalfCheetah-v4",
+                "--hidden_size",
+                hidden,
+            ])
+            .arg("--init_policy")
+            .arg(file)
+            .arg("--output_dir")
+            .arg(&refused)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("init_policy") && err.contains(says), "{err}");
+        assert!(err.contains(file.to_str().unwrap()), "{err}");
+    }
+    assert!(!refused.exists(), "no folder for a refused run");
+}
+
+/// `--bc_data` clones expert paths into the actor before RL (its first evaluation, before
+/// learning starts, is the cloned actor's, not the fresh one's); another env's data is
+/// refused with exit 2, naming the file.
+#[test]
+fn bc_data_clones_the_expert_into_the_actor_first_and_refuses_another_envs_data() {
+    let dir = tempdir();
+    let experts = crate::common::root().join("experts");
+    let collect = |env: &str, file: &str| {
+        let out = dir.path().join(format!("{env}.pkl"));
+        let o = Command::new(mjil_bin())
+            .args([
+                "collect",
+                "--env_name",
+                env,
+                "--num_trajs",
+                "2",
+                "--ep_len",
+                "200",
+            ])
+            .arg("--expert_policy_file")
+            .arg(experts.join(file))
+            .arg("--output")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let cheetah = collect("HalfCheetah-v4", "HalfCheetah-v4.safetensors");
+    let hopper = collect("Hopper-v4", "Hopper-v4.safetensors");
+    let first_eval = |out: &Path| {
+        let (header, rows) = read_metrics_csv(&only_logdir(out).join("metrics.csv")).unwrap();
+        let col = header.iter().position(|h| h == "Eval_AverageReturn");
+        rows[0][col.unwrap()]
+    };
+    let plain = dir.path().join("plain");
+    assert!(sac(&plain, "2", &[]).status.success());
+    let cloned = dir.path().join("cloned");
+    let bc = ["--bc_data", cheetah.to_str().unwrap(), "--bc_steps", "300"];
+    let o = sac(&cloned, "2", &bc);
+    let out = String::from_utf8_lossy(&o.stdout) + String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{out}");
+    assert!(
+        out.contains("bc_data: the actor first clones 400 transitions"),
+        "{out}"
+    );
+    let (before, after) = (first_eval(&plain), first_eval(&cloned));
+    assert!(after > before + 50.0, "{before} -> {after}");
+    // Fine-tuning with the demonstrations in every batch and a cloning term in the actor's
+    // loss, the clone collecting from the first step, α starting small.
+    let tuned = dir.path().join("tuned");
+    let mut args = bc.to_vec();
+    args.extend(["--bc_data_ratio", "0.5", "--bc_weight", "10"]);
+    args.extend(["--actor_warmup", "--init_alpha", "0.01"]);
+    let o = sac(&tuned, "2", &args);
+    let out = String::from_utf8_lossy(&o.stdout) + String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{out}");
+    assert!(
+        out.contains("bc_data_ratio: 0.5 of every batch from its 400 transitions"),
+        "{out}"
+    );
+    let (header, rows) = read_metrics_csv(&only_logdir(&tuned).join("metrics.csv")).unwrap();
+    let alpha = header.iter().position(|h| h == "alpha").unwrap();
+    assert_eq!(rows[0][alpha], 0.01f32 as f64, "α starts at --init_alpha");
+    // The clone acted from the first step: the first training episode (done at step 1000,
+    // in the last row) is mostly its own, and scores above one that began with random actions.
     let train = header
         .iter()
         .position(|h| h == "Train_AverageReturn")
@@ -208,7 +300,11 @@ fn bc_data_clones_the_expert_into_the_actor_first_and_refuses_another_envs_data(
         .iter()
         .position(|h| h == "Train_AverageReturn")
         .unwrap();
-    assert!(rows[0][train] > r_plain[0][t_plain] + 50.0, "{:?}", rows[0]);
+    let (tuned_first, plain_first) = (rows[2][train], r_plain[2][t_plain]);
+    assert!(
+        tuned_first > plain_first + 50.0,
+        "{tuned_first} vs {plain_first}"
+    );
     let refused = dir.path().join("refused");
     let o = sac(&refused, "2", &["--bc_data", hopper.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&o.stderr);
