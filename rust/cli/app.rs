@@ -26,7 +26,7 @@ pub enum Command {
     Collect(collect::CollectArgs),
     /// The Rust side of ./scripts/bench, which runs each beside its anchor (envs, train, SAC).
     Bench(bench::BenchArgs),
-    /// Sweep one setting of run_hw1 or SAC over values and seeds, in parallel;
+    /// Sweep one setting of run_hw1, SAC, SQIL or IQ-Learn over values and seeds, in parallel;
     /// sweep.csv/png/svg.
     Sweep(sweep::SweepArgs),
     /// Soft actor-critic (CleanRL's settings): trains a policy with RL; metrics.csv per
@@ -41,8 +41,8 @@ pub enum Command {
     /// metrics.csv per evaluation. `mjil iqlearn --help` lists its settings.
     #[command(disable_help_flag = true)]
     Iqlearn(ExperimentArgs),
-    /// Tune settings of run_hw1 or SAC on Ray Tune (random or Optuna search, ASHA);
-    /// tune.csv, tune.png.
+    /// Tune settings of run_hw1, SAC, SQIL or IQ-Learn on Ray Tune (random or Optuna search,
+    /// ASHA); tune.csv, tune.png.
     Tune(tune::TuneArgs),
     /// One episode of a policy or expert as an MP4, with Gymnasium's camera.
     Render(render::RenderArgs),

@@ -359,7 +359,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "sac_update" => super::bench_sac::sac_update(args),
         "iq_update" => super::bench_iq::iq_update(args),
         other => anyhow::bail!(
-            "unknown benchmark '{other}'; expected envs, single, vec, train, expert or sac_update"
+            "unknown benchmark '{other}'; expected envs, single, vec, train, expert, sac_update or iq_update"
         ),
     }
 }
