@@ -460,12 +460,7 @@ fn expert_lines<'r>(
         let expert = runs
             .iter()
             .filter(|r| r.env == env)
-            .find_map(|r| {
-                r.metrics
-                    .get("Initial_DataCollection_AverageReturn")?
-                    .first()
-            })
-            .map(|p| p.1);
+            .find_map(|r| r.expert_return());
         if let Some(y) = expert {
             let name = if env.is_empty() || args.subplots {
                 "Expert".to_string()

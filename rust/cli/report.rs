@@ -34,10 +34,10 @@ pub struct ReportArgs {
     pub imitation: Option<PathBuf>,
 }
 
-/// The settings a report states of this kind (`Report::Homework` or `Report::Lab`), in
-/// their declared rank.
-fn stated_settings(lab: bool) -> Vec<&'static Setting> {
-    let mut out: Vec<(u8, &'static Setting)> = BcDaggerConfig::SETTINGS
+/// The settings a report states of this kind (`Report::Homework` or `Report::Lab`) for runs
+/// of `algorithm` (run_hw1's for one this build does not know), in their declared rank.
+fn stated_settings(algorithm: &str, lab: bool) -> Vec<&'static Setting> {
+    let mut out: Vec<(u8, &'static Setting)> = algorithm_settings(algorithm)
         .iter()
         .filter_map(|s| match s.meta.report {
             Report::Homework(rank) if !lab => Some((rank, s)),
@@ -49,15 +49,24 @@ fn stated_settings(lab: bool) -> Vec<&'static Setting> {
     out.into_iter().map(|(_, s)| s).collect()
 }
 
-/// The homework's settings a report states.
-fn homework_stated() -> Vec<&'static str> {
-    stated_settings(false).iter().map(|s| s.name).collect()
+/// Every setting of `algorithm` (run_hw1's for one this build does not know).
+fn algorithm_settings(algorithm: &str) -> &'static [Setting] {
+    use crate::exp::Algorithm;
+    crate::with_algorithm!(algorithm, A => A::settings(), _other => BcDaggerConfig::SETTINGS)
+}
+
+/// The homework's settings a report states (an off-policy algorithm's: CleanRL's ranked ones).
+fn homework_stated(algorithm: &str) -> Vec<&'static str> {
+    stated_settings(algorithm, false)
+        .iter()
+        .map(|s| s.name)
+        .collect()
 }
 
 /// mjil's lab settings, with the value a run that did not set them had: a column when they
 /// vary, in the caption only when a run changed them from the homework's behaviour.
-fn lab_stated() -> Vec<(&'static str, String)> {
-    stated_settings(true)
+fn lab_stated(algorithm: &str) -> Vec<(&'static str, String)> {
+    stated_settings(algorithm, true)
         .iter()
         .map(|s| {
             let default = match (s.default)() {
@@ -88,7 +97,7 @@ fn stated(run: &Run, name: &str) -> String {
         let limit = crate::env::facts(&run.env).map(|f| f.max_episode_steps);
         return limit.unwrap_or(crate::env::MAX_EPISODE_STEPS).to_string();
     }
-    if let Some((_, default)) = lab_stated().into_iter().find(|(f, _)| *f == name)
+    if let Some((_, default)) = (lab_stated(&run.algorithm).into_iter()).find(|(f, _)| *f == name)
         && run.args.get(name).is_none_or(|v| v.is_null())
     {
         return default;
@@ -114,15 +123,24 @@ fn stated(run: &Run, name: &str) -> String {
 /// then the rest as declared; `batch_size` only when a run is DAgger's (BC collects nothing).
 fn stated_names(runs: &[Entry], lab: &[(&'static str, String)]) -> Vec<&'static str> {
     let any_dagger = runs.iter().any(|(_, r)| r.method() == "DAgger");
-    let all: Vec<&'static str> = homework_stated()
+    let first = &runs[0].1;
+    // run_hw1's batch_size is DAgger's collection; an off-policy algorithm's its minibatch.
+    let batch_matters = any_dagger || first.by_env_steps();
+    let mut all: Vec<&'static str> = homework_stated(&first.algorithm)
         .into_iter()
         .chain(lab.iter().map(|(f, _)| *f))
-        .filter(|f| any_dagger || *f != "batch_size")
+        .filter(|f| batch_matters || *f != "batch_size")
         .collect();
     let swept: Vec<&str> = runs
         .iter()
         .filter_map(|(p, _)| p.as_ref().map(|(n, _)| n.as_str()))
         .collect();
+    // A swept setting is stated whether or not the report ranks it (IQ-Learn's method_alpha).
+    for s in algorithm_settings(&first.algorithm) {
+        if swept.contains(&s.name) && !all.contains(&s.name) {
+            all.push(s.name);
+        }
+    }
     let rank = |f: &&str| {
         if swept.contains(f) {
             0
@@ -204,7 +222,7 @@ fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
         Some((p, v)) if p == f => v.clone(),
         _ => stated(run, f),
     };
-    let lab = lab_stated();
+    let lab = lab_stated(&runs[0].1.algorithm);
     let names = stated_names(runs, &lab);
     let varying: Vec<&str> = names
         .iter()
@@ -271,8 +289,13 @@ fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
             cells.push(m);
             cells.push(s);
             cells.push(rollouts_per_run(&g));
-            let expert = first.metrics.last("Initial_DataCollection_AverageReturn");
-            cells.push(format!("{expert:.1}"));
+            let expert = first.expert_return().unwrap_or(f64::NAN);
+            // SAC's runs imitate no one: no expert return, no share.
+            cells.push(if expert.is_nan() {
+                "—".into()
+            } else {
+                format!("{expert:.1}")
+            });
             // A share of a cost (Reacher's and Pusher's returns are negative) means nothing.
             cells.push(if expert > 0.0 {
                 format!("{:.1}", 100.0 * mean / expert)
@@ -283,7 +306,7 @@ fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
         })
         .collect();
     let first = &runs[0].1;
-    let fixed: Vec<String> = homework_stated()
+    let fixed: Vec<String> = homework_stated(&first.algorithm)
         .into_iter()
         .chain(
             lab.iter()
@@ -294,22 +317,36 @@ fn table(runs: &[Entry]) -> (Vec<String>, Vec<Row>, String) {
         .map(|f| format!("{f} {}", stated(first, f)))
         .collect();
     let data = if data_varies {
-        "expert data: transitions per row".to_string()
-    } else if data[0] == "?" {
-        "expert data: size unknown".to_string()
+        "; expert data: transitions per row".to_string()
+    } else if data[0] != "?" {
+        format!("; expert data {} transitions", data[0])
+    } else if first.by_env_steps() {
+        // SAC learns from the env's reward alone.
+        String::new()
     } else {
-        format!("expert data {} transitions", data[0])
+        "; expert data: size unknown".to_string()
     };
     let spread = if swept.is_some() && runs.len() > 1 {
         "± is the sample std over seeds where a row has several, else over the final evaluation's rollouts"
     } else {
         "± is the std over the final evaluation's rollouts"
     };
-    let costs = rows
-        .iter()
-        .any(|r| r.cells.last().is_some_and(|c| c == "—"));
+    // A share left out for a cost, not for a run with no expert (SAC's).
+    let costs = rows.iter().any(|r| {
+        let n = r.cells.len();
+        n >= 2 && r.cells[n - 1] == "—" && r.cells[n - 2] != "—"
+    });
+    let what = if first.by_env_steps() {
+        format!(
+            "Final evaluation's Eval_AverageReturn. {}, {h}-{h} ReLU actor and critics",
+            first.method(),
+            h = stated(first, "hidden_size")
+        )
+    } else {
+        "Final iteration's Eval_AverageReturn. MLP policy (tanh)".to_string()
+    };
     let caption = format!(
-        "Final iteration's Eval_AverageReturn. MLP policy (tanh); {}; {data}; {spread}{}.",
+        "{what}; {}{data}; {spread}{}.",
         fixed.join(", "),
         if costs {
             "; — where the expert's return is not positive (a cost), whose share means nothing"

@@ -53,6 +53,21 @@ impl Run {
         &self.method
     }
 
+    /// The return of the expert data it learned from: run_hw1's
+    /// `Initial_DataCollection_AverageReturn` or an imitation run's `Expert_AverageReturn`.
+    pub fn expert_return(&self) -> Option<f64> {
+        [
+            "Initial_DataCollection_AverageReturn",
+            "Expert_AverageReturn",
+        ]
+        .iter()
+        .find_map(|k| self.get_first(k))
+    }
+
+    fn get_first(&self, key: &str) -> Option<f64> {
+        self.metrics.get(key)?.first().map(|p| p.1)
+    }
+
     /// Its points are at env steps (an off-policy algorithm's evaluations), not iterations.
     pub fn by_env_steps(&self) -> bool {
         self.algorithm != <crate::il::BcDagger as crate::exp::Algorithm>::NAME

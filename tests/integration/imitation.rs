@@ -129,6 +129,21 @@ fn an_iqlearn_run_logs_its_losses_and_resumes_exactly_after_kill_9() {
     let params: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("params.json")).unwrap()).unwrap();
     assert_eq!(params["algorithm"], "iqlearn", "{params}");
+    // The report knows the run: its method, its own settings, no `?`.
+    let o = Command::new(mjil_bin())
+        .arg("report")
+        .arg(&run)
+        .output()
+        .unwrap();
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(table.contains("| Hopper-v4 | IQ-Learn |"), "{table}");
+    assert!(table.contains("32-32 ReLU actor and critics"), "{table}");
+    assert!(
+        table.contains("policy_lr 3e-5") && table.contains("expert data 1000"),
+        "{table}"
+    );
+    assert!(!table.contains('?'), "{table}");
 }
 
 #[test]
