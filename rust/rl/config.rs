@@ -117,8 +117,9 @@ crate::sac_settings! {
         /// mjil: the share of every batch drawn from --bc_data's transitions, with their
         /// rewards (RLPD's symmetric sampling: 0.5); 0: the run's own buffer only.
         bc_data_ratio: f64 = 0.0, { sweep: true, }
-        /// mjil: λ of a behaviour-cloning term in the actor's loss, λ·E[‖a − a_demo‖²] on the
-        /// batch's --bc_data rows (needs --bc_data_ratio); 0: SAC's loss alone.
+        /// mjil: λ of a behaviour-cloning term in the actor's loss, λ·E[‖ā − a_demo‖²] of its
+        /// deterministic action on the batch's --bc_data rows (TD3+BC's; needs
+        /// --bc_data_ratio); 0: SAC's loss alone.
         bc_weight: f64 = 0.0, { sweep: true, }
         /// mjil: the entropy coefficient's start when it is tuned (default: 1, CleanRL's
         /// log α = 0); a cloned actor keeps its precision under a small one.

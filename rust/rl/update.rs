@@ -144,8 +144,8 @@ impl Agent {
     }
 
     /// `update` on a batch whose rows from `demo_from` on are demonstrations: with
-    /// `--bc_weight` λ, the actor's loss adds λ·E_demos[‖a − a_demo‖²] of its sampled action
-    /// (a behaviour-cloning term that holds a cloned actor near its data).
+    /// `--bc_weight` λ, the actor's loss adds λ·E_demos[‖ā − a_demo‖²] of its deterministic
+    /// action (a behaviour-cloning term that holds a cloned actor near its data).
     pub fn update_with_demos(
         &mut self,
         cfg: &SacConfig,
@@ -267,7 +267,9 @@ impl Agent {
     }
 
     /// The actor toward min(Q1, Q2) − α log π on the batch's observations; with `bc` (the
-    /// demonstrations' first row, λ), plus λ·E_demos[‖a − a_demo‖²].
+    /// demonstrations' first row, λ), plus λ·E_demos[‖ā − a_demo‖²] of the deterministic action
+    /// ā = tanh(mean)·scale + bias (TD3+BC's term), its rows passed beside the batch's with no
+    /// noise so one backward pass sums both gradients.
     fn actor_step(
         &mut self,
         b: &Minibatch<'_>,
@@ -275,10 +277,20 @@ impl Agent {
         noise: &mut impl Noise,
     ) -> f64 {
         let (rows, act) = (b.rows, self.actor.act_dim());
+        let bc = bc.filter(|&(from, _)| from < rows);
+        let extra = bc.map_or(0, |(from, _)| rows - from);
         let s = &mut self.scratch;
         noise.normals(rows * act, &mut s.eps);
-        self.actor.sample(b.obs, rows, &s.eps, &mut s.pass);
-        let pi = &s.pass.action;
+        let obs: std::borrow::Cow<'_, [f32]> = match bc {
+            None => b.obs.into(),
+            Some((from, _)) => {
+                let width = b.obs.len() / rows;
+                s.eps.resize((rows + extra) * act, 0.0);
+                [b.obs, &b.obs[from * width..]].concat().into()
+            }
+        };
+        self.actor.sample(&obs, rows + extra, &s.eps, &mut s.pass);
+        let pi = &s.pass.action[..rows * act];
         let (qf1, qf2) = (&self.qf1, &self.qf2);
         rayon::join(
             || qf1.forward(b.obs, pi, rows, &mut s.q1),
@@ -312,18 +324,19 @@ impl Agent {
             || qf2.action_gradient(q2, dq2, da2),
         );
         let mut d_action: Vec<f32> = s.da1.iter().zip(&s.da2).map(|(a, b)| a + b).collect();
-        if let Some((from, weight)) = bc.filter(|&(from, _)| from < rows) {
-            let n_demo = (rows - from) as f32;
-            let (span, pass) = (from * act..rows * act, &s.pass.action);
-            let pairs = pass[span.clone()].iter().zip(&b.actions[span.clone()]);
-            for (d, (&a, &demo)) in d_action[span].iter_mut().zip(pairs) {
+        let mut d_log_pi = vec![(1.0 / n) * self.alpha; rows];
+        if let Some((from, weight)) = bc {
+            let det = &s.pass.action[rows * act..];
+            let mut bc_loss = 0.0f64;
+            for (&a, &demo) in det.iter().zip(&b.actions[from * act..]) {
                 let e = a - demo;
-                // `loss` is a sum over rows, divided by their number below.
-                loss += (weight * e * e / n_demo) as f64 * n as f64;
-                *d += weight * 2.0 * e / n_demo;
+                bc_loss += (e * e) as f64;
+                d_action.push(weight * 2.0 * e / extra as f32);
             }
+            // `loss` is a sum over the batch's rows, divided by their number below.
+            loss += weight as f64 * bc_loss / extra as f64 * rows as f64;
+            d_log_pi.resize(rows + extra, 0.0);
         }
-        let d_log_pi = vec![(1.0 / n) * self.alpha; rows];
         self.actor.backward(&mut s.pass, &d_action, &d_log_pi);
         self.actor_optimizer.begin_step();
         for (i, (p, g)) in self.actor.params_mut().into_iter().enumerate() {
