@@ -100,13 +100,18 @@ pub trait Algorithm {
     fn validate(cfg: &Self::Config) -> Result<()>;
     /// Input paths as found (the homework's `cs285/policies/experts/Ant.pkl`).
     fn resolve_paths(cfg: &mut Self::Config) -> Result<()>;
-    /// The config as params.json's `args` records it.
-    fn record(cfg: &Self::Config) -> serde_json::Value;
+    /// The config as params.json's `args` records it (its serialization).
+    fn record(cfg: &Self::Config) -> serde_json::Value {
+        serde_json::to_value(cfg).expect("a config serializes")
+    }
     /// Reads and checks every input; returns them with what the user should know before the
     /// run starts (warnings about the data, what videos will cost), one line each.
     fn load(cfg: &Self::Config) -> Result<(Self::Inputs, Vec<String>)>;
-    /// The name of a new run's folder in `output_dir`.
-    fn folder_name(cfg: &Self::Config) -> String;
+    /// The name of a new run's folder in `output_dir`: `<NAME>_<env>_<dd-mm-YYYY_HH-MM-SS>`.
+    fn folder_name(cfg: &Self::Config) -> String {
+        let stamp = chrono::Local::now().format("%d-%m-%Y_%H-%M-%S");
+        format!("{}_{}_{stamp}", Self::NAME, Self::env_name(cfg))
+    }
     /// Trains into `dir`; `stop` ends the run after the current step.
     fn train(
         cfg: &Self::Config,

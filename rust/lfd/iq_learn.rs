@@ -219,10 +219,6 @@ impl Algorithm for IqLearn {
         super::sqil::resolve_expert_data(&mut cfg.expert_data)
     }
 
-    fn record(cfg: &IqLearnConfig) -> serde_json::Value {
-        serde_json::to_value(cfg).expect("a config serializes")
-    }
-
     fn load(cfg: &IqLearnConfig) -> Result<(LoopInputs, Vec<String>)> {
         let sizes = Sizes {
             hidden_size: cfg.hidden_size,
@@ -248,11 +244,6 @@ impl Algorithm for IqLearn {
             if cfg.regularize { "on" } else { "off" }
         ));
         Ok((inputs, notes))
-    }
-
-    fn folder_name(cfg: &IqLearnConfig) -> String {
-        let stamp = chrono::Local::now().format("%d-%m-%Y_%H-%M-%S");
-        format!("{}_{}_{stamp}", Self::NAME, cfg.env_name)
     }
 
     fn train(

@@ -137,10 +137,6 @@ impl Algorithm for Sqil {
         resolve_expert_data(&mut cfg.expert_data)
     }
 
-    fn record(cfg: &SqilConfig) -> serde_json::Value {
-        serde_json::to_value(cfg).expect("a config serializes")
-    }
-
     fn load(cfg: &SqilConfig) -> Result<(LoopInputs, Vec<String>)> {
         let sizes = Sizes {
             batch_rows: cfg.batch_size.saturating_mul(2),
@@ -153,11 +149,6 @@ impl Algorithm for Sqil {
             cfg.num_threads,
             sizes,
         )
-    }
-
-    fn folder_name(cfg: &SqilConfig) -> String {
-        let stamp = chrono::Local::now().format("%d-%m-%Y_%H-%M-%S");
-        format!("{}_{}_{stamp}", Self::NAME, cfg.env_name)
     }
 
     fn train(

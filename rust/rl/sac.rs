@@ -108,17 +108,8 @@ impl Algorithm for Sac {
         Ok(())
     }
 
-    fn record(cfg: &SacConfig) -> serde_json::Value {
-        serde_json::to_value(cfg).expect("a config serializes")
-    }
-
     fn load(cfg: &SacConfig) -> Result<(SacInputs, Vec<String>)> {
         SacInputs::load(cfg)
-    }
-
-    fn folder_name(cfg: &SacConfig) -> String {
-        let stamp = chrono::Local::now().format("%d-%m-%Y_%H-%M-%S");
-        format!("sac_{}_{stamp}", cfg.env_name)
     }
 
     fn train(
