@@ -350,10 +350,6 @@ impl Learner for IqLearner {
         &self.agent.actor
     }
 
-    fn actor_mut(&mut self) -> &mut Actor {
-        &mut self.agent.actor
-    }
-
     fn alpha(&self) -> f64 {
         self.agent.alpha as f64
     }

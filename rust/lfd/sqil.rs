@@ -186,10 +186,6 @@ impl Learner for SqilLearner {
         self.sac.actor()
     }
 
-    fn actor_mut(&mut self) -> &mut Actor {
-        self.sac.actor_mut()
-    }
-
     fn alpha(&self) -> f64 {
         self.sac.alpha()
     }

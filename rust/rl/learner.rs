@@ -29,7 +29,6 @@ pub struct Optimized<'a> {
 pub trait Learner: Send {
     /// The actor the loop acts, evaluates and saves with.
     fn actor(&self) -> &Actor;
-    fn actor_mut(&mut self) -> &mut Actor;
     /// The entropy coefficient now (a row's `alpha`).
     fn alpha(&self) -> f64;
     /// Before the first step of a run from scratch (not a resume): SAC's `--bc_data` cloning.

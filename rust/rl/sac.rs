@@ -231,10 +231,6 @@ impl Learner for SacLearner {
         &self.agent.actor
     }
 
-    fn actor_mut(&mut self) -> &mut Actor {
-        &mut self.agent.actor
-    }
-
     fn alpha(&self) -> f64 {
         self.agent.alpha as f64
     }
