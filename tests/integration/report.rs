@@ -225,3 +225,56 @@ fn rows_of_other_expert_data_amounts_and_warm_starts_state_theirs() {
     );
     assert!(md.contains("| none |"), "{md}");
 }
+
+/// A run folder as an off-policy run leaves it: params.json's algorithm and settings, and
+/// metrics.csv's evaluation return (and the demonstrations') at each `(env step, return)`.
+fn imitation_run(dir: &Path, algorithm: &str, seed: u64, rows: &[(f64, f64)]) {
+    std::fs::create_dir_all(dir).unwrap();
+    // params.json's args as the runner records them: every setting of the algorithm's config.
+    let given = serde_json::json!({"env_name": "Hopper-v4", "expert_data": "d.pkl", "seed": seed});
+    let given = given.as_object().unwrap();
+    let args = match algorithm {
+        "iqlearn" => {
+            let cfg: mjil::lfd::IqLearnConfig =
+                mjil::exp::setting::from_given(mjil::lfd::IqLearnConfig::SETTINGS, given).unwrap();
+            serde_json::to_value(cfg).unwrap()
+        }
+        _ => {
+            let cfg: mjil::lfd::SqilConfig =
+                mjil::exp::setting::from_given(mjil::lfd::SqilConfig::SETTINGS, given).unwrap();
+            serde_json::to_value(cfg).unwrap()
+        }
+    };
+    let params = serde_json::json!({"algorithm": algorithm, "args": args});
+    std::fs::write(dir.join("params.json"), params.to_string()).unwrap();
+    let mut csv = String::from("itr,Train_EnvstepsSoFar,Eval_AverageReturn,Expert_AverageReturn\n");
+    for (i, (step, ret)) in rows.iter().enumerate() {
+        csv.push_str(&format!("{i},{step},{ret},3000.0\n"));
+    }
+    std::fs::write(dir.join("metrics.csv"), csv).unwrap();
+}
+
+/// `mjil report --imitation`: per env and method, the mean return and fraction of the
+/// demonstrations' over the seeds that reached each column's step, the seeds in and how far,
+/// and the published fraction beside it.
+#[test]
+fn the_imitation_table_averages_the_seeds_that_reached_each_step() {
+    let dir = tempdir();
+    let d = dir.path();
+    imitation_run(
+        &d.join("iq1"),
+        "iqlearn",
+        1,
+        &[(100_000.0, 1500.0), (250_000.0, 2700.0)],
+    );
+    imitation_run(&d.join("iq2"), "iqlearn", 2, &[(100_000.0, 2100.0)]);
+    imitation_run(&d.join("sq1"), "sqil", 1, &[(50_000.0, 900.0)]);
+    let (code, table, err) = report(&["--imitation", d.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    // 100k: the mean of both seeds; 250k: seed 1 alone; 500k: nobody yet.
+    let iq = "| Hopper-v4 | IQ-Learn | 2 of 3: seed 1 at 250k, seed 2 at 100k | 1800 / 0.60 | \
+              2700 / 0.90 | — | 2400 / 0.80 | 3546 / 1.00 |";
+    assert!(table.contains(iq), "{table}");
+    let sqil = "| Hopper-v4 | SQIL | 1 of 1: seed 1 at 50k | — | — | — | 900 / 0.30 | — |";
+    assert!(table.contains(sqil), "{table}");
+}
