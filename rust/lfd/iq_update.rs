@@ -159,13 +159,15 @@ impl IqAgent {
             noise.normals(ne * act, &mut eps_v0);
         }
         let expert_obs = &b.obs[expert_from * ob..];
-        let (actor, target) = (&self.actor, &self.critic_target);
+        let rows = n + if value { n } else { v0_rows };
+        let (actor, target, critic) = (&self.actor, &self.critic_target, &self.critic);
         let (pass, next_pass, v0_pass, target_q) = (
             &mut sc.pass,
             &mut sc.next_pass,
             &mut sc.v0_pass,
             &mut sc.target,
         );
+        let (stacked_obs, stacked_actions, q_pass) = (&mut sc.obs, &mut sc.actions, &mut sc.q);
         rayon::join(
             || {
                 // next_V = get_targetV(next_obs), without gradient.
@@ -174,11 +176,23 @@ impl IqAgent {
             },
             || {
                 // current_V = getV(obs) for `value`; V(s₀) on the expert's states for `v0`.
-                if value {
+                let (second_obs, second) = if value {
                     actor.sample(b.obs, n, &eps_v, pass);
+                    (b.obs, &pass.action)
                 } else {
                     actor.sample(expert_obs, ne, &eps_v0, v0_pass);
-                }
+                    (expert_obs, &v0_pass.action)
+                };
+                // One critic pass over Q(s, a) and Q(s, ã) of current_V or Q(s₀, ã₀) of v0:
+                // torch's passes, their gradients summed in one backward pass; it does not
+                // wait for the target's.
+                stacked_obs.clear();
+                stacked_actions.clear();
+                stacked_obs.extend_from_slice(b.obs);
+                stacked_actions.extend_from_slice(b.actions);
+                stacked_obs.extend_from_slice(second_obs);
+                stacked_actions.extend_from_slice(second);
+                critic.forward(stacked_obs, stacked_actions, rows, q_pass);
             },
         );
         let y: Vec<f32> = (0..n)
@@ -187,21 +201,6 @@ impl IqAgent {
                 (1.0 - b.terminations[i]) * s.gamma as f32 * next_v
             })
             .collect();
-        // One critic pass over Q(s, a) and Q(s, ã) of current_V or Q(s₀, ã₀) of v0: torch's
-        // passes, their gradients summed in one backward pass.
-        sc.obs.clear();
-        sc.actions.clear();
-        sc.obs.extend_from_slice(b.obs);
-        sc.actions.extend_from_slice(b.actions);
-        if value {
-            sc.obs.extend_from_slice(b.obs);
-            sc.actions.extend_from_slice(&sc.pass.action);
-        } else {
-            sc.obs.extend_from_slice(expert_obs);
-            sc.actions.extend_from_slice(&sc.v0_pass.action);
-        }
-        let rows = n + if value { n } else { v0_rows };
-        self.critic.forward(&sc.obs, &sc.actions, rows, &mut sc.q);
         let q = sc.q.values();
         let reward: Vec<f32> = (0..n).map(|i| q[i] - y[i]).collect();
         let mean = |v: &mut dyn Iterator<Item = f32>, k: usize| -> f64 {
