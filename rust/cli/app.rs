@@ -41,7 +41,12 @@ pub enum Command {
     /// metrics.csv per evaluation. `mjil iqlearn --help` lists its settings.
     #[command(disable_help_flag = true)]
     Iqlearn(ExperimentArgs),
-    /// Tune settings of run_hw1, SAC, SQIL or IQ-Learn on Ray Tune (random or Optuna search,
+    /// DAC (off-policy GAIL: a discriminator's reward, absorbing states at terminations) from
+    /// expert demonstrations, on SAC's learner; metrics.csv per evaluation. `mjil dac --help`
+    /// lists its settings.
+    #[command(disable_help_flag = true)]
+    Dac(ExperimentArgs),
+    /// Tune settings of run_hw1, SAC, SQIL, IQ-Learn or DAC on Ray Tune (random or Optuna search,
     /// ASHA); tune.csv, tune.png.
     Tune(tune::TuneArgs),
     /// One episode of a policy or expert as an MP4, with Gymnasium's camera.
@@ -76,6 +81,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Sac(args) => return off_policy("sac", args),
         Command::Sqil(args) => return off_policy("sqil", args),
         Command::Iqlearn(args) => return off_policy("iqlearn", args),
+        Command::Dac(args) => return off_policy("dac", args),
         Command::Plot(args) => plot::run(&args).map(|_| 0),
         Command::Report(args) => report::run(&args),
         Command::Render(args) => render::run(&args).map(|_| 0),

@@ -480,6 +480,7 @@ fn check_mjil(argv: Vec<String>, partial: Option<bool>) -> Result<(), String> {
         Sub::Sac(args) => check_off_policy("sac", args.args, partial),
         Sub::Sqil(args) => check_off_policy("sqil", args.args, partial),
         Sub::Iqlearn(args) => check_off_policy("iqlearn", args.args, partial),
+        Sub::Dac(args) => check_off_policy("dac", args.args, partial),
         Sub::Sweep(args) => {
             crate::with_algorithm!(args.algorithm.as_str(), A => super::sweep::check_args::<A>(&args).map_err(|e| format!("{e:#}")), other => Err(super::sweep::unknown_algorithm(other).to_string()))
         }

@@ -11,10 +11,11 @@ pub fn sac_command() -> Command {
 }
 
 /// The off-policy algorithms run as `mjil <name>` (their `Algorithm::NAME`).
-pub const OFF_POLICY: [&str; 3] = [
+pub const OFF_POLICY: [&str; 4] = [
     <Sac as Algorithm>::NAME,
     <crate::lfd::Sqil as Algorithm>::NAME,
     <crate::lfd::IqLearn as Algorithm>::NAME,
+    <crate::lfd::Dac as Algorithm>::NAME,
 ];
 
 /// `mjil <name>`'s command line and settings, for an off-policy algorithm's name.

@@ -129,6 +129,7 @@ pub const ALGORITHMS: &[&str] = &[
     <crate::rl::Sac as Algorithm>::NAME,
     <crate::lfd::Sqil as Algorithm>::NAME,
     <crate::lfd::IqLearn as Algorithm>::NAME,
+    <crate::lfd::Dac as Algorithm>::NAME,
 ];
 
 /// `with_algorithm!(name, A => expr, other => fallback)`: `expr` with the type `A` bound to the
@@ -149,6 +150,9 @@ macro_rules! with_algorithm {
             $body
         } else if $other == <$crate::lfd::IqLearn as $crate::exp::Algorithm>::NAME {
             type $a = $crate::lfd::IqLearn;
+            $body
+        } else if $other == <$crate::lfd::Dac as $crate::exp::Algorithm>::NAME {
+            type $a = $crate::lfd::Dac;
             $body
         } else {
             $unknown

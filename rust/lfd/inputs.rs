@@ -8,6 +8,17 @@ use crate::il::Roller;
 use crate::rl::memory::{Sizes, check_memory};
 use crate::rl::offpolicy::LoopInputs;
 
+/// `--num_expert_trajs`: none (all) or a positive count.
+pub fn check_num_expert_trajs(n: Option<usize>) -> Result<()> {
+    if n == Some(0) {
+        return Err(crate::error::Error::Config {
+            name: "num_expert_trajs".into(),
+            message: "must be positive (got 0)".into(),
+        });
+    }
+    Ok(())
+}
+
 /// The env, the evaluation envs and `expert_data`'s first `num_expert_trajs` paths, after the
 /// memory check of `sizes`.
 pub fn load(

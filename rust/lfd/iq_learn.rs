@@ -11,13 +11,13 @@ use rand_pcg::Pcg64;
 use super::iq_update::{IqAgent, IqLoss, IqLosses, IqSettings};
 use super::reward_stats::Correlation;
 use crate::error::{Error, Result};
-use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
+use crate::exp::{Algorithm, Observer, RunDir, RunSummary};
 use crate::il::derive_seed;
 use crate::nn::{Adam, Linear};
 use crate::rl::actor::Actor;
 use crate::rl::learner::{Batches, Learner, Optimized, param_sizes};
 use crate::rl::memory::Sizes;
-use crate::rl::offpolicy::{LoopInputs, LoopSettings, STREAM_INIT, rows_after};
+use crate::rl::offpolicy::{LoopInputs, LoopSettings, STREAM_INIT};
 use crate::rl::replay::Sample;
 use crate::rl::update::RngNoise;
 
@@ -170,9 +170,7 @@ impl Algorithm for IqLearn {
     const ABOUT: &'static str =
         "IQ-Learn (inverse soft-Q learning) from expert demonstrations, on SAC's learner";
 
-    fn settings() -> &'static [Setting] {
-        IqLearnConfig::SETTINGS
-    }
+    crate::offpolicy_algorithm!(IqLearnConfig);
 
     fn command() -> &'static str {
         "mjil iqlearn"
@@ -182,37 +180,12 @@ impl Algorithm for IqLearn {
         &COLUMNS
     }
 
-    fn env_name(cfg: &IqLearnConfig) -> &str {
-        &cfg.env_name
-    }
-
-    fn iterations(cfg: &IqLearnConfig) -> usize {
-        rows_after(cfg.eval_freq, cfg.total_timesteps)
-    }
-
     fn method(_cfg: &IqLearnConfig) -> &'static str {
         "IQ-Learn"
     }
 
     fn input_files(cfg: &IqLearnConfig) -> Vec<PathBuf> {
         vec![cfg.expert_data.clone()]
-    }
-
-    fn place(cfg: &IqLearnConfig) -> Place<'_> {
-        Place {
-            resume: cfg.resume.as_deref(),
-            logdir: cfg.logdir.as_deref(),
-            output_dir: &cfg.output_dir,
-        }
-    }
-
-    fn set_resume(cfg: &mut IqLearnConfig, dir: PathBuf) {
-        cfg.resume = Some(dir);
-        cfg.logdir = None;
-    }
-
-    fn validate(cfg: &IqLearnConfig) -> Result<()> {
-        cfg.validate()
     }
 
     fn resolve_paths(cfg: &mut IqLearnConfig) -> Result<()> {
@@ -292,6 +265,7 @@ impl Algorithm for IqLearn {
                 cfg.video_free_camera,
                 cfg.no_tb_video,
             ),
+            absorbing: false,
         };
         crate::rl::offpolicy::train(settings, &COLUMNS, learner, inputs, dir, stop, observer)
     }

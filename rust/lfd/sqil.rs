@@ -9,14 +9,14 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
 use crate::error::{Error, Result};
-use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
+use crate::exp::{Algorithm, Observer, RunDir, RunSummary};
 use crate::il::derive_seed;
 use crate::nn::{Adam, Linear};
 use crate::rl::SacConfig;
 use crate::rl::actor::Actor;
 use crate::rl::learner::{Batches, Learner, Optimized};
 use crate::rl::memory::Sizes;
-use crate::rl::offpolicy::{LoopInputs, STREAM_INIT, rows_after};
+use crate::rl::offpolicy::{LoopInputs, STREAM_INIT};
 use crate::rl::replay::Sample;
 use crate::rl::sac::SacLearner;
 use crate::rl::update::{Agent, RngNoise};
@@ -34,6 +34,11 @@ crate::sac_settings! {
 }
 
 impl SqilConfig {
+    pub fn validate(&self) -> Result<()> {
+        super::inputs::check_num_expert_trajs(self.num_expert_trajs)?;
+        self.sac().validate()
+    }
+
     /// The SAC settings its learner runs with (the demonstrations' left out).
     pub fn sac(&self) -> SacConfig {
         let mut v = serde_json::to_value(self).expect("a config serializes");
@@ -82,9 +87,7 @@ impl Algorithm for Sqil {
     const ABOUT: &'static str =
         "SQIL (SAC with reward 1 on the expert's transitions, 0 on its own) from demonstrations";
 
-    fn settings() -> &'static [Setting] {
-        SqilConfig::SETTINGS
-    }
+    crate::offpolicy_algorithm!(SqilConfig);
 
     fn command() -> &'static str {
         "mjil sqil"
@@ -94,43 +97,12 @@ impl Algorithm for Sqil {
         &COLUMNS
     }
 
-    fn env_name(cfg: &SqilConfig) -> &str {
-        &cfg.env_name
-    }
-
-    fn iterations(cfg: &SqilConfig) -> usize {
-        rows_after(cfg.eval_freq, cfg.total_timesteps)
-    }
-
     fn method(_cfg: &SqilConfig) -> &'static str {
         "SQIL"
     }
 
     fn input_files(cfg: &SqilConfig) -> Vec<PathBuf> {
         vec![cfg.expert_data.clone()]
-    }
-
-    fn place(cfg: &SqilConfig) -> Place<'_> {
-        Place {
-            resume: cfg.resume.as_deref(),
-            logdir: cfg.logdir.as_deref(),
-            output_dir: &cfg.output_dir,
-        }
-    }
-
-    fn set_resume(cfg: &mut SqilConfig, dir: PathBuf) {
-        cfg.resume = Some(dir);
-        cfg.logdir = None;
-    }
-
-    fn validate(cfg: &SqilConfig) -> Result<()> {
-        if cfg.num_expert_trajs == Some(0) {
-            return Err(Error::Config {
-                name: "num_expert_trajs".into(),
-                message: "must be positive (got 0)".into(),
-            });
-        }
-        cfg.sac().validate()
     }
 
     fn resolve_paths(cfg: &mut SqilConfig) -> Result<()> {

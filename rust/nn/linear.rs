@@ -26,6 +26,31 @@ impl Linear {
         Linear::from_parts(in_dim, out_dim, weight, bias)
     }
 
+    /// An orthogonal `[out × in]` weight, Keras' `Orthogonal(gain=1.0)` (DAC's
+    /// discriminator): the Q of a standard normal matrix's QR, its columns' signs fixed by
+    /// R's diagonal, transposed where the wide side is the input's.
+    pub fn orthogonal(in_dim: usize, out_dim: usize, rng: &mut impl Rng) -> Vec<f32> {
+        let (rows, cols) = (in_dim.max(out_dim), in_dim.min(out_dim));
+        let a =
+            faer::Mat::<f64>::from_fn(rows, cols, |_, _| rng.sample(rand_distr::StandardNormal));
+        let qr = a.qr();
+        let (q, r) = (qr.compute_thin_Q(), qr.thin_R());
+        let sign = |j: usize| if r[(j, j)] < 0.0 { -1.0 } else { 1.0 };
+        // Keras' kernel is `[in × out]`: q itself when in ≥ out, else qᵀ; the weight is its
+        // transpose.
+        (0..out_dim)
+            .flat_map(|o| (0..in_dim).map(move |i| (o, i)))
+            .map(|(o, i)| {
+                let v = if in_dim >= out_dim {
+                    q[(i, o)] * sign(o)
+                } else {
+                    q[(o, i)] * sign(i)
+                };
+                v as f32
+            })
+            .collect()
+    }
+
     pub fn from_parts(in_dim: usize, out_dim: usize, weight: Vec<f32>, bias: Vec<f32>) -> Linear {
         assert_eq!(weight.len(), in_dim * out_dim, "weight size");
         assert_eq!(bias.len(), out_dim, "bias size");

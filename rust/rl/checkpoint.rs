@@ -25,6 +25,9 @@ const REPLAY_FORMAT: &str = "mjil-sac-replay-1";
 pub struct LoopState {
     /// Env steps taken: the resumed run's next `global_step`.
     pub steps_done: usize,
+    /// Transitions stored: the steps', and DAC's absorbing ones (none written: the steps').
+    #[serde(default)]
+    pub transitions: Option<usize>,
     pub rng_explore: Pcg64,
     pub rng_batch: Pcg64,
     pub rng_update: Pcg64,
@@ -243,12 +246,12 @@ pub fn load(
             )
         })?;
     }
-    let want = s.state.steps_done;
+    let want = s.state.transitions.unwrap_or(s.state.steps_done);
     if replay.total() != want || replay.len() != want.min(replay.capacity()) {
         return Err(file.bad(
             "metadata.state.chunks",
             format!(
-                "the chunks hold transitions {}..{}, the run took {want} steps",
+                "the chunks hold transitions {}..{}, the run stored {want}",
                 replay.total() - replay.len(),
                 replay.total()
             ),

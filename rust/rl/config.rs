@@ -96,6 +96,43 @@ macro_rules! sac_settings {
     };
 }
 
+/// `offpolicy_algorithm!(Config);` inside an `impl Algorithm`: the methods every algorithm on
+/// the off-policy loop has alike, from the settings `offpolicy_settings!` declared (its
+/// settings, env, rows, folder and resume, and `Config::validate`).
+#[macro_export]
+macro_rules! offpolicy_algorithm {
+    ($config:ident) => {
+        fn settings() -> &'static [$crate::exp::Setting] {
+            $config::SETTINGS
+        }
+
+        fn env_name(cfg: &$config) -> &str {
+            &cfg.env_name
+        }
+
+        fn iterations(cfg: &$config) -> usize {
+            $crate::rl::offpolicy::rows_after(cfg.eval_freq, cfg.total_timesteps)
+        }
+
+        fn place(cfg: &$config) -> $crate::exp::Place<'_> {
+            $crate::exp::Place {
+                resume: cfg.resume.as_deref(),
+                logdir: cfg.logdir.as_deref(),
+                output_dir: &cfg.output_dir,
+            }
+        }
+
+        fn set_resume(cfg: &mut $config, dir: std::path::PathBuf) {
+            cfg.resume = Some(dir);
+            cfg.logdir = None;
+        }
+
+        fn validate(cfg: &$config) -> $crate::error::Result<()> {
+            cfg.validate()
+        }
+    };
+}
+
 crate::sac_settings! {
     /// Soft actor-critic's settings: CleanRL's (names with underscores, its defaults) and
     /// mjil's. The command line, Python, sweeps, params.json and the resume check read this

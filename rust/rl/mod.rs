@@ -1,6 +1,7 @@
 //! Reinforcement learning: the off-policy loop and its learner hooks, soft actor-critic
 //! (CleanRL's `sac_continuous_action.py`), its networks, update, replay buffer and the
 //! actor's behaviour-cloning warm start.
+pub mod absorbing;
 pub mod actor;
 pub mod bc;
 pub mod checkpoint;

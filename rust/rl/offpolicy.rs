@@ -56,6 +56,9 @@ pub struct LoopSettings {
     /// Videos every N evaluations (-1: never).
     pub video_log_freq: i64,
     pub video: VideoSettings,
+    /// Store transitions with DAC's absorbing states (`rl::absorbing`): the buffer's
+    /// observations one column wider.
+    pub absorbing: bool,
 }
 
 /// What the loop reads before the run's folder exists.
@@ -141,7 +144,8 @@ impl<'a, L: Learner> Run<'a, L> {
             None
         };
         let stream = |s| Pcg64::seed_from_u64(derive_seed(cfg.seed, s, 0));
-        let replay = TransitionReplay::new(spec.obs_dim, spec.act_dim, cfg.buffer_size);
+        let width = spec.obs_dim + cfg.absorbing as usize;
+        let replay = TransitionReplay::new(width, spec.act_dim, cfg.buffer_size);
         let finished = dir.resume && crate::il::checkpoint::finished(&dir.logdir)?.is_some();
         let loaded = if dir.resume && !finished {
             checkpoint::load(&dir.logdir, &mut learner, replay.clone())?
@@ -225,6 +229,7 @@ impl<'a, L: Learner> Run<'a, L> {
     fn loop_state(&self) -> LoopState {
         LoopState {
             steps_done: self.steps_done,
+            transitions: Some(self.replay.total()),
             rng_explore: self.rng_explore.clone(),
             rng_batch: self.rng_batch.clone(),
             rng_update: self.rng_update.clone(),
@@ -302,7 +307,18 @@ impl<'a, L: Learner> Run<'a, L> {
         let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
         // The next observation as the env gave it, the final one of a truncated episode
         // included (CleanRL's `real_next_obs`).
-        self.replay.add(&obs, step.obs, &action, reward, terminated);
+        if self.cfg.absorbing {
+            super::absorbing::add(
+                &mut self.replay,
+                &obs,
+                step.obs,
+                &action,
+                reward,
+                terminated,
+            );
+        } else {
+            self.replay.add(&obs, step.obs, &action, reward, terminated);
+        }
         self.obs = obs;
         self.episode_return += reward;
         if terminated || truncated {

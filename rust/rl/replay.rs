@@ -77,6 +77,11 @@ impl Sample {
         self.rewards[from..].iter_mut().for_each(|r| *r = reward);
     }
 
+    /// Sets row i's reward to `rewards[i]` (DAC's discriminator's).
+    pub fn set_reward_rows(&mut self, rewards: &[f32]) {
+        self.rewards.copy_from_slice(rewards);
+    }
+
     pub fn batch(&self) -> Minibatch<'_> {
         Minibatch {
             rows: self.rows,

@@ -12,11 +12,11 @@ use super::bc::{BcData, clone_expert};
 use super::config::SacConfig;
 use super::inputs::SacInputs;
 use super::learner::{Batches, Learner, Optimized, param_sizes};
-use super::offpolicy::{LoopInputs, LoopSettings, STREAM_BC, STREAM_INIT, rows_after};
+use super::offpolicy::{LoopInputs, LoopSettings, STREAM_BC, STREAM_INIT};
 use super::replay::Sample;
 use super::update::{Agent, Losses, RngNoise};
 use crate::error::{Error, Result};
-use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
+use crate::exp::{Algorithm, Observer, RunDir, RunSummary};
 use crate::il::derive_seed;
 use crate::nn::{Adam, Linear};
 
@@ -51,9 +51,7 @@ impl Algorithm for Sac {
     const ABOUT: &'static str =
         "Soft actor-critic (CleanRL's sac_continuous_action.py) on a MuJoCo env";
 
-    fn settings() -> &'static [Setting] {
-        SacConfig::SETTINGS
-    }
+    crate::offpolicy_algorithm!(SacConfig);
 
     fn command() -> &'static str {
         "mjil sac"
@@ -63,33 +61,8 @@ impl Algorithm for Sac {
         &COLUMNS
     }
 
-    fn env_name(cfg: &SacConfig) -> &str {
-        &cfg.env_name
-    }
-
-    fn iterations(cfg: &SacConfig) -> usize {
-        rows_after(cfg.eval_freq, cfg.total_timesteps)
-    }
-
     fn method(_cfg: &SacConfig) -> &'static str {
         "SAC"
-    }
-
-    fn place(cfg: &SacConfig) -> Place<'_> {
-        Place {
-            resume: cfg.resume.as_deref(),
-            logdir: cfg.logdir.as_deref(),
-            output_dir: &cfg.output_dir,
-        }
-    }
-
-    fn set_resume(cfg: &mut SacConfig, dir: PathBuf) {
-        cfg.resume = Some(dir);
-        cfg.logdir = None;
-    }
-
-    fn validate(cfg: &SacConfig) -> Result<()> {
-        cfg.validate()
     }
 
     fn input_files(cfg: &SacConfig) -> Vec<PathBuf> {
@@ -169,6 +142,7 @@ pub fn loop_settings(cfg: &SacConfig) -> LoopSettings {
         save_params: cfg.save_params,
         video_log_freq: cfg.video_log_freq,
         video: cfg.video_settings(),
+        absorbing: false,
     }
 }
 

@@ -5,6 +5,7 @@
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
+use super::absorbing::{PolicyRows, strip};
 use super::actor::{Actor, ActorPass};
 use super::config::SacConfig;
 use super::soft_q::{QPass, SoftQ};
@@ -52,6 +53,10 @@ pub struct Agent {
     pub actor_optimizer: Adam,
     pub q_optimizer: Adam,
     pub a_optimizer: Adam,
+    /// DAC's absorbing states (`rl::absorbing`): the critics' observations end in the
+    /// indicator column, the actor's do not; the actor skips absorbing rows, and the next
+    /// action at an absorbing state is zero, with no entropy term.
+    pub absorbing: bool,
     scratch: Scratch,
 }
 
@@ -67,6 +72,9 @@ struct Scratch {
     dq2: Vec<f32>,
     da1: Vec<f32>,
     da2: Vec<f32>,
+    /// The absorbing case's actor inputs: the next observations, and the rows it learns on.
+    next_actor_obs: Vec<f32>,
+    policy: PolicyRows,
 }
 
 /// Standard normal draws, f32, as many as `n`.
@@ -101,11 +109,34 @@ impl Agent {
         high: &[f64],
         rng: &mut impl Rng,
     ) -> Agent {
+        Agent::build(cfg, obs_dim, false, low, high, rng)
+    }
+
+    /// `new` for DAC's absorbing states: the critics take the indicator column too.
+    pub fn new_absorbing(
+        cfg: &SacConfig,
+        obs_dim: usize,
+        low: &[f64],
+        high: &[f64],
+        rng: &mut impl Rng,
+    ) -> Agent {
+        Agent::build(cfg, obs_dim, true, low, high, rng)
+    }
+
+    fn build(
+        cfg: &SacConfig,
+        obs_dim: usize,
+        absorbing: bool,
+        low: &[f64],
+        high: &[f64],
+        rng: &mut impl Rng,
+    ) -> Agent {
         let act_dim = low.len();
         let h = cfg.hidden_size;
         let actor = Actor::new(obs_dim, act_dim, h, low, high, rng);
-        let qf1 = SoftQ::new(obs_dim, act_dim, h, rng);
-        let qf2 = SoftQ::new(obs_dim, act_dim, h, rng);
+        let critic_obs = obs_dim + absorbing as usize;
+        let qf1 = SoftQ::new(critic_obs, act_dim, h, rng);
+        let qf2 = SoftQ::new(critic_obs, act_dim, h, rng);
         let log_alpha = match (cfg.autotune, cfg.init_alpha) {
             (true, None) => 0.0,
             (true, Some(a)) => (a as f32).ln(),
@@ -128,6 +159,7 @@ impl Agent {
             actor_optimizer: Adam::new(cfg.policy_lr),
             q_optimizer: Adam::new(cfg.q_lr),
             a_optimizer: Adam::new(cfg.q_lr),
+            absorbing,
             scratch: Scratch::default(),
         }
     }
@@ -173,13 +205,31 @@ impl Agent {
         let warming = cfg.critic_warmup_steps > 0
             && global_step <= cfg.learning_starts + cfg.critic_warmup_steps;
         if global_step.is_multiple_of(cfg.policy_frequency) && !warming {
-            for _ in 0..cfg.policy_frequency {
-                let bc = (cfg.bc_weight > 0.0).then_some((demo_from, cfg.bc_weight as f32));
-                losses.actor_loss = Some(self.actor_step(batch, bc, noise));
+            let mut policy = std::mem::take(&mut self.scratch.policy);
+            let rows = if self.absorbing {
+                policy.gather(batch.obs, batch.rows);
+                Policy {
+                    rows: policy.rows,
+                    actor_obs: &policy.actor_obs,
+                    critic_obs: &policy.critic_obs,
+                }
+            } else {
+                Policy {
+                    rows: batch.rows,
+                    actor_obs: batch.obs,
+                    critic_obs: batch.obs,
+                }
+            };
+            // DAC skips the actor's step when every row is absorbing.
+            for _ in (0..cfg.policy_frequency).filter(|_| rows.rows > 0) {
+                let bc = (cfg.bc_weight > 0.0 && !self.absorbing)
+                    .then_some((demo_from, cfg.bc_weight as f32));
+                losses.actor_loss = Some(self.actor_step(&rows, batch, bc, noise));
                 if cfg.autotune {
-                    losses.alpha_loss = Some(self.alpha_step(batch, noise));
+                    losses.alpha_loss = Some(self.alpha_step(&rows, noise));
                 }
             }
+            self.scratch.policy = policy;
         }
         if global_step.is_multiple_of(cfg.target_network_frequency) {
             let (t1, t2) = (&mut self.qf1_target.net, &mut self.qf2_target.net);
@@ -204,7 +254,13 @@ impl Agent {
         // The twin networks are independent, and the critics' values of the batch's actions
         // do not wait for the next actions: each pass runs where a core is free, each alone
         // sequential, so the numbers do not depend on the thread count.
-        let (actor, pass, eps) = (&self.actor, &mut s.pass, &s.eps);
+        let next_actor_obs = if self.absorbing {
+            strip(b.next_obs, rows, &mut s.next_actor_obs);
+            &s.next_actor_obs[..]
+        } else {
+            b.next_obs
+        };
+        let (actor, pass, eps, absorbing) = (&self.actor, &mut s.pass, &s.eps, self.absorbing);
         let (t1, t2, target1, target2) = (
             &self.qf1_target,
             &self.qf2_target,
@@ -214,7 +270,10 @@ impl Agent {
         let (qf1, qf2, q1, q2) = (&self.qf1, &self.qf2, &mut s.q1, &mut s.q2);
         rayon::join(
             || {
-                actor.sample(b.next_obs, rows, eps, pass);
+                actor.sample(next_actor_obs, rows, eps, pass);
+                if absorbing {
+                    zero_at_absorbing(b.next_obs, rows, pass);
+                }
                 let next = &pass.action;
                 rayon::join(
                     || t1.forward(b.next_obs, next, rows, target1),
@@ -272,29 +331,30 @@ impl Agent {
     /// noise so one backward pass sums both gradients.
     fn actor_step(
         &mut self,
+        p: &Policy<'_>,
         b: &Minibatch<'_>,
         bc: Option<(usize, f32)>,
         noise: &mut impl Noise,
     ) -> f64 {
-        let (rows, act) = (b.rows, self.actor.act_dim());
+        let (rows, act) = (p.rows, self.actor.act_dim());
         let bc = bc.filter(|&(from, _)| from < rows);
         let extra = bc.map_or(0, |(from, _)| rows - from);
         let s = &mut self.scratch;
         noise.normals(rows * act, &mut s.eps);
         let obs: std::borrow::Cow<'_, [f32]> = match bc {
-            None => b.obs.into(),
+            None => p.actor_obs.into(),
             Some((from, _)) => {
-                let width = b.obs.len() / rows;
+                let width = p.actor_obs.len() / rows;
                 s.eps.resize((rows + extra) * act, 0.0);
-                [b.obs, &b.obs[from * width..]].concat().into()
+                [p.actor_obs, &p.actor_obs[from * width..]].concat().into()
             }
         };
         self.actor.sample(&obs, rows + extra, &s.eps, &mut s.pass);
         let pi = &s.pass.action[..rows * act];
         let (qf1, qf2) = (&self.qf1, &self.qf2);
         rayon::join(
-            || qf1.forward(b.obs, pi, rows, &mut s.q1),
-            || qf2.forward(b.obs, pi, rows, &mut s.q2),
+            || qf1.forward(p.critic_obs, pi, rows, &mut s.q1),
+            || qf2.forward(p.critic_obs, pi, rows, &mut s.q2),
         );
         let n = rows as f32;
         let mut loss = 0.0f64;
@@ -346,11 +406,11 @@ impl Agent {
     }
 
     /// log α toward the target entropy, on a fresh sample of the updated actor.
-    fn alpha_step(&mut self, b: &Minibatch<'_>, noise: &mut impl Noise) -> f64 {
-        let (rows, act) = (b.rows, self.actor.act_dim());
+    fn alpha_step(&mut self, p: &Policy<'_>, noise: &mut impl Noise) -> f64 {
+        let (rows, act) = (p.rows, self.actor.act_dim());
         let s = &mut self.scratch;
         noise.normals(rows * act, &mut s.eps);
-        self.actor.sample(b.obs, rows, &s.eps, &mut s.pass);
+        self.actor.sample(p.actor_obs, rows, &s.eps, &mut s.pass);
         let a = self.log_alpha.exp();
         let n = rows as f32;
         let mut loss = 0.0f64;
@@ -366,5 +426,24 @@ impl Agent {
         self.log_alpha = param[0];
         self.alpha = self.log_alpha.exp();
         loss / rows as f64
+    }
+}
+
+/// The rows the actor and α learn on, as the actor and the critics see them (the batch's own,
+/// or DAC's non-absorbing rows).
+struct Policy<'a> {
+    rows: usize,
+    actor_obs: &'a [f32],
+    critic_obs: &'a [f32],
+}
+
+/// DAC's next action at an absorbing state: zero, with no entropy term (`a_mask`).
+fn zero_at_absorbing(next_obs: &[f32], rows: usize, pass: &mut ActorPass) {
+    let (width, act) = (next_obs.len() / rows, pass.action.len() / rows);
+    for (i, row) in next_obs.chunks_exact(width).enumerate() {
+        if super::absorbing::is_absorbing(row) {
+            pass.action[i * act..(i + 1) * act].fill(0.0);
+            pass.log_pi[i] = 0.0;
+        }
     }
 }

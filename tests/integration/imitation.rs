@@ -1,7 +1,8 @@
-//! `mjil iqlearn` and `mjil sqil`: a short run of each writes one metrics.csv row per
-//! evaluation with its losses and the demonstrations' return, a run killed with kill -9
+//! `mjil iqlearn`, `mjil sqil` and `mjil dac`: a short run of each writes one metrics.csv row
+//! per evaluation with its losses and the demonstrations' return, a run killed with kill -9
 //! resumes to the uninterrupted run's numbers, bad inputs are refused naming them, and a
-//! demonstration's last step is a termination only where the env fell.
+//! demonstration's last step is a termination only where the env fell (for DAC: leads to the
+//! absorbing state).
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -65,11 +66,18 @@ fn kill_and_resume(method: &str, data: &Path, out: &Path) -> PathBuf {
     let mut child = command(method, data, &cut).spawn().unwrap();
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
     let run = loop {
-        let found = std::fs::read_dir(&cut).ok().and_then(|d| {
-            d.flatten()
-                .map(|e| e.path())
-                .find(|d| d.join("checkpoint/replay_400.safetensors").exists())
-        });
+        // Two replay chunks: the second checkpoint (a chunk is named by its first transition,
+        // which DAC's absorbing ones move past the step count).
+        let chunks = |run: &Path| {
+            std::fs::read_dir(run.join("checkpoint")).map_or(0, |d| {
+                d.flatten()
+                    .filter(|e| e.file_name().to_string_lossy().starts_with("replay_"))
+                    .count()
+            })
+        };
+        let found = std::fs::read_dir(&cut)
+            .ok()
+            .and_then(|d| d.flatten().map(|e| e.path()).find(|d| chunks(d) >= 2));
         if let Some(run) = found {
             break run;
         }
@@ -159,6 +167,36 @@ fn a_sqil_run_logs_sacs_losses_and_resumes_exactly_after_kill_9() {
     assert!(column(&run, "Expert_AverageReturn")[0] > 3000.0);
 }
 
+/// DAC's run: the discriminator's columns, and the absorbing state's reward where the
+/// policy's episodes ended in a fall (Hopper's random start falls within 1200 steps).
+#[test]
+fn a_dac_run_logs_the_discriminators_losses_and_resumes_exactly_after_kill_9() {
+    let dir = tempdir();
+    let data = demonstrations(dir.path());
+    let run = kill_and_resume("dac", &data, dir.path());
+    assert_eq!(column(&run, "Train_EnvstepsSoFar"), [400.0, 800.0, 1200.0]);
+    for name in [
+        "qf1_loss",
+        "discriminator_loss",
+        "grad_penalty",
+        "expert_output",
+    ] {
+        assert!(column(&run, name).iter().all(|v| v.is_finite()), "{name}");
+    }
+    let falls: f64 = column(&run, "Train_NumEpisodes").iter().sum();
+    assert!(falls > 0.0, "no episode ended");
+    let absorbing = column(&run, "absorbing_reward");
+    assert!(absorbing.iter().any(|v| v.is_finite()), "{absorbing:?}");
+    // The expert never falls: the absorbing state is the policy's alone, so the
+    // discriminator's reward for it goes below the policy's average.
+    let policy = column(&run, "policy_output");
+    let last = absorbing.len() - 1;
+    assert!(
+        absorbing[last] < policy[last],
+        "{absorbing:?} vs {policy:?}"
+    );
+}
+
 #[test]
 fn bad_imitation_inputs_exit_2_naming_them_and_leave_nothing() {
     let dir = tempdir();
@@ -195,6 +233,9 @@ fn bad_imitation_inputs_exit_2_naming_them_and_leave_nothing() {
             "num_expert_trajs",
         ),
         ("iqlearn", &data, &["--loss", "value_expert"][..], "loss"),
+        ("dac", &data, &["--gail_loss", "wgan"][..], "gail_loss"),
+        ("dac", &data, &["--lambd", "-1"][..], "lambd"),
+        ("dac", &cheetah, &[][..], "cheetah.pkl"),
         ("iqlearn", &cheetah, &[][..], "cheetah.pkl"),
         ("sqil", &cheetah, &[][..], "cheetah.pkl"),
     ] {
@@ -253,4 +294,17 @@ fn a_demonstration_ends_in_a_termination_only_where_the_env_fell() {
     let dones = d.replay.chunk_since(0).terminations;
     assert_eq!(dones.iter().sum::<f32>(), 1.0);
     assert_eq!(dones[n - 1], 1.0);
+    // DAC's view: the fall leads to the absorbing state, which leads to itself with a zero
+    // action (the transition after it); no transition is done; the cut path's end keeps its
+    // observation.
+    let c = mjil::rl::absorbing::demonstrations(&d.replay).chunk_since(0);
+    assert_eq!(c.len(), d.replay.len() + 1);
+    let row = |v: &[f32], i: usize| v[i * 12..(i + 1) * 12].to_vec();
+    let absorbing: Vec<f32> = (0..12).map(|j| (j == 11) as u8 as f32).collect();
+    assert_eq!(row(&c.next_obs, n - 1), absorbing);
+    assert_eq!(row(&c.obs, n), absorbing);
+    assert_eq!(row(&c.next_obs, n), absorbing);
+    assert!(c.actions[n * 3..(n + 1) * 3].iter().all(|&a| a == 0.0));
+    assert_eq!(row(&c.next_obs, c.len() - 1)[11], 0.0);
+    assert!(c.terminations.iter().all(|&d| d == 0.0));
 }

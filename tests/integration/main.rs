@@ -2,6 +2,7 @@
 mod alloc;
 mod bounded_inputs;
 mod common;
+mod dac_golden;
 mod docs;
 mod env_facts;
 mod env_parity;

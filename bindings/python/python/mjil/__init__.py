@@ -10,7 +10,8 @@
 - ``mjil.Policy.load(path)``: a policy that run_hw1 saved (safetensors).
 - ``mjil.run_hw1(**flags)``: the trainer, in-process.
 - ``mjil.sac(**settings)``: CleanRL's SAC, in-process.
-- ``mjil.iqlearn(**settings)``, ``mjil.sqil(**settings)``: imitation from demonstrations alone.
+- ``mjil.iqlearn(**settings)``, ``mjil.sqil(**settings)``, ``mjil.dac(**settings)``: imitation from
+  demonstrations alone.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ except ImportError as e:
     # libmujoco the one the extension binds to.
     import mujoco as _mujoco  # noqa: F401
     from . import _mjil
-from ._api import (Expert, Policy, iqlearn, load_expert, load_paths, make, run_hw1, sac,  # noqa: E402
+from ._api import (Expert, Policy, dac, iqlearn, load_expert, load_paths, make, run_hw1, sac,  # noqa: E402
                    save_paths, sqil)
 from ._env import MjilEnv  # noqa: E402
 from ._registration import register_envs  # noqa: E402
@@ -53,5 +54,5 @@ InputError = _mjil.InputError
 
 register_envs()
 
-__all__ = ["ENV_IDS", "Expert", "InputError", "MjilEnv", "MjilVectorEnv", "Policy", "iqlearn",
+__all__ = ["ENV_IDS", "Expert", "InputError", "MjilEnv", "MjilVectorEnv", "Policy", "dac", "iqlearn",
            "load_expert", "load_paths", "make", "run_hw1", "sac", "save_paths", "sqil", "__version__"]

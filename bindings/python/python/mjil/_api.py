@@ -197,6 +197,13 @@ def sqil(args: list[str] | None = None, *, on_iteration: Callable[[int, dict], A
     return _run("sqil", args, on_iteration, settings)
 
 
+def dac(args: list[str] | None = None, *, on_iteration: Callable[[int, dict], Any] | None = None,
+        **settings: Any) -> RunResult:
+    """Runs ``mjil dac`` (DAC: a discriminator's reward with absorbing states at terminations,
+    on SAC's learner) in this process, as ``iqlearn`` does."""
+    return _run("dac", args, on_iteration, settings)
+
+
 def _settings_doc(algorithm: str) -> str:
     """The settings section of a function's docstring: each setting's name, default and help
     from its declaration, the words of ``--help`` and of the manual's flag tables."""
@@ -210,3 +217,4 @@ run_hw1.__doc__ = (run_hw1.__doc__ or "") + _settings_doc("hw1")
 sac.__doc__ = (sac.__doc__ or "") + _settings_doc("sac")
 iqlearn.__doc__ = (iqlearn.__doc__ or "") + _settings_doc("iqlearn")
 sqil.__doc__ = (sqil.__doc__ or "") + _settings_doc("sqil")
+dac.__doc__ = (dac.__doc__ or "") + _settings_doc("dac")
