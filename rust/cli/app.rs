@@ -26,7 +26,7 @@ pub enum Command {
     Collect(collect::CollectArgs),
     /// The Rust side of ./scripts/bench, which runs each beside its anchor (envs, train, SAC).
     Bench(bench::BenchArgs),
-    /// Sweep one setting of run_hw1, SAC, SQIL or IQ-Learn over values and seeds, in parallel;
+    /// Sweep one setting of run_hw1, SAC, SQIL, IQ-Learn or DAC over values and seeds, in parallel;
     /// sweep.csv/png/svg.
     Sweep(sweep::SweepArgs),
     /// Soft actor-critic (CleanRL's settings): trains a policy with RL; metrics.csv per
