@@ -85,24 +85,79 @@ def params(prefix, module):
     return {f"{prefix}.{k}": v.detach().numpy().copy() for k, v in module.named_parameters()}
 
 
+class Learner:
+    """DAC's networks and optimizers at the given sizes: CleanRL's SAC (autotuned alpha) with
+    critics on the indicator column, and the discriminator."""
+
+    def __init__(self, ob, ac, h, dh, scale, bias):
+        self.ob = ob
+        self.actor = Actor(ob, ac, h, scale, bias)
+        self.qf1, self.qf2 = SoftQNetwork(ob + 1, ac, h), SoftQNetwork(ob + 1, ac, h)
+        self.qf1_target, self.qf2_target = SoftQNetwork(ob + 1, ac, h), SoftQNetwork(ob + 1, ac, h)
+        self.qf1_target.load_state_dict(self.qf1.state_dict())
+        self.qf2_target.load_state_dict(self.qf2.state_dict())
+        self.disc = Discriminator(ob + 1 + ac, dh)
+        self.q_optimizer = optim.Adam(list(self.qf1.parameters()) + list(self.qf2.parameters()), lr=Q_LR)
+        self.actor_optimizer = optim.Adam(list(self.actor.parameters()), lr=POLICY_LR)
+        self.disc_optimizer = optim.Adam(list(self.disc.parameters()), lr=DISC_LR)
+        self.log_alpha = torch.zeros(1, requires_grad=True)
+        self.alpha = self.log_alpha.exp().item()
+        self.a_optimizer = optim.Adam([self.log_alpha], lr=Q_LR)
+        self.target_entropy = -float(ac)
+
+    def update(self, step, kind, t):
+        """Global step `step` on the batches and draws `t` (the golden file's names)."""
+        ob, actor, qf1, qf2 = self.ob, self.actor, self.qf1, self.qf2
+        losses = discriminator_step(self.disc, self.disc_optimizer, t["disc_expert"],
+                                    t["disc_policy"], t["mix"])
+        obs, next_obs, act = t["obs"], t["next_obs"], t["actions"]
+        with torch.no_grad():
+            rewards = reward(kind, self.disc(torch.cat([obs, act], 1))).view(-1)
+            a_mask = (next_obs[:, ob:] == 0).float()
+            next_a, next_log_pi = actor.sample(next_obs[:, :ob], t["eps_next"])
+            next_a, next_log_pi = next_a * a_mask, next_log_pi * a_mask
+            min_next = (torch.min(self.qf1_target(next_obs, next_a), self.qf2_target(next_obs, next_a))
+                        - self.alpha * next_log_pi)
+            next_q_value = rewards + GAMMA * min_next.view(-1)
+        qf1_loss = F.mse_loss(qf1(obs, act).view(-1), next_q_value)
+        qf2_loss = F.mse_loss(qf2(obs, act).view(-1), next_q_value)
+        self.q_optimizer.zero_grad()
+        (qf1_loss + qf2_loss).backward()
+        self.q_optimizer.step()
+        losses.update({"qf1_loss": qf1_loss.item(), "qf2_loss": qf2_loss.item(),
+                       "rewards": rewards.numpy().copy()})
+        valid = obs[:, ob] == 0
+        n = int(valid.sum())
+        if step % POLICY_FREQUENCY == 0 and n > 0:
+            po = obs[valid]
+            for k in range(POLICY_FREQUENCY):
+                pi, log_pi = actor.sample(po[:, :ob], t["eps_pi"][k, :n])
+                actor_loss = (self.alpha * log_pi - torch.min(qf1(po, pi), qf2(po, pi))).mean()
+                self.actor_optimizer.zero_grad()
+                actor_loss.backward()
+                self.actor_optimizer.step()
+                with torch.no_grad():
+                    _, log_pi = actor.sample(po[:, :ob], t["eps_alpha"][k, :n])
+                alpha_loss = (-self.log_alpha.exp() * (log_pi + self.target_entropy)).mean()
+                self.a_optimizer.zero_grad()
+                alpha_loss.backward()
+                self.a_optimizer.step()
+                self.alpha = self.log_alpha.exp().item()
+            losses.update({"actor_loss": actor_loss.item(), "alpha_loss": alpha_loss.item()})
+        for q, target in [(qf1, self.qf1_target), (qf2, self.qf2_target)]:
+            for param, target_param in zip(q.parameters(), target.parameters()):
+                target_param.data.copy_(TAU * param.data + (1 - TAU) * target_param.data)
+        losses["n_valid"] = n
+        return losses
+
+
 def run(kind, seed, out):
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    actor = Actor(OB, AC, H, SCALE, BIAS)
-    qf1, qf2 = SoftQNetwork(OB + 1, AC, H), SoftQNetwork(OB + 1, AC, H)
-    qf1_target, qf2_target = SoftQNetwork(OB + 1, AC, H), SoftQNetwork(OB + 1, AC, H)
-    qf1_target.load_state_dict(qf1.state_dict())
-    qf2_target.load_state_dict(qf2.state_dict())
-    disc = Discriminator(OB + 1 + AC, DH)
-    q_optimizer = optim.Adam(list(qf1.parameters()) + list(qf2.parameters()), lr=Q_LR)
-    actor_optimizer = optim.Adam(list(actor.parameters()), lr=POLICY_LR)
-    disc_optimizer = optim.Adam(list(disc.parameters()), lr=DISC_LR)
-    log_alpha = torch.zeros(1, requires_grad=True)
-    alpha = log_alpha.exp().item()
-    a_optimizer = optim.Adam([log_alpha], lr=Q_LR)
-    target_entropy = -float(AC)
+    learner = Learner(OB, AC, H, DH, SCALE, BIAS)
     p = f"{kind}."
-    for name, m in [("actor", actor), ("qf1", qf1), ("qf2", qf2), ("disc", disc)]:
+    for name, m in [("actor", learner.actor), ("qf1", learner.qf1), ("qf2", learner.qf2),
+                    ("disc", learner.disc)]:
         out.update({f"{p}init.{k}": v for k, v in params(name, m).items()})
     f32 = lambda *shape: rng.normal(size=shape).astype(np.float32)
     for step in range(STEPS):
@@ -119,50 +174,12 @@ def run(kind, seed, out):
                  "eps_alpha": f32(POLICY_FREQUENCY, B, AC)}
         out.update({f"{p}step{step}.batch.{k}": v for k, v in batch.items()})
         out.update({f"{p}step{step}.noise.{k}": v for k, v in noise.items()})
-        t = {k: torch.tensor(v) for k, v in {**batch, **noise}.items()}
-        losses = discriminator_step(disc, disc_optimizer, t["disc_expert"],
-                                    t["disc_policy"], t["mix"])
-        obs, next_obs, act = t["obs"], t["next_obs"], t["actions"]
-        with torch.no_grad():
-            rewards = reward(kind, disc(torch.cat([obs, act], 1))).view(-1)
-            a_mask = (next_obs[:, OB:] == 0).float()
-            next_a, next_log_pi = actor.sample(next_obs[:, :OB], t["eps_next"])
-            next_a, next_log_pi = next_a * a_mask, next_log_pi * a_mask
-            min_next = torch.min(qf1_target(next_obs, next_a), qf2_target(next_obs, next_a)) - alpha * next_log_pi
-            next_q_value = rewards + GAMMA * min_next.view(-1)
-        qf1_loss = F.mse_loss(qf1(obs, act).view(-1), next_q_value)
-        qf2_loss = F.mse_loss(qf2(obs, act).view(-1), next_q_value)
-        q_optimizer.zero_grad()
-        (qf1_loss + qf2_loss).backward()
-        q_optimizer.step()
-        losses.update({"qf1_loss": qf1_loss.item(), "qf2_loss": qf2_loss.item(),
-                       "rewards": rewards.numpy().copy()})
-        valid = obs[:, OB] == 0
-        n = int(valid.sum())
-        if step % POLICY_FREQUENCY == 0 and n > 0:
-            po = obs[valid]
-            for k in range(POLICY_FREQUENCY):
-                pi, log_pi = actor.sample(po[:, :OB], t["eps_pi"][k, :n])
-                actor_loss = (alpha * log_pi - torch.min(qf1(po, pi), qf2(po, pi))).mean()
-                actor_optimizer.zero_grad()
-                actor_loss.backward()
-                actor_optimizer.step()
-                with torch.no_grad():
-                    _, log_pi = actor.sample(po[:, :OB], t["eps_alpha"][k, :n])
-                alpha_loss = (-log_alpha.exp() * (log_pi + target_entropy)).mean()
-                a_optimizer.zero_grad()
-                alpha_loss.backward()
-                a_optimizer.step()
-                alpha = log_alpha.exp().item()
-            losses.update({"actor_loss": actor_loss.item(), "alpha_loss": alpha_loss.item()})
-        for q, target in [(qf1, qf1_target), (qf2, qf2_target)]:
-            for param, target_param in zip(q.parameters(), target.parameters()):
-                target_param.data.copy_(TAU * param.data + (1 - TAU) * target_param.data)
-        for name, m in [("actor", actor), ("qf1", qf1), ("qf2", qf2), ("qf1_target", qf1_target),
-                        ("qf2_target", qf2_target), ("disc", disc)]:
+        losses = learner.update(step, kind, {k: torch.tensor(v) for k, v in {**batch, **noise}.items()})
+        for name, m in [("actor", learner.actor), ("qf1", learner.qf1), ("qf2", learner.qf2),
+                        ("qf1_target", learner.qf1_target), ("qf2_target", learner.qf2_target),
+                        ("disc", learner.disc)]:
             out.update({f"{p}step{step}.{k}": v for k, v in params(name, m).items()})
-        out[f"{p}step{step}.alpha"] = np.array([alpha])
-        out[f"{p}step{step}.n_valid"] = np.array([n])
+        out[f"{p}step{step}.alpha"] = np.array([learner.alpha])
         for k, v in losses.items():
             out[f"{p}step{step}.{k}"] = v if k == "rewards" else np.array([v])
 

@@ -11,7 +11,7 @@ use crate::nn::{Adam, Loss, Mlp, Workspace};
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// envs | single | vec | train | expert | sac_update | iq_update
+    /// envs | single | vec | train | expert | sac_update | iq_update | dac_update
     pub what: String,
     /// For `expert`: the Ant expert policy.
     #[arg(long = "expert_policy_file")]
@@ -22,7 +22,7 @@ pub struct BenchArgs {
     /// Env steps (per env) or train steps to time.
     #[arg(long, default_value_t = 20000)]
     pub steps: usize,
-    /// For `sac_update` and `iq_update`: updates to time (after 20 of warm-up).
+    /// For `sac_update`, `iq_update` and `dac_update`: updates to time (after 20 of warm-up).
     #[arg(long, default_value_t = 200)]
     pub updates: usize,
     /// Print JSON lines instead of a table.
@@ -357,9 +357,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "train" => train(args.steps, args.json),
         "expert" => expert(args),
         "sac_update" => super::bench_sac::sac_update(args),
-        "iq_update" => super::bench_iq::iq_update(args),
+        "iq_update" => super::bench_il::iq_update(args),
+        "dac_update" => super::bench_il::dac_update(args),
         other => anyhow::bail!(
-            "unknown benchmark '{other}'; expected envs, single, vec, train, expert, sac_update or iq_update"
+            "unknown benchmark '{other}'; expected envs, single, vec, train, expert, sac_update, iq_update or dac_update"
         ),
     }
 }

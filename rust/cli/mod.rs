@@ -1,7 +1,7 @@
 //! Command-line front ends: `mjil` subcommands and `run_hw1`.
 pub mod app;
 pub mod bench;
-pub mod bench_iq;
+pub mod bench_il;
 pub mod bench_sac;
 pub mod collect;
 pub mod doc_text;

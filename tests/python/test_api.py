@@ -165,7 +165,7 @@ def test_sac_in_process_gives_the_command_lines_numbers(tmp_path):
 
 
 
-@pytest.mark.parametrize("method", ["iqlearn", "sqil"])
+@pytest.mark.parametrize("method", ["iqlearn", "sqil", "dac"])
 def test_imitation_in_process_gives_the_command_lines_numbers(tmp_path, method):
     data = tmp_path / "hopper.pkl"
     collect = subprocess.run([str(BIN / "mjil"), "collect", "--expert_policy_file",
@@ -186,6 +186,8 @@ def test_imitation_in_process_gives_the_command_lines_numbers(tmp_path, method):
     head, row = lines[0].split(","), lines[-1].split(",")
     for name in ("Eval_AverageReturn", "actor_loss", "alpha"):
         assert float(row[head.index(name)]) == metrics[name], name
+    if method == "dac":
+        assert float(row[head.index("discriminator_loss")]) == metrics["discriminator_loss"]
 
 def test_run_hw1_takes_the_lab_flags_and_a_history_policy_reads_windows(tmp_path):
     d = need_experts()
