@@ -3,34 +3,17 @@
 //! then SAC's update with the absorbing-state rules on the updated discriminator's reward —
 //! from fixed weights, batches and draws, and mjil's, fed the same, matches every parameter,
 //! α, the rewards and the losses.
+use crate::golden::{Recorded, f32s};
 use mjil::lfd::dac::GailLoss;
 use mjil::lfd::discriminator::Discriminator;
 use mjil::rl::SacConfig;
-use mjil::rl::update::{Agent, Minibatch, Noise};
+use mjil::rl::update::{Agent, Minibatch};
 
 /// The golden file's arrays (tests/golden/dac_update.npz, written by scripts/make_golden_dac.py
 /// with torch 2.15.0: gail.py's discriminator step and ddpg_td3.py's absorbing rules on
 /// CleanRL's SAC update).
 fn golden() -> std::collections::BTreeMap<String, mjil_bindings::python::NdArray> {
-    mjil_bindings::python::load_npz(&crate::common::root().join("tests/golden/dac_update.npz"))
-        .unwrap()
-        .into_iter()
-        .collect()
-}
-
-fn f32s(a: &mjil_bindings::python::NdArray) -> Vec<f32> {
-    a.data.iter().map(|&x| x as f32).collect()
-}
-
-/// The golden draws in the order the update asks for them.
-struct Recorded(std::collections::VecDeque<Vec<f32>>);
-
-impl Noise for Recorded {
-    fn normals(&mut self, n: usize, out: &mut Vec<f32>) {
-        let next = self.0.pop_front().expect("a recorded draw");
-        assert_eq!(next.len(), n, "draw size");
-        *out = next;
-    }
+    crate::golden::load("dac_update.npz")
 }
 
 /// Every parameter tensor by the golden file's names.

@@ -2,31 +2,14 @@
 //! steps of each of its MuJoCo losses (`v0`, `value`, both with the χ² regularizer) from fixed
 //! weights, batches and draws, and mjil's update, fed the same, matches every parameter, the
 //! losses and the recovered reward.
+use crate::golden::{Recorded, f32s};
 use mjil::lfd::iq_update::{IqAgent, IqLoss, IqSettings};
-use mjil::rl::update::{Minibatch, Noise};
+use mjil::rl::update::Minibatch;
 
 /// The golden file's arrays (tests/golden/iq_update.npz, written by scripts/make_golden_iq.py
 /// with torch 2.15.0: train_iq.py's `iq_update` with iq.py's `iq_loss`).
 fn golden() -> std::collections::BTreeMap<String, mjil_bindings::python::NdArray> {
-    mjil_bindings::python::load_npz(&crate::common::root().join("tests/golden/iq_update.npz"))
-        .unwrap()
-        .into_iter()
-        .collect()
-}
-
-fn f32s(a: &mjil_bindings::python::NdArray) -> Vec<f32> {
-    a.data.iter().map(|&x| x as f32).collect()
-}
-
-/// The golden draws in the order the update asks for them.
-struct Recorded(std::collections::VecDeque<Vec<f32>>);
-
-impl Noise for Recorded {
-    fn normals(&mut self, n: usize, out: &mut Vec<f32>) {
-        let next = self.0.pop_front().expect("a recorded draw");
-        assert_eq!(next.len(), n, "draw size");
-        *out = next;
-    }
+    crate::golden::load("iq_update.npz")
 }
 
 fn named(agent: &IqAgent) -> Vec<(String, Vec<f32>)> {

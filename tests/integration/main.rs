@@ -9,6 +9,7 @@ mod env_parity;
 mod env_state;
 mod experts;
 mod figures;
+mod golden;
 mod hostile;
 mod hw1;
 mod imitation;

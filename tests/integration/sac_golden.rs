@@ -3,28 +3,12 @@
 //! mjil's update, fed the same, matches every parameter, α and the losses; and a short run at
 //! CleanRL's sizes trains to tests/golden/sac_run.json's bits on AVX2 and AVX-512 CPUs alike.
 
+use crate::golden::{Recorded, f32s};
+
 /// The golden file's arrays (tests/golden/sac_update.npz, written by
 /// scripts/make_golden_sac.py with torch 2.15.0: CleanRL's update in PyTorch).
 fn golden() -> std::collections::BTreeMap<String, mjil_bindings::python::NdArray> {
-    mjil_bindings::python::load_npz(&crate::common::root().join("tests/golden/sac_update.npz"))
-        .unwrap()
-        .into_iter()
-        .collect()
-}
-
-fn f32s(a: &mjil_bindings::python::NdArray) -> Vec<f32> {
-    a.data.iter().map(|&x| x as f32).collect()
-}
-
-/// The golden draws in the order the update asks for them.
-struct Recorded(std::collections::VecDeque<Vec<f32>>);
-
-impl mjil::rl::update::Noise for Recorded {
-    fn normals(&mut self, n: usize, out: &mut Vec<f32>) {
-        let next = self.0.pop_front().expect("a recorded draw");
-        assert_eq!(next.len(), n, "draw size");
-        *out = next;
-    }
+    crate::golden::load("sac_update.npz")
 }
 
 /// Every parameter tensor of the agent by the golden file's names.
