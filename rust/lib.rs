@@ -1,4 +1,5 @@
 //! mjil: behaviour cloning and DAgger on Gymnasium's MuJoCo locomotion envs.
+pub mod algorithms;
 pub mod bits;
 #[cfg(feature = "cli")]
 pub mod cli;
@@ -13,6 +14,7 @@ pub mod log;
 pub mod nn;
 pub mod outputs;
 pub mod rl;
+pub mod run;
 
 pub use error::{Error, Result};
 pub use locate::{expert_file, experts_dir, resolve_expert_path};

@@ -201,7 +201,7 @@ fn expert(args: &BenchArgs) -> Result<()> {
     let t = Instant::now();
     let policy = crate::il::ExpertPolicy::load(epf)?;
     let load_s = t.elapsed().as_secs_f64();
-    let paths = crate::il::load_paths(ed)?;
+    let paths = crate::run::load_paths(ed)?;
     let width = paths[0].ob_dim;
     let pool: Vec<f64> = paths
         .iter()

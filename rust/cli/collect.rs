@@ -7,7 +7,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 
 use crate::env::EnvOptions;
-use crate::il::{ExpertPolicy, Roller, RolloutActor, return_stats, save_paths};
+use crate::il::ExpertPolicy;
+use crate::run::{Roller, RolloutActor, return_stats, save_paths};
 
 #[derive(Debug, clap::Args)]
 pub struct CollectArgs {
@@ -69,7 +70,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     let threads = args
         .num_threads
         .unwrap_or_else(super::expert::default_threads)
-        .clamp(1, crate::il::MAX_THREADS);
+        .clamp(1, crate::run::MAX_THREADS);
     let options = EnvOptions::with_max_episode_steps(args.ep_len);
     let mut roller = Roller::new(&args.env_name, &options, threads)?;
     let spec = roller.env().spec().clone();

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 
 use crate::env::EnvOptions;
-use crate::il::{ExpertPolicy, Roller, RolloutActor, return_stats};
+use crate::il::ExpertPolicy;
+use crate::run::{Roller, RolloutActor, return_stats};
 
 #[derive(Debug, clap::Args)]
 pub struct ExpertArgs {
@@ -32,7 +33,7 @@ pub struct ExpertArgs {
     pub json: bool,
 }
 
-pub use crate::il::default_threads;
+pub use crate::run::default_threads;
 
 pub fn run(args: &ExpertArgs) -> Result<()> {
     let file = crate::resolve_expert_path(&args.expert_policy_file).map_err(anyhow::Error::msg)?;

@@ -6,10 +6,10 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 
 use crate::env::{EnvOptions, make};
-use crate::il::{
-    ExpertPolicy, Policy, RolloutActor, VideoRecorder, VideoSettings, progress_bar, record_episode,
-};
+use crate::il::ExpertPolicy;
+use crate::log::console::progress_bar;
 use crate::nn::load_policy;
+use crate::run::{Policy, RolloutActor, VideoRecorder, VideoSettings, record_episode};
 
 #[derive(Debug, clap::Args)]
 #[command(group = clap::ArgGroup::new("who").required(true).args(["policy", "expert_policy_file"]))]

@@ -158,7 +158,7 @@ fn stated_names(runs: &[Entry], lab: &[(&'static str, String)]) -> Vec<&'static 
 /// Transitions in a run's expert data file (the size a report states), when it can be read.
 fn expert_data_size(run: &Run) -> Option<usize> {
     let file = run.arg_str("expert_data")?;
-    let paths = crate::il::load_paths(Path::new(&file)).ok()?;
+    let paths = crate::run::load_paths(Path::new(&file)).ok()?;
     let n = run
         .arg_f64("num_expert_trajs")
         .map_or(paths.len(), |n| n as usize);

@@ -53,7 +53,7 @@ pub fn run(dir: &Path) -> Result<i32> {
         let in_checkpoint = path
             .parent()
             .and_then(|d| d.file_name())
-            .is_some_and(|d| d == crate::il::checkpoint::DIR);
+            .is_some_and(|d| d == crate::run::markers::DIR);
         let kind = if in_checkpoint {
             "checkpoint/ (what --resume needs; a finished run keeps only its marker)"
         } else if name == "dagger_data.pkl" {

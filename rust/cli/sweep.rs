@@ -13,8 +13,9 @@ use serde_json::{Map, Value};
 
 use super::experiment::expand_aliases;
 pub use super::sweep_figure::{FigureOptions, redraw};
+use crate::algorithms::ALGORITHMS;
 use crate::exp::runner::write_params;
-use crate::exp::{ALGORITHMS, Algorithm, RunDir, Setting, Signals};
+use crate::exp::{Algorithm, RunDir, Setting, Signals};
 use crate::log::read_metrics_csv;
 use crate::outputs::{create_dir_exclusive, write_atomic};
 

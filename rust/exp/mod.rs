@@ -6,7 +6,7 @@ pub mod runner;
 pub mod setting;
 pub mod signals;
 
-pub use algorithm::{ALGORITHMS, Algorithm, Observer, Place, RunDir, RunSummary};
+pub use algorithm::{Algorithm, Observer, Place, RunDir, RunSummary};
 pub use runner::{Outcome, Stop, configure, run};
 pub use setting::{Meta, Report, Setting, SettingValue, SweepKind};
 pub use signals::Signals;

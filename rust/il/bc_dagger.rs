@@ -6,9 +6,9 @@ use std::sync::atomic::AtomicBool;
 use super::config::BcDaggerConfig;
 use super::inputs::Inputs;
 use super::trainer::{Trainer, logdir_name};
-use super::video::MAX_NVIDEO;
 use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, Place, RunDir, RunSummary, Setting};
+use crate::run::video::MAX_NVIDEO;
 
 /// CS285 hw1: behaviour cloning (`n_iter` 1) and DAgger (`--do_dagger`).
 pub struct BcDagger;

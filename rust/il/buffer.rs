@@ -4,8 +4,8 @@
 //! when it samples (`window_into`'s rule), keeping the K − 1 rows the oldest window needs.
 use rand::Rng;
 
-use super::paths::Trajectory;
-use super::policy::window_into;
+use crate::run::paths::Trajectory;
+use crate::run::policy::window_into;
 
 #[derive(Debug, Clone)]
 pub struct ReplayBuffer {

@@ -2,11 +2,11 @@
 //! once) and their rules, and DAgger's β schedules.
 use std::path::PathBuf;
 
-use super::inputs::{MAX_THREADS, default_threads};
-use super::video::VideoSettings;
 use crate::error::{Error, Result};
 use crate::exp::{Report, SettingValue, SweepKind};
 use crate::nn::Loss;
+use crate::run::resources::{MAX_THREADS, default_threads};
+use crate::run::video::VideoSettings;
 
 /// The longest observation history a policy may read: far beyond what helps, and far below
 /// what would make its input layer balloon.
@@ -265,7 +265,7 @@ impl BcDaggerConfig {
 
     /// How the videos are drawn.
     pub fn video_settings(&self) -> VideoSettings {
-        super::video::video_settings(
+        crate::run::video::video_settings(
             self.video_shadowsize,
             self.video_free_camera,
             self.no_tb_video,
@@ -340,7 +340,7 @@ impl BcDaggerConfig {
                 format!("must be positive (got {})", self.scalar_log_freq),
             );
         }
-        super::video::check_video_log_freq(self.video_log_freq)?;
+        crate::run::video::check_video_log_freq(self.video_log_freq)?;
         if self.ep_len == Some(0) {
             return bad("ep_len", "must be positive (got 0)".into());
         }

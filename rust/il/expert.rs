@@ -418,7 +418,7 @@ fn affine_forward(x: &[f32], n: usize, layer: &Affine) -> Vec<f32> {
     h
 }
 
-impl super::policy::Policy for ExpertPolicy {
+impl crate::run::policy::Policy for ExpertPolicy {
     fn act_batch(&self, obs: &[f64], obs_width: usize, actions: &mut Vec<f64>) {
         ExpertPolicy::act_batch(self, obs, obs_width, actions)
     }

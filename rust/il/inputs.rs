@@ -3,24 +3,12 @@
 //! in memory; bad input fails here, before a log folder exists.
 use super::config::BcDaggerConfig;
 use super::expert::ExpertPolicy;
-use super::paths::{Trajectory, check_widths, load_paths};
-use super::rollout::{Roller, RolloutActor, derive_seed};
 use super::trainer::STREAM_EXPERT_CHECK;
 use crate::env::EnvOptions;
 use crate::error::{Error, Result};
 use crate::nn::{Mlp, load_policy};
-
-/// The most rollout threads a run may ask for: more than any machine here has cores, and far
-/// below what would exhaust memory (each thread holds an env).
-pub const MAX_THREADS: usize = 256;
-
-/// The thread count a run, a sweep or a vector env takes by default: every core (results do
-/// not depend on it).
-pub fn default_threads() -> usize {
-    std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(MAX_THREADS)
-}
+use crate::run::paths::{Trajectory, check_widths, load_paths};
+use crate::run::rollout::{Roller, RolloutActor, derive_seed};
 
 /// What a run reads before it writes anything — the env, the expert and the expert data, all
 /// checked against each other — so that bad input fails before a log folder exists.
@@ -96,7 +84,7 @@ impl Inputs {
             .map(|p| load_init_policy(p, cfg, &spec))
             .transpose()?;
         if !cfg.allow_env_mismatch {
-            super::data_check::check_physics(&cfg.expert_data, &expert_paths, &spec.id)?;
+            crate::run::data_check::check_physics(&cfg.expert_data, &expert_paths, &spec.id)?;
         }
         let mut roller = roller;
         let warnings = expert_below_data(cfg, &mut roller, &expert, &expert_paths)?
@@ -212,7 +200,7 @@ fn expert_below_data(
         .max_episode_steps
         .min(EXPERT_CHECK_STEPS);
     let seed = derive_seed(cfg.seed, STREAM_EXPERT_CHECK, 0);
-    let path = super::rollout::sample_trajectory(roller.env_mut(), &actor, ep_len, seed)?;
+    let path = crate::run::rollout::sample_trajectory(roller.env_mut(), &actor, ep_len, seed)?;
     let got = path.total_reward() / path.len().max(1) as f64;
     Ok((got < 0.5 * data).then(|| {
         format!(
@@ -241,37 +229,11 @@ pub fn check_memory(cfg: &BcDaggerConfig, obs_dim: usize, act_dim: usize) -> Res
         cfg.ep_len,
         cfg.max_replay_buffer_size,
     );
-    fits(
+    crate::run::resources::fits(
         estimate_bytes(cfg, obs_dim, act_dim),
         "n_layers/size/batch sizes",
         &sizes,
     )
-}
-
-/// A run's estimated need (`None`: beyond u128) against this machine's available memory: an
-/// error naming the settings (`name`) and their values (`sizes`) when it does not fit.
-pub(crate) fn fits(need: Option<u128>, name: &str, sizes: &str) -> Result<()> {
-    match (need, available_memory()) {
-        (Some(n), Some(a)) if n <= a as u128 => Ok(()),
-        (Some(_), None) => Ok(()),
-        (n, a) => Err(Error::Config {
-            name: name.into(),
-            message: format!(
-                "the run would need {} of memory ({sizes}); this machine has {} available",
-                n.map_or_else(|| "more than 2^128 bytes".into(), human_bytes),
-                a.map_or_else(|| "unknown".into(), |a| human_bytes(a as u128)),
-            ),
-        }),
-    }
-}
-
-fn human_bytes(n: u128) -> String {
-    let gib = n as f64 / (1u64 << 30) as f64;
-    if gib >= 1.0 {
-        format!("{gib:.1} GiB")
-    } else {
-        format!("{:.1} MiB", n as f64 / (1u64 << 20) as f64)
-    }
 }
 
 /// An upper estimate of a run's memory, in checked arithmetic (`None`: beyond u128).
@@ -320,12 +282,4 @@ fn estimate_bytes(cfg: &BcDaggerConfig, obs_dim: usize, act_dim: usize) -> Optio
         .checked_add(activations)?
         .checked_add(rollouts)?
         .checked_add(buffer)
-}
-
-/// `MemAvailable` of `/proc/meminfo`, in bytes.
-pub fn available_memory() -> Option<u64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    kb.checked_mul(1024)
 }

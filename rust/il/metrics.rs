@@ -1,7 +1,7 @@
 //! One iteration's metrics, typed: CS285's (`compute_metrics` and its trainer's own), then
 //! mjil's, and the `metrics.csv` columns they fill, in the order CS285 prints them.
-use super::paths::Trajectory;
-use super::rollout::{ReturnStats, return_stats};
+use crate::run::paths::Trajectory;
+use crate::run::rollout::{ReturnStats, return_stats};
 
 /// The CSV columns, CS285's names verbatim, then mjil's own: `Eval_NumRollouts` (the eval
 /// episodes behind `Eval_StdReturn`), `Validation_Loss` (`--validation_fraction`),

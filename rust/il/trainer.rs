@@ -8,7 +8,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
@@ -18,17 +18,18 @@ use super::config::BcDaggerConfig;
 use super::expert::ExpertPolicy;
 use super::inputs::Inputs;
 use super::metrics::{COLUMNS, IterationMetrics, LOSS_WINDOW};
-use super::paths::{Trajectory, load_paths, save_paths};
-use super::policy::Learner;
-use super::rollout::{Roller, RolloutActor, RolloutBatch, derive_seed};
 use super::validation::{held_out, record_split};
-use super::video::{MAX_NVIDEO, VideoRecorder, video_iteration};
 use crate::env::{EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
 use crate::exp::{Observer, RunDir, RunSummary};
+use crate::log::console::progress_bar;
 use crate::log::{EventWriter, MetricsCsv};
 use crate::nn::{Adam, Dropout, Mlp, Workspace, save_policy};
 use crate::outputs::write_atomic;
+use crate::run::paths::{Trajectory, load_paths, save_paths};
+use crate::run::policy::Learner;
+use crate::run::rollout::{Roller, RolloutActor, RolloutBatch, derive_seed};
+use crate::run::video::{MAX_NVIDEO, VideoRecorder, video_iteration};
 
 /// Seed streams derived from the one run seed.
 const STREAM_INIT: u64 = 1;
@@ -41,22 +42,6 @@ pub(crate) const STREAM_EXPERT_CHECK: u64 = 20_000;
 
 /// Rows per forward pass when the validation loss runs over the whole held-out set.
 const VALIDATION_CHUNK: usize = 4096;
-
-/// The progress bar of a run's phases (`what`: train, collect, eval, render); hidden unless
-/// `verbose`, and indicatif draws nothing when stderr is not a terminal.
-pub fn progress_bar(verbose: bool, len: u64, what: &str) -> ProgressBar {
-    if !verbose {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new(len);
-    pb.set_style(
-        ProgressStyle::with_template("{msg:>10} [{bar:30}] {pos}/{len} {per_sec}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    pb.set_message(what.to_string());
-    pb
-}
 
 /// A stop was asked for: a signal, or stdout closed under a verbose run (`| head`).
 fn interrupted(stop: &AtomicBool) -> Result<()> {
@@ -155,7 +140,7 @@ impl<'a> Trainer<'a> {
         let mut adam = Adam::new(cfg.learning_rate);
         adam.weight_decay = cfg.weight_decay;
         let done = if dir.resume {
-            checkpoint::finished(&dir.logdir)?
+            crate::run::markers::finished(&dir.logdir)?
         } else {
             None
         };
@@ -593,7 +578,7 @@ impl<'a> Trainer<'a> {
         }
         self.checkpoint(itr + 1).save(&dir.logdir)?;
         if itr + 1 == cfg.n_iter {
-            checkpoint::finish(&dir.logdir, cfg.n_iter)?;
+            crate::run::markers::finish(&dir.logdir, cfg.n_iter)?;
         }
         Ok(())
     }

@@ -6,9 +6,9 @@ use std::path::Path;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
-use super::rollout::derive_seed;
 use crate::error::Result;
 use crate::outputs::write_atomic;
+use crate::run::rollout::derive_seed;
 
 const STREAM_VALIDATION: u64 = 30_000;
 

@@ -14,7 +14,6 @@ use super::discriminator::{Discriminator, DiscriminatorLosses};
 use super::sqil::resolve_expert_data;
 use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, RunDir, RunSummary};
-use crate::il::derive_seed;
 use crate::nn::{Adam, Linear};
 use crate::rl::actor::Actor;
 use crate::rl::learner::{Batches, Learner, Optimized, param_sizes};
@@ -24,6 +23,7 @@ use crate::rl::replay::Sample;
 use crate::rl::sac::SacLearner;
 use crate::rl::update::{Agent, Minibatch, RngNoise};
 use crate::rl::{SacConfig, absorbing};
+use crate::run::derive_seed;
 
 crate::sac_settings! {
     /// DAC's settings: SAC's (CleanRL's names and defaults), the demonstrations' and the

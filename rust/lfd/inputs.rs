@@ -4,9 +4,9 @@ use std::path::Path;
 
 use crate::env::{EnvOptions, make};
 use crate::error::Result;
-use crate::il::Roller;
 use crate::rl::memory::{Sizes, check_memory};
 use crate::rl::offpolicy::LoopInputs;
+use crate::run::Roller;
 
 /// `--num_expert_trajs`: none (all) or a positive count.
 pub fn check_num_expert_trajs(n: Option<usize>) -> Result<()> {

@@ -12,7 +12,6 @@ use super::iq_update::{IqAgent, IqLoss, IqLosses, IqSettings};
 use super::reward_stats::Correlation;
 use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, RunDir, RunSummary};
-use crate::il::derive_seed;
 use crate::nn::{Adam, Linear};
 use crate::rl::actor::Actor;
 use crate::rl::learner::{Batches, Learner, Optimized, param_sizes};
@@ -20,6 +19,7 @@ use crate::rl::memory::Sizes;
 use crate::rl::offpolicy::{LoopInputs, LoopSettings, STREAM_INIT};
 use crate::rl::replay::Sample;
 use crate::rl::update::RngNoise;
+use crate::run::derive_seed;
 
 crate::offpolicy_settings! {
     /// IQ-Learn's settings: the authors' MuJoCo ones (`conf/agent/sac.yaml`,
@@ -260,7 +260,7 @@ impl Algorithm for IqLearn {
             seed: cfg.seed,
             save_params: cfg.save_params,
             video_log_freq: cfg.video_log_freq,
-            video: crate::il::video::video_settings(
+            video: crate::run::video::video_settings(
                 cfg.video_shadowsize,
                 cfg.video_free_camera,
                 cfg.no_tb_video,

@@ -10,7 +10,6 @@ use rand_pcg::Pcg64;
 
 use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, RunDir, RunSummary};
-use crate::il::derive_seed;
 use crate::nn::{Adam, Linear};
 use crate::rl::SacConfig;
 use crate::rl::actor::Actor;
@@ -20,6 +19,7 @@ use crate::rl::offpolicy::{LoopInputs, STREAM_INIT};
 use crate::rl::replay::Sample;
 use crate::rl::sac::SacLearner;
 use crate::rl::update::{Agent, RngNoise};
+use crate::run::derive_seed;
 
 crate::sac_settings! {
     /// SQIL's settings: SAC's (CleanRL's names and defaults) and the demonstrations'.

@@ -20,3 +20,19 @@ pub fn line(text: &str) {
 pub fn closed() -> bool {
     CLOSED.load(Ordering::Relaxed)
 }
+
+/// The progress bar of a run's phases (`what`: train, collect, eval, render); hidden unless
+/// `verbose`, and indicatif draws nothing when stderr is not a terminal.
+pub fn progress_bar(verbose: bool, len: u64, what: &str) -> indicatif::ProgressBar {
+    if !verbose {
+        return indicatif::ProgressBar::hidden();
+    }
+    let pb = indicatif::ProgressBar::new(len);
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{msg:>10} [{bar:30}] {pos}/{len} {per_sec}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    pb.set_message(what.to_string());
+    pb
+}

@@ -4,8 +4,8 @@ use rand::RngExt;
 use rand_pcg::Pcg64;
 
 use super::actor::{Actor, ActorPass};
-use crate::il::Trajectory;
 use crate::nn::Adam;
+use crate::run::Trajectory;
 
 /// The expert's observations and actions as float32 rows.
 #[derive(Debug, Clone)]

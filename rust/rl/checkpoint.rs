@@ -2,7 +2,7 @@
 //! transitions added since the last one as a chunk file (`replay_<start>.safetensors`, written
 //! once), then one state file, written atomically, with the learner's every network, Adam and
 //! scalar (log α, its last losses), the RNG states, the env's state and the loop's counters. A stop at any moment leaves the last
-//! complete pair; a finished run keeps only the marker (`il::checkpoint::finish`).
+//! complete pair; a finished run keeps only the marker (`run::markers::finish`).
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -13,9 +13,9 @@ use super::learner::Learner;
 use super::replay::{Chunk, TransitionReplay};
 use crate::env::EnvState;
 use crate::error::{Error, Result};
-use crate::il::checkpoint::{DIR, own_dir};
 use crate::nn::Linear;
 use crate::nn::io::{f32_bytes, f32_values, write_f32_tensors};
+use crate::run::markers::{DIR, own_dir};
 
 const STATE: &str = "state.safetensors";
 const REPLAY_FORMAT: &str = "mjil-sac-replay-1";

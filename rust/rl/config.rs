@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use crate::error::{Error, Result};
-use crate::il::video::{VideoSettings, check_video_log_freq, video_settings};
+use crate::run::video::{VideoSettings, check_video_log_freq, video_settings};
 
 /// `offpolicy_settings! { pub struct C { own settings } extra { more } }`: `settings!` with the
 /// settings every algorithm on the off-policy loop has (env, discount, widths, seed,
@@ -38,7 +38,7 @@ macro_rules! offpolicy_settings {
                 video_log_freq: i64 = -1, {}
                 /// mjil: shadow-map size of video frames; 0 keeps the model's own 4096 (twice the
                 /// cost).
-                video_shadowsize: usize = $crate::il::video::VideoSettings::default().shadowsize, {}
+                video_shadowsize: usize = $crate::run::video::VideoSettings::default().shadowsize, {}
                 /// mjil: videos through the model's `track` camera (the default; run_hw1's flag).
                 video_track: bool = false, {}
                 /// mjil: videos through Gymnasium 1.x's own default camera, a free camera that stays
@@ -48,7 +48,7 @@ macro_rules! offpolicy_settings {
                 no_tb_video: bool = false, {}
                 /// mjil: threads for the evaluation rollouts (default: all cores). Results do not
                 /// depend on it.
-                num_threads: usize = $crate::il::default_threads(), { resume_may_change: true, default_words: Some("all cores"), }
+                num_threads: usize = $crate::run::default_threads(), { resume_may_change: true, default_words: Some("all cores"), }
                 /// Continue the stopped run in this log folder.
                 resume: Option<std::path::PathBuf> = None, { resume_may_change: true, }
                 /// Where log folders go.
@@ -188,12 +188,12 @@ pub fn check_rules(
             return bad(name, "must be positive (got 0)".into());
         }
     }
-    if num_threads > crate::il::MAX_THREADS {
+    if num_threads > crate::run::MAX_THREADS {
         return bad(
             "num_threads",
             format!(
                 "must be at most {} (got {num_threads}); each thread steps its own env",
-                crate::il::MAX_THREADS,
+                crate::run::MAX_THREADS,
             ),
         );
     }

@@ -8,7 +8,7 @@ use std::path::Path;
 use super::replay::TransitionReplay;
 use crate::env::EnvSpec;
 use crate::error::{Error, Result};
-use crate::il::Trajectory;
+use crate::run::Trajectory;
 
 /// The expert's transitions and what the run says about them.
 pub struct Demonstrations {
@@ -22,8 +22,8 @@ pub struct Demonstrations {
 
 /// `file`'s first `n` paths (all when `None`), widths and physics checked for `spec`'s env.
 pub fn load(file: &Path, n: Option<usize>, spec: &EnvSpec) -> Result<Demonstrations> {
-    let mut paths = crate::il::load_paths(file)?;
-    crate::il::check_widths(file, &paths, spec)?;
+    let mut paths = crate::run::load_paths(file)?;
+    crate::run::check_widths(file, &paths, spec)?;
     if let Some(n) = n {
         if n > paths.len() {
             return Err(Error::Config {
@@ -37,7 +37,7 @@ pub fn load(file: &Path, n: Option<usize>, spec: &EnvSpec) -> Result<Demonstrati
         }
         paths.truncate(n);
     }
-    crate::il::data_check::check_physics(file, &paths, &spec.id)?;
+    crate::run::data_check::check_physics(file, &paths, &spec.id)?;
     if paths.iter().all(Trajectory::is_empty) {
         return Err(Error::Config {
             name: "expert_data".into(),
@@ -46,7 +46,7 @@ pub fn load(file: &Path, n: Option<usize>, spec: &EnvSpec) -> Result<Demonstrati
     }
     let mut ends = Vec::new();
     for p in &paths {
-        let fell = crate::il::data_check::last_step_terminates(&spec.id, p)?;
+        let fell = crate::run::data_check::last_step_terminates(&spec.id, p)?;
         // Where no state can be restored: a path shorter than the time limit fell.
         ends.push(fell.unwrap_or(p.len() < spec.max_episode_steps));
     }

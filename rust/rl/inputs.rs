@@ -8,9 +8,9 @@ use super::bc::BcData;
 use super::config::SacConfig;
 use crate::env::{Env, EnvOptions, EnvSpec, make};
 use crate::error::{Error, Result};
-use crate::il::Roller;
 use crate::nn::actor_file::{FORMAT as ACTOR_FORMAT, file_format, load_actor};
 use crate::nn::io::FORMAT as POLICY_FORMAT;
+use crate::run::Roller;
 
 /// What a SAC run reads before its folder exists: its env, the evaluation's envs and the
 /// actor to start from.
@@ -84,9 +84,9 @@ impl SacInputs {
 /// `--bc_data`: expert paths of this env (widths and physics checked, as run_hw1 checks its
 /// expert data).
 fn load_bc_data(path: &Path, spec: &EnvSpec) -> Result<BcData> {
-    let paths = crate::il::load_paths(path)?;
-    crate::il::check_widths(path, &paths, spec)?;
-    crate::il::data_check::check_physics(path, &paths, &spec.id)?;
+    let paths = crate::run::load_paths(path)?;
+    crate::run::check_widths(path, &paths, spec)?;
+    crate::run::data_check::check_physics(path, &paths, &spec.id)?;
     let data = BcData::new(&paths, &spec.action_low, &spec.action_high);
     if data.rows() == 0 {
         return Err(Error::Config {

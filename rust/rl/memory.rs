@@ -4,7 +4,7 @@
 //! instead of aborting on the allocation.
 use super::config::SacConfig;
 use crate::error::Result;
-use crate::il::inputs::fits;
+use crate::run::resources::fits;
 
 /// What sizes an off-policy run's memory.
 #[derive(Debug, Clone, Copy)]

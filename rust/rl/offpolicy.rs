@@ -22,9 +22,9 @@ use super::update::{RngNoise, normals};
 use crate::env::{Env, EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
 use crate::exp::{Observer, RunDir, RunSummary};
-use crate::il::video::{MAX_NVIDEO, VideoRecorder, VideoSettings};
-use crate::il::{Roller, derive_seed};
 use crate::log::{EventWriter, MetricsCsv};
+use crate::run::video::{MAX_NVIDEO, VideoRecorder, VideoSettings};
+use crate::run::{Roller, derive_seed};
 
 use evaluation::progress_bar;
 
@@ -146,7 +146,7 @@ impl<'a, L: Learner> Run<'a, L> {
         let stream = |s| Pcg64::seed_from_u64(derive_seed(cfg.seed, s, 0));
         let width = spec.obs_dim + cfg.absorbing as usize;
         let replay = TransitionReplay::new(width, spec.act_dim, cfg.buffer_size);
-        let finished = dir.resume && crate::il::checkpoint::finished(&dir.logdir)?.is_some();
+        let finished = dir.resume && crate::run::markers::finished(&dir.logdir)?.is_some();
         let loaded = if dir.resume && !finished {
             checkpoint::load(&dir.logdir, &mut learner, replay.clone())?
         } else {
@@ -289,7 +289,7 @@ impl<'a, L: Learner> Run<'a, L> {
         self.progress.finish_and_clear();
         self.events.flush()?;
         if !summary.interrupted && self.steps_done == total {
-            crate::il::checkpoint::finish(&self.logdir, total)?;
+            crate::run::markers::finish(&self.logdir, total)?;
         }
         summary.physics_seconds = self.env.physics_seconds() + self.eval.physics_seconds();
         Ok(summary)

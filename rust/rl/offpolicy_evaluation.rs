@@ -5,11 +5,11 @@ use std::sync::atomic::AtomicBool;
 
 use super::{Run, STREAM_EVAL, STREAM_VIDEO, rows_after};
 use crate::error::Result;
-use crate::il::video::{MAX_NVIDEO, video_iteration};
-use crate::il::{Policy, return_stats};
 use crate::nn::actor_file::save_actor;
 use crate::rl::actor::{Actor, ActorPass};
 use crate::rl::learner::Learner;
+use crate::run::video::{MAX_NVIDEO, video_iteration};
+use crate::run::{Policy, return_stats};
 
 /// The deterministic policy (`tanh(mean)`), for evaluation rollouts.
 struct Deterministic<'a>(&'a Actor);
@@ -31,8 +31,8 @@ impl Policy for Deterministic<'_> {
 
 impl Deterministic<'_> {
     /// Rollouts by this policy alone, stopped by `stop`.
-    fn actor<'b>(&'b self, stop: &'b AtomicBool) -> crate::il::RolloutActor<'b> {
-        crate::il::RolloutActor {
+    fn actor<'b>(&'b self, stop: &'b AtomicBool) -> crate::run::RolloutActor<'b> {
+        crate::run::RolloutActor {
             learner: self,
             expert: None,
             beta: 0.0,

@@ -17,8 +17,8 @@ use super::replay::Sample;
 use super::update::{Agent, Losses, RngNoise};
 use crate::error::{Error, Result};
 use crate::exp::{Algorithm, Observer, RunDir, RunSummary};
-use crate::il::derive_seed;
 use crate::nn::{Adam, Linear};
+use crate::run::derive_seed;
 
 /// metrics.csv's columns after `itr` (the evaluation's index).
 pub const COLUMNS: [&str; 16] = [

@@ -192,8 +192,8 @@ fn excluded_positions_are_the_leading_qpos_the_observation_leaves_out() {
 
 #[test]
 fn the_data_check_restores_states_around_the_declared_exclusion() {
-    use mjil::il::Trajectory;
-    use mjil::il::data_check::physics_mismatch;
+    use mjil::run::Trajectory;
+    use mjil::run::data_check::physics_mismatch;
     for f in registered() {
         let mut env = make(f.id, &EnvOptions::default()).unwrap();
         let spec = env.spec().clone();

@@ -2,9 +2,8 @@
 //! (tests/expert_numpy.py), crafted pickles are refused without running, data round-trips.
 
 use mjil::env::{EnvOptions, make};
-use mjil::il::{
-    ExpertPolicy, Roller, RolloutActor, check_widths, load_paths, return_stats, save_paths,
-};
+use mjil::il::ExpertPolicy;
+use mjil::run::{Roller, RolloutActor, check_widths, load_paths, return_stats, save_paths};
 use mjil_bindings::python::load_npz;
 
 use crate::common::{expert, run_python, tempdir};
@@ -172,7 +171,7 @@ fn expert_data_of_another_env_names_both_widths() {
 /// restored into Walker2d-v4 (the same widths) lands far from its recorded next observations.
 #[test]
 fn expert_data_follows_its_own_envs_physics_only() {
-    use mjil::il::data_check::{MISMATCH, physics_mismatch};
+    use mjil::run::data_check::{MISMATCH, physics_mismatch};
     for (name, _) in ENVS {
         let Some(file) = expert(&format!("expert_data_{name}-v4.pkl")) else {
             continue; // this env is skipped (recorded); the others still run

@@ -106,7 +106,7 @@ fn dagger_run_writes_cs285s_logs() {
         assert!(logdir.join(format!("policy_itr_{i}.safetensors")).is_file());
     }
     // The DAgger dataset: CS285's paths format, expert data plus two collected batches.
-    let paths = mjil::il::load_paths(&logdir.join("dagger_data.pkl")).unwrap();
+    let paths = mjil::run::load_paths(&logdir.join("dagger_data.pkl")).unwrap();
     let steps: usize = paths.iter().map(|p| p.len()).sum();
     assert!(
         steps >= 2000 + 2 * 500,
@@ -448,13 +448,13 @@ fn progress_bars_end_at_their_totals() {
     };
     let expert = mjil::il::ExpertPolicy::load(&epf).unwrap();
     let mut roller =
-        mjil::il::Roller::new("Hopper-v4", &mjil::env::EnvOptions::default(), 2).unwrap();
+        mjil::run::Roller::new("Hopper-v4", &mjil::env::EnvOptions::default(), 2).unwrap();
     let bar = indicatif::ProgressBar::with_draw_target(
         Some(1500),
         indicatif::ProgressDrawTarget::hidden(),
     );
     roller.set_progress(bar.clone());
-    let actor = mjil::il::RolloutActor {
+    let actor = mjil::run::RolloutActor {
         learner: &expert,
         expert: None,
         beta: 0.0,

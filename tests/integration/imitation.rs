@@ -260,7 +260,7 @@ fn a_demonstration_ends_in_a_termination_only_where_the_env_fell() {
     use mjil::env::{EnvOptions, make};
     let mut env = make("Hopper-v4", &EnvOptions::default()).unwrap();
     env.reset(Some(0));
-    let mut path = mjil::il::Trajectory::new(11, 3);
+    let mut path = mjil::run::Trajectory::new(11, 3);
     let action = [0.0, 0.0, -1.0];
     for _ in 0..1000 {
         let ob = env.obs().to_vec();
@@ -278,7 +278,7 @@ fn a_demonstration_ends_in_a_termination_only_where_the_env_fell() {
     }
     let n = path.len();
     assert!(n < 1000, "Hopper fell before the time limit ({n} steps)");
-    let terminates = mjil::il::data_check::last_step_terminates("Hopper-v4", &path).unwrap();
+    let terminates = mjil::run::data_check::last_step_terminates("Hopper-v4", &path).unwrap();
     assert_eq!(terminates, Some(true));
     let mut cut = path.clone();
     let k = n / 2;
@@ -287,7 +287,7 @@ fn a_demonstration_ends_in_a_termination_only_where_the_env_fell() {
     cut.action.truncate(k * 3);
     cut.reward.truncate(k);
     cut.terminal.truncate(k);
-    let cut_ends = mjil::il::data_check::last_step_terminates("Hopper-v4", &cut).unwrap();
+    let cut_ends = mjil::run::data_check::last_step_terminates("Hopper-v4", &cut).unwrap();
     assert_eq!(cut_ends, Some(false));
     let bounds = ([-1.0; 3], [1.0; 3]);
     let d = mjil::rl::demos::demonstrations(&[path, cut], &[true, false], (&bounds.0, &bounds.1));

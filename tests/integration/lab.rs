@@ -4,12 +4,10 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use mjil::il::{
-    BetaSchedule, Policy, ReplayBuffer, RolloutActor, Trajectory, held_out, load_paths,
-    sample_trajectory, window_into,
-};
+use mjil::il::{BetaSchedule, ReplayBuffer, held_out};
 use mjil::log::read_metrics_csv;
 use mjil::nn::{Workspace, load_policy};
+use mjil::run::{Policy, RolloutActor, Trajectory, load_paths, sample_trajectory, window_into};
 
 use crate::common::{expert, mjil_bin, only_logdir, run_hw1_bin, tempdir};
 

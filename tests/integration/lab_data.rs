@@ -3,8 +3,9 @@
 use std::path::Path;
 use std::process::Command;
 
-use mjil::il::{ExpertPolicy, TIMING_COLUMNS, load_paths};
+use mjil::il::{ExpertPolicy, TIMING_COLUMNS};
 use mjil::log::read_metrics_csv;
+use mjil::run::load_paths;
 
 use crate::common::{mjil_bin, only_logdir, run_hw1_bin, tempdir};
 use crate::lab::{column, command, hopper, hw1, ok};
@@ -92,7 +93,7 @@ fn collected_data_round_trips_and_gives_mjil_expert_s_returns() {
         moved / (executed.len() as f64) > 0.1,
         "noise of σ 0.3: {moved}"
     );
-    let mismatch = mjil::il::data_check::physics_mismatch("Hopper-v4", &np)
+    let mismatch = mjil::run::data_check::physics_mismatch("Hopper-v4", &np)
         .unwrap()
         .unwrap();
     assert!(
@@ -101,7 +102,7 @@ fn collected_data_round_trips_and_gives_mjil_expert_s_returns() {
     );
     let mut labels_only = np.clone();
     labels_only[0].executed_action = None;
-    let off = mjil::il::data_check::physics_mismatch("Hopper-v4", &labels_only)
+    let off = mjil::run::data_check::physics_mismatch("Hopper-v4", &labels_only)
         .unwrap()
         .unwrap();
     assert!(

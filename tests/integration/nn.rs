@@ -3,8 +3,8 @@
 //! initialization, files, and no allocation in a steady-state train step.
 use std::collections::BTreeMap;
 
-use mjil::il::Policy;
 use mjil::nn::{Adam, Dropout, Linear, Loss, Mlp, Workspace, load_policy, save_policy};
+use mjil::run::Policy;
 use mjil_bindings::python::{NdArray, load_npz};
 use rand::SeedableRng;
 use rand_pcg::Pcg64;

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use mjil::il::load_paths;
 use mjil::log::read_metrics_csv;
+use mjil::run::load_paths;
 
 use crate::common::{expert, mjil_bin, run_hw1_bin, tempdir};
 

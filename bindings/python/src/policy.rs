@@ -8,7 +8,8 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArray
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use mjil::il::{ExpertPolicy, Policy as _, Trajectory};
+use mjil::il::ExpertPolicy;
+use mjil::run::{Policy as _, Trajectory};
 use mjil_bindings::python::NdArray;
 
 use crate::errors::{InputError, to_py};
@@ -140,7 +141,7 @@ impl Policy {
         }
         let rows = observations.as_slice()?;
         let mut window = Vec::with_capacity(m.ob_dim);
-        mjil::il::window_into(rows, width, shape[0] - 1, k, &mut window);
+        mjil::run::window_into(rows, width, shape[0] - 1, k, &mut window);
         let mut out = Vec::with_capacity(m.ac_dim);
         py.detach(|| self.file.act_batch(&window, m.ob_dim, &mut out));
         Ok(PyArray1::from_vec(py, out))
@@ -169,7 +170,7 @@ fn to_numpy<'py>(py: Python<'py>, a: &NdArray) -> PyResult<Bound<'py, PyAny>> {
 #[pyfunction]
 pub fn load_paths<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyList>> {
     let path = resolve(&path)?;
-    let paths = py.detach(|| mjil::il::load_paths(&path)).map_err(to_py)?;
+    let paths = py.detach(|| mjil::run::load_paths(&path)).map_err(to_py)?;
     let out = PyList::empty(py);
     for p in &paths {
         let d = PyDict::new(py);
@@ -189,9 +190,9 @@ pub fn save_paths(py: Python<'_>, path: PathBuf, paths: Vec<Bound<'_, PyDict>>) 
     let mut out: Vec<Trajectory> = Vec::with_capacity(paths.len());
     for (i, d) in paths.iter().enumerate() {
         let mut arrays: Vec<(String, NdArray)> = Vec::new();
-        let names = mjil::il::paths::FIELDS
+        let names = mjil::run::paths::FIELDS
             .into_iter()
-            .chain([mjil::il::paths::EXECUTED_ACTION]);
+            .chain([mjil::run::paths::EXECUTED_ACTION]);
         for name in names {
             let Some(v) = d.get_item(name)? else { continue };
             let arr = np.call_method1("asarray", (v,))?;
@@ -213,6 +214,6 @@ pub fn save_paths(py: Python<'_>, path: PathBuf, paths: Vec<Bound<'_, PyDict>>) 
             .map_err(to_py)?;
         out.push(t);
     }
-    py.detach(|| mjil::il::save_paths(&path, &out))
+    py.detach(|| mjil::run::save_paths(&path, &out))
         .map_err(to_py)
 }

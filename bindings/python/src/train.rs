@@ -46,7 +46,7 @@ pub fn run(
         A => run_algorithm::<A>(py, &args, settings, on_iteration),
         other => Err(pyo3::exceptions::PyValueError::new_err(format!(
             "unknown algorithm '{other}'; mjil has {} (hw1 is BC and DAgger)",
-            mjil::exp::ALGORITHMS.join(", ")
+            mjil::algorithms::ALGORITHMS.join(", ")
         )))
     )
 }
@@ -60,7 +60,7 @@ pub fn settings_help(algorithm: &str) -> PyResult<Vec<(&'static str, String, Str
         A => Ok(A::settings().iter().map(|s| (s.name, s.default_words(), s.doc_line())).collect()),
         other => Err(pyo3::exceptions::PyValueError::new_err(format!(
             "unknown algorithm '{other}'; mjil has {}",
-            mjil::exp::ALGORITHMS.join(", ")
+            mjil::algorithms::ALGORITHMS.join(", ")
         )))
     )
 }

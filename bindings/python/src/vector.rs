@@ -123,17 +123,17 @@ impl VecEnv {
     ) -> PyResult<VecEnv> {
         let mode = AutoresetMode::parse(autoreset_mode).map_err(to_py)?;
         // The command line's default: every core (results do not depend on it).
-        let num_threads = num_threads.unwrap_or_else(mjil::il::default_threads);
-        if num_threads > mjil::il::MAX_THREADS {
+        let num_threads = num_threads.unwrap_or_else(mjil::run::default_threads);
+        if num_threads > mjil::run::MAX_THREADS {
             return Err(pyo3::exceptions::PyValueError::new_err(format!(
                 "num_threads is {num_threads}, at most {} is allowed",
-                mjil::il::MAX_THREADS
+                mjil::run::MAX_THREADS
             )));
         }
         // About 2 MB of MuJoCo data per env (measured: Ant-v5 1.9 MB, Walker2d-v4 1.0 MB);
         // a count that cannot fit is refused before anything is allocated.
         const BYTES_PER_ENV: u64 = 4 << 20;
-        if let Some(available) = mjil::il::available_memory()
+        if let Some(available) = mjil::run::available_memory()
             && (num_envs as u64).saturating_mul(BYTES_PER_ENV) > available
         {
             return Err(pyo3::exceptions::PyValueError::new_err(format!(

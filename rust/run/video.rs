@@ -348,7 +348,7 @@ pub fn video_iteration(
         }
     }
     let total = episodes.iter().map(|e| e.frames as u64).sum();
-    let pb = super::trainer::progress_bar(verbose, total, "render");
+    let pb = crate::log::console::progress_bar(verbose, total, "render");
     let at = (itr, step);
     let files = log_eval_videos(recorder, &episodes, logdir, at, events, &pb, actor.stop)?;
     if verbose {
