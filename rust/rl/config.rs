@@ -158,6 +158,10 @@ crate::sac_settings! {
         /// deterministic action on the batch's --bc_data rows (TD3+BC's; needs
         /// --bc_data_ratio); 0: SAC's loss alone.
         bc_weight: f64 = 0.0, { sweep: true, }
+        /// mjil: with --bc_weight, divide the actor's Q term by the batch's mean |min Q| (held
+        /// constant), as TD3+BC's λ = 2.5/mean|Q| does, so the critics' scale cannot outgrow
+        /// the cloning term: --bc_weight 0.4 is TD3+BC's α = 2.5.
+        bc_normalize: bool = false, {}
         /// mjil: the entropy coefficient's start when it is tuned (default: 1, CleanRL's
         /// log α = 0); a cloned actor keeps its precision under a small one.
         init_alpha: Option<f64> = None, { sweep: true, unset: Some("1"), }
@@ -272,6 +276,13 @@ impl SacConfig {
             return Err(Error::Config {
                 name: "bc_weight".into(),
                 message: "needs --bc_data_ratio, the demonstration rows it clones on".into(),
+            });
+        }
+        if self.bc_normalize && self.bc_weight == 0.0 {
+            return Err(Error::Config {
+                name: "bc_normalize".into(),
+                message: "needs --bc_weight, the cloning term it weighs the SAC term against"
+                    .into(),
             });
         }
         if let Some(a) = self.init_alpha.filter(|a| !(*a > 0.0 && a.is_finite())) {

@@ -222,8 +222,11 @@ impl Agent {
             };
             // DAC skips the actor's step when every row is absorbing.
             for _ in (0..cfg.policy_frequency).filter(|_| rows.rows > 0) {
-                let bc = (cfg.bc_weight > 0.0 && !self.absorbing)
-                    .then_some((demo_from, cfg.bc_weight as f32));
+                let bc = (cfg.bc_weight > 0.0 && !self.absorbing).then_some(Bc {
+                    from: demo_from,
+                    weight: cfg.bc_weight as f32,
+                    normalize: cfg.bc_normalize,
+                });
                 losses.actor_loss = Some(self.actor_step(&rows, batch, bc, noise));
                 if cfg.autotune {
                     losses.alpha_loss = Some(self.alpha_step(&rows, noise));
@@ -333,17 +336,17 @@ impl Agent {
         &mut self,
         p: &Policy<'_>,
         b: &Minibatch<'_>,
-        bc: Option<(usize, f32)>,
+        bc: Option<Bc>,
         noise: &mut impl Noise,
     ) -> f64 {
         let (rows, act) = (p.rows, self.actor.act_dim());
-        let bc = bc.filter(|&(from, _)| from < rows);
-        let extra = bc.map_or(0, |(from, _)| rows - from);
+        let bc = bc.filter(|b| b.from < rows);
+        let extra = bc.map_or(0, |b| rows - b.from);
         let s = &mut self.scratch;
         noise.normals(rows * act, &mut s.eps);
         let obs: std::borrow::Cow<'_, [f32]> = match bc {
             None => p.actor_obs.into(),
-            Some((from, _)) => {
+            Some(Bc { from, .. }) => {
                 let width = p.actor_obs.len() / rows;
                 s.eps.resize((rows + extra) * act, 0.0);
                 [p.actor_obs, &p.actor_obs[from * width..]].concat().into()
@@ -358,14 +361,26 @@ impl Agent {
         );
         let n = rows as f32;
         let mut loss = 0.0f64;
+        // TD3+BC's normalization: the Q term over the batch's mean |min Q|, held constant (the
+        // entropy term is SAC's, its α tuned as ever).
+        let scale = match bc {
+            Some(Bc {
+                normalize: true, ..
+            }) => {
+                let (q1, q2) = (s.q1.values(), s.q2.values());
+                let mean = q1.iter().zip(q2).map(|(a, c)| a.min(*c).abs()).sum::<f32>() / n;
+                1.0 / mean.max(f32::MIN_POSITIVE)
+            }
+            _ => 1.0,
+        };
         // d loss / d min(Q1, Q2) is −1/n; torch's `min` gives it to the smaller (half each on
         // a tie).
         s.dq1.clear();
         s.dq2.clear();
         for i in 0..rows {
             let (a, c) = (s.q1.values()[i], s.q2.values()[i]);
-            loss += (self.alpha * s.pass.log_pi[i] - a.min(c)) as f64;
-            let g = -(1.0 / n);
+            loss += (self.alpha * s.pass.log_pi[i] - scale * a.min(c)) as f64;
+            let g = -(scale / n);
             let (g1, g2) = if a < c {
                 (g, 0.0)
             } else if c < a {
@@ -385,7 +400,7 @@ impl Agent {
         );
         let mut d_action: Vec<f32> = s.da1.iter().zip(&s.da2).map(|(a, b)| a + b).collect();
         let mut d_log_pi = vec![(1.0 / n) * self.alpha; rows];
-        if let Some((from, weight)) = bc {
+        if let Some(Bc { from, weight, .. }) = bc {
             let det = &s.pass.action[rows * act..];
             let mut bc_loss = 0.0f64;
             for (&a, &demo) in det.iter().zip(&b.actions[from * act..]) {
@@ -427,6 +442,15 @@ impl Agent {
         self.alpha = self.log_alpha.exp();
         loss / rows as f64
     }
+}
+
+/// The actor's behaviour-cloning term: the batch's demonstration rows from `from` on, its λ,
+/// and whether the SAC term is normalized (TD3+BC's).
+#[derive(Debug, Clone, Copy)]
+struct Bc {
+    from: usize,
+    weight: f32,
+    normalize: bool,
 }
 
 /// The rows the actor and α learn on, as the actor and the critics see them (the batch's own,

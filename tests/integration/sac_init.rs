@@ -205,3 +205,72 @@ fn bc_data_clones_the_expert_into_the_actor_first_and_refuses_another_envs_data(
     assert!(err.contains(hopper.to_str().unwrap()), "{err}");
     assert!(!refused.exists());
 }
+
+/// `--bc_normalize` divides the actor's Q term by the batch's mean |min Q| (TD3+BC's λ): the
+/// actor's step is then the same whatever the critics' scale, where without it a critic ten
+/// times larger pulls the actor ten times harder from its demonstrations.
+#[test]
+fn bc_normalize_makes_the_actors_step_independent_of_the_critics_scale() {
+    use mjil::rl::SacConfig;
+    use mjil::rl::update::{Agent, Minibatch, RngNoise};
+    let (ob, ac, rows) = (5, 2, 64);
+    let step = |normalize: bool, q_scale: f32| -> Vec<f32> {
+        let given = serde_json::json!({
+            "env_name": "Hopper-v4", "hidden_size": 16, "batch_size": rows,
+            "q_lr": 1e-30, "bc_weight": 0.4, "bc_normalize": normalize,
+        });
+        let cfg: SacConfig =
+            mjil::exp::setting::from_given(SacConfig::SETTINGS, given.as_object().unwrap())
+                .unwrap();
+        let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(7);
+        let mut agent = Agent::new(&cfg, ob, &[-1.0; 2], &[1.0; 2], &mut rng);
+        // The same critics, their values times q_scale: the last layer scaled.
+        for q in [&mut agent.qf1, &mut agent.qf2] {
+            let last = q.net.layers.last_mut().unwrap();
+            last.weight.iter_mut().for_each(|w| *w *= q_scale);
+            last.bias.iter_mut().for_each(|b| *b *= q_scale);
+        }
+        let data = |n: usize, k: u64| -> Vec<f32> {
+            (0..n)
+                .map(|i| ((i as u64 * 7919 + k) % 97) as f32 / 48.5 - 1.0)
+                .collect()
+        };
+        let (obs, next_obs, actions) = (data(rows * ob, 1), data(rows * ob, 2), data(rows * ac, 3));
+        let (rewards, terminations) = (data(rows, 4), vec![0.0; rows]);
+        let batch = Minibatch {
+            rows,
+            obs: &obs,
+            next_obs: &next_obs,
+            actions: &actions,
+            rewards: &rewards,
+            terminations: &terminations,
+        };
+        let mut noise = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(8);
+        // Rows from 32 on are the demonstrations; step 0 takes the actor's steps.
+        agent.update_with_demos(&cfg, 0, &batch, rows / 2, &mut RngNoise(&mut noise));
+        agent
+            .actor
+            .params_mut()
+            .into_iter()
+            .flat_map(|(p, _)| p.clone())
+            .collect()
+    };
+    let moved = |a: &[f32], b: &[f32]| -> f32 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max)
+    };
+    let (one, ten) = (step(true, 1.0), step(true, 10.0));
+    assert!(
+        moved(&one, &ten) < 1e-6,
+        "normalized: {}",
+        moved(&one, &ten)
+    );
+    let (one, ten) = (step(false, 1.0), step(false, 10.0));
+    assert!(
+        moved(&one, &ten) > 1e-5,
+        "unnormalized: {}",
+        moved(&one, &ten)
+    );
+}
