@@ -1,8 +1,8 @@
 //! `mjil report --imitation DIR`: the table of imitation runs from one demonstration (IQ-Learn,
 //! SQIL, and BC on the same trajectory) in DIR, as `scripts/imitation` makes them: per env
 //! and method, the evaluation return and its fraction of the demonstrations' return at 100k,
-//! 250k and 500k env steps (the mean over the seeds that got there), the seeds in, and the
-//! published fraction beside it.
+//! 250k and 500k env steps (the mean over the seeds that got there), the seeds in (of those
+//! DIR/plan.txt plans), and the published fraction beside it.
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -25,9 +25,33 @@ const PUBLISHED: [(&str, &str, f64, f64); 8] = [
     ("DAC", "Ant", 1437.5, 0.31),
 ];
 
-/// Seeds each method's plan runs (scripts/imitation).
-fn seeds_planned(method: &str) -> usize {
-    if method == "IQ-Learn" { 3 } else { 1 }
+/// The plan DIR's runs follow (`scripts/imitation` writes it): per params.json `algorithm`
+/// and env, the seeds planned. Each line of `plan.txt` is `ALGORITHM ENV SEED`; no file, no
+/// plan.
+fn planned(dir: &Path) -> Result<Option<BTreeMap<(String, String), usize>>> {
+    let path = dir.join("plan.txt");
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = crate::input_file::read_input(&path)?;
+    let mut plan = BTreeMap::new();
+    for (i, line) in String::from_utf8_lossy(&text).lines().enumerate() {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        match words[..] {
+            [] => {}
+            [algorithm, env, seed] if seed.parse::<u64>().is_ok() => {
+                *plan
+                    .entry((algorithm.to_string(), env.to_string()))
+                    .or_default() += 1;
+            }
+            _ => anyhow::bail!(
+                "{}: line {}: expected ALGORITHM ENV SEED, got {line:?}",
+                path.display(),
+                i + 1
+            ),
+        }
+    }
+    Ok(Some(plan))
 }
 
 /// A run's evaluation return and the demonstrations' return at env step `step`, if it got there.
@@ -60,6 +84,7 @@ fn cell(values: &[(f64, f64)]) -> String {
 
 /// The Markdown table of the runs in `dir`.
 pub fn table(dir: &Path) -> Result<String> {
+    let plan = planned(dir)?;
     let mut groups: BTreeMap<(String, String), Vec<Run>> = BTreeMap::new();
     let mut entries: Vec<_> = std::fs::read_dir(dir)?
         .flatten()
@@ -97,12 +122,11 @@ pub fn table(dir: &Path) -> Result<String> {
                 }
             })
             .collect();
-        let seeds = format!(
-            "{} of {}: {}",
-            runs.len(),
-            seeds_planned(method),
-            steps.join(", ")
-        );
+        let of = plan.as_ref().map_or(String::new(), |p| {
+            let key = (runs[0].algorithm.clone(), env.clone());
+            format!(" of {}", p.get(&key).copied().unwrap_or(runs.len()))
+        });
+        let seeds = format!("{}{of}: {}", runs.len(), steps.join(", "));
         let last: Vec<(f64, f64)> = runs
             .iter()
             .filter_map(|r| Some((r.metrics.last("Eval_AverageReturn"), expert_return(r)?)))

@@ -269,6 +269,9 @@ fn the_imitation_table_averages_the_seeds_that_reached_each_step() {
     );
     imitation_run(&d.join("iq2"), "iqlearn", 2, &[(100_000.0, 2100.0)]);
     imitation_run(&d.join("sq1"), "sqil", 1, &[(50_000.0, 900.0)]);
+    // The plan: IQ-Learn's 3 seeds on Hopper, SQIL's one (scripts/imitation writes it).
+    let plan = "iqlearn Hopper-v4 1\niqlearn Hopper-v4 2\niqlearn Hopper-v4 3\nsqil Hopper-v4 1\n";
+    std::fs::write(d.join("plan.txt"), plan).unwrap();
     let (code, table, err) = report(&["--imitation", d.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{err}");
     // 100k: the mean of both seeds; 250k: seed 1 alone; 500k: nobody yet.
@@ -277,4 +280,9 @@ fn the_imitation_table_averages_the_seeds_that_reached_each_step() {
     assert!(table.contains(iq), "{table}");
     let sqil = "| Hopper-v4 | SQIL | 1 of 1: seed 1 at 50k | — | — | — | 900 / 0.30 | — |";
     assert!(table.contains(sqil), "{table}");
+    // A plan line that is not ALGORITHM ENV SEED is refused, naming the file and the line.
+    std::fs::write(d.join("plan.txt"), "iqlearn Hopper-v4 one\n").unwrap();
+    let (code, _, err) = report(&["--imitation", d.to_str().unwrap()]);
+    assert_ne!(code, Some(0));
+    assert!(err.contains("plan.txt: line 1"), "{err}");
 }
