@@ -22,6 +22,17 @@ pub struct Demonstrations {
 
 /// `file`'s first `n` paths (all when `None`), widths and physics checked for `spec`'s env.
 pub fn load(file: &Path, n: Option<usize>, spec: &EnvSpec) -> Result<Demonstrations> {
+    from_paths(&checked_paths(file, n, spec, "expert_data")?, spec)
+}
+
+/// `file`'s first `n` paths, widths and physics checked for `spec`'s env; a file with no
+/// transitions is refused as the setting `flag`'s.
+pub fn checked_paths(
+    file: &Path,
+    n: Option<usize>,
+    spec: &EnvSpec,
+    flag: &str,
+) -> Result<Vec<Trajectory>> {
     let mut paths = crate::run::load_paths(file)?;
     crate::run::check_widths(file, &paths, spec)?;
     if let Some(n) = n {
@@ -40,18 +51,24 @@ pub fn load(file: &Path, n: Option<usize>, spec: &EnvSpec) -> Result<Demonstrati
     crate::run::data_check::check_physics(file, &paths, &spec.id)?;
     if paths.iter().all(Trajectory::is_empty) {
         return Err(Error::Config {
-            name: "expert_data".into(),
+            name: flag.into(),
             message: format!("{} holds no transitions", file.display()),
         });
     }
+    Ok(paths)
+}
+
+/// Checked paths (`checked_paths`) as transitions, each path's end a termination where the env
+/// says it fell.
+pub fn from_paths(paths: &[Trajectory], spec: &EnvSpec) -> Result<Demonstrations> {
     let mut ends = Vec::new();
-    for p in &paths {
+    for p in paths {
         let fell = crate::run::data_check::last_step_terminates(&spec.id, p)?;
         // Where no state can be restored: a path shorter than the time limit fell.
         ends.push(fell.unwrap_or(p.len() < spec.max_episode_steps));
     }
     let bounds = (&spec.action_low[..], &spec.action_high[..]);
-    Ok(demonstrations(&paths, &ends, bounds))
+    Ok(demonstrations(paths, &ends, bounds))
 }
 
 /// The paths as transitions: the last of a path whose `terminates` is true is a termination

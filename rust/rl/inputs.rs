@@ -43,22 +43,29 @@ impl SacInputs {
             }
             None => None,
         };
-        let bc_data = match &cfg.bc_data {
-            Some(p) => {
-                let data = load_bc_data(p, env.spec())?;
-                notes.push(format!(
-                    "bc_data: the actor first clones {} transitions of {} ({} steps)",
-                    data.rows(),
-                    p.display(),
-                    cfg.bc_steps
-                ));
-                Some(data)
-            }
+        // `--bc_data`'s paths, read and checked once: the clone's data, and with
+        // --bc_data_ratio the transitions batches draw from.
+        let paths = match &cfg.bc_data {
+            Some(p) => Some((
+                p,
+                super::demos::checked_paths(p, None, env.spec(), "bc_data")?,
+            )),
             None => None,
         };
-        let demos = match (&cfg.bc_data, cfg.bc_data_ratio > 0.0) {
-            (Some(p), true) => {
-                let d = super::demos::load(p, None, env.spec())?;
+        let spec = env.spec();
+        let bc_data = paths.as_ref().map(|(p, paths)| {
+            let data = BcData::new(paths, &spec.action_low, &spec.action_high);
+            notes.push(format!(
+                "bc_data: the actor first clones {} transitions of {} ({} steps)",
+                data.rows(),
+                p.display(),
+                cfg.bc_steps
+            ));
+            data
+        });
+        let demos = match paths.filter(|_| cfg.bc_data_ratio > 0.0) {
+            Some((_, paths)) => {
+                let d = super::demos::from_paths(&paths, spec)?;
                 notes.push(format!(
                     "bc_data_ratio: {} of every batch from its {} transitions ({} ending in a \
                      termination)",
@@ -68,7 +75,7 @@ impl SacInputs {
                 ));
                 Some((d.replay, d.average_return))
             }
-            _ => None,
+            None => None,
         };
         let inputs = SacInputs {
             env,
@@ -79,22 +86,6 @@ impl SacInputs {
         };
         Ok((inputs, notes))
     }
-}
-
-/// `--bc_data`: expert paths of this env (widths and physics checked, as run_hw1 checks its
-/// expert data).
-fn load_bc_data(path: &Path, spec: &EnvSpec) -> Result<BcData> {
-    let paths = crate::run::load_paths(path)?;
-    crate::run::check_widths(path, &paths, spec)?;
-    crate::run::data_check::check_physics(path, &paths, &spec.id)?;
-    let data = BcData::new(&paths, &spec.action_low, &spec.action_high);
-    if data.rows() == 0 {
-        return Err(Error::Config {
-            name: "bc_data".into(),
-            message: format!("{} holds no transitions", path.display()),
-        });
-    }
-    Ok(data)
 }
 
 /// `--init_policy`: a SAC actor file of this run's widths, bounds and hidden size; anything
