@@ -195,6 +195,25 @@ fn a_dac_run_logs_the_discriminators_losses_and_resumes_exactly_after_kill_9() {
         absorbing[last] < policy[last],
         "{absorbing:?} vs {policy:?}"
     );
+    // Without absorbing states (--learn_absorbing false) terminations cut the bootstrap, as
+    // SAC's: the discriminator learns, and no row has an absorbing reward.
+    let out = dir.path().join("plain");
+    let o = command("dac", &data, &out)
+        .args(["--learn_absorbing", "false"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let plain = only_logdir(&out);
+    assert!(
+        column(&plain, "discriminator_loss")
+            .iter()
+            .all(|v| v.is_finite())
+    );
+    assert!(
+        column(&plain, "absorbing_reward")
+            .iter()
+            .all(|v| v.is_nan())
+    );
 }
 
 #[test]
