@@ -9,9 +9,9 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
-/// The most bytes one input file may hold (as the pickles' limit, `bridge.py`'s
-/// `MAX_FILE_BYTES`).
-pub const MAX_INPUT_BYTES: u64 = 1 << 30;
+/// The most bytes one input file may hold: the pickles' limit too (declared in the bindings,
+/// which hand it to their Python helper).
+pub use mjil_bindings::python::MAX_INPUT_BYTES;
 
 /// What kind of thing `path` is, for a refusal.
 fn kind(t: std::fs::FileType) -> &'static str {

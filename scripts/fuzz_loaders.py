@@ -17,6 +17,7 @@ import io
 import os
 import pickle
 import random
+import re
 import subprocess
 import sys
 import tempfile
@@ -31,6 +32,14 @@ CASES = os.path.join(ROOT, "tests", "fuzz_cases")
 
 def helper_source():
     return open(os.path.join(ROOT, "bindings", "src", "bridge.py")).read()
+
+
+def max_input_bytes():
+    """The file limit the bindings give the helper: `MAX_INPUT_BYTES` as python.rs declares it
+    (`1 << N` or a number), read rather than written again here."""
+    text = open(os.path.join(ROOT, "bindings", "src", "python.rs")).read()
+    m = re.search(r"pub const MAX_INPUT_BYTES: u64 = (?:1 << (\d+)|(\d+));", text)
+    return 1 << int(m.group(1)) if m.group(1) else int(m.group(2))
 
 
 def seeds(rng):
@@ -97,6 +106,7 @@ import os, resource, signal, sys, types
 resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
 helper = types.ModuleType("mjil_bridge")
 exec(compile(open(sys.argv[1]).read(), "mjil_bridge.py", "exec"), helper.__dict__)
+helper.set_limits(int(sys.argv[4]))
 case = sys.argv[2]
 
 class Timeout(BaseException):
@@ -148,7 +158,8 @@ class Runner:
         self.proc = None
 
     def start(self):
-        self.proc = subprocess.Popen([sys.executable, "-I", "-c", WORKER, self.helper_path, "x", str(self.timeout)],
+        self.proc = subprocess.Popen([sys.executable, "-I", "-c", WORKER, self.helper_path, "x", str(self.timeout),
+                                      str(max_input_bytes())],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
 
     def judge(self, kind, data):

@@ -8,14 +8,19 @@ import numpy as np
 # Limits on what one input file may produce (docs: README "Limits on input files"). Counts
 # include every reference: a shared object is converted once, but each use of it downstream
 # is a copy, so a file of 3000 references to one path is as big as 3000 paths.
-MAX_FILE_BYTES = 1 << 30        # bytes on disk
-MAX_ELEMENTS = 1 << 27          # array elements in all (1 GiB as float64)
+MAX_FILE_BYTES = None           # bytes on disk: set_limits, from bindings' MAX_INPUT_BYTES
+MAX_ELEMENTS = None             # array elements in all (MAX_FILE_BYTES as float64)
 MAX_NODES = 1 << 20             # lists, dicts and scalars in all
 MAX_DEPTH = 64                  # nesting of lists and dicts
 MAX_NPZ_MEMBERS = 100_000
 MAX_EXPANSION = 16              # what a pickle may produce, as a multiple of its own size
 MAX_NPZ_EXPANSION = 256         # what an .npz may inflate to, as a multiple of its size
 MAX_OPCODES = 1 << 21           # a pickle's opcodes (the course's files hold a few hundred)
+
+def set_limits(max_file_bytes):
+    """The file limit mjil holds every input to (python.rs calls this as it loads the module)."""
+    global MAX_FILE_BYTES, MAX_ELEMENTS
+    MAX_FILE_BYTES, MAX_ELEMENTS = max_file_bytes, max_file_bytes // 8
 
 class Refused(Exception):
     pass

@@ -70,6 +70,18 @@ impl PyData {
 // The helper's source, a Python file of its own (scripts/fuzz_loaders.py runs it as is).
 const HELPER: &str = include_str!("bridge.py");
 
+/// The most bytes one input file may hold, pickles and npz files (the helper's
+/// `MAX_FILE_BYTES`, set from here when it loads) and every file mjil reads itself alike.
+pub const MAX_INPUT_BYTES: u64 = 1 << 30;
+
+/// The helper module from its source, its file limits set from `MAX_INPUT_BYTES`.
+fn helper_module(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
+    let code = CString::new(HELPER).expect("helper has no NUL");
+    let m = PyModule::from_code(py, &code, c"mjil_bridge.py", c"mjil_bridge")?;
+    m.call_method1("set_limits", (MAX_INPUT_BYTES,))?;
+    Ok(m)
+}
+
 /// The `.venv` whose site-packages the embedded interpreter uses: `MJIL_VENV` at run time,
 /// else the one the build was made against.
 pub fn venv_dir() -> PathBuf {
@@ -233,8 +245,7 @@ pub(crate) fn with_helper<R>(
     Python::attach(|py| {
         let module = HELPER_MODULE.get_or_init(py, || {
             if hosted() {
-                let code = CString::new(HELPER).expect("helper has no NUL");
-                return PyModule::from_code(py, &code, c"mjil_bridge.py", c"mjil_bridge")
+                return helper_module(py)
                     .map(Bound::unbind)
                     .map_err(|e| e.to_string());
             }
@@ -248,9 +259,7 @@ pub(crate) fn with_helper<R>(
             let init = || -> PyResult<Py<PyModule>> {
                 let site_mod = py.import("site")?;
                 site_mod.call_method1("addsitedir", (site.to_string_lossy().to_string(),))?;
-                let code = CString::new(HELPER).expect("helper has no NUL");
-                let m = PyModule::from_code(py, &code, c"mjil_bridge.py", c"mjil_bridge")?;
-                Ok(m.unbind())
+                Ok(helper_module(py)?.unbind())
             };
             init().map_err(|e| format!("{e} (site-packages {})", site.display()))
         });
