@@ -51,8 +51,8 @@ pub(crate) fn unknown_algorithm(name: &str) -> anyhow::Error {
 
 #[derive(Debug, clap::Args)]
 pub struct SweepArgs {
-    /// The algorithm whose runs the sweep makes: hw1 (run_hw1's BC and DAgger), sac, sqil or
-    /// iqlearn.
+    /// The algorithm whose runs the sweep makes: hw1 (run_hw1's BC and DAgger), sac, sqil,
+    /// iqlearn or dac.
     #[arg(long, default_value = "hw1")]
     pub algorithm: String,
     /// The setting to vary, e.g. learning_rate.

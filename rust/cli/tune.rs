@@ -18,7 +18,8 @@ use crate::outputs::{create_dir_exclusive, write_atomic};
 
 #[derive(Debug, clap::Args)]
 pub struct TuneArgs {
-    /// The algorithm whose runs are tuned: hw1 (run_hw1's BC and DAgger), sac, sqil or iqlearn.
+    /// The algorithm whose runs are tuned: hw1 (run_hw1's BC and DAgger), sac, sqil, iqlearn
+    /// or dac.
     #[arg(long, default_value = "hw1")]
     pub algorithm: String,
     /// NAME=DIST: loguniform:LO,HI, uniform:LO,HI, randint:LO,HI (both ends included) or

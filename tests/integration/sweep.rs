@@ -369,3 +369,25 @@ fn pdf_contents(pdf: &[u8]) -> String {
         .unwrap();
     out
 }
+
+/// `mjil sweep --help` and `mjil tune --help` name every algorithm of the registry.
+#[test]
+fn sweep_and_tune_name_every_algorithm() {
+    for command in ["sweep", "tune"] {
+        let o = std::process::Command::new(crate::common::mjil_bin())
+            .args([command, "--help"])
+            .output()
+            .unwrap();
+        let help = String::from_utf8_lossy(&o.stdout);
+        let line = help
+            .lines()
+            .find(|l| l.contains("--algorithm"))
+            .expect("an --algorithm flag");
+        for name in mjil::algorithms::ALGORITHMS {
+            assert!(
+                line.contains(name),
+                "mjil {command} --help: {name} missing: {line}"
+            );
+        }
+    }
+}
