@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 
 use super::runs::{Run, read_run};
 
@@ -86,13 +86,16 @@ fn cell(values: &[(f64, f64)]) -> String {
 pub fn table(dir: &Path) -> Result<String> {
     let plan = planned(dir)?;
     let mut groups: BTreeMap<(String, String), Vec<Run>> = BTreeMap::new();
-    let mut entries: Vec<_> = std::fs::read_dir(dir)?
+    let mut entries: Vec<_> = std::fs::read_dir(dir)
+        .with_context(|| format!("--imitation {}", dir.display()))?
         .flatten()
         .map(|e| e.path())
         .collect();
     entries.sort();
     for p in entries {
-        if !p.join("metrics.csv").is_file() {
+        // A folder with no metrics.csv is no run; one whose metrics.csv is no regular file is
+        // refused by the reader, not left out.
+        if std::fs::symlink_metadata(p.join("metrics.csv")).is_err() {
             continue;
         }
         let run = read_run(&p)?;

@@ -84,6 +84,22 @@ impl Run {
     }
 }
 
+/// A run folder's params.json (none: a run from before mjil recorded it, or another tool's
+/// folder), through the bounded reader: a FIFO, a device or an oversized file is refused, as
+/// is a file that is not a JSON object.
+fn read_params(dir: &Path) -> Result<serde_json::Value> {
+    let path = dir.join("params.json");
+    if std::fs::symlink_metadata(&path).is_err() {
+        return Ok(serde_json::Value::Null);
+    }
+    let bytes = crate::input_file::read_input(&path)?;
+    match serde_json::from_slice::<serde_json::Value>(&bytes) {
+        Ok(v) if v.is_object() => Ok(v),
+        Ok(v) => bail!("{}: expected a JSON object, got {v}", path.display()),
+        Err(e) => bail!("{}: not JSON ({e})", path.display()),
+    }
+}
+
 /// Reads a run from its folder, or from an event file given directly.
 pub fn read_run(path: &Path) -> Result<Run> {
     let (dir, events) = if path.is_file() {
@@ -94,23 +110,27 @@ pub fn read_run(path: &Path) -> Result<Run> {
     } else {
         (path.to_path_buf(), None)
     };
-    let params: serde_json::Value = std::fs::read_to_string(dir.join("params.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default();
+    let params = read_params(&dir)?;
     let args = params.get("args").cloned().unwrap_or_default();
     let name = dir
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    let algorithm = params
-        .get("algorithm")
-        .and_then(|v| v.as_str())
-        .unwrap_or(if name.starts_with("sac_") {
+    let algorithm = match params.get("algorithm") {
+        None => if name.starts_with("sac_") {
             "sac"
         } else {
             "hw1"
-        })
-        .to_string();
+        }
+        .to_string(),
+        Some(v) => match v.as_str() {
+            Some(a) if crate::algorithms::ALGORITHMS.contains(&a) => a.to_string(),
+            _ => bail!(
+                "{}: field algorithm: expected one of {}, got {v}",
+                dir.join("params.json").display(),
+                crate::algorithms::ALGORITHMS.join(", ")
+            ),
+        },
+    };
     // The x of each point is the step its TensorBoard scalar has: run_hw1's iteration, an
     // off-policy algorithm's env step (each metrics.csv row is an evaluation).
     let hw1 = <crate::il::BcDagger as crate::exp::Algorithm>::NAME;

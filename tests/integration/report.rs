@@ -286,3 +286,47 @@ fn the_imitation_table_averages_the_seeds_that_reached_each_step() {
     assert_ne!(code, Some(0));
     assert!(err.contains("plan.txt: line 1"), "{err}");
 }
+
+/// A run folder whose params.json is a FIFO, a link to a device or names no algorithm mjil has
+/// is refused with exit 2 naming the file, at once: not read without end, not hung on, not
+/// shown as another method's run.
+#[test]
+fn a_broken_params_json_is_refused_naming_it() {
+    let dir = tempdir();
+    let d = dir.path();
+    imitation_run(&d.join("run"), "sqil", 1, &[(50_000.0, 900.0)]);
+    let params = d.join("run/params.json");
+    std::fs::remove_file(&params).unwrap();
+    let fifo = std::process::Command::new("mkfifo")
+        .arg(&params)
+        .status()
+        .unwrap();
+    assert!(fifo.success());
+    let cases: [(&str, &dyn Fn()); 3] = [
+        ("FIFO", &|| {}),
+        ("character device", &|| {
+            std::fs::remove_file(&params).unwrap();
+            std::os::unix::fs::symlink("/dev/zero", &params).unwrap();
+        }),
+        ("field algorithm", &|| {
+            std::fs::remove_file(&params).unwrap();
+            std::fs::write(&params, r#"{"algorithm": "foo"}"#).unwrap();
+        }),
+    ];
+    for (said, make) in cases {
+        make();
+        let start = std::time::Instant::now();
+        for args in [
+            vec!["--imitation", d.to_str().unwrap()],
+            vec![d.join("run").to_str().unwrap()],
+        ] {
+            let (code, _, err) = report(&args);
+            assert_eq!(code, Some(2), "{said}: {err}");
+            assert!(
+                err.contains("params.json") && err.contains(said),
+                "{said}: {err}"
+            );
+        }
+        assert!(start.elapsed().as_secs() < 20, "{said}: too slow");
+    }
+}
