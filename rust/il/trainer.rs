@@ -139,11 +139,9 @@ impl<'a> Trainer<'a> {
         );
         let mut adam = Adam::new(cfg.learning_rate);
         adam.weight_decay = cfg.weight_decay;
-        let done = if dir.resume {
-            crate::run::markers::finished(&dir.logdir)?
-        } else {
-            None
-        };
+        let done = (dir.resume
+            && crate::run::markers::finished_run(&dir.logdir, cfg.n_iter, cfg.n_iter)?)
+        .then_some(cfg.n_iter);
         let ck = if dir.resume && done.is_none() {
             Checkpoint::load(&dir.logdir, &fresh)?
         } else {

@@ -27,7 +27,7 @@ impl MetricsCsv {
     /// later (an iteration that was logged but not checkpointed) are dropped, atomically.
     /// The header must be `columns`'.
     pub fn resume(path: &Path, columns: &[&'static str], itr: usize) -> Result<MetricsCsv> {
-        if !path.exists() {
+        if !path.exists() && itr == 0 {
             // Stopped before the file was made.
             return MetricsCsv::create(path, columns);
         }
@@ -55,6 +55,7 @@ impl MetricsCsv {
             });
         }
         let mut kept = want.clone();
+        let mut kept_itrs = Vec::new();
         for line in text[want.len()..].split_inclusive(|&b| b == b'\n') {
             // A row cut by a stop has no newline; keep only whole rows of done iterations.
             if line.last() != Some(&b'\n') {
@@ -63,9 +64,25 @@ impl MetricsCsv {
             let cells = parse_records(&String::from_utf8_lossy(line), path)?;
             let Some(cells) = cells.first() else { continue };
             let itr_of: Option<usize> = cells.first().and_then(|c| c.parse().ok());
-            if itr_of.is_some_and(|r| r < itr) && cells.len() == columns.len() + 1 {
+            if let Some(r) = itr_of.filter(|&r| r < itr && cells.len() == columns.len() + 1) {
                 kept.extend_from_slice(line);
+                kept_itrs.push(r);
             }
+        }
+        // Each row lands before the checkpoint that counts it: rows 0..itr, each once, in
+        // order, are all there, or the file was changed since.
+        if !kept_itrs.iter().copied().eq(0..itr) {
+            return Err(Error::BadFile {
+                path: path.to_path_buf(),
+                field: "rows".into(),
+                message: format!(
+                    "expected the rows of iterations 0 to {} (each once, in order) that the \
+                     checkpoint says were logged, found {} rows of them: the file was changed \
+                     after the run wrote it",
+                    itr.saturating_sub(1),
+                    kept_itrs.len()
+                ),
+            });
         }
         if kept != text {
             write_atomic(path, &kept)?;
@@ -95,4 +112,40 @@ fn header(columns: &[&str]) -> Vec<u8> {
 /// Reads a `metrics.csv` back: the header and the rows as numbers (empty cells are NaN).
 pub fn read_metrics_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
     read_numbers(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A resume at iteration 3 takes a file whose rows are iterations 0, 1 and 2 (a later,
+    /// unchecked row dropped), and refuses one that lost, repeated or reordered a row, or
+    /// that is gone.
+    #[test]
+    fn a_resume_refuses_rows_changed_since_the_checkpoint() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("metrics.csv");
+        let columns = ["a"];
+        let write = |rows: &[usize]| {
+            let mut text = String::from("itr,a\n");
+            for r in rows {
+                text += &format!("{r},1.5\n");
+            }
+            std::fs::write(&path, text).unwrap();
+        };
+        write(&[0, 1, 2, 3]);
+        assert!(MetricsCsv::resume(&path, &columns, 3).is_ok());
+        let kept = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(kept, "itr,a\n0,1.5\n1,1.5\n2,1.5\n");
+        for rows in [&[0, 1][..], &[0, 1, 1, 2], &[0, 2, 1], &[1, 2]] {
+            write(rows);
+            let e = MetricsCsv::resume(&path, &columns, 3)
+                .err()
+                .expect("refused");
+            assert!(e.to_string().contains("rows"), "{rows:?}: {e}");
+        }
+        std::fs::remove_file(&path).unwrap();
+        assert!(MetricsCsv::resume(&path, &columns, 3).is_err());
+        assert!(MetricsCsv::resume(&path, &columns, 0).is_ok());
+    }
 }

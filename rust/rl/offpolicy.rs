@@ -146,7 +146,9 @@ impl<'a, L: Learner> Run<'a, L> {
         let stream = |s| Pcg64::seed_from_u64(derive_seed(cfg.seed, s, 0));
         let width = spec.obs_dim + cfg.absorbing as usize;
         let replay = TransitionReplay::new(width, spec.act_dim, cfg.buffer_size);
-        let finished = dir.resume && crate::run::markers::finished(&dir.logdir)?.is_some();
+        let rows = rows_after(cfg.eval_freq, cfg.total_timesteps);
+        let finished = dir.resume
+            && crate::run::markers::finished_run(&dir.logdir, cfg.total_timesteps, rows)?;
         let loaded = if dir.resume && !finished {
             checkpoint::load(&dir.logdir, &mut learner, replay.clone())?
         } else {

@@ -67,6 +67,37 @@ pub fn finish(logdir: &Path, n_iter: usize) -> Result<()> {
     Ok(())
 }
 
+/// Whether the run finished (`finish` wrote its marker) all its `total` iterations (or steps),
+/// its metrics.csv holding `rows` rows: a marker of another count, or a finished run with
+/// fewer rows, is refused (a marker is no proof of its own).
+pub fn finished_run(logdir: &Path, total: usize, rows: usize) -> Result<bool> {
+    let Some(n) = finished(logdir)? else {
+        return Ok(false);
+    };
+    let path = logdir.join(DIR).join(COMPLETE);
+    if n != total {
+        return Err(Error::BadFile {
+            path,
+            field: "(contents)".into(),
+            message: format!("says {n} were done; the run's settings have {total}"),
+        });
+    }
+    let csv = logdir.join("metrics.csv");
+    let have = crate::input_file::read_input(&csv)
+        .map_or(0, |t| t.split(|&b| b == b'\n').count().saturating_sub(2));
+    if have < rows {
+        return Err(Error::BadFile {
+            path: csv,
+            field: "rows".into(),
+            message: format!(
+                "holds {have} rows, but {} says the run finished all {rows}",
+                path.display()
+            ),
+        });
+    }
+    Ok(true)
+}
+
 /// The iterations of a finished run (`finish`), `None` for one that stopped before its end.
 /// A resume's first look at the checkpoint: a folder whose checkpoint is gone (neither the
 /// marker nor a state) although it logged rows that a checkpoint followed is refused rather
@@ -98,5 +129,24 @@ pub fn finished(logdir: &Path) -> Result<Option<usize>> {
             Ok(None)
         }
         Err(e) => Err(Error::io(&path, e)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The marker of a finished run is taken only with the run's own count and all its rows.
+    #[test]
+    fn a_finished_marker_must_match_the_run() {
+        let dir = tempfile::tempdir().unwrap();
+        let logdir = dir.path();
+        std::fs::write(logdir.join("metrics.csv"), "itr,a\n0,1\n1,1\n").unwrap();
+        finish(logdir, 600).unwrap();
+        assert!(finished_run(logdir, 600, 2).unwrap());
+        let e = finished_run(logdir, 20_000, 2).unwrap_err().to_string();
+        assert!(e.contains("says 600 were done"), "{e}");
+        let e = finished_run(logdir, 600, 3).unwrap_err().to_string();
+        assert!(e.contains("holds 2 rows"), "{e}");
     }
 }
