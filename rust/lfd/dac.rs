@@ -185,9 +185,18 @@ impl Algorithm for Dac {
     }
 
     fn load(cfg: &DacConfig) -> Result<(LoopInputs, Vec<String>)> {
+        // The discriminator is a critic's size at its own width; a too-wide one is named.
+        if cfg.disc_hidden_size > cfg.hidden_size {
+            let disc = Sizes {
+                hidden_size: cfg.disc_hidden_size,
+                batch_rows: cfg.batch_size.saturating_mul(2),
+                buffer_size: 0,
+                total_timesteps: 0,
+            };
+            crate::rl::memory::check_memory_named(&disc, 1, 1, "disc_hidden_size")?;
+        }
         let sizes = Sizes {
             batch_rows: cfg.batch_size.saturating_mul(2),
-            hidden_size: cfg.hidden_size.max(cfg.disc_hidden_size),
             ..Sizes::of(&cfg.sac())
         };
         let (mut inputs, notes) = super::inputs::load(

@@ -266,6 +266,20 @@ impl SacConfig {
                 message: "needs --bc_data, the transitions it draws from".into(),
             });
         }
+        // The batch's split as the update draws it: both parts at least one row.
+        let demo_rows = (self.batch_size as f64 * self.bc_data_ratio).round() as usize;
+        if self.bc_data_ratio > 0.0 && (demo_rows == 0 || demo_rows >= self.batch_size) {
+            return Err(Error::Config {
+                name: "bc_data_ratio".into(),
+                message: format!(
+                    "{} of --batch_size {} is {demo_rows} demonstration rows and {} of the run's; \
+                     each must be at least 1",
+                    self.bc_data_ratio,
+                    self.batch_size,
+                    self.batch_size.saturating_sub(demo_rows)
+                ),
+            });
+        }
         if !(self.bc_weight >= 0.0 && self.bc_weight.is_finite()) {
             return Err(Error::Config {
                 name: "bc_weight".into(),

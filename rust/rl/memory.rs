@@ -68,13 +68,19 @@ fn estimate_bytes(cfg: &Sizes, obs_dim: usize, act_dim: usize) -> Option<u128> {
 
 /// Refuses a run this machine cannot hold, naming the settings that size it.
 pub fn check_memory(cfg: &Sizes, obs_dim: usize, act_dim: usize) -> Result<()> {
+    check_memory_named(cfg, obs_dim, act_dim, "hidden_size")
+}
+
+/// `check_memory` for networks whose width is the setting `width` (DAC's discriminator's is
+/// `disc_hidden_size`).
+pub fn check_memory_named(cfg: &Sizes, obs_dim: usize, act_dim: usize, width: &str) -> Result<()> {
     let sizes = format!(
-        "hidden_size {}, batch_size {}, buffer_size {}, total_timesteps {}",
+        "{width} {}, batch_size {}, buffer_size {}, total_timesteps {}",
         cfg.hidden_size, cfg.batch_rows, cfg.buffer_size, cfg.total_timesteps
     );
     fits(
         estimate_bytes(cfg, obs_dim, act_dim),
-        "hidden_size/batch_size/buffer_size",
+        &format!("{width}/batch_size/buffer_size"),
         &sizes,
     )
 }

@@ -254,6 +254,12 @@ fn bad_imitation_inputs_exit_2_naming_them_and_leave_nothing() {
         ("iqlearn", &data, &["--loss", "value_expert"][..], "loss"),
         ("dac", &data, &["--gail_loss", "wgan"][..], "gail_loss"),
         ("dac", &data, &["--lambd", "-1"][..], "lambd"),
+        (
+            "dac",
+            &data,
+            &["--disc_hidden_size", "100000000"][..],
+            "invalid setting disc_hidden_size",
+        ),
         ("dac", &cheetah, &[][..], "cheetah.pkl"),
         ("iqlearn", &cheetah, &[][..], "cheetah.pkl"),
         ("sqil", &cheetah, &[][..], "cheetah.pkl"),

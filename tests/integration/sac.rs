@@ -193,6 +193,12 @@ fn bad_sac_settings_exit_2_naming_them_and_leave_nothing() {
             "bc_data_ratio",
         ),
         (&["--bc_weight", "1"][..], "needs --bc_data_ratio"),
+        (&["--bc_normalize"][..], "needs --bc_weight"),
+        // A share that rounds to no demonstration row (or to no row of the run's).
+        (
+            &["--bc_data_ratio", "0.001", "--bc_data", "x.pkl"][..],
+            "0 demonstration rows",
+        ),
         (&["--init_alpha", "0"][..], "init_alpha"),
     ] {
         let o = sac(dir.path(), "1", extra);
