@@ -390,9 +390,21 @@ fn complete<C: DeserializeOwned>(
             values.insert(s.name.to_string(), (s.default)());
         }
     }
-    serde_json::from_value(Value::Object(values)).map_err(|e| Error::Config {
-        name: "config".into(),
-        message: e.to_string(),
+    serde_json::from_value(Value::Object(values.clone())).map_err(|e| {
+        // serde names no field: the setting whose default in its place makes the rest
+        // deserialize is the one at fault.
+        let culprit = settings.iter().find(|s| {
+            let mut fixed = values.clone();
+            fixed.insert(s.name.to_string(), (s.default)());
+            serde_json::from_value::<C>(Value::Object(fixed)).is_ok()
+        });
+        Error::Config {
+            name: culprit.map_or("config", |s| s.name).into(),
+            message: match culprit {
+                Some(s) => format!("{e} (got {})", values[s.name]),
+                None => e.to_string(),
+            },
+        }
     })
 }
 

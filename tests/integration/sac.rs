@@ -420,3 +420,21 @@ fn a_sac_sweep_runs_through_the_core_and_each_run_equals_a_lone_run() {
         String::from_utf8_lossy(&err.stderr).contains("unknown algorithm 'ppo'; mjil has hw1, sac")
     );
 }
+
+/// A recorded setting of the wrong type (params.json's `"seed": "1"`) is named in the error,
+/// with its value, not reported as the whole config's.
+#[test]
+fn a_recorded_setting_of_the_wrong_type_is_named() {
+    use mjil::rl::SacConfig;
+    let record = serde_json::json!({"env_name": "Hopper-v4", "seed": "1", "tau": 0.01});
+    let e = mjil::exp::setting::from_record::<SacConfig>(
+        SacConfig::SETTINGS,
+        record.as_object().unwrap(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("invalid setting seed") && e.contains("\"1\""),
+        "{e}"
+    );
+}
