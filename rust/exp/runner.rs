@@ -191,7 +191,24 @@ fn make_logdir<A: Algorithm>(cfg: &A::Config) -> Result<PathBuf> {
         return Ok(dir.to_path_buf());
     }
     let Some(dir) = place.logdir else {
-        return create_dir_exclusive(place.output_dir, &A::folder_name(cfg));
+        let out = place.output_dir;
+        // Something other than a folder at --output_dir's name (a file, a device) cannot
+        // hold run folders: say so by the setting's name.
+        if let Some(m) = std::fs::metadata(out).ok().filter(|m| !m.is_dir()) {
+            return Err(Error::Config {
+                name: "output_dir".into(),
+                message: format!(
+                    "{}: is a {}, not a folder to put run folders in",
+                    out.display(),
+                    if m.file_type().is_file() {
+                        "file"
+                    } else {
+                        "special file"
+                    }
+                ),
+            });
+        }
+        return create_dir_exclusive(out, &A::folder_name(cfg));
     };
     if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;

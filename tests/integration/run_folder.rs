@@ -529,3 +529,29 @@ fn an_actor_on_another_task_is_refused_and_on_another_version_is_said() {
         "{stderr}"
     );
 }
+
+/// `--output_dir` naming a file or a device is refused by the setting's name, before anything
+/// is made.
+#[test]
+fn an_output_dir_that_is_a_file_is_refused_by_name() {
+    let dir = crate::common::tempdir();
+    let file = dir.path().join("a_file");
+    std::fs::write(&file, "x").unwrap();
+    for (out, kind) in [
+        (file.as_path(), "is a file"),
+        (Path::new("/dev/null"), "special file"),
+    ] {
+        let o = std::process::Command::new(crate::common::mjil_bin())
+            .args(["sac", "--env_name", "Hopper-v4", "--output_dir"])
+            .arg(out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("invalid setting output_dir") && err.contains(kind),
+            "{err}"
+        );
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+}
