@@ -121,6 +121,7 @@ pub fn table(dir: &Path) -> Result<String> {
                     (true, Some((s, _))) if *s < STEPS[2] => {
                         format!("{} at {:.0}k", seed_of(r), s / 1000.0)
                     }
+                    (_, None) => format!("{} at 0k", seed_of(r)),
                     _ => seed_of(r),
                 }
             })

@@ -268,6 +268,8 @@ fn the_imitation_table_averages_the_seeds_that_reached_each_step() {
         &[(100_000.0, 1500.0), (250_000.0, 2700.0)],
     );
     imitation_run(&d.join("iq2"), "iqlearn", 2, &[(100_000.0, 2100.0)]);
+    // A seed just started: in, at 0k, with no evaluation to count.
+    imitation_run(&d.join("iq3"), "iqlearn", 3, &[]);
     imitation_run(&d.join("sq1"), "sqil", 1, &[(50_000.0, 900.0)]);
     // The plan: IQ-Learn's 3 seeds on Hopper, SQIL's one (scripts/imitation writes it).
     let plan = "iqlearn Hopper-v4 1\niqlearn Hopper-v4 2\niqlearn Hopper-v4 3\nsqil Hopper-v4 1\n";
@@ -275,7 +277,7 @@ fn the_imitation_table_averages_the_seeds_that_reached_each_step() {
     let (code, table, err) = report(&["--imitation", d.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{err}");
     // 100k: the mean of both seeds; 250k: seed 1 alone; 500k: nobody yet.
-    let iq = "| Hopper-v4 | IQ-Learn | 2 of 3: seed 1 at 250k, seed 2 at 100k | 1800 / 0.60 | \
+    let iq = "| Hopper-v4 | IQ-Learn | 3 of 3: seed 1 at 250k, seed 2 at 100k, seed 3 at 0k | 1800 / 0.60 | \
               2700 / 0.90 | — | 2400 / 0.80 | 3546 / 1.00 |";
     assert!(table.contains(iq), "{table}");
     let sqil = "| Hopper-v4 | SQIL | 1 of 1: seed 1 at 50k | — | — | — | 900 / 0.30 | — |";
