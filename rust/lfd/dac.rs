@@ -70,20 +70,7 @@ impl DacConfig {
     /// The SAC settings its learner runs with (the demonstrations' and discriminator's left
     /// out).
     pub fn sac(&self) -> SacConfig {
-        let mut v = serde_json::to_value(self).expect("a config serializes");
-        let m = v.as_object_mut().expect("an object");
-        for own in [
-            "expert_data",
-            "num_expert_trajs",
-            "gail_loss",
-            "lambd",
-            "disc_lr",
-            "disc_hidden_size",
-            "learn_absorbing",
-        ] {
-            m.remove(own);
-        }
-        crate::exp::setting::from_given(SacConfig::SETTINGS, m).expect("DAC's settings are SAC's")
+        SacConfig::from_superset(self)
     }
 
     pub fn gail_loss(&self) -> Result<GailLoss> {

@@ -41,11 +41,7 @@ impl SqilConfig {
 
     /// The SAC settings its learner runs with (the demonstrations' left out).
     pub fn sac(&self) -> SacConfig {
-        let mut v = serde_json::to_value(self).expect("a config serializes");
-        let m = v.as_object_mut().expect("an object");
-        m.remove("expert_data");
-        m.remove("num_expert_trajs");
-        crate::exp::setting::from_given(SacConfig::SETTINGS, m).expect("SQIL's settings are SAC's")
+        SacConfig::from_superset(self)
     }
 }
 

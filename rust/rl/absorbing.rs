@@ -24,18 +24,15 @@ pub fn add(
     terminated: bool,
 ) {
     let state = |o: &[f64]| -> Vec<f64> { o.iter().copied().chain([0.0]).collect() };
-    let absorbing = absorbing_state(obs.len());
-    let next = if terminated {
-        absorbing.clone()
-    } else {
-        state(next_obs)
-    };
-    replay.add(&state(obs), &next, action, reward, false);
-    if terminated {
-        let zero = vec![0.0f32; action.len()];
-        // The reward stored is never read: the discriminator gives every row's.
-        replay.add(&absorbing, &absorbing, &zero, 0.0, false);
+    if !terminated {
+        replay.add(&state(obs), &state(next_obs), action, reward, false);
+        return;
     }
+    let absorbing = absorbing_state(obs.len());
+    replay.add(&state(obs), &absorbing, action, reward, false);
+    let zero = vec![0.0f32; action.len()];
+    // The reward stored is never read: the discriminator gives every row's.
+    replay.add(&absorbing, &absorbing, &zero, 0.0, false);
 }
 
 /// The absorbing state of an env with `obs_dim` observations: zeros, indicator 1.

@@ -171,6 +171,18 @@ crate::sac_settings! {
     }
 }
 
+impl SacConfig {
+    /// The SAC settings inside another algorithm's config declared with `sac_settings!`
+    /// (SQIL's, DAC's): every one SAC has, the others left out.
+    pub fn from_superset(cfg: &impl serde::Serialize) -> SacConfig {
+        let mut v = serde_json::to_value(cfg).expect("a config serializes");
+        let m = v.as_object_mut().expect("an object");
+        m.retain(|k, _| SacConfig::SETTINGS.iter().any(|s| s.name == k));
+        crate::exp::setting::from_given(SacConfig::SETTINGS, m)
+            .expect("a sac_settings! config holds SAC's settings")
+    }
+}
+
 /// The rules the off-policy algorithms' settings share: `positive` counts, `unit` values in
 /// [0, 1], `rates` positive and finite, the thread cap, the video frequency and the env id.
 pub fn check_rules(

@@ -83,8 +83,7 @@ pub fn finished_run(logdir: &Path, total: usize, rows: usize) -> Result<bool> {
         });
     }
     let csv = logdir.join("metrics.csv");
-    let have = crate::input_file::read_input(&csv)
-        .map_or(0, |t| t.split(|&b| b == b'\n').count().saturating_sub(2));
+    let have = logged_rows(logdir);
     if have < rows {
         return Err(Error::BadFile {
             path: csv,
@@ -96,6 +95,12 @@ pub fn finished_run(logdir: &Path, total: usize, rows: usize) -> Result<bool> {
         });
     }
     Ok(true)
+}
+
+/// The rows of the run's metrics.csv past its header (none when it cannot be read).
+fn logged_rows(logdir: &Path) -> usize {
+    crate::input_file::read_input(&logdir.join("metrics.csv"))
+        .map_or(0, |t| t.split(|&b| b == b'\n').count().saturating_sub(2))
 }
 
 /// The iterations of a finished run (`finish`), `None` for one that stopped before its end.
@@ -113,8 +118,7 @@ pub fn finished(logdir: &Path) -> Result<Option<usize>> {
         }),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             // The first checkpoint follows the first row; one row may be a run stopped between.
-            let rows = crate::input_file::read_input(&logdir.join("metrics.csv"))
-                .map_or(0, |t| t.split(|&b| b == b'\n').count().saturating_sub(2));
+            let rows = logged_rows(logdir);
             if rows >= 2 && !dir.join(STATE).exists() {
                 return Err(Error::BadFile {
                     path: dir,
