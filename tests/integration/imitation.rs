@@ -36,6 +36,10 @@ fn command(method: &str, data: &Path, out: &Path) -> Command {
         .arg("--output_dir")
         .arg(out)
         .stdout(std::process::Stdio::null());
+    if method == "dac" {
+        // The discriminator's default 256-256 is most of a debug build's time here.
+        c.args(["--disc_hidden_size", "32"]);
+    }
     c
 }
 

@@ -56,10 +56,12 @@ fn seed_sequence_uniform_and_normal_streams_equal_numpys_bit_for_bit() {
 #[test]
 fn resets_equal_gymnasiums_seed_for_seed() {
     let dir = tempdir();
+    let script = root().join("tests/gym_resets.py");
+    let mut args = vec![script.to_str().unwrap(), "20", dir.path().to_str().unwrap()];
+    args.extend(ENV_IDS);
+    run_python(&args);
     for id in ENV_IDS {
         let out = dir.path().join(format!("{id}.npz"));
-        let script = root().join("tests/gym_resets.py");
-        run_python(&[script.to_str().unwrap(), id, "20", out.to_str().unwrap()]);
         let want = &load_npz(&out).unwrap()[0].1;
         let mut env = make(id, &EnvOptions::default()).unwrap();
         let d = env.spec().obs_dim;

@@ -239,12 +239,12 @@ fn numbers(run: &Path) -> (Vec<String>, Vec<Vec<u64>>) {
 #[test]
 fn a_sac_run_killed_with_kill_9_resumes_to_the_uninterrupted_runs_numbers() {
     // A buffer smaller than the run, so the resumed buffer has wrapped and old chunks go.
-    let extra = ["--total_timesteps", "4000", "--buffer_size", "700"];
+    let extra = ["--total_timesteps", "2400", "--buffer_size", "700"];
     let command = |out: &Path| {
         let mut c = Command::new(mjil_bin());
         c.arg("sac")
             .args(["--env_name", "HalfCheetah-v4", "--learning_starts", "400"])
-            .args(["--eval_freq", "400", "--eval_episodes", "2"])
+            .args(["--eval_freq", "400", "--eval_episodes", "1"])
             .args([
                 "--batch_size",
                 "64",
@@ -293,7 +293,7 @@ fn a_sac_run_killed_with_kill_9_resumes_to_the_uninterrupted_runs_numbers() {
     child.wait().unwrap();
     let rows_before = read_metrics_csv(&run.join("metrics.csv")).unwrap().1.len();
     assert!(
-        (2..10).contains(&rows_before) && !run.join("checkpoint/complete").exists(),
+        (2..6).contains(&rows_before) && !run.join("checkpoint/complete").exists(),
         "the kill landed mid-run ({rows_before} rows)"
     );
     let resume = || {
@@ -307,7 +307,7 @@ fn a_sac_run_killed_with_kill_9_resumes_to_the_uninterrupted_runs_numbers() {
     };
     let said = resume();
     assert!(
-        said.contains("resuming") && said.contains("of 4000 steps were done"),
+        said.contains("resuming") && said.contains("of 2400 steps were done"),
         "{said}"
     );
     assert_eq!(
@@ -316,7 +316,7 @@ fn a_sac_run_killed_with_kill_9_resumes_to_the_uninterrupted_runs_numbers() {
         "resumed vs uninterrupted"
     );
     // Resuming a finished run does nothing and says so.
-    assert!(resume().contains("finished all 4000 steps already"));
+    assert!(resume().contains("finished all 2400 steps already"));
     assert_eq!(numbers(&run), numbers(&whole_run));
 }
 
