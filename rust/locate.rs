@@ -44,11 +44,13 @@ pub fn expert_file(name: &str) -> Result<PathBuf, String> {
     }
 }
 
-/// An expert file as given on a command line: the path itself when it exists, else (for a
+/// An expert file as given on a command line: the path itself when it exists (or names a
+/// Minari dataset, `minari:<id>`), else (for a
 /// relative path) its file name in the expert folders (so the homework's `cs285/policies/experts/Ant.pkl` or a bare
 /// `Ant.pkl` work from anywhere). A miss says every place it looked.
 pub fn resolve_expert_path(given: &Path) -> Result<PathBuf, String> {
-    if given.exists() {
+    // A Minari dataset's id is read from Minari's own folder, not looked for here.
+    if given.exists() || crate::run::minari::dataset_id(given).is_some() {
         return Ok(given.to_path_buf());
     }
     // Only relative paths (the course's `cs285/...`, a bare name) are looked for elsewhere:

@@ -273,7 +273,7 @@ pub(crate) fn with_helper<R>(
 }
 
 /// An array node `(dtype, shape, float64 bytes)` as an `NdArray`.
-fn array_from(payload: &Bound<'_, PyAny>) -> PyResult<NdArray> {
+pub(crate) fn array_from(payload: &Bound<'_, PyAny>) -> PyResult<NdArray> {
     let parts = payload.cast::<PyTuple>()?;
     let dtype: String = parts.get_item(0)?.extract()?;
     let shape: Vec<usize> = parts.get_item(1)?.extract()?;
@@ -338,7 +338,7 @@ fn from_table(converted: &Bound<'_, PyAny>) -> PyResult<PyData> {
     earlier(&built, root)
 }
 
-fn to_node<'py>(py: Python<'py>, data: &PyData) -> PyResult<Bound<'py, PyAny>> {
+pub(crate) fn to_node<'py>(py: Python<'py>, data: &PyData) -> PyResult<Bound<'py, PyAny>> {
     let node: (&str, Bound<'py, PyAny>) = match data {
         PyData::None => ("none", py.None().into_bound(py)),
         PyData::Bool(b) => ("bool", b.into_pyobject(py)?.to_owned().into_any()),
@@ -368,7 +368,7 @@ fn to_node<'py>(py: Python<'py>, data: &PyData) -> PyResult<Bound<'py, PyAny>> {
     Ok(node.into_pyobject(py)?.into_any())
 }
 
-fn check_exists(path: &Path) -> Result<(), BridgeError> {
+pub(crate) fn check_exists(path: &Path) -> Result<(), BridgeError> {
     // Not `is_file`: a folder, a FIFO or a device is refused by the helper's reader, by kind.
     if !path.exists() {
         return Err(BridgeError::MissingFile {
@@ -437,29 +437,33 @@ fn call_on_file<'py>(
     path: &Path,
 ) -> Result<Bound<'py, PyAny>, BridgeError> {
     m.call_method1(func, (path.to_string_lossy().to_string(),))
-        .map_err(|e| {
-            let refused = e
-                .get_type(py)
-                .name()
-                .is_ok_and(|n| n.to_string_lossy() == "Refused");
-            let message = if refused {
-                e.value(py).to_string()
-            } else {
-                e.to_string()
-            };
-            let message = escape_text(&message);
-            if refused {
-                BridgeError::Refused {
-                    path: path.to_path_buf(),
-                    message,
-                }
-            } else {
-                BridgeError::Io {
-                    path: path.to_path_buf(),
-                    message,
-                }
-            }
-        })
+        .map_err(|e| file_error(py, e, path))
+}
+
+/// A Python error raised reading `path`: the helper's `Refused` as a refusal, any other as an
+/// I/O error, both naming the file.
+pub(crate) fn file_error(py: Python<'_>, e: PyErr, path: &Path) -> BridgeError {
+    let refused = e
+        .get_type(py)
+        .name()
+        .is_ok_and(|n| n.to_string_lossy() == "Refused");
+    let message = if refused {
+        e.value(py).to_string()
+    } else {
+        e.to_string()
+    };
+    let message = escape_text(&message);
+    if refused {
+        BridgeError::Refused {
+            path: path.to_path_buf(),
+            message,
+        }
+    } else {
+        BridgeError::Io {
+            path: path.to_path_buf(),
+            message,
+        }
+    }
 }
 
 /// The pickle of plain data (dicts, lists, numpy arrays of each array's `dtype`), which a bare

@@ -1,13 +1,15 @@
-//! `mjil collect`: expert data in CS285's paths format from any expert on any env it fits,
-//! optionally with DART-style supervisor noise (the noisy action is executed and kept as
-//! `executed_action`, the clean one is the label). Episode k is the one `mjil expert` rolls
-//! out for the same seed.
+//! `mjil collect`: expert data in CS285's paths format, or as a Minari dataset, from any expert
+//! on any env it fits, optionally with DART-style supervisor noise (the noisy action is
+//! executed and kept as `executed_action`, the clean one is the label). Episode k is the one
+//! `mjil expert` rolls out for the same seed.
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 
 use crate::env::EnvOptions;
 use crate::il::ExpertPolicy;
+use crate::run::data_check::ends_in_termination;
+use crate::run::minari_write::{DatasetInfo, Episode, reference_scores, save};
 use crate::run::{Roller, RolloutActor, return_stats, save_paths};
 
 #[derive(Debug, clap::Args)]
@@ -35,12 +37,100 @@ pub struct CollectArgs {
         allow_hyphen_values = true
     )]
     pub action_noise: f64,
-    /// The paths file to write (.pkl, or .npz by its name); never overwritten.
+    /// The paths file to write (.pkl, or .npz by its name); never overwritten. Not with
+    /// `--format minari`, which writes to Minari's datasets folder.
     #[arg(long)]
-    pub output: PathBuf,
+    pub output: Option<PathBuf>,
+    /// What to write: `pkl` or `npz` (CS285's paths; by default as --output's name says), or
+    /// `minari` (a Minari dataset, named by --dataset_id).
+    #[arg(long, value_enum)]
+    pub format: Option<Format>,
+    #[command(flatten)]
+    pub minari: MinariArgs,
     /// Rollout threads (default: all cores); the data does not depend on it.
     #[arg(long = "num_threads", value_parser = super::hw1::count)]
     pub num_threads: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    Pkl,
+    Npz,
+    Minari,
+}
+
+/// A Minari dataset's name and metadata (Minari's `create_dataset` arguments).
+#[derive(Debug, clap::Args)]
+pub struct MinariArgs {
+    /// The dataset's id, `(namespace/)name-v<version>` (e.g. mjil/hopper/expert-v0), written
+    /// under MINARI_DATASETS_PATH, else ~/.minari/datasets; never overwritten.
+    #[arg(long = "dataset_id")]
+    pub dataset_id: Option<String>,
+    /// The metadata's `algorithm_name` (default: the expert file's name).
+    #[arg(long = "algorithm_name")]
+    pub algorithm_name: Option<String>,
+    /// The metadata's `author` (left out when not given).
+    #[arg(long)]
+    pub author: Option<String>,
+    /// The metadata's `author_email` (left out when not given).
+    #[arg(long = "author_email")]
+    pub author_email: Option<String>,
+    /// The metadata's `code_permalink` (left out when not given).
+    #[arg(long = "code_permalink")]
+    pub code_permalink: Option<String>,
+    /// The metadata's `description` (left out when not given).
+    #[arg(long)]
+    pub description: Option<String>,
+    /// Episodes of random actions and of the expert whose average returns are the dataset's
+    /// `ref_min_score` and `ref_max_score` (Minari's default 100; 0: no reference scores).
+    #[arg(long = "num_episodes_average_score", default_value_t = 100, value_parser = clap::value_parser!(usize))]
+    pub num_episodes_average_score: usize,
+}
+
+/// Where the data goes, checked before anything is rolled out.
+enum Target {
+    Paths(PathBuf),
+    Minari(String),
+}
+
+fn target(args: &CollectArgs) -> Result<Target> {
+    let format = args.format.unwrap_or(match &args.output {
+        Some(p) if p.extension().is_some_and(|e| e == "npz") => Format::Npz,
+        _ => Format::Pkl,
+    });
+    match (format, &args.output, &args.minari.dataset_id) {
+        (Format::Minari, None, Some(id)) => {
+            crate::run::minari::check_id(id, "dataset_id")?;
+            Ok(Target::Minari(id.clone()))
+        }
+        (Format::Minari, Some(_), _) => {
+            bail!(
+                "--format minari writes to Minari's datasets folder: give --dataset_id, not --output"
+            )
+        }
+        (Format::Minari, None, None) => {
+            bail!("--format minari needs --dataset_id (e.g. mjil/hopper/expert-v0)")
+        }
+        (_, _, Some(_)) => bail!("--dataset_id names a Minari dataset: add --format minari"),
+        (_, None, None) => bail!("give --output (a .pkl or .npz file) or --format minari"),
+        (f, Some(out), None) => {
+            let npz = out.extension().is_some_and(|e| e == "npz");
+            if npz != (f == Format::Npz) {
+                bail!(
+                    "--format {} does not match --output {}: its name ends the format",
+                    if f == Format::Npz { "npz" } else { "pkl" },
+                    out.display()
+                );
+            }
+            if out.exists() {
+                bail!(
+                    "{} exists; mjil collect never overwrites a file",
+                    out.display()
+                );
+            }
+            Ok(Target::Paths(out.clone()))
+        }
+    }
 }
 
 pub fn run(args: &CollectArgs) -> Result<()> {
@@ -56,12 +146,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
             args.action_noise
         );
     }
-    if args.output.exists() {
-        bail!(
-            "{} exists; mjil collect never overwrites a file",
-            args.output.display()
-        );
-    }
+    let target = target(args)?;
     let file = crate::resolve_expert_path(&args.expert_policy_file).map_err(anyhow::Error::msg)?;
     let expert = ExpertPolicy::load(&file)?;
     if let Some(note) = expert.check_env(&args.env_name)? {
@@ -94,12 +179,18 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     let paths = roller
         .sample_n_trajectories(&actor, args.num_trajs, spec.max_episode_steps, args.seed, 0)
         .with_context(|| format!("rolling out {}", file.display()))?;
-    save_paths(&args.output, &paths)?;
+    let written = match target {
+        Target::Paths(out) => {
+            save_paths(&out, &paths)?;
+            out
+        }
+        Target::Minari(id) => save_minari(args, id, &file, &expert, &mut roller, &paths)?,
+    };
     let s = return_stats(&paths);
     println!(
         "wrote {}: {} trajectories, {} steps of {} on {} (action_noise {}); return mean {:.2} \
          std {:.2} min {:.2} max {:.2}",
-        args.output.display(),
+        written.display(),
         paths.len(),
         paths.iter().map(|p| p.len()).sum::<usize>(),
         file.display(),
@@ -111,4 +202,47 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         s.max
     );
     Ok(())
+}
+
+/// The paths as Minari dataset `id`, each episode's end a termination where the env says it
+/// fell, with the reference scores of random actions and the expert.
+fn save_minari(
+    args: &CollectArgs,
+    id: String,
+    file: &std::path::Path,
+    expert: &ExpertPolicy,
+    roller: &mut Roller,
+    paths: &[crate::run::Trajectory],
+) -> Result<PathBuf> {
+    let spec = roller.env().spec().clone();
+    let n = args.minari.num_episodes_average_score;
+    let ref_scores = if n == 0 {
+        None
+    } else {
+        let (min, max) = reference_scores(roller, expert, n, args.seed)?;
+        Some((min, max, n))
+    };
+    let name = file
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let m = &args.minari;
+    let info = DatasetInfo {
+        dataset_id: id,
+        algorithm_name: Some(m.algorithm_name.clone().unwrap_or(name)),
+        author: m.author.clone(),
+        author_email: m.author_email.clone(),
+        code_permalink: m.code_permalink.clone(),
+        description: m.description.clone(),
+        ref_scores,
+    };
+    let episodes = paths
+        .iter()
+        .map(|path| {
+            Ok(Episode {
+                path,
+                terminated: ends_in_termination(&spec, path)?,
+            })
+        })
+        .collect::<crate::error::Result<Vec<_>>>()?;
+    Ok(save(&info, &episodes, &spec)?)
 }

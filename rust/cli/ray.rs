@@ -60,7 +60,7 @@ pub(crate) fn run_sweep<A: Algorithm>(
                 "name": name,
                 "algorithm": A::NAME,
                 "config": j.config,
-                "inputs": A::input_files(&j.config),
+                "inputs": A::shipped_files(&j.config),
             })
         })
         .collect();

@@ -222,7 +222,7 @@ fn run_with<A: Algorithm>(args: &TuneArgs) -> Result<i32> {
         max_t,
     } = checked::<A>(args)?;
     A::resolve_paths(&mut probe)?;
-    let inputs = A::input_files(&probe);
+    let inputs = A::shipped_files(&probe);
     // The trials' config: the tuned settings are Tune's to give; each trial one thread.
     let mut trial = serde_json::to_value(&probe)?;
     trial["num_threads"] = 1.into();

@@ -76,9 +76,16 @@ pub trait Algorithm {
     fn iterations(cfg: &Self::Config) -> usize;
     /// What a figure calls the method (`BC`, `DAgger`, `SAC`).
     fn method(cfg: &Self::Config) -> &'static str;
-    /// The files a run reads (what Ray ships to a worker).
+    /// The inputs a run reads, files and Minari datasets (`minari:<id>`).
     fn input_files(_cfg: &Self::Config) -> Vec<PathBuf> {
         Vec::new()
+    }
+    /// The input files Ray ships to a worker: a Minari dataset is read from the worker's own
+    /// Minari root, as Minari reads it anywhere.
+    fn shipped_files(cfg: &Self::Config) -> Vec<PathBuf> {
+        let mut files = Self::input_files(cfg);
+        files.retain(|p| crate::run::minari::dataset_id(p).is_none());
+        files
     }
     /// The folder name of a sweep's run of `param` = `value` with `seed`.
     fn sweep_run_name(cfg: &Self::Config, param: &str, value: &str, seed: u64) -> String {

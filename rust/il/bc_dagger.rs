@@ -104,7 +104,7 @@ impl Algorithm for BcDagger {
             .into_iter()
             .chain(cfg.init_policy.as_mut())
         {
-            *p = std::path::absolute(&*p).map_err(|e| Error::io(&*p, e))?;
+            crate::run::paths::absolute_input(p)?;
         }
         Ok(())
     }

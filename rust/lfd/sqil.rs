@@ -8,7 +8,7 @@ use std::sync::atomic::AtomicBool;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::exp::{Algorithm, Observer, RunDir, RunSummary};
 use crate::nn::{Adam, Linear};
 use crate::rl::SacConfig;
@@ -45,10 +45,10 @@ impl SqilConfig {
     }
 }
 
-/// Makes `--expert_data` absolute: params.json must name it wherever a rerun or resume starts.
+/// Makes `--expert_data` absolute: params.json must name it wherever a rerun or resume starts
+/// (a Minari dataset's id stays as given).
 pub fn resolve_expert_data(path: &mut PathBuf) -> Result<()> {
-    *path = std::path::absolute(&*path).map_err(|e| Error::io(&*path, e))?;
-    Ok(())
+    crate::run::paths::absolute_input(path)
 }
 
 /// metrics.csv's columns after `itr`: SAC's, and the demonstrations' return.

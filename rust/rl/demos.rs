@@ -63,9 +63,7 @@ pub fn checked_paths(
 pub fn from_paths(paths: &[Trajectory], spec: &EnvSpec) -> Result<Demonstrations> {
     let mut ends = Vec::new();
     for p in paths {
-        let fell = crate::run::data_check::last_step_terminates(&spec.id, p)?;
-        // Where no state can be restored: a path shorter than the time limit fell.
-        ends.push(fell.unwrap_or(p.len() < spec.max_episode_steps));
+        ends.push(crate::run::data_check::ends_in_termination(spec, p)?);
     }
     let bounds = (&spec.action_low[..], &spec.action_high[..]);
     Ok(demonstrations(paths, &ends, bounds))

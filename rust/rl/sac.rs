@@ -15,7 +15,7 @@ use super::learner::{Batches, Learner, Optimized, param_sizes};
 use super::offpolicy::{LoopInputs, LoopSettings, STREAM_BC, STREAM_INIT};
 use super::replay::Sample;
 use super::update::{Agent, Losses, RngNoise};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::exp::{Algorithm, Observer, RunDir, RunSummary};
 use crate::nn::{Adam, Linear};
 use crate::run::derive_seed;
@@ -76,7 +76,7 @@ impl Algorithm for Sac {
     fn resolve_paths(cfg: &mut SacConfig) -> Result<()> {
         // Absolute: params.json must name the inputs wherever a rerun or resume starts.
         for p in cfg.init_policy.iter_mut().chain(cfg.bc_data.iter_mut()) {
-            *p = std::path::absolute(&*p).map_err(|e| Error::io(&*p, e))?;
+            crate::run::paths::absolute_input(p)?;
         }
         Ok(())
     }

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use super::paths::Trajectory;
-use crate::env::{EnvOptions, ObsLayout, facts, make, registered};
+use crate::env::{EnvOptions, EnvSpec, ObsLayout, facts, make, registered};
 use crate::error::{Error, Result};
 
 /// Transitions replayed from the first path (or fewer, when it is shorter).
@@ -90,6 +90,14 @@ pub fn last_step_terminates(env_id: &str, path: &Trajectory) -> Result<Option<bo
     env.set_state(&qpos, &obs[npos..])?;
     let step = env.step(&path.stepped_actions()[t * ac..(t + 1) * ac])?;
     Ok(Some(step.terminated))
+}
+
+/// Whether `path` ends in the env's termination rather than a time limit: the env's own word
+/// where its state can be restored (`last_step_terminates`), else a path shorter than the
+/// time limit.
+pub fn ends_in_termination(spec: &EnvSpec, path: &Trajectory) -> Result<bool> {
+    let fell = last_step_terminates(&spec.id, path)?;
+    Ok(fell.unwrap_or(path.len() < spec.max_episode_steps))
 }
 
 fn distance(a: &[f64], b: &[f64]) -> f64 {

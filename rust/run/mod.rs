@@ -1,9 +1,12 @@
-//! What every algorithm's run shares: rollouts of a policy (what acts: `Policy`) and the paths they make (CS285's
-//! format, expert data's too, checked against the env's physics), seeds derived from the one
-//! run seed, evaluation videos, the checkpoint markers a resume reads, and the machine's
+//! What every algorithm's run shares: rollouts of a policy (what acts: `Policy`) and the
+//! paths they make (CS285's format, expert data's too, checked against the env's physics;
+//! Minari datasets read and written as them), seeds derived from the one run seed, evaluation
+//! videos, the checkpoint markers a resume reads, and the machine's
 //! thread and memory limits.
 pub mod data_check;
 pub mod markers;
+pub mod minari;
+pub mod minari_write;
 pub mod paths;
 pub mod policy;
 pub mod resources;

@@ -216,10 +216,14 @@ impl Trajectory {
     }
 }
 
-/// Reads CS285 paths from a `.pkl` (restricted unpickler) or an `.npz` written by `save_paths`;
-/// a file without paths, or with an empty one, is an error.
+/// Reads CS285 paths from a `.pkl` (restricted unpickler) or an `.npz` written by `save_paths`,
+/// or a local Minari dataset's episodes as paths (`minari:<dataset_id>`); a file without
+/// paths, or with an empty one, is an error.
 pub fn load_paths(path: &Path) -> Result<Vec<Trajectory>> {
-    let paths = read_paths(path)?;
+    let paths = match super::minari::dataset_id(path) {
+        Some(id) => super::minari::load(id)?,
+        None => read_paths(path)?,
+    };
     if paths.is_empty() {
         return Err(Error::BadFile {
             path: path.to_path_buf(),
@@ -279,6 +283,15 @@ fn read_paths(path: &Path) -> Result<Vec<Trajectory>> {
         .collect()
 }
 
+/// An expert-data input made absolute (params.json must name it wherever a rerun or resume
+/// starts); a Minari dataset's `minari:<id>` stays as given, read from Minari's root.
+pub fn absolute_input(path: &mut std::path::PathBuf) -> Result<()> {
+    if super::minari::dataset_id(path).is_none() {
+        *path = std::path::absolute(&*path).map_err(|e| Error::io(&*path, e))?;
+    }
+    Ok(())
+}
+
 /// Writes paths as a pickle (a list of dicts of plain numpy arrays, loadable with a bare
 /// `pickle.load`) or, when the name ends in `.npz`, as `path<i>_<field>` arrays. The file is
 /// replaced atomically: a stop mid-write leaves the previous copy.
@@ -306,8 +319,10 @@ pub fn save_paths(path: &Path, paths: &[Trajectory]) -> Result<()> {
     write_atomic(path, &pickle_bytes(&PyData::List(list))?)
 }
 
-/// Checks that expert data fits the env: observation and action widths, naming both.
+/// Checks that expert data fits the env: a Minari dataset's recorded env, then observation
+/// and action widths, naming both.
 pub fn check_widths(file: &Path, paths: &[Trajectory], spec: &EnvSpec) -> Result<()> {
+    super::minari::check_env(file, spec)?;
     for p in paths {
         for (what, actual, expected) in [
             ("observation", p.ob_dim, spec.obs_dim),

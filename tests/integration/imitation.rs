@@ -36,11 +36,17 @@ fn command(method: &str, data: &Path, out: &Path) -> Command {
         .arg("--output_dir")
         .arg(out)
         .stdout(std::process::Stdio::null());
-    if method == "dac" {
-        // The discriminator's default 256-256 is most of a debug build's time here.
-        c.args(["--disc_hidden_size", "32"]);
-    }
     c
+}
+
+/// A run's settings past `command`'s: DAC's discriminator at 32-32 (its default 256-256 is
+/// most of a debug build's time here).
+fn small(method: &str) -> &'static [&'static str] {
+    if method == "dac" {
+        &["--disc_hidden_size", "32"]
+    } else {
+        &[]
+    }
 }
 
 /// Metrics rows without `TimeSinceStart`, NaN as its bits.
@@ -63,11 +69,17 @@ fn numbers(run: &Path) -> (Vec<String>, Vec<Vec<u64>>) {
 /// the same numbers. Returns the whole run's folder.
 fn kill_and_resume(method: &str, data: &Path, out: &Path) -> PathBuf {
     let whole = out.join("whole");
-    let o = command(method, data, &whole).output().unwrap();
+    let o = command(method, data, &whole)
+        .args(small(method))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let whole_run = only_logdir(&whole);
     let cut = out.join("cut");
-    let mut child = command(method, data, &cut).spawn().unwrap();
+    let mut child = command(method, data, &cut)
+        .args(small(method))
+        .spawn()
+        .unwrap();
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
     let run = loop {
         // Two replay chunks: the second checkpoint (a chunk is named by its first transition,
@@ -203,6 +215,7 @@ fn a_dac_run_logs_the_discriminators_losses_and_resumes_exactly_after_kill_9() {
     // SAC's: the discriminator learns, and no row has an absorbing reward.
     let out = dir.path().join("plain");
     let o = command("dac", &data, &out)
+        .args(small("dac"))
         .args(["--learn_absorbing", "false"])
         .output()
         .unwrap();

@@ -18,6 +18,7 @@ mod lab;
 mod lab_data;
 mod lab_experts;
 mod lab_flags;
+mod minari;
 mod models;
 mod nn;
 mod numpy_blas;

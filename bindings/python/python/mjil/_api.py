@@ -97,9 +97,11 @@ class Policy:
 
 
 def load_paths(path: str | os.PathLike) -> list[dict[str, np.ndarray]]:
-    """CS285 expert data (``expert_data_Hopper-v4.pkl``, or mjil's ``.npz``): a list of dicts of
-    ``observation``, ``action``, ``reward``, ``next_observation`` and ``terminal`` arrays (and
-    ``executed_action`` in data ``mjil collect --action_noise`` made)."""
+    """CS285 expert data (``expert_data_Hopper-v4.pkl``, or mjil's ``.npz``), or a local Minari
+    dataset's episodes (``"minari:mujoco/hopper/expert-v0"``, read from ``MINARI_DATASETS_PATH``
+    else ``~/.minari/datasets``): a list of dicts of ``observation``, ``action``, ``reward``,
+    ``next_observation`` and ``terminal`` arrays (and ``executed_action`` in data ``mjil collect
+    --action_noise`` made)."""
     return _mjil.load_paths(os.fspath(path))
 
 

@@ -1,0 +1,156 @@
+//! Minari datasets (`minari:<dataset_id>` inputs, `mjil collect --format minari`): a written
+//! dataset is never overwritten, and a dataset of another env, one with a field missing,
+//! lengths that disagree, a flag set mid-episode, a truncated file, counts its metadata
+//! contradicts, a link out of the file, another storage format or none at all is refused with
+//! exit 2, naming the episode and the field. (Minari's own loader and DataCollector against
+//! these: tests/python_bench/test_minari.py.)
+use std::path::Path;
+use std::process::Command;
+
+use crate::common::{mjil_bin, root, run_python, tempdir};
+
+fn with_root<'a>(c: &'a mut Command, minari: &Path) -> &'a mut Command {
+    c.env("MINARI_DATASETS_PATH", minari)
+}
+
+fn collect(minari: &Path, id: &str) -> std::process::Output {
+    let mut c = Command::new(mjil_bin());
+    c.args(["collect", "--expert_policy_file"])
+        .arg(root().join("experts/Hopper-v4.safetensors"))
+        .args([
+            "--env_name",
+            "Hopper-v4",
+            "--num_trajs",
+            "2",
+            "--ep_len",
+            "100",
+        ])
+        .args(["--format", "minari", "--dataset_id", id])
+        .args(["--num_episodes_average_score", "2"]);
+    with_root(&mut c, minari).output().unwrap()
+}
+
+/// Each broken copy of `t/hopper/good-v0` (made by h5py and json in .venv) and what the
+/// refusal must say.
+const BROKEN: &[(&str, &str, &str)] = &[
+    (
+        "missing",
+        "del f['episode_1/actions']",
+        "episode_1/actions: missing",
+    ),
+    (
+        "short",
+        "r = f['episode_0/rewards'][:-3]; del f['episode_0/rewards']; f['episode_0/rewards'] = r",
+        "field 'episode_0/observations': has shape [101, 11], expected 98 rows",
+    ),
+    (
+        "midway",
+        "t = f['episode_1/terminations'][()]; t[5] = True; f['episode_1/terminations'][...] = t",
+        "field 'episode_1/terminations': is set at step 5 of 100",
+    ),
+    (
+        "linked",
+        "del f['episode_0/actions']; f['episode_0/actions'] = h5py.ExternalLink('/etc/x.h5', '/a')",
+        "episode_0/actions: is a ExternalLink; only data inside the file is read",
+    ),
+    ("truncated", "TRUNCATE", "not a readable HDF5 file"),
+    (
+        "counted",
+        "META total_episodes 3",
+        "holds 2 episodes, its metadata.json says total_episodes 3",
+    ),
+    (
+        "arrow",
+        "META data_format \"arrow\"",
+        "field 'data_format': is \"arrow\"",
+    ),
+];
+
+const MAKE_BROKEN: &str = r#"
+import h5py, json, os, shutil, sys
+root, cases = sys.argv[1], json.loads(sys.argv[2])
+good = os.path.join(root, "t/hopper/good-v0")
+for name, edit in cases:
+    dst = os.path.join(root, f"t/hopper/{name}-v0")
+    shutil.copytree(good, dst)
+    data = os.path.join(dst, "data")
+    if edit == "TRUNCATE":
+        p = os.path.join(data, "main_data.hdf5")
+        os.truncate(p, os.path.getsize(p) // 2)
+    elif edit.startswith("META"):
+        _, key, value = edit.split(" ", 2)
+        p = os.path.join(data, "metadata.json")
+        m = json.load(open(p)); m[key] = json.loads(value); json.dump(m, open(p, "w"))
+    else:
+        with h5py.File(os.path.join(data, "main_data.hdf5"), "a") as f:
+            exec(edit)
+"#;
+
+#[test]
+fn minari_datasets_are_written_once_and_broken_ones_are_refused_naming_the_field() {
+    let dir = tempdir();
+    let minari = dir.path().join("minari");
+    let o = collect(&minari, "t/hopper/good-v0");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let data = minari.join("t/hopper/good-v0/data");
+    let before = std::fs::read(data.join("main_data.hdf5")).unwrap();
+    // Written once: a second collect of the same id is refused and leaves it as it was; an id
+    // that is not Minari's form never gets as far.
+    for (id, said) in [
+        ("t/hopper/good-v0", "is never overwritten"),
+        ("../escape-v0", "is not a Minari dataset id"),
+        ("t/hopper/noversion", "is not a Minari dataset id"),
+    ] {
+        let o = collect(&minari, id);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{id}: {err}");
+        assert!(err.contains(said), "{id}: {err}");
+    }
+    assert_eq!(std::fs::read(data.join("main_data.hdf5")).unwrap(), before);
+    let hidden: Vec<_> = std::fs::read_dir(minari.join("t/hopper"))
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "a temporary folder was left: {hidden:?}");
+
+    let cases: Vec<(&str, &str)> = BROKEN.iter().map(|(n, e, _)| (*n, *e)).collect();
+    let cases = serde_json::to_string(&cases).unwrap();
+    run_python(&["-c", MAKE_BROKEN, minari.to_str().unwrap(), &cases]);
+    let run = |id: &str, env: &str| {
+        let mut c = Command::new(mjil_bin());
+        c.args(["iqlearn", "--env_name", env, "--expert_data"])
+            .arg(format!("minari:{id}"))
+            .args(["--total_timesteps", "100", "--learning_starts", "50"])
+            .args(["--eval_freq", "100", "--eval_episodes", "1"])
+            .arg("--output_dir")
+            .arg(dir.path().join("runs"));
+        with_root(&mut c, &minari).output().unwrap()
+    };
+    let mut cases: Vec<(String, &str, &str)> = BROKEN
+        .iter()
+        .map(|(n, _, said)| (format!("t/hopper/{n}-v0"), "Hopper-v4", *said))
+        .collect();
+    cases.push((
+        "t/hopper/good-v0".into(),
+        "HalfCheetah-v4",
+        "the dataset was recorded on Hopper-v4, the run is on HalfCheetah-v4",
+    ));
+    cases.push((
+        "t/hopper/absent-v0".into(),
+        "Hopper-v4",
+        "minari download t/hopper/absent-v0",
+    ));
+    for (id, env, said) in &cases {
+        let o = run(id, env);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{id}: {err}");
+        assert!(err.contains(said), "{id}: {err}");
+    }
+    // The good one runs, and its run's params.json names the dataset as given.
+    let o = run("t/hopper/good-v0", "Hopper-v4");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run_dir = crate::common::only_logdir(&dir.path().join("runs"));
+    let params = std::fs::read_to_string(run_dir.join("params.json")).unwrap();
+    assert!(params.contains("\"minari:t/hopper/good-v0\""), "{params}");
+}
