@@ -12,37 +12,50 @@ import io
 
 import h5py
 import numpy as np
+from h5py import h5d, h5g, h5l, h5o, h5s
 
 import mjil_bridge as bridge
 
 FIELDS = ("observations", "actions", "rewards", "terminations", "truncations")
 
 
-def _member(group, name, what):
-    link = group.get(name, getlink=True)
-    if link is None:
+# h5py's low-level API: a third of the high-level one's time per array (5 arrays an episode).
+LINK_KINDS = {h5l.TYPE_SOFT: "a soft link", h5l.TYPE_EXTERNAL: "an external link"}
+
+
+def _open(gid, name, what):
+    """Object `name` of group `gid`, a hard link: any other would open another file."""
+    key = name.encode()
+    if not gid.links.exists(key):
         raise bridge.Refused(f"{what}: missing")
-    if not isinstance(link, h5py.HardLink):
-        raise bridge.Refused(f"{what}: is a {type(link).__name__}; only data inside the file is read")
-    return group[name]
+    kind = gid.links.get_info(key).type
+    if kind != h5l.TYPE_HARD:
+        raise bridge.Refused(f"{what}: is {LINK_KINDS.get(kind, 'a user-defined link')}; only data inside the file is read")
+    return h5o.open(gid, key)
 
 
-def _array(group, name, what, budget):
-    obj = _member(group, name, what)
-    if not isinstance(obj, h5py.Dataset):
+def _array(gid, name, what, budget):
+    d = _open(gid, name, what)
+    if not isinstance(d, h5d.DatasetID):
         raise bridge.Refused(f"{what}: is a group, expected an array (a Box space's)")
-    if obj.is_virtual or obj.external:
+    plist = d.get_create_plist()
+    if plist.get_layout() == h5d.VIRTUAL or plist.get_external_count() > 0:
         raise bridge.Refused(f"{what}: its data is stored outside the file; only data inside it is read")
-    if not bridge.simple_dtype(obj.dtype):
-        raise bridge.Refused(f"{what}: dtype {obj.dtype} is not a plain number or bool")
-    budget[0] -= obj.size
+    if not bridge.simple_dtype(d.dtype):
+        raise bridge.Refused(f"{what}: dtype {d.dtype} is not a plain number or bool")
+    size = int(np.prod(d.shape, dtype=np.int64))
+    budget[0] -= size
     if budget[0] < 0:
         raise bridge.Refused(f"{what}: the arrays hold more than {bridge.MAX_ELEMENTS} elements, the limit")
-    return obj[()]
+    out = np.empty(d.shape, dtype=d.dtype)
+    if size:
+        d.read(h5s.ALL, h5s.ALL, out)
+    return out
 
 
 def load_episodes(path, first):
-    """(episodes in the file, [[(field, array node)] for the first `first` (all: None)])."""
+    """(episodes in the file, the rows of each field in each episode read, {field: array node
+    of those episodes' arrays one after another}): five transfers instead of five an episode."""
     raw = bridge.read_input(path)
     budget = [bridge.MAX_ELEMENTS]
     try:
@@ -57,15 +70,25 @@ def load_episodes(path, first):
         others = sorted(n for n in names if n not in {f"episode_{i}" for i in range(count)})
         if others:
             raise bridge.Refused(f"{others[0]}: not an episode of 0..{count - 1} (episodes are episode_0, episode_1, ...)")
-        out = []
+        arrays = {name: [] for name in FIELDS}
         for i in range(count if first is None else min(first, count)):
             at = f"episode_{i}"
-            group = _member(f, at, at)
-            if not isinstance(group, h5py.Group):
+            gid = _open(f.id, at, at)
+            if not isinstance(gid, h5g.GroupID):
                 raise bridge.Refused(f"{at}: is an array, expected a group")
-            out.append([(name, bridge.array_node(_array(group, name, f"{at}/{name}", budget), f"{at}/{name}"))
-                        for name in FIELDS])
-        return count, out
+            for name in FIELDS:
+                a = _array(gid, name, f"{at}/{name}", budget)
+                if a.ndim == 0:
+                    raise bridge.Refused(f"{at}/{name}: is a scalar, expected an array over the episode's steps")
+                seen = arrays[name]
+                if seen and (a.shape[1:], a.dtype) != (seen[0].shape[1:], seen[0].dtype):
+                    raise bridge.Refused(f"{at}/{name}: has shape {a.shape} and dtype {a.dtype}, episode_0's "
+                                         f"rows are {seen[0].shape[1:]} of {seen[0].dtype}")
+                seen.append(a)
+        rows = [[a.shape[0] for a in arrays[name]] for name in FIELDS]
+        joined = {name: bridge.array_node(np.concatenate(arrays[name]) if arrays[name] else np.empty(0), name)
+                  for name in FIELDS}
+        return count, rows, [(name, joined[name]) for name in FIELDS]
 
 
 def dump_episodes(episodes):

@@ -56,22 +56,34 @@ pub fn load_episodes(
         let out = m
             .call_method1("load_episodes", (path.to_string_lossy().to_string(), first))
             .map_err(on_file)?;
-        let (count, episodes): (usize, Vec<Vec<Field<'_>>>) = out.extract().map_err(on_file)?;
-        let episodes = episodes
-            .into_iter()
-            .map(|fields| {
-                fields
-                    .into_iter()
-                    .map(|(name, node)| {
-                        let (_, payload): (String, Bound<'_, PyAny>) =
-                            node.extract().map_err(on_file)?;
-                        Ok((name, array_from(&payload).map_err(on_file)?))
-                    })
-                    .collect::<Result<Episode, BridgeError>>()
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        Ok((count, episodes))
+        let (count, rows, joined): (usize, Vec<Vec<usize>>, Vec<Field<'_>>) =
+            out.extract().map_err(on_file)?;
+        let mut fields = Vec::with_capacity(joined.len());
+        for (name, node) in joined {
+            let (_, payload): (String, Bound<'_, PyAny>) = node.extract().map_err(on_file)?;
+            fields.push((name, array_from(&payload).map_err(on_file)?));
+        }
+        Ok((count, split(&fields, &rows)))
     })
+}
+
+/// Each field's episodes back out of its joined array, by the rows each held.
+fn split(fields: &[(String, NdArray)], rows: &[Vec<usize>]) -> Vec<Episode> {
+    let episodes = rows.first().map_or(0, Vec::len);
+    let mut out: Vec<Episode> = (0..episodes).map(|_| Vec::new()).collect();
+    for ((name, joined), rows) in fields.iter().zip(rows) {
+        let tail: Vec<usize> = joined.shape.iter().skip(1).copied().collect();
+        let width: usize = tail.iter().product();
+        let mut at = 0;
+        for (ep, &n) in out.iter_mut().zip(rows) {
+            let mut shape = vec![n];
+            shape.extend(&tail);
+            let data = joined.data[at..at + n * width].to_vec();
+            at += n * width;
+            ep.push((name.clone(), NdArray::new(&joined.dtype, shape, data)));
+        }
+    }
+    out
 }
 
 /// What one episode's group holds when written: its attributes (`id`, `seed`, `total_steps`

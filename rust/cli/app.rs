@@ -22,7 +22,7 @@ pub enum Command {
     Replay(replay::ReplayArgs),
     /// Roll an expert (a CS285 pickle or a lab SAC actor) out and print its returns.
     Expert(expert::ExpertArgs),
-    /// Expert data (CS285's paths format) from an expert on an env, with optional action noise.
+    /// Expert data (CS285's paths format, or a Minari dataset) from an expert on an env, with optional action noise.
     Collect(collect::CollectArgs),
     /// The Rust side of ./scripts/bench, which runs each beside its anchor (envs, train, SAC).
     Bench(bench::BenchArgs),

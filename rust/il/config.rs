@@ -135,7 +135,7 @@ crate::settings! {
     pub struct BcDaggerConfig {
         /// The expert policy pickle.
         expert_policy_file: PathBuf, { aliases: &["-epf"], }
-        /// The expert data pickle.
+        /// The expert data pickle (or a local Minari dataset: minari:<dataset_id>).
         expert_data: PathBuf, { aliases: &["-ed"], }
         /// Env id, e.g. Ant-v4.
         env_name: String, { aliases: &["-env"], }

@@ -29,7 +29,8 @@ crate::sac_settings! {
     /// DAC's settings: SAC's (CleanRL's names and defaults), the demonstrations' and the
     /// discriminator's (google-research dac's names and defaults).
     pub struct DacConfig {
-        /// Expert paths to imitate (CS285's format or mjil collect's), checked against the
+        /// Expert paths to imitate (CS285's format, mjil collect's, or a local Minari dataset as
+        /// minari:<dataset_id>), checked against the
         /// env's physics; all their transitions (DAC's 1-in-20 subsampling is not applied).
         expert_data: PathBuf, { aliases: &["-ed"], }
         /// Imitate the first N trajectories of --expert_data.

@@ -25,7 +25,8 @@ crate::offpolicy_settings! {
     /// IQ-Learn's settings: the authors' MuJoCo ones (`conf/agent/sac.yaml`,
     /// `conf/method/iq.yaml`, `conf/env/*.yaml`, `scripts/run_mujoco.sh`) under SAC's names.
     pub struct IqLearnConfig {
-        /// Expert paths to imitate (CS285's format or mjil collect's), checked against the
+        /// Expert paths to imitate (CS285's format, mjil collect's, or a local Minari dataset as
+        /// minari:<dataset_id>), checked against the
         /// env's physics.
         expert_data: PathBuf, { aliases: &["-ed"], }
         /// Imitate the first N trajectories of --expert_data (IQ-Learn's expert.demos: 1).

@@ -24,7 +24,8 @@ use crate::run::derive_seed;
 crate::sac_settings! {
     /// SQIL's settings: SAC's (CleanRL's names and defaults) and the demonstrations'.
     pub struct SqilConfig {
-        /// Expert paths to imitate (CS285's format or mjil collect's), checked against the
+        /// Expert paths to imitate (CS285's format, mjil collect's, or a local Minari dataset as
+        /// minari:<dataset_id>), checked against the
         /// env's physics. Each gradient step takes --batch_size of the run's transitions
         /// (reward 0) and as many of these (reward 1).
         expert_data: PathBuf, { aliases: &["-ed"], }

@@ -142,8 +142,8 @@ crate::sac_settings! {
         /// env's widths and this --hidden_size; the critics start fresh. run_hw1's policies
         /// are refused: a tanh MLP is not SAC's squashed-Gaussian ReLU actor.
         init_policy: Option<PathBuf> = None, { unset: Some("none"), }
-        /// mjil: before RL, clone the expert into the actor: expert paths (CS285's format,
-        /// checked against this env's physics) for --bc_steps minibatches of --batch_size (MSE
+        /// mjil: before RL, clone the expert into the actor: expert paths (CS285's format or
+        /// minari:<dataset_id>, checked against this env's physics) for --bc_steps minibatches of --batch_size (MSE
         /// of the deterministic action, a fresh Adam at --policy_lr).
         bc_data: Option<PathBuf> = None, { unset: Some("none"), }
         /// mjil: the minibatch steps of --bc_data's cloning.

@@ -51,7 +51,7 @@ const BROKEN: &[(&str, &str, &str)] = &[
     (
         "linked",
         "del f['episode_0/actions']; f['episode_0/actions'] = h5py.ExternalLink('/etc/x.h5', '/a')",
-        "episode_0/actions: is a ExternalLink; only data inside the file is read",
+        "episode_0/actions: is an external link; only data inside the file is read",
     ),
     ("truncated", "TRUNCATE", "not a readable HDF5 file"),
     (
