@@ -6,10 +6,11 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 
-use crate::env::EnvOptions;
+use crate::env::{EnvOptions, EnvSpec};
 use crate::il::ExpertPolicy;
 use crate::run::data_check::ends_in_termination;
 use crate::run::minari_write::{DatasetInfo, Episode, reference_scores, save};
+use crate::run::rollout::uniform_episodes;
 use crate::run::{Roller, RolloutActor, return_stats, save_paths};
 
 #[derive(Debug, clap::Args)]
@@ -47,6 +48,10 @@ pub struct CollectArgs {
     pub format: Option<Format>,
     #[command(flatten)]
     pub minari: MinariArgs,
+    /// Uniformly random actions in the action bounds instead of the expert's (a `random`
+    /// dataset); the expert then gives only the reference score.
+    #[arg(long = "uniform_actions")]
+    pub uniform_actions: bool,
     /// Rollout threads (default: all cores); the data does not depend on it.
     #[arg(long = "num_threads", value_parser = super::hw1::count)]
     pub num_threads: Option<usize>,
@@ -81,6 +86,10 @@ pub struct MinariArgs {
     /// The metadata's `description` (left out when not given).
     #[arg(long)]
     pub description: Option<String>,
+    /// The policy whose average return is `ref_max_score` (default: --expert_policy_file; a
+    /// `medium` dataset names the expert here).
+    #[arg(long = "ref_expert_policy_file")]
+    pub ref_expert_policy_file: Option<PathBuf>,
     /// Episodes of random actions and of the expert whose average returns are the dataset's
     /// `ref_min_score` and `ref_max_score` (Minari's default 100; 0: no reference scores).
     #[arg(long = "num_episodes_average_score", default_value_t = 100, value_parser = clap::value_parser!(usize))]
@@ -146,12 +155,10 @@ pub fn run(args: &CollectArgs) -> Result<()> {
             args.action_noise
         );
     }
-    let target = target(args)?;
-    let file = crate::resolve_expert_path(&args.expert_policy_file).map_err(anyhow::Error::msg)?;
-    let expert = ExpertPolicy::load(&file)?;
-    if let Some(note) = expert.check_env(&args.env_name)? {
-        eprintln!("{note}");
+    if args.uniform_actions && args.action_noise > 0.0 {
+        bail!("--uniform_actions takes no --action_noise: its actions are random already");
     }
+    let target = target(args)?;
     let threads = args
         .num_threads
         .unwrap_or_else(super::expert::default_threads)
@@ -159,32 +166,40 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     let options = EnvOptions::with_max_episode_steps(args.ep_len);
     let mut roller = Roller::new(&args.env_name, &options, threads)?;
     let spec = roller.env().spec().clone();
-    if expert.act_dim() != spec.act_dim {
-        bail!(
-            "{}: the expert gives {} actions, but {} takes {}",
-            file.display(),
-            expert.act_dim(),
-            spec.id,
-            spec.act_dim
-        );
-    }
-    let actor = RolloutActor {
-        learner: &expert,
-        expert: None,
-        beta: 0.0,
-        action_noise: args.action_noise,
-        stop: None,
-    };
+    let (file, expert) = load_expert(&args.expert_policy_file, &spec)?;
     // Stream 0, as `mjil expert`: the same seed gives the same episodes.
-    let paths = roller
-        .sample_n_trajectories(&actor, args.num_trajs, spec.max_episode_steps, args.seed, 0)
-        .with_context(|| format!("rolling out {}", file.display()))?;
+    let paths = if args.uniform_actions {
+        uniform_episodes(
+            roller.env_mut(),
+            args.num_trajs,
+            spec.max_episode_steps,
+            args.seed,
+            0,
+        )?
+    } else {
+        let actor = RolloutActor {
+            learner: &expert,
+            expert: None,
+            beta: 0.0,
+            action_noise: args.action_noise,
+            stop: None,
+        };
+        roller
+            .sample_n_trajectories(&actor, args.num_trajs, spec.max_episode_steps, args.seed, 0)
+            .with_context(|| format!("rolling out {}", file.display()))?
+    };
+    let source = if args.uniform_actions {
+        "uniform random actions".to_string()
+    } else {
+        file.file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+    };
     let written = match target {
         Target::Paths(out) => {
             save_paths(&out, &paths)?;
             out
         }
-        Target::Minari(id) => save_minari(args, id, &file, &expert, &mut roller, &paths)?,
+        Target::Minari(id) => save_minari(args, id, &source, &expert, &mut roller, &paths)?,
     };
     let s = return_stats(&paths);
     println!(
@@ -193,7 +208,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         written.display(),
         paths.len(),
         paths.iter().map(|p| p.len()).sum::<usize>(),
-        file.display(),
+        source,
         spec.id,
         args.action_noise,
         s.mean,
@@ -209,23 +224,26 @@ pub fn run(args: &CollectArgs) -> Result<()> {
 fn save_minari(
     args: &CollectArgs,
     id: String,
-    file: &std::path::Path,
+    name: &str,
     expert: &ExpertPolicy,
     roller: &mut Roller,
     paths: &[crate::run::Trajectory],
 ) -> Result<PathBuf> {
     let spec = roller.env().spec().clone();
-    let n = args.minari.num_episodes_average_score;
+    let m = &args.minari;
+    let n = m.num_episodes_average_score;
+    let reference = match &m.ref_expert_policy_file {
+        Some(p) => Some(load_expert(p, &spec)?.1),
+        None => None,
+    };
     let ref_scores = if n == 0 {
         None
     } else {
-        let (min, max) = reference_scores(roller, expert, n, args.seed)?;
+        let (min, max) =
+            reference_scores(roller, reference.as_ref().unwrap_or(expert), n, args.seed)?;
         Some((min, max, n))
     };
-    let name = file
-        .file_name()
-        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    let m = &args.minari;
+    let name = name.to_string();
     let info = DatasetInfo {
         dataset_id: id,
         algorithm_name: Some(m.algorithm_name.clone().unwrap_or(name)),
@@ -245,4 +263,24 @@ fn save_minari(
         })
         .collect::<crate::error::Result<Vec<_>>>()?;
     Ok(save(&info, &episodes, &spec)?)
+}
+
+/// An expert file (resolved as everywhere) checked against the env: its recorded task and its
+/// action width.
+fn load_expert(given: &std::path::Path, spec: &EnvSpec) -> Result<(PathBuf, ExpertPolicy)> {
+    let file = crate::resolve_expert_path(given).map_err(anyhow::Error::msg)?;
+    let expert = ExpertPolicy::load(&file)?;
+    if let Some(note) = expert.check_env(&spec.id)? {
+        eprintln!("{note}");
+    }
+    if expert.act_dim() != spec.act_dim {
+        bail!(
+            "{}: the expert gives {} actions, but {} takes {}",
+            file.display(),
+            expert.act_dim(),
+            spec.id,
+            spec.act_dim
+        );
+    }
+    Ok((file, expert))
 }

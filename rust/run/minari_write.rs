@@ -6,13 +6,11 @@ use std::path::{Path, PathBuf};
 
 use mjil_bindings::hdf5::{self, EpisodeOut};
 use mjil_bindings::python::{NdArray, PyData};
-use rand::{RngExt, SeedableRng};
-use rand_pcg::Pcg64;
 
 use super::minari::{check_id, datasets_root};
 use super::paths::Trajectory;
-use super::rollout::{Roller, RolloutActor, derive_seed};
-use crate::env::{EnvOptions, EnvSpec, make};
+use super::rollout::{Roller, RolloutActor, uniform_episodes};
+use crate::env::EnvSpec;
 use crate::error::{Error, Result};
 use crate::outputs::{io_error, write_atomic};
 
@@ -50,30 +48,11 @@ pub fn reference_scores(
     n: usize,
     seed: u64,
 ) -> Result<(f64, f64)> {
-    let spec = roller.env().spec().clone();
-    let mut env = make(
-        &spec.id,
-        &EnvOptions::with_max_episode_steps(Some(spec.max_episode_steps)),
-    )?;
-    let mut rng = Pcg64::seed_from_u64(derive_seed(seed, 3, 0));
-    let mut random = 0.0;
-    let mut action = vec![0.0; spec.act_dim];
-    for k in 0..n {
-        env.reset(Some(derive_seed(seed, 3, k as u64 + 1)));
-        loop {
-            for (a, (lo, hi)) in action
-                .iter_mut()
-                .zip(spec.action_low.iter().zip(&spec.action_high))
-            {
-                *a = rng.random_range(*lo..=*hi);
-            }
-            let step = env.step(&action)?;
-            random += step.reward;
-            if step.terminated || step.truncated {
-                break;
-            }
-        }
-    }
+    let max_steps = roller.env().spec().max_episode_steps;
+    let mean = |paths: &[Trajectory]| {
+        paths.iter().map(Trajectory::total_reward).sum::<f64>() / paths.len() as f64
+    };
+    let random = uniform_episodes(roller.env_mut(), n, max_steps, seed, 3)?;
     let actor = RolloutActor {
         learner: expert,
         expert: None,
@@ -81,9 +60,8 @@ pub fn reference_scores(
         action_noise: 0.0,
         stop: None,
     };
-    let paths = roller.sample_n_trajectories(&actor, n, spec.max_episode_steps, seed, 2)?;
-    let expert_mean = paths.iter().map(Trajectory::total_reward).sum::<f64>() / n as f64;
-    Ok((random / n as f64, expert_mean))
+    let experts = roller.sample_n_trajectories(&actor, n, max_steps, seed, 2)?;
+    Ok((mean(&random), mean(&experts)))
 }
 
 /// Writes `episodes` of `spec`'s env as dataset `info.dataset_id` under Minari's root, and

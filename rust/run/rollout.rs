@@ -282,6 +282,50 @@ pub fn sample_trajectory_states(
     Ok(path)
 }
 
+/// `n` whole episodes of uniformly random actions in the action bounds (float32, as
+/// Gymnasium's `action_space.sample()` gives), of at most `max_path_length` steps: episode k
+/// is reset with `derive_seed(seed, stream, k)` and draws from its own generator, so the
+/// paths depend on the seed alone.
+pub fn uniform_episodes(
+    env: &mut dyn Env,
+    n: usize,
+    max_path_length: usize,
+    seed: u64,
+    stream: u64,
+) -> Result<Vec<Trajectory>> {
+    let spec = env.spec().clone();
+    let mut paths = Vec::with_capacity(n);
+    let mut action = vec![0.0; spec.act_dim];
+    for k in 0..n as u64 {
+        let seed = derive_seed(seed, stream, k);
+        let mut rng = Pcg64::seed_from_u64(seed ^ 0x5EED);
+        let mut path = Trajectory::new(spec.obs_dim, spec.act_dim);
+        let mut ob = env.reset(Some(seed)).to_vec();
+        for steps in 1..=max_path_length.max(1) {
+            for (a, (&lo, &hi)) in action
+                .iter_mut()
+                .zip(spec.action_low.iter().zip(&spec.action_high))
+            {
+                let u: f64 = rng.random();
+                *a = ((lo + (hi - lo) * u) as f32).clamp(lo as f32, hi as f32) as f64;
+            }
+            let step = env.step(&action)?;
+            let done = step.terminated || step.truncated || steps == max_path_length;
+            path.observation.extend_from_slice(&ob);
+            path.action.extend_from_slice(&action);
+            path.reward.push(step.reward);
+            path.next_observation.extend_from_slice(step.obs);
+            path.terminal.push(done as u8 as f64);
+            ob.copy_from_slice(step.obs);
+            if done {
+                break;
+            }
+        }
+        paths.push(path);
+    }
+    Ok(paths)
+}
+
 /// Mean, std (population, as numpy), max and min of the paths' returns, and mean length.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ReturnStats {

@@ -154,3 +154,47 @@ fn minari_datasets_are_written_once_and_broken_ones_are_refused_naming_the_field
     let params = std::fs::read_to_string(run_dir.join("params.json")).unwrap();
     assert!(params.contains("\"minari:t/hopper/good-v0\""), "{params}");
 }
+
+/// `mjil collect --uniform_actions`: random datasets, float32 actions inside the bounds, the
+/// same episodes whatever the thread count, and the random actions' return far below the
+/// expert's.
+#[test]
+fn uniform_actions_collect_the_same_random_episodes_on_any_thread_count() {
+    let dir = tempdir();
+    let collect = |threads: &str| {
+        let out = dir.path().join(format!("random_{threads}.pkl"));
+        let o = Command::new(mjil_bin())
+            .args(["collect", "--expert_policy_file"])
+            .arg(root().join("experts/Hopper-v4.safetensors"))
+            .args([
+                "--env_name",
+                "Hopper-v4",
+                "--num_trajs",
+                "6",
+                "--uniform_actions",
+            ])
+            .args(["--num_threads", threads, "--output"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let (one, two) = (collect("1"), collect("2"));
+    assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(&two).unwrap());
+    let paths = mjil::run::load_paths(&one).unwrap();
+    assert_eq!(paths.len(), 6);
+    let actions: Vec<f64> = paths.iter().flat_map(|p| p.action.clone()).collect();
+    assert!(
+        actions
+            .iter()
+            .all(|a| (-1.0..=1.0).contains(a) && *a == *a as f32 as f64)
+    );
+    // Spread over the box, not a constant: both signs, far from zero somewhere.
+    assert!(actions.iter().any(|&a| a > 0.5) && actions.iter().any(|&a| a < -0.5));
+    let mean = paths.iter().map(|p| p.total_reward()).sum::<f64>() / 6.0;
+    assert!(
+        mean < 200.0,
+        "random Hopper falls at once: mean return {mean}"
+    );
+}
