@@ -268,18 +268,31 @@ pub fn sample_trajectory_states(
             log.qvel.extend_from_slice(env.qvel());
             log.ctrl.extend_from_slice(&action);
         }
-        let step = env.step(&action)?;
-        let done = step.terminated || step.truncated || steps == max_path_length;
-        path.observation.extend_from_slice(&ob);
-        path.reward.push(step.reward);
-        path.next_observation.extend_from_slice(step.obs);
-        path.terminal.push(done as u8 as f64);
-        ob.copy_from_slice(step.obs);
-        if done {
+        if step_into(env, &action, &mut ob, &mut path, steps == max_path_length)? {
             break;
         }
     }
     Ok(path)
+}
+
+/// Steps `env` with `action` from observation `ob` and records the transition in `path`
+/// (its action is the caller's to record); `ob` becomes the next observation. Whether the
+/// episode is over: terminated, truncated, or at its `last` step.
+fn step_into(
+    env: &mut dyn Env,
+    action: &[f64],
+    ob: &mut [f64],
+    path: &mut Trajectory,
+    last: bool,
+) -> Result<bool> {
+    let step = env.step(action)?;
+    let done = step.terminated || step.truncated || last;
+    path.observation.extend_from_slice(ob);
+    path.reward.push(step.reward);
+    path.next_observation.extend_from_slice(step.obs);
+    path.terminal.push(done as u8 as f64);
+    ob.copy_from_slice(step.obs);
+    Ok(done)
 }
 
 /// `n` whole episodes of uniformly random actions in the action bounds (float32, as
@@ -309,15 +322,8 @@ pub fn uniform_episodes(
                 let u: f64 = rng.random();
                 *a = ((lo + (hi - lo) * u) as f32).clamp(lo as f32, hi as f32) as f64;
             }
-            let step = env.step(&action)?;
-            let done = step.terminated || step.truncated || steps == max_path_length;
-            path.observation.extend_from_slice(&ob);
             path.action.extend_from_slice(&action);
-            path.reward.push(step.reward);
-            path.next_observation.extend_from_slice(step.obs);
-            path.terminal.push(done as u8 as f64);
-            ob.copy_from_slice(step.obs);
-            if done {
+            if step_into(env, &action, &mut ob, &mut path, steps == max_path_length)? {
                 break;
             }
         }
