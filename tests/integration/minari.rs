@@ -198,3 +198,49 @@ fn uniform_actions_collect_the_same_random_episodes_on_any_thread_count() {
         "random Hopper falls at once: mean return {mean}"
     );
 }
+
+/// kill -9 while the dataset is written: its files are in a hidden folder Minari does not list
+/// until the last rename, so a stop leaves no dataset at all, never one in part.
+#[test]
+fn a_collect_killed_while_it_writes_leaves_no_dataset_that_loads_in_part() {
+    let dir = tempdir();
+    let minari = dir.path().join("minari");
+    let mut c = Command::new(mjil_bin());
+    c.args(["collect", "--expert_policy_file"])
+        .arg(root().join("experts/Hopper-v4.safetensors"))
+        .args(["--env_name", "Hopper-v4", "--num_trajs", "20"])
+        .args(["--format", "minari", "--dataset_id", "t/hopper/killed-v0"])
+        .args(["--num_episodes_average_score", "0"])
+        .stdout(std::process::Stdio::null());
+    let mut child = with_root(&mut c, &minari).spawn().unwrap();
+    let parent = minari.join("t/hopper");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    loop {
+        let writing = std::fs::read_dir(&parent).is_ok_and(|d| {
+            d.flatten().any(|e| {
+                e.file_name()
+                    .to_string_lossy()
+                    .starts_with(".killed-v0.tmp")
+            })
+        });
+        if writing {
+            break;
+        }
+        assert!(std::time::Instant::now() < deadline, "no write began");
+        std::thread::sleep(std::time::Duration::from_micros(200));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        !parent.join("killed-v0").exists(),
+        "the kill landed after the rename: no mid-write stop was tried"
+    );
+    // Nothing Minari lists is left in part: only the hidden folder, if anything.
+    let listed: Vec<String> = std::fs::read_dir(&parent)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.starts_with('.') && n != "namespace_metadata.json")
+        .collect();
+    assert!(listed.is_empty(), "{listed:?}");
+}
