@@ -93,10 +93,19 @@ pub fn parse(
 /// The command line's run of algorithm `A`: Ctrl-C and SIGTERM stop it; returns the exit
 /// code (2 for any error, as CS285's argparse gives for bad flags).
 pub fn main<A: Algorithm>(cmd: Command, argv: impl IntoIterator<Item = String>) -> i32 {
-    let given = match parse(cmd, A::settings(), argv) {
+    let argv: Vec<String> = argv.into_iter().collect();
+    let given = match parse(cmd, A::settings(), argv.iter().cloned()) {
         Ok(given) => given,
         Err(e) => {
             let _ = e.print();
+            if e.kind() == clap::error::ErrorKind::UnknownArgument {
+                for (flag, instead) in A::flag_hints() {
+                    let named = |a: &String| a.split('=').next() == Some(&format!("--{flag}"));
+                    if argv.iter().any(named) {
+                        eprintln!("note: {} has no --{flag}: {instead}", A::command());
+                    }
+                }
+            }
             return if e.use_stderr() { 2 } else { 0 };
         }
     };

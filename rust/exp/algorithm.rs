@@ -76,6 +76,11 @@ pub trait Algorithm {
     fn iterations(cfg: &Self::Config) -> usize;
     /// What a figure calls the method (`BC`, `DAgger`, `SAC`).
     fn method(cfg: &Self::Config) -> &'static str;
+    /// Flags users bring from other tools that this algorithm names otherwise: (the flag
+    /// without `--`, what to give instead), said when the flag is refused.
+    fn flag_hints() -> &'static [(&'static str, &'static str)] {
+        &[]
+    }
     /// The inputs a run reads, files and Minari datasets (`minari:<id>`).
     fn input_files(_cfg: &Self::Config) -> Vec<PathBuf> {
         Vec::new()

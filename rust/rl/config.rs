@@ -130,6 +130,14 @@ macro_rules! offpolicy_algorithm {
         fn validate(cfg: &$config) -> $crate::error::Result<()> {
             cfg.validate()
         }
+
+        fn flag_hints() -> &'static [(&'static str, &'static str)] {
+            &[(
+                "learning_rate",
+                "its learning rates are --policy_lr (the actor's and α's) and --q_lr \
+                 (the critics'), as CleanRL names them",
+            )]
+        }
     };
 }
 

@@ -104,7 +104,8 @@ fn load_init_actor(path: &Path, cfg: &SacConfig, spec: &EnvSpec) -> Result<Actor
                 "a run_hw1 policy (a tanh MLP from observations to actions) is not SAC's actor \
                  (two ReLU layers of --hidden_size with mean and log-std heads, squashed by \
                  tanh to the action bounds): start from a SAC actor file (mjil sac \
-                 --save_params)"
+                 --save_params), or start SAC from a clone with --bc_data (the expert data \
+                 run_hw1 cloned, cloned into SAC's own actor)"
                     .into(),
             ));
         }

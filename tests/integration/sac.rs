@@ -200,6 +200,11 @@ fn bad_sac_settings_exit_2_naming_them_and_leave_nothing() {
             "0 demonstration rows",
         ),
         (&["--init_alpha", "0"][..], "init_alpha"),
+        // run_hw1's flag for it: SAC's two learning rates named.
+        (
+            &["--learning_rate", "1e-3"][..],
+            "--policy_lr (the actor's and α's) and --q_lr",
+        ),
     ] {
         let o = sac(dir.path(), "1", extra);
         assert_eq!(o.status.code(), Some(2), "{extra:?}");

@@ -110,7 +110,7 @@ fn init_policy_starts_the_actor_from_a_sac_actor_file_and_refuses_others() {
     let refused = dir.path().join("refused");
     for (file, hidden, says) in [
         (&trained, "64", "hidden size 32"),
-        (&hw1, "32", "a run_hw1 policy (a tanh MLP"),
+        (&hw1, "32", "or start SAC from a clone with --bc_data"),
     ] {
         let o = Command::new(mjil_bin())
             .args([

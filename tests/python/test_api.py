@@ -215,6 +215,10 @@ def test_run_hw1_flag_errors_are_value_errors(tmp_path):
     with pytest.raises(ValueError, match="nope.pkl: no such file"):
         mjil.run_hw1(expert_policy_file=str(tmp_path / "nope.pkl"), expert_data=str(tmp_path / "nope.pkl"),
                      env_name="Hopper-v4", exp_name="x", output_dir=str(tmp_path))
+    # A command line as one string is refused, not split into characters.
+    for run in (mjil.run_hw1, mjil.sac):
+        with pytest.raises(TypeError, match=r"shlex.split\('-env Hopper-v4'\)"):
+            run("-env Hopper-v4")
     assert list(tmp_path.iterdir()) == []
 
 

@@ -162,6 +162,10 @@ def run_hw1(args: list[str] | None = None, *, on_iteration: Callable[[int, dict]
 
 
 def _run(algorithm: str, args, on_iteration, flags: dict[str, Any]) -> RunResult:
+    if isinstance(args, (str, bytes, os.PathLike)):
+        # A string is a sequence of characters: each would be taken as an argument.
+        raise TypeError(f"args is a list of command-line arguments, not one string: give "
+                        f"shlex.split({args!r}) or the flags by name")
     argv = [str(a) for a in (args or [])]
     settings = json.dumps({k: v for k, v in flags.items() if v is not None}, default=_setting_json)
     code, logdir = _mjil.run(algorithm, argv, settings, on_iteration)
