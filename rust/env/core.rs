@@ -59,6 +59,9 @@ pub trait Env: Send {
     /// Gymnasium's `set_state`: writes `qpos` and `qvel`, then `mj_forward`, and refreshes the
     /// observation. Does not touch the step counter.
     fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()>;
+    /// Gymnasium's `init_qpos`/`init_qvel`, which each `reset` adds its noise to (an edit of
+    /// them on Gymnasium's env takes effect at its next reset, as here).
+    fn set_init_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()>;
     /// The whole state between steps, for a copy or a checkpoint (see `EnvState`).
     fn state(&self) -> EnvState;
     /// Continues from `state` (taken from an env of the same id and options): the steps

@@ -310,6 +310,25 @@ impl<T: Task> MujocoEnv<T> {
     }
 }
 
+impl<T: Task> MujocoEnv<T> {
+    fn check_state_lengths(&self, qpos: &[f64], qvel: &[f64]) -> Result<()> {
+        for (field, got, want) in [
+            ("qpos", qpos.len(), self.spec.nq),
+            ("qvel", qvel.len(), self.spec.nv),
+        ] {
+            if got != want {
+                return Err(Error::StateLength {
+                    env: self.spec.id.clone(),
+                    field,
+                    expected: want,
+                    actual: got,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 impl<T: Task> Env for MujocoEnv<T> {
     fn spec(&self) -> &EnvSpec {
         &self.spec
@@ -377,22 +396,17 @@ impl<T: Task> Env for MujocoEnv<T> {
     }
 
     fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()> {
-        for (field, got, want) in [
-            ("qpos", qpos.len(), self.spec.nq),
-            ("qvel", qvel.len(), self.spec.nv),
-        ] {
-            if got != want {
-                return Err(Error::StateLength {
-                    env: self.spec.id.clone(),
-                    field,
-                    expected: want,
-                    actual: got,
-                });
-            }
-        }
+        self.check_state_lengths(qpos, qvel)?;
         self.scratch_qpos.copy_from_slice(qpos);
         self.scratch_qvel.copy_from_slice(qvel);
         self.write_state(true)
+    }
+
+    fn set_init_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()> {
+        self.check_state_lengths(qpos, qvel)?;
+        self.sim.init_qpos.copy_from_slice(qpos);
+        self.sim.init_qvel.copy_from_slice(qvel);
+        Ok(())
     }
 
     fn state(&self) -> EnvState {

@@ -229,6 +229,29 @@ def test_gymnasiums_attributes_are_there_and_equal(env_id, kwargs):
         ours._ctrl_cost_weight = 0.5
 
 
+@pytest.mark.parametrize("env_id", ["Hopper-v4", "Humanoid-v5"])
+def test_an_edit_of_init_qpos_counts_from_the_next_reset_as_in_gymnasium(env_id):
+    theirs, ours = gym.make(env_id).unwrapped, gym.make("mjil/" + env_id).unwrapped
+    for env in (theirs, ours):
+        env.init_qpos[1] += 0.5  # in place
+        env.init_qvel = env.init_qvel + 0.25  # a new array
+    for seed in (3, None):
+        a, b = theirs.reset(seed=seed)[0], ours.reset(seed=seed)[0]
+        assert np.array_equal(a, b), seed
+        assert np.array_equal(theirs.data.qpos, ours.qpos)
+    for _ in range(5):
+        action = theirs.action_space.sample()
+        assert np.array_equal(theirs.step(action)[0], ours.step(action)[0])
+    # What Gymnasium refuses or takes, the same: dt has no setter; frame_skip, which the Rust
+    # env steps, is refused with what to do instead of being taken and ignored.
+    with pytest.raises(AttributeError):
+        theirs.dt = 0.5
+    with pytest.raises(AttributeError):
+        ours.dt = 0.5
+    with pytest.raises(AttributeError, match="frame_skip=8 to gymnasium.make"):
+        ours.frame_skip = 8
+
+
 @pytest.mark.parametrize("env_id, kwargs", [("Hopper-v4", {}), ("Hopper-v5", {}), ("Walker2d-v5", {}),
                                             ("Ant-v4", {"healthy_z_range": (0.3, 0.6)}),
                                             ("Ant-v5", {"healthy_z_range": (0.3, 0.6)}), ("Humanoid-v4", {})])

@@ -467,6 +467,17 @@ impl Env {
         Ok(())
     }
 
+    /// Gymnasium's `init_qpos`/`init_qvel` for the resets that follow.
+    fn set_init_state(
+        &self,
+        qpos: PyReadonlyArray1<'_, f64>,
+        qvel: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<()> {
+        self.lock()
+            .set_init_state(qpos.as_slice()?, qvel.as_slice()?)
+            .map_err(to_py)
+    }
+
     /// The env's whole state as JSON (`mjil::env::EnvState` and Gymnasium's reset flag):
     /// what a pickle or a `copy.deepcopy` of the Gymnasium env carries.
     fn save_state(&self) -> String {

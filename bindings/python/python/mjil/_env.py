@@ -72,7 +72,7 @@ class MjilEnv(gym.Env):
         spec = self._env.spec()
         self.env_id = env_id
         self.frame_skip = spec["frame_skip"]
-        self.dt = spec["dt"]
+        self._dt = spec["dt"]
         self.metadata = {"render_modes": _RENDER_MODES, "render_fps": int(np.round(1.0 / self.dt))}
         self.render_mode = render_mode
         self.width, self.height = width, height
@@ -94,7 +94,16 @@ class MjilEnv(gym.Env):
             raise AttributeError(
                 f"{name} is fixed when the env is made (the Rust env holds it): pass "
                 f"{name[1:]}={value!r} to gymnasium.make('mjil/{self.env_id}', ...) instead")
+        if name == "frame_skip" and "frame_skip" in self.__dict__:
+            raise AttributeError(
+                f"frame_skip is fixed when the env is made (the Rust env steps it): pass "
+                f"frame_skip={value!r} to gymnasium.make('mjil/{self.env_id}', ...) (v5 ids)")
         super().__setattr__(name, value)
+
+    @property
+    def dt(self) -> float:
+        """Gymnasium's `dt`: `model.opt.timestep * frame_skip` (read-only, as Gymnasium's)."""
+        return self._dt
 
     def __getstate__(self) -> dict[str, Any]:
         """A pickle or ``copy.deepcopy`` holds the Rust env's whole state (MuJoCo's integration
@@ -115,6 +124,10 @@ class MjilEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         seed = check_seed(seed)
         super().reset(seed=seed)
+        # Gymnasium's reset_model reads init_qpos/init_qvel: an edit (in place or a new array)
+        # counts from the next reset, as there.
+        self._env.set_init_state(np.ascontiguousarray(self.init_qpos, dtype=np.float64),
+                                 np.ascontiguousarray(self.init_qvel, dtype=np.float64))
         return self._env.reset(seed)
 
     def step(self, action):
