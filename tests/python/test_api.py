@@ -269,7 +269,7 @@ def test_ctrl_c_stops_run_hw1_with_every_file_valid(tmp_path):
 def test_bad_single_env_input_raises_named_errors():
     env = mjil.make("Hopper-v4")
     with pytest.raises(gym.error.ResetNeeded):
-        env.unwrapped.step(np.zeros(3))
+        env.step(np.zeros(3))  # gymnasium.make's OrderEnforcing, as for Gymnasium's env
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"shape \(4,\).*\(3,\)"):
         env.unwrapped.step(np.zeros(4))
@@ -291,12 +291,15 @@ def test_bad_single_env_input_raises_named_errors():
         mjil.make("Hopper-v4", healthy_z_range="tall")
     with pytest.raises(gym.error.Error):
         mjil.make("Pusher-v4")  # Gymnasium's own refuses MuJoCo 3: not an mjil id
-    # Terminated: stepping on without a reset is refused, as Gymnasium's contract says.
-    env.reset(seed=0)
-    env.unwrapped.set_state(np.array([0, 0.3, 0, 0, 0, 0.0]), np.zeros(6))
-    assert env.step(np.zeros(3, np.float32))[2]
-    with pytest.raises(gym.error.ResetNeeded):
-        env.step(np.zeros(3, np.float32))
+    # Terminated: the env steps on without a reset, as Gymnasium's does (its wrappers refuse a
+    # step only before the first reset), to the same numbers.
+    theirs = gym.make("Hopper-v4")
+    for e in (env, theirs):
+        e.reset(seed=0)
+        e.unwrapped.set_state(np.array([0, 0.3, 0, 0, 0, 0.0]), np.zeros(6))
+    for _ in range(3):
+        a, b = env.step(np.zeros(3, np.float32)), theirs.step(np.zeros(3, np.float32))
+        assert a[2] and b[2] and np.array_equal(a[0], b[0]) and a[1] == b[1]
     env.reset(seed=0)
     assert env.step(np.zeros(3, np.float32))[0].shape == (11,)
 

@@ -203,13 +203,17 @@ def test_a_deepcopy_or_pickle_of_a_stepped_env_continues_identically(env_id):
     assert env.unwrapped._env.elapsed_steps() == 0 and c.unwrapped._env.elapsed_steps() == 1
 
 
-def test_a_copy_before_reset_still_needs_a_reset():
+def test_the_unwrapped_env_steps_before_a_reset_as_gymnasiums_and_so_does_a_copy():
     import copy
 
     env = mjil.MjilEnv("Hopper-v4")
+    theirs = gym.make("Hopper-v4").unwrapped
     c = copy.deepcopy(env)
-    with pytest.raises(gym.error.ResetNeeded):
-        c.step(np.zeros(3, np.float32))
+    action = np.array([0.1, -0.2, 0.3], np.float32)
+    want = theirs.step(action)
+    for e in (env, c):
+        got = e.step(action)
+        assert np.array_equal(got[0], want[0]) and got[1] == want[1]
     with pytest.raises(ValueError, match="not a saved mjil env state"):
         env._env.load_state("{")
 

@@ -2,7 +2,6 @@
 //! checks and errors), stepped with the GIL released. The Gymnasium class around it (spaces,
 //! seeding, render mode) is `mjil._env.MjilEnv`, whose `step` is this one.
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use numpy::{
     PyArray1, PyArray3, PyArrayDescrMethods, PyArrayMethods, PyReadonlyArray1,
@@ -144,9 +143,8 @@ pub fn openblas_kernel() -> &'static str {
     mjil::env::OpenBlasKernel::numpy().name()
 }
 
-/// gymnasium's `ResetNeeded` and `numpy.asarray`, looked up once.
+/// `numpy.asarray`, looked up once.
 struct Types {
-    reset_needed: Py<PyAny>,
     asarray: Py<PyAny>,
 }
 
@@ -155,9 +153,7 @@ static TYPES: PyOnceLock<Types> = PyOnceLock::new();
 fn types(py: Python<'_>) -> PyResult<&Types> {
     TYPES.get_or_try_init(py, || {
         let np = py.import("numpy")?;
-        let err = py.import("gymnasium.error")?;
         Ok(Types {
-            reset_needed: err.getattr("ResetNeeded")?.unbind(),
             asarray: np.getattr("asarray")?.unbind(),
         })
     })
@@ -242,8 +238,6 @@ pub struct Env {
     env: Mutex<Box<dyn RustEnv>>,
     id: String,
     kwargs: Vec<(String, String)>,
-    /// Gymnasium's contract: `step` needs a `reset` first and after a terminating step.
-    needs_reset: AtomicBool,
     frames: Mutex<Frames>,
     /// The state the last step started from and its controls (see `FrameState`).
     last_step: Mutex<FrameState>,
@@ -355,7 +349,6 @@ impl Env {
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Saved {
     env: mjil::env::EnvState,
-    needs_reset: bool,
     /// What `render` redraws after a step (older saves have none: the state's own poses).
     #[serde(default)]
     last_step: FrameState,
@@ -380,7 +373,6 @@ impl Env {
             env: Mutex::new(env),
             id: id.to_string(),
             kwargs,
-            needs_reset: AtomicBool::new(true),
             frames: Mutex::new(Frames::default()),
             last_step: Mutex::new(FrameState::default()),
             info_keys: Mutex::new(Vec::new()),
@@ -409,7 +401,6 @@ impl Env {
             env.reset(seed);
         });
         self.last_step().stepped = false;
-        self.needs_reset.store(false, Ordering::Relaxed);
         Ok((
             PyArray1::from_slice(py, env.obs()),
             self.info_dict(py, env, env.reset_info(), false)?,
@@ -417,14 +408,10 @@ impl Env {
     }
 
     /// Gymnasium's `step`: (obs, reward, terminated, truncated, info) with Gymnasium's types,
-    /// stepped with the GIL released.
+    /// stepped with the GIL released. As Gymnasium's unwrapped MuJoCo env, it steps before a
+    /// reset and after a termination alike (`gymnasium.make`'s OrderEnforcing wrapper is what
+    /// refuses a step before the first reset).
     fn step<'py>(&self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<StepOut<'py>> {
-        if self.needs_reset.load(Ordering::Relaxed) {
-            let t = types(py)?;
-            return Err(PyErr::from_value(t.reset_needed.bind(py).call1((
-                "Cannot call step() before reset(), nor after a step that terminated; call reset() first",
-            ))?));
-        }
         let mut guard = self.lock();
         let env: &mut dyn RustEnv = &mut **guard;
         let act_dim = env.spec().act_dim;
@@ -443,9 +430,6 @@ impl Env {
             .map_err(to_py)?;
         last.stepped = true;
         drop(last);
-        if terminated {
-            self.needs_reset.store(true, Ordering::Relaxed);
-        }
         Ok((
             PyArray1::from_slice(py, env.obs()),
             py_value(py, self.reward_kind, reward, f32)?,
@@ -478,12 +462,11 @@ impl Env {
             .map_err(to_py)
     }
 
-    /// The env's whole state as JSON (`mjil::env::EnvState` and Gymnasium's reset flag):
+    /// The env's whole state as JSON (`mjil::env::EnvState`, the last step's frame state):
     /// what a pickle or a `copy.deepcopy` of the Gymnasium env carries.
     fn save_state(&self) -> String {
         let saved = Saved {
             env: self.lock().state(),
-            needs_reset: self.needs_reset.load(Ordering::Relaxed),
             last_step: self.last_step().clone(),
             aim: self.frames().aim.clone(),
         };
@@ -495,7 +478,6 @@ impl Env {
         let saved: Saved = serde_json::from_str(text)
             .map_err(|e| PyValueError::new_err(format!("not a saved mjil env state: {e}")))?;
         self.lock().restore(&saved.env).map_err(to_py)?;
-        self.needs_reset.store(saved.needs_reset, Ordering::Relaxed);
         *self.last_step() = saved.last_step;
         let mut frames = self.frames();
         frames.close();
