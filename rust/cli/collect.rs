@@ -188,6 +188,13 @@ pub fn run(args: &CollectArgs) -> Result<()> {
             .sample_n_trajectories(&actor, args.num_trajs, spec.max_episode_steps, args.seed, 0)
             .with_context(|| format!("rolling out {}", file.display()))?
     };
+    if !args.uniform_actions {
+        let limit = spec.max_episode_steps;
+        if let Some(w) = crate::run::rollout::falls_at_once_warning(&paths, limit, &file, &spec.id)
+        {
+            eprintln!("{w}");
+        }
+    }
     let source = if args.uniform_actions {
         "uniform random actions".to_string()
     } else {

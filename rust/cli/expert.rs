@@ -57,6 +57,9 @@ pub fn run(args: &ExpertArgs) -> Result<()> {
     let paths = roller
         .sample_n_trajectories(&actor, args.episodes, ep_len, args.seed, 0)
         .with_context(|| format!("rolling out {}", args.expert_policy_file.display()))?;
+    if let Some(w) = crate::run::rollout::falls_at_once_warning(&paths, ep_len, &file, &args.env) {
+        eprintln!("{w}");
+    }
     let s = return_stats(&paths);
     if args.json {
         println!(

@@ -332,6 +332,26 @@ pub fn uniform_episodes(
     Ok(paths)
 }
 
+/// A warning when every one of `policy`'s episodes ended within 5% of the time limit: an
+/// expert that falls at once was likely made for another env or another version of it (the
+/// course's `Humanoid.pkl` falls in 16 of Humanoid-v4's 1000 steps: its observations differ).
+pub fn falls_at_once_warning(
+    paths: &[Trajectory],
+    max_episode_steps: usize,
+    policy: &std::path::Path,
+    env: &str,
+) -> Option<String> {
+    let longest = paths.iter().map(Trajectory::len).max()?;
+    (longest * 20 <= max_episode_steps).then(|| {
+        format!(
+            "warning: every episode of {} on {env} ended within {longest} of its {max_episode_steps} \
+             steps: the policy falls at once, as an expert of another env or another version of \
+             it does (observations that mean other things)",
+            policy.display()
+        )
+    })
+}
+
 /// Mean, std (population, as numpy), max and min of the paths' returns, and mean length.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ReturnStats {

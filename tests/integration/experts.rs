@@ -243,3 +243,36 @@ fn run_hw1_refuses_another_envs_data_of_the_same_widths() {
         "{stderr}"
     );
 }
+
+/// The course's Humanoid.pkl on today's Humanoid-v4 falls in 16 steps: `mjil expert` and
+/// `mjil collect` say so, naming the likely cause; a standing expert gets no word.
+#[test]
+fn an_expert_that_falls_at_once_is_named_with_the_likely_cause() {
+    let Some(humanoid) = expert("Humanoid.pkl") else {
+        return;
+    };
+    let dir = tempdir();
+    let run = |file: &std::path::Path, env: &str, cmd: &str| {
+        let mut c = std::process::Command::new(crate::common::mjil_bin());
+        c.arg(cmd).arg("--expert_policy_file").arg(file);
+        if cmd == "expert" {
+            c.args(["--env", env, "--episodes", "2"]);
+        } else {
+            c.args(["--env_name", env, "--num_trajs", "2", "--output"])
+                .arg(dir.path().join(format!("{env}.pkl")));
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    for cmd in ["expert", "collect"] {
+        let said = run(&humanoid, "Humanoid-v4", cmd);
+        assert!(
+            said.contains("ended within 16 of its 1000 steps")
+                && said.contains("another version of it"),
+            "{cmd}: {said}"
+        );
+    }
+    let hopper = crate::common::root().join("experts/Hopper-v4.safetensors");
+    assert!(!run(&hopper, "Hopper-v4", "expert").contains("warning"));
+}
