@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde_json::{Map, Value};
@@ -421,9 +420,6 @@ fn run_local<A: Algorithm>(
         .jobs
         .unwrap_or_else(super::expert::default_threads)
         .max(1);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()?;
     let pb = ProgressBar::new(todo.len() as u64);
     pb.set_style(
         ProgressStyle::with_template("sweep [{bar:30}] {pos}/{len} runs {elapsed}")
@@ -431,54 +427,74 @@ fn run_local<A: Algorithm>(
             .progress_chars("=> "),
     );
     let stop = &signals.stop;
-    let (started, finished) = (AtomicUsize::new(0), AtomicUsize::new(0));
-    let results: Vec<Result<bool>> = pool.install(|| {
-        todo.par_iter()
-            .map(|job| {
-                started.fetch_add(1, Ordering::SeqCst);
-                // The runs' notes were the user's to read once, before the sweep.
-                let (inputs, _notes) = A::load(&job.config)?;
-                // A folder without `done` is what an interrupted run left: start it afresh.
-                // The sweep lock makes sure no other sweep is writing into it.
-                if job.logdir.exists() {
-                    std::fs::remove_dir_all(&job.logdir)
-                        .with_context(|| format!("removing {}", job.logdir.display()))?;
+    let (next, finished) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let running = AtomicUsize::new(0);
+    // One plain thread per core, each taking the next run when its own is done: never a rayon
+    // pool, whose workers take up queued runs while they wait on a run's inner pool, which
+    // would start every run at once, interleaved on the cores (and each run's TimeSinceStart
+    // would count the others' time).
+    let one = |job: &Job<A::Config>| -> Result<bool> {
+        // The runs' notes were the user's to read once, before the sweep.
+        let (inputs, _notes) = A::load(&job.config)?;
+        // A folder without `done` is what an interrupted run left: start it afresh.
+        // The sweep lock makes sure no other sweep is writing into it.
+        if job.logdir.exists() {
+            std::fs::remove_dir_all(&job.logdir)
+                .with_context(|| format!("removing {}", job.logdir.display()))?;
+        }
+        std::fs::create_dir(&job.logdir)
+            .with_context(|| format!("creating {}", job.logdir.display()))?;
+        write_params::<A>(&job.config, &job.logdir)?;
+        let dir = RunDir {
+            logdir: job.logdir.clone(),
+            resume: false,
+            verbose: false,
+        };
+        let summary = A::train(&job.config, inputs, &dir, stop, None)?;
+        if summary.interrupted {
+            return Ok(false);
+        }
+        write_atomic(&job.logdir.join("done"), b"")?;
+        // A line per finished run, with the counts (as a Ray sweep prints them).
+        let done = finished.fetch_add(1, Ordering::SeqCst) + 1;
+        let ret = summary
+            .last_metrics
+            .iter()
+            .flatten()
+            .find(|(k, _)| *k == "Eval_AverageReturn")
+            .map_or(f64::NAN, |&(_, v)| v);
+        let others = running.load(Ordering::SeqCst) - 1;
+        let pending = todo.len().saturating_sub(next.load(Ordering::SeqCst));
+        pb.suspend(|| {
+            println!(
+                "done {}: Eval_AverageReturn {ret:.1} ({done} done, {others} running, {pending} \
+                 pending, {threads} at a time)",
+                job.logdir.file_name().unwrap_or_default().to_string_lossy(),
+            )
+        });
+        pb.inc(1);
+        Ok(true)
+    };
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..threads.min(todo.len()) {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(job) = todo.get(i) else { break };
+                    running.fetch_add(1, Ordering::SeqCst);
+                    let r = one(job);
+                    running.fetch_sub(1, Ordering::SeqCst);
+                    let failed = !matches!(r, Ok(true));
+                    results.lock().expect("no panic holds it").push(r);
+                    if failed {
+                        break;
+                    }
                 }
-                std::fs::create_dir(&job.logdir)
-                    .with_context(|| format!("creating {}", job.logdir.display()))?;
-                write_params::<A>(&job.config, &job.logdir)?;
-                let dir = RunDir {
-                    logdir: job.logdir.clone(),
-                    resume: false,
-                    verbose: false,
-                };
-                let summary = A::train(&job.config, inputs, &dir, stop, None)?;
-                if summary.interrupted {
-                    return Ok(false);
-                }
-                write_atomic(&job.logdir.join("done"), b"")?;
-                // A line per finished run, with the counts (as a Ray sweep prints them).
-                let done = finished.fetch_add(1, Ordering::SeqCst) + 1;
-                let now = started.load(Ordering::SeqCst);
-                let ret = summary
-                    .last_metrics
-                    .iter()
-                    .flatten()
-                    .find(|(k, _)| *k == "Eval_AverageReturn")
-                    .map_or(f64::NAN, |&(_, v)| v);
-                pb.suspend(|| {
-                    println!(
-                        "done {}: Eval_AverageReturn {ret:.1} ({done} done, {} running, {} pending)",
-                        job.logdir.file_name().unwrap_or_default().to_string_lossy(),
-                        now - done,
-                        todo.len() - now
-                    )
-                });
-                pb.inc(1);
-                Ok(true)
-            })
-            .collect()
+            });
+        }
     });
+    let results = results.into_inner().expect("no panic holds it");
     pb.finish_and_clear();
     let mut interrupted = false;
     for r in results {

@@ -370,7 +370,14 @@ fn a_sac_sweep_runs_through_the_core_and_each_run_equals_a_lone_run() {
     assert_eq!(lines.len(), 4, "{said}");
     assert!(
         lines[3].contains("Eval_AverageReturn")
-            && lines[3].contains("(4 done, 0 running, 0 pending)"),
+            && lines[3].contains("(4 done, 0 running, 0 pending, 2 at a time)"),
+        "{said}"
+    );
+    // Never more runs at once than --jobs: the first to finish had at most one beside it and
+    // left two pending (a run's rollouts once let a waiting core start every queued run).
+    assert!(
+        lines[0].contains("(1 done, 1 running, 2 pending, 2 at a time)")
+            || lines[0].contains("(1 done, 0 running, 2 pending, 2 at a time)"),
         "{said}"
     );
     let dir = only_logdir(out.path());
