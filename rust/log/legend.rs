@@ -23,25 +23,35 @@ pub(super) enum EntryKind {
 /// figure is narrow: the legend panel takes at most 40% of it).
 pub(super) const LEGEND_CHARS: usize = 26;
 
-/// `text` in rows of at most `chars` characters, broken at spaces.
+/// `text` in rows of at most `chars` characters, broken at spaces; a word longer than a row
+/// (a flag's or an env's name) is broken after a `_`, `-`, `/` or `.` of its own, and cut only
+/// where a part is still longer than a row.
 pub(super) fn wrap(text: &str, chars: usize) -> Vec<String> {
+    let chars = chars.max(1);
     let mut rows: Vec<String> = vec![String::new()];
-    // A word longer than a row (a flag's name) is cut into rows of its own.
-    let words = text.split(' ').flat_map(|w| {
-        let c: Vec<char> = w.chars().collect();
-        c.chunks(chars.max(1))
-            .map(|p| p.iter().collect::<String>())
-            .collect::<Vec<_>>()
-    });
-    for word in words {
+    let mut push = |piece: &str, glue: &str| {
         let last = rows.last_mut().expect("one row");
-        if !last.is_empty() && last.chars().count() + 1 + word.chars().count() > chars {
-            rows.push(word);
+        let n = |s: &str| s.chars().count();
+        if !last.is_empty() && n(last) + n(glue) + n(piece) > chars {
+            rows.push(piece.to_string());
         } else {
             if !last.is_empty() {
-                last.push(' ');
+                last.push_str(glue);
             }
-            last.push_str(&word);
+            last.push_str(piece);
+        }
+    };
+    for word in text.split(' ') {
+        if word.chars().count() <= chars {
+            push(word, " ");
+            continue;
+        }
+        for (i, part) in word.split_inclusive(['_', '-', '/', '.']).enumerate() {
+            let c: Vec<char> = part.chars().collect();
+            for (j, cut) in c.chunks(chars).enumerate() {
+                let glue = if i == 0 && j == 0 { " " } else { "" };
+                push(&cut.iter().collect::<String>(), glue);
+            }
         }
     }
     rows
@@ -169,11 +179,17 @@ mod tests {
     use super::*;
 
     #[test]
-    fn legend_rows_break_at_spaces_and_cut_longer_words() {
+    fn legend_rows_break_at_spaces_and_long_words_at_their_own_joints() {
         assert_eq!(wrap("default --lr 5e-3", 26), ["default --lr 5e-3"]);
         assert_eq!(
             wrap("default --num_agent_train_steps_per_iter 1000", 20),
-            ["default", "--num_agent_train_st", "eps_per_iter 1000"]
+            ["default --num_agent_", "train_steps_per_iter", "1000"]
         );
+        // An env's name in parentheses keeps its closing one (it was cut off alone).
+        assert_eq!(
+            wrap("SAC (InvertedDoublePendulum-v5)", 26),
+            ["SAC", "(InvertedDoublePendulum-", "v5)"]
+        );
+        assert_eq!(wrap("abcdefghij", 4), ["abcd", "efgh", "ij"]);
     }
 }
