@@ -24,8 +24,8 @@ pub(super) enum EntryKind {
 pub(super) const LEGEND_CHARS: usize = 26;
 
 /// `text` in rows of at most `chars` characters, broken at spaces; a word longer than a row
-/// (a flag's or an env's name) is broken after a `_`, `-`, `/` or `.` of its own, and cut only
-/// where a part is still longer than a row.
+/// (a flag's or an env's name) is broken at its own joints (`joints`), and cut only where a
+/// part is still longer than a row.
 pub(super) fn wrap(text: &str, chars: usize) -> Vec<String> {
     let chars = chars.max(1);
     let mut rows: Vec<String> = vec![String::new()];
@@ -46,7 +46,7 @@ pub(super) fn wrap(text: &str, chars: usize) -> Vec<String> {
             push(word, " ");
             continue;
         }
-        for (i, part) in word.split_inclusive(['_', '-', '/', '.']).enumerate() {
+        for (i, part) in joints(word).into_iter().enumerate() {
             let c: Vec<char> = part.chars().collect();
             for (j, cut) in c.chunks(chars).enumerate() {
                 let glue = if i == 0 && j == 0 { " " } else { "" };
@@ -55,6 +55,26 @@ pub(super) fn wrap(text: &str, chars: usize) -> Vec<String> {
         }
     }
     rows
+}
+
+/// `word` in parts that end after a `_`, `-`, `/` or `.`, or before a capital that follows a
+/// small letter (`InvertedDouble|Pendulum`).
+fn joints(word: &str) -> Vec<String> {
+    let mut parts = vec![String::new()];
+    let mut prev: Option<char> = None;
+    for c in word.chars() {
+        let camel = c.is_uppercase() && prev.is_some_and(char::is_lowercase);
+        if camel && !parts.last().expect("one part").is_empty() {
+            parts.push(String::new());
+        }
+        parts.last_mut().expect("one part").push(c);
+        if matches!(c, '_' | '-' | '/' | '.') {
+            parts.push(String::new());
+        }
+        prev = Some(c);
+    }
+    parts.retain(|p| !p.is_empty());
+    parts
 }
 
 pub(super) fn entries(fig: &Figure) -> Vec<Entry> {
@@ -185,10 +205,14 @@ mod tests {
             wrap("default --num_agent_train_steps_per_iter 1000", 20),
             ["default --num_agent_", "train_steps_per_iter", "1000"]
         );
-        // An env's name in parentheses keeps its closing one (it was cut off alone).
+        // An env's name breaks between its words, never leaving its ")" alone.
         assert_eq!(
             wrap("SAC (InvertedDoublePendulum-v5)", 26),
-            ["SAC", "(InvertedDoublePendulum-", "v5)"]
+            ["SAC (InvertedDouble", "Pendulum-v5)"]
+        );
+        assert_eq!(
+            wrap("SAC (InvertedDoublePendulum-v5)", 14),
+            ["SAC (Inverted", "Double", "Pendulum-v5)"]
         );
         assert_eq!(wrap("abcdefghij", 4), ["abcd", "efgh", "ij"]);
     }

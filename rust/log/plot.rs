@@ -226,7 +226,7 @@ fn render<DB: DrawingBackend>(
         y: (y0, y1),
         x_label: &x_label,
         y_label: &y_label,
-        custom: custom_ticks(fig),
+        custom: custom_ticks(fig, (width - panel) as f64 / k - 70.0),
         n_x,
         n_y,
     };
@@ -283,8 +283,10 @@ fn x_tick_label(fig: &Figure, x_fmt: &TickFormat, x: f64) -> String {
     }
 }
 
-/// Swept values and categories are labelled exactly, under their own ticks.
-fn custom_ticks(fig: &Figure) -> Option<Vec<(f64, String)>> {
+/// Swept values and categories are labelled exactly, under their own ticks; values, where
+/// their labels would not fit side by side in `room_pt` points of axis, every k-th of them
+/// (the first kept), so that no two labels touch.
+fn custom_ticks(fig: &Figure, room_pt: f64) -> Option<Vec<(f64, String)>> {
     match (&fig.x_axis, &fig.x_ticks) {
         (XAxis::Categories(c), _) => Some(
             c.iter()
@@ -292,7 +294,14 @@ fn custom_ticks(fig: &Figure) -> Option<Vec<(f64, String)>> {
                 .map(|(i, n)| (i as f64, n.clone()))
                 .collect(),
         ),
-        (_, Some(t)) => Some(t.iter().copied().zip(value_labels(t)).collect()),
+        (_, Some(t)) => {
+            let ticks: Vec<(f64, String)> = t.iter().copied().zip(value_labels(t)).collect();
+            // A 10 pt digit is about 6.4 pt wide; 10 pt between labels.
+            let widest = ticks.iter().map(|(_, l)| l.chars().count()).max()?;
+            let fit = ((room_pt / (widest as f64 * 6.4 + 10.0)).floor() as usize).max(2);
+            let every = ticks.len().div_ceil(fit);
+            Some(ticks.into_iter().step_by(every.max(1)).collect())
+        }
         _ => None,
     }
 }
@@ -432,4 +441,26 @@ where
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn value_ticks_too_wide_to_sit_side_by_side_are_thinned_never_overlapped() {
+        let mut fig = Figure::new("t", "Env steps", "Eval_AverageReturn");
+        fig.x_ticks = Some(vec![2500.0, 5000.0, 7500.0, 10000.0, 12500.0]);
+        let labels = |room: f64| -> Vec<String> {
+            custom_ticks(&fig, room)
+                .unwrap()
+                .into_iter()
+                .map(|(_, l)| l)
+                .collect()
+        };
+        // Five 5-digit labels need about 210 pt side by side.
+        assert_eq!(labels(300.0), ["2500", "5000", "7500", "10000", "12500"]);
+        assert_eq!(labels(100.0), ["2500", "10000"]);
+        assert_eq!(labels(170.0), ["2500", "7500", "12500"]);
+    }
 }
