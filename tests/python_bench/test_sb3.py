@@ -33,11 +33,11 @@ def test_sb3_check_env_passes(env_id):
 def ppo_log(env_id, folder):
     torch.set_num_threads(1)
     venv = make_vec_env(env_id, n_envs=1, seed=0)
-    model = PPO("MlpPolicy", venv, n_steps=512, batch_size=64, seed=0, device="cpu", verbose=0)
+    model = PPO("MlpPolicy", venv, n_steps=256, batch_size=64, seed=0, device="cpu", verbose=0)
     model.set_logger(configure(str(folder), ["csv"]))
-    # Two rollouts of 512 steps and the update between them (the update's 80 minibatches
-    # decide the second rollout).
-    model.learn(total_timesteps=1024)
+    # Two rollouts of 256 steps (Hopper's episodes end in each) and the update between them
+    # (the update's 40 minibatches decide the second rollout).
+    model.learn(total_timesteps=512)
     rows = list(csv.DictReader(open(folder / "progress.csv")))
     params = torch.cat([p.detach().flatten() for p in model.policy.parameters()]).numpy()
     return rows, params
