@@ -9,6 +9,7 @@ sizes the file declares within the bridge's limit (so a compressed chunk cannot 
 what its shape says).
 """
 import io
+import math
 
 import h5py
 import numpy as np
@@ -43,7 +44,7 @@ def _array(gid, name, what, budget):
         raise bridge.Refused(f"{what}: its data is stored outside the file; only data inside it is read")
     if not bridge.simple_dtype(d.dtype):
         raise bridge.Refused(f"{what}: dtype {d.dtype} is not a plain number or bool")
-    size = int(np.prod(d.shape, dtype=np.int64))
+    size = math.prod(d.shape)
     budget[0] -= size
     if budget[0] < 0:
         raise bridge.Refused(f"{what}: the arrays hold more than {bridge.MAX_ELEMENTS} elements, the limit")
@@ -67,7 +68,8 @@ def load_episodes(path, first):
         count = 0
         while f"episode_{count}" in names:
             count += 1
-        others = sorted(n for n in names if n not in {f"episode_{i}" for i in range(count)})
+        episodes = {f"episode_{i}" for i in range(count)}
+        others = sorted(names - episodes)
         if others:
             raise bridge.Refused(f"{others[0]}: not an episode of 0..{count - 1} (episodes are episode_0, episode_1, ...)")
         arrays = {name: [] for name in FIELDS}
