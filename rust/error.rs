@@ -91,6 +91,19 @@ pub enum Error {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
+    /// `BadFile`: `path`'s `field` is wrong, as `message` says.
+    pub(crate) fn bad_file(
+        path: impl Into<PathBuf>,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Error {
+        Error::BadFile {
+            path: path.into(),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
     pub(crate) fn io(path: impl Into<PathBuf>, e: impl std::fmt::Display) -> Error {
         Error::Io {
             path: path.into(),

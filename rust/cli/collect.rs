@@ -10,7 +10,7 @@ use crate::env::{EnvOptions, EnvSpec};
 use crate::il::ExpertPolicy;
 use crate::run::data_check::ends_in_termination;
 use crate::run::minari_write::{DatasetInfo, Episode, reference_scores, save};
-use crate::run::rollout::uniform_episodes;
+use crate::run::rollout::{falls_at_once_warning, uniform_episodes};
 use crate::run::{Roller, RolloutActor, return_stats, save_paths};
 
 #[derive(Debug, clap::Args)]
@@ -109,7 +109,8 @@ fn target(args: &CollectArgs) -> Result<Target> {
     });
     match (format, &args.output, &args.minari.dataset_id) {
         (Format::Minari, None, Some(id)) => {
-            crate::run::minari::check_id(id, "dataset_id")?;
+            // Before any rollout, as a file output is checked.
+            crate::run::minari_write::check_new(id)?;
             Ok(Target::Minari(id.clone()))
         }
         (Format::Minari, Some(_), _) => {
@@ -168,38 +169,24 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     let spec = roller.env().spec().clone();
     let (file, expert) = load_expert(&args.expert_policy_file, &spec)?;
     // Stream 0, as `mjil expert`: the same seed gives the same episodes.
-    let paths = if args.uniform_actions {
-        uniform_episodes(
-            roller.env_mut(),
-            args.num_trajs,
-            spec.max_episode_steps,
-            args.seed,
-            0,
-        )?
+    let (paths, source) = if args.uniform_actions {
+        let max = spec.max_episode_steps;
+        let paths = uniform_episodes(roller.env_mut(), args.num_trajs, max, args.seed, 0)?;
+        (paths, "uniform random actions".to_string())
     } else {
         let actor = RolloutActor {
-            learner: &expert,
-            expert: None,
-            beta: 0.0,
             action_noise: args.action_noise,
-            stop: None,
+            ..RolloutActor::of(&expert)
         };
-        roller
-            .sample_n_trajectories(&actor, args.num_trajs, spec.max_episode_steps, args.seed, 0)
-            .with_context(|| format!("rolling out {}", file.display()))?
-    };
-    if !args.uniform_actions {
-        let limit = spec.max_episode_steps;
-        if let Some(w) = crate::run::rollout::falls_at_once_warning(&paths, limit, &file, &spec.id)
-        {
+        let max = spec.max_episode_steps;
+        let paths = roller
+            .sample_n_trajectories(&actor, args.num_trajs, max, args.seed, 0)
+            .with_context(|| format!("rolling out {}", file.display()))?;
+        if let Some(w) = falls_at_once_warning(&paths, max, &file, &spec.id) {
             eprintln!("{w}");
         }
-    }
-    let source = if args.uniform_actions {
-        "uniform random actions".to_string()
-    } else {
-        file.file_name()
-            .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+        let name = file.file_name().unwrap_or_default().to_string_lossy();
+        (paths, name.into_owned())
     };
     let written = match target {
         Target::Paths(out) => {

@@ -47,13 +47,7 @@ pub fn run(args: &ExpertArgs) -> Result<()> {
         args.num_threads.unwrap_or_else(default_threads),
     )?;
     let ep_len = roller.env().spec().max_episode_steps;
-    let actor = RolloutActor {
-        learner: &expert,
-        expert: None,
-        beta: 0.0,
-        action_noise: 0.0,
-        stop: None,
-    };
+    let actor = RolloutActor::of(&expert);
     let paths = roller
         .sample_n_trajectories(&actor, args.episodes, ep_len, args.seed, 0)
         .with_context(|| format!("rolling out {}", args.expert_policy_file.display()))?;

@@ -85,13 +85,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         tb_gif: false,
     };
     let mut recorder = VideoRecorder::new(&spec, &options, settings, 1)?;
-    let actor = RolloutActor {
-        learner: policy.as_ref(),
-        expert: None,
-        beta: 0.0,
-        action_noise: 0.0,
-        stop: None,
-    };
+    let actor = RolloutActor::of(policy.as_ref());
     let episode = record_episode(env.as_mut(), &actor, args.steps, args.seed)?;
     let pb = progress_bar(true, episode.frames as u64, "render");
     let start = Instant::now();

@@ -46,14 +46,6 @@ pub struct ExpertPolicy {
     trained_on: Option<String>,
 }
 
-fn bad(path: &Path, field: &str, message: impl Into<String>) -> Error {
-    Error::BadFile {
-        path: path.to_path_buf(),
-        field: field.to_string(),
-        message: message.into(),
-    }
-}
-
 fn child<'a>(path: &Path, node: &'a PyData, at: &str, key: &str) -> Result<&'a PyData> {
     let field = if at.is_empty() {
         key.to_string()
@@ -62,13 +54,13 @@ fn child<'a>(path: &Path, node: &'a PyData, at: &str, key: &str) -> Result<&'a P
     };
     match node {
         PyData::Dict(_) => node.get(key).ok_or_else(|| {
-            bad(
+            Error::bad_file(
                 path,
                 &field,
                 "missing (expected the CS285 GaussianPolicy format)",
             )
         }),
-        other => Err(bad(
+        other => Err(Error::bad_file(
             path,
             at,
             format!("expected a dict, found {}", other.kind()),
@@ -80,7 +72,7 @@ fn array<'a>(path: &Path, node: &'a PyData, field: &str) -> Result<&'a NdArray> 
     match node {
         PyData::Array(a) => {
             if let Some(i) = a.data.iter().position(|x| !x.is_finite()) {
-                return Err(bad(
+                return Err(Error::bad_file(
                     path,
                     field,
                     format!("element {i} is {}, not finite", a.data[i]),
@@ -88,7 +80,7 @@ fn array<'a>(path: &Path, node: &'a PyData, field: &str) -> Result<&'a NdArray> 
             }
             Ok(a)
         }
-        other => Err(bad(
+        other => Err(Error::bad_file(
             path,
             field,
             format!("expected an array, found {}", other.kind()),
@@ -101,7 +93,7 @@ fn row(path: &Path, node: &PyData, field: &str) -> Result<Vec<f64>> {
     let a = array(path, node, field)?;
     match a.shape.as_slice() {
         [1, _] | [_] => Ok(a.data.clone()),
-        s => Err(bad(
+        s => Err(Error::bad_file(
             path,
             field,
             format!("expected shape (1, n), found {s:?}"),
@@ -114,16 +106,16 @@ fn affine(path: &Path, node: &PyData, at: &str) -> Result<Affine> {
     let at = format!("{at}.AffineLayer");
     let w = array(path, child(path, layer, &at, "W")?, &format!("{at}.W"))?;
     let [rows, cols] = w.shape[..] else {
-        return Err(bad(
+        return Err(Error::bad_file(
             path,
-            &format!("{at}.W"),
+            format!("{at}.W"),
             format!("expected 2 dimensions, found shape {:?}", w.shape),
         ));
     };
     if rows == 0 || cols == 0 {
-        return Err(bad(
+        return Err(Error::bad_file(
             path,
-            &format!("{at}.W"),
+            format!("{at}.W"),
             format!(
                 "has shape {:?}; a layer needs a width of at least 1",
                 w.shape
@@ -132,9 +124,9 @@ fn affine(path: &Path, node: &PyData, at: &str) -> Result<Affine> {
     }
     let b = row(path, child(path, layer, &at, "b")?, &format!("{at}.b"))?;
     if b.len() != cols {
-        return Err(bad(
+        return Err(Error::bad_file(
             path,
-            &format!("{at}.b"),
+            format!("{at}.b"),
             format!("has {} entries, W has {cols} columns", b.len()),
         ));
     }
@@ -157,7 +149,7 @@ fn to_f32(path: &Path, field: &str, values: &[f64]) -> Result<Vec<f32>> {
             if y.is_finite() {
                 Ok(y)
             } else {
-                Err(bad(
+                Err(Error::bad_file(
                     path,
                     field,
                     format!("element {i} is {x:e}, beyond float32's range (±3.4e38)"),
@@ -211,7 +203,7 @@ impl ExpertPolicy {
             PyData::Str(s) if s == "tanh" => Nonlin::Tanh,
             PyData::Str(s) if s == "lrelu" => Nonlin::Lrelu,
             other => {
-                return Err(bad(
+                return Err(Error::bad_file(
                     path,
                     "nonlin_type",
                     format!("expected 'tanh' or 'lrelu', found {other:?}"),
@@ -238,9 +230,9 @@ impl ExpertPolicy {
             &format!("{sat}.meansq_1_D"),
         )?;
         if mean.len() != meansq.len() {
-            return Err(bad(
+            return Err(Error::bad_file(
                 path,
-                &format!("{sat}.meansq_1_D"),
+                format!("{sat}.meansq_1_D"),
                 format!("has {} entries, mean_1_D has {}", meansq.len(), mean.len()),
             ));
         }
@@ -259,7 +251,7 @@ impl ExpertPolicy {
             "FeedforwardNet",
         )?;
         let PyData::Dict(layers) = net else {
-            return Err(bad(
+            return Err(Error::bad_file(
                 path,
                 "GaussianPolicy.hidden.FeedforwardNet",
                 "expected a dict of layers",
@@ -300,16 +292,16 @@ impl ExpertPolicy {
             .chain([("out", &out)]);
         for (name, layer) in named {
             if layer.rows != width {
-                return Err(bad(
+                return Err(Error::bad_file(
                     path,
-                    &format!("{name}.AffineLayer.W"),
+                    format!("{name}.AffineLayer.W"),
                     format!("has {} rows, but its input has width {width}", layer.rows),
                 ));
             }
             width = layer.cols;
         }
         if logstd.len() != out.cols {
-            return Err(bad(
+            return Err(Error::bad_file(
                 path,
                 "GaussianPolicy.logstdevs_1_Da",
                 format!("has {} entries, the action has {}", logstd.len(), out.cols),

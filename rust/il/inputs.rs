@@ -187,13 +187,7 @@ fn expert_below_data(
     if data <= 0.0 {
         return Ok(None);
     }
-    let actor = RolloutActor {
-        learner: expert,
-        expert: None,
-        beta: 0.0,
-        action_noise: 0.0,
-        stop: None,
-    };
+    let actor = RolloutActor::of(expert);
     let ep_len = roller
         .env()
         .spec()

@@ -84,14 +84,6 @@ struct GymSpec {
     kwargs: serde_json::Map<String, serde_json::Value>,
 }
 
-fn bad(path: &Path, field: &str, message: String) -> Error {
-    Error::BadFile {
-        path: path.to_path_buf(),
-        field: field.into(),
-        message,
-    }
-}
-
 fn read_metadata(id: &str) -> Result<(PathBuf, Metadata)> {
     let dir = data_dir(id)?;
     let file = dir.join(METADATA);
@@ -107,10 +99,11 @@ fn read_metadata(id: &str) -> Result<(PathBuf, Metadata)> {
         });
     }
     let raw = crate::input_file::read_input(&file)?;
-    let meta: Metadata = serde_json::from_slice(&raw)
-        .map_err(|e| bad(&file, "(top level)", format!("not Minari's metadata: {e}")))?;
+    let meta: Metadata = serde_json::from_slice(&raw).map_err(|e| {
+        Error::bad_file(&file, "(top level)", format!("not Minari's metadata: {e}"))
+    })?;
     if meta.data_format != "hdf5" {
-        return Err(bad(
+        return Err(Error::bad_file(
             &file,
             "data_format",
             format!(
@@ -128,7 +121,7 @@ fn read_metadata(id: &str) -> Result<(PathBuf, Metadata)> {
             .and_then(|s| serde_json::from_str::<serde_json::Value>(s).ok())
             .and_then(|v| v.get("type").and_then(|t| t.as_str()).map(String::from));
         if let Some(kind) = kind.filter(|k| k != "Box") {
-            return Err(bad(
+            return Err(Error::bad_file(
                 &file,
                 field,
                 format!("is a {kind} space; mjil reads Box observations and actions"),
@@ -147,7 +140,7 @@ pub fn load(id: &str) -> Result<Vec<Trajectory>> {
     let file = dir.join(MAIN_DATA);
     let (count, episodes) = hdf5::load_episodes(&file, None)?;
     if count != meta.total_episodes {
-        return Err(bad(
+        return Err(Error::bad_file(
             &file,
             "(top level)",
             format!(
@@ -164,7 +157,7 @@ pub fn load(id: &str) -> Result<Vec<Trajectory>> {
         .collect::<Result<Vec<_>>>()?;
     let steps: usize = paths.iter().map(Trajectory::len).sum();
     if steps != meta.total_steps {
-        return Err(bad(
+        return Err(Error::bad_file(
             &file,
             "(top level)",
             format!(
@@ -185,9 +178,9 @@ fn to_path(file: &Path, i: usize, ep: hdf5::Episode) -> Result<Trajectory> {
     let obs = field("observations");
     let rows = obs.shape.first().copied().unwrap_or(0);
     if rows != t + 1 || obs.shape.len() > 2 {
-        return Err(bad(
+        return Err(Error::bad_file(
             file,
-            &format!("{at}/observations"),
+            format!("{at}/observations"),
             format!(
                 "has shape {:?}, expected {} rows (one more than the {t} of rewards) of a \
                  flat observation",
@@ -200,9 +193,9 @@ fn to_path(file: &Path, i: usize, ep: hdf5::Episode) -> Result<Trajectory> {
     for name in ["terminations", "truncations"] {
         let flags = field(name);
         if flags.shape != [t] {
-            return Err(bad(
+            return Err(Error::bad_file(
                 file,
-                &format!("{at}/{name}"),
+                format!("{at}/{name}"),
                 format!(
                     "has shape {:?}, expected [{t}] (the length of rewards)",
                     flags.shape
@@ -213,9 +206,9 @@ fn to_path(file: &Path, i: usize, ep: hdf5::Episode) -> Result<Trajectory> {
             .iter()
             .position(|&x| x != 0.0)
         {
-            return Err(bad(
+            return Err(Error::bad_file(
                 file,
-                &format!("{at}/{name}"),
+                format!("{at}/{name}"),
                 format!("is set at step {s} of {t}: an episode ends at its first"),
             ));
         }
@@ -257,7 +250,7 @@ pub fn check_env(input: &Path, spec: &EnvSpec) -> Result<()> {
     let (dir, meta) = read_metadata(id)?;
     let file = dir.join(METADATA);
     let Some(text) = meta.env_spec else {
-        return Err(bad(
+        return Err(Error::bad_file(
             &file,
             "env_spec",
             format!(
@@ -267,14 +260,14 @@ pub fn check_env(input: &Path, spec: &EnvSpec) -> Result<()> {
         ));
     };
     let gym: GymSpec = serde_json::from_str(&text).map_err(|e| {
-        bad(
+        Error::bad_file(
             &file,
             "env_spec",
             format!("not Gymnasium's EnvSpec JSON: {e}"),
         )
     })?;
     if gym.id != spec.id {
-        return Err(bad(
+        return Err(Error::bad_file(
             &file,
             "env_spec",
             format!(
@@ -285,7 +278,7 @@ pub fn check_env(input: &Path, spec: &EnvSpec) -> Result<()> {
     }
     let given: Vec<&String> = gym.kwargs.keys().filter(|k| *k != "render_mode").collect();
     if !given.is_empty() {
-        return Err(bad(
+        return Err(Error::bad_file(
             &file,
             "env_spec",
             format!(

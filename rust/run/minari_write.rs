@@ -53,13 +53,7 @@ pub fn reference_scores(
         paths.iter().map(Trajectory::total_reward).sum::<f64>() / paths.len() as f64
     };
     let random = uniform_episodes(roller.env_mut(), n, max_steps, seed, 3)?;
-    let actor = RolloutActor {
-        learner: expert,
-        expert: None,
-        beta: 0.0,
-        action_noise: 0.0,
-        stop: None,
-    };
+    let actor = RolloutActor::of(expert);
     let experts = roller.sample_n_trajectories(&actor, n, max_steps, seed, 2)?;
     Ok((mean(&random), mean(&experts)))
 }
@@ -69,18 +63,14 @@ pub fn reference_scores(
 /// folder beside it (which Minari does not list) and renamed into place once complete, so a
 /// stop at any moment leaves no dataset that loads in part.
 pub fn save(info: &DatasetInfo, episodes: &[Episode<'_>], spec: &EnvSpec) -> Result<PathBuf> {
-    check_id(&info.dataset_id, "dataset_id")?;
-    let root = datasets_root()?;
-    let target = root.join(&info.dataset_id);
-    if target.exists() {
+    let target = check_new(&info.dataset_id)?;
+    if let Some(i) = episodes.iter().position(|e| e.path.is_empty()) {
         return Err(Error::Config {
             name: "dataset_id".into(),
-            message: format!(
-                "{} exists; a Minari dataset is never overwritten (give a new version, -v1)",
-                target.display()
-            ),
+            message: format!("episode {i} has no steps; a Minari episode needs at least one"),
         });
     }
+    let root = datasets_root()?;
     let parent = target.parent().expect("an id has a name").to_path_buf();
     make_namespaces(&root, &parent)?;
     let name = target
@@ -93,6 +83,23 @@ pub fn save(info: &DatasetInfo, episodes: &[Episode<'_>], spec: &EnvSpec) -> Res
         let _ = std::fs::remove_dir_all(&tmp);
     }
     written.map(|()| target)
+}
+
+/// The folder dataset `id` would be written to, refused when the id is not Minari's form or
+/// a dataset is there already (checked again as it is put in place).
+pub fn check_new(id: &str) -> Result<PathBuf> {
+    check_id(id, "dataset_id")?;
+    let target = datasets_root()?.join(id);
+    if target.exists() {
+        return Err(Error::Config {
+            name: "dataset_id".into(),
+            message: format!(
+                "{} exists; a Minari dataset is never overwritten (give a new version, -v1)",
+                target.display()
+            ),
+        });
+    }
+    Ok(target)
 }
 
 /// Minari's namespace folders between the root and `parent`, each with its

@@ -37,6 +37,19 @@ pub struct RolloutActor<'a> {
     pub stop: Option<&'a AtomicBool>,
 }
 
+impl<'a> RolloutActor<'a> {
+    /// `policy` alone: no expert, no noise, no stop (evaluations, expert rollouts).
+    pub fn of(policy: &'a dyn Policy) -> RolloutActor<'a> {
+        RolloutActor {
+            learner: policy,
+            expert: None,
+            beta: 0.0,
+            action_noise: 0.0,
+            stop: None,
+        }
+    }
+}
+
 /// One `sample_trajectories` request: who acts, how many steps, which seed stream.
 pub struct RolloutBatch<'a, 'b> {
     pub actor: &'a RolloutActor<'b>,

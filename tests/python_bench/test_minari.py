@@ -68,34 +68,30 @@ def test_a_datacollector_dataset_trains_bc_as_the_same_episodes_as_a_pickle(tmp_
             assert np.array_equal(a[k], b[k]), k
 
 
-def test_mjil_collect_writes_what_minari_loads_with_the_pickles_arrays(tmp_path):
-    env = dict(os.environ, MINARI_DATASETS_PATH=str(tmp_path / "minari"))
+def test_mjil_collect_writes_what_minari_loads_with_the_pickles_arrays(tmp_path, monkeypatch):
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
     common = [str(BIN / "mjil"), "collect", "--expert_policy_file", str(EXPERT),
               "--env_name", "Hopper-v4", "--num_trajs", "2", "--seed", "4", "--ep_len", "400"]
     pkl = tmp_path / "data.pkl"
-    subprocess.run(common + ["--output", str(pkl)], check=True, env=env, capture_output=True)
+    subprocess.run(common + ["--output", str(pkl)], check=True, capture_output=True)
     subprocess.run(common + ["--format", "minari", "--dataset_id", "mjil/hopper/expert-v0",
                              "--author", "A. Student", "--num_episodes_average_score", "5"],
-                   check=True, env=env, capture_output=True)
+                   check=True, capture_output=True)
     paths = pickle.load(open(pkl, "rb"))
-    os.environ["MINARI_DATASETS_PATH"] = env["MINARI_DATASETS_PATH"]
-    try:
-        ds = minari.load_dataset("mjil/hopper/expert-v0")
-        episodes = list(ds.iterate_episodes())
-        assert ds.total_episodes == 2 and ds.total_steps == sum(len(p["reward"]) for p in paths)
-        for ep, p in zip(episodes, paths):
-            assert np.array_equal(ep.observations[:-1], p["observation"])
-            assert np.array_equal(ep.observations[1:], p["next_observation"])
-            assert np.array_equal(ep.actions, p["action"]) and ep.actions.dtype == np.float32
-            assert np.array_equal(ep.rewards, p["reward"])
-            # The expert stands through the 400-step limit: a truncation, not a termination.
-            assert ep.truncations[-1] and not ep.terminations.any()
-        assert ds.spec.env_spec.id == "Hopper-v4" and ds.spec.env_spec.max_episode_steps == 400
-        recovered = ds.recover_environment()
-        assert recovered.spec.id == "Hopper-v4"
-        assert ds.storage.metadata["author"] == {"A. Student"}
-        score = minari.get_normalized_score(ds, np.array([ds.storage.metadata["ref_max_score"]]))
-        assert np.allclose(score, 1.0)
-        assert ds.storage.metadata["ref_min_score"] < 100 < ds.storage.metadata["ref_max_score"]
-    finally:
-        del os.environ["MINARI_DATASETS_PATH"]
+    ds = minari.load_dataset("mjil/hopper/expert-v0")
+    episodes = list(ds.iterate_episodes())
+    assert ds.total_episodes == 2 and ds.total_steps == sum(len(p["reward"]) for p in paths)
+    for ep, p in zip(episodes, paths):
+        assert np.array_equal(ep.observations[:-1], p["observation"])
+        assert np.array_equal(ep.observations[1:], p["next_observation"])
+        assert np.array_equal(ep.actions, p["action"]) and ep.actions.dtype == np.float32
+        assert np.array_equal(ep.rewards, p["reward"])
+        # The expert stands through the 400-step limit: a truncation, not a termination.
+        assert ep.truncations[-1] and not ep.terminations.any()
+    assert ds.spec.env_spec.id == "Hopper-v4" and ds.spec.env_spec.max_episode_steps == 400
+    recovered = ds.recover_environment()
+    assert recovered.spec.id == "Hopper-v4"
+    assert ds.storage.metadata["author"] == {"A. Student"}
+    score = minari.get_normalized_score(ds, np.array([ds.storage.metadata["ref_max_score"]]))
+    assert np.allclose(score, 1.0)
+    assert ds.storage.metadata["ref_min_score"] < 100 < ds.storage.metadata["ref_max_score"]

@@ -119,6 +119,9 @@ class MjilEnv(gym.Env):
         self.__dict__.update(state)
         self._env = _mjil.Env(self.env_id, self._options, sys.maxsize)
         self._env.load_state(saved)
+        # The copy's init_qpos/init_qvel (edited or not) hold before its next reset too (the
+        # info of a step reads them: Humanoid's z_distance_from_origin).
+        self._push_init_state()
         self.step = self._env.step
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -126,9 +129,12 @@ class MjilEnv(gym.Env):
         super().reset(seed=seed)
         # Gymnasium's reset_model reads init_qpos/init_qvel: an edit (in place or a new array)
         # counts from the next reset, as there.
+        self._push_init_state()
+        return self._env.reset(seed)
+
+    def _push_init_state(self) -> None:
         self._env.set_init_state(np.ascontiguousarray(self.init_qpos, dtype=np.float64),
                                  np.ascontiguousarray(self.init_qvel, dtype=np.float64))
-        return self._env.reset(seed)
 
     def step(self, action):
         """Gymnasium's ``step`` (an instance's ``step`` is the native one, set in ``__init__``)."""
