@@ -104,6 +104,57 @@ impl Error {
         }
     }
 
+    /// The error with the path it names rewritten by `rename` (a path through a run folder's
+    /// descriptor shown as the folder's own).
+    pub fn map_path(self, rename: impl Fn(PathBuf) -> PathBuf) -> Error {
+        match self {
+            Error::Bridge(b) => Error::Bridge(b.map_path(rename)),
+            Error::MissingAssets { path } => Error::MissingAssets { path: rename(path) },
+            Error::BadFile {
+                path,
+                field,
+                message,
+            } => Error::BadFile {
+                path: rename(path),
+                field,
+                message,
+            },
+            Error::WidthMismatch {
+                path,
+                what,
+                env,
+                expected,
+                actual,
+                hint,
+            } => Error::WidthMismatch {
+                path: rename(path),
+                what,
+                env,
+                expected,
+                actual,
+                hint,
+            },
+            Error::Io { path, message } => Error::Io {
+                path: rename(path),
+                message,
+            },
+            Error::Video {
+                path,
+                action,
+                message,
+            } => Error::Video {
+                path: rename(path),
+                action,
+                message,
+            },
+            Error::Busy { path, holder } => Error::Busy {
+                path: rename(path),
+                holder,
+            },
+            other => other,
+        }
+    }
+
     pub(crate) fn io(path: impl Into<PathBuf>, e: impl std::fmt::Display) -> Error {
         Error::Io {
             path: path.into(),

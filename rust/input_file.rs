@@ -62,17 +62,35 @@ pub fn open_regular(path: &Path) -> Result<File> {
 
 /// The whole of the regular file at `path`, at most `limit` bytes.
 pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>> {
-    let f = open_regular(path)?;
+    read_open(open_regular(path)?, path, limit)
+}
+
+/// The whole of `f`, an open file named `path` in messages: a regular file only, at most
+/// `limit` bytes. One that says it is larger is refused before a byte is read; one whose
+/// size `stat` does not tell is stopped at the limit.
+pub fn read_open(f: File, path: &Path, limit: u64) -> Result<Vec<u8>> {
     let meta = f.metadata().map_err(|e| Error::io(path, e))?;
-    let mut raw = Vec::with_capacity(meta.len().min(limit) as usize);
+    if !meta.file_type().is_file() {
+        return Err(refused(
+            path,
+            format!("is {}; expected a regular file", kind(meta.file_type())),
+        ));
+    }
+    let too_big = || {
+        refused(
+            path,
+            format!("holds more than {limit} bytes, the limit of an input file"),
+        )
+    };
+    if meta.len() > limit {
+        return Err(too_big());
+    }
+    let mut raw = Vec::with_capacity(meta.len() as usize);
     f.take(limit + 1)
         .read_to_end(&mut raw)
         .map_err(|e| Error::io(path, e))?;
     if raw.len() as u64 > limit {
-        return Err(refused(
-            path,
-            format!("holds more than {limit} bytes, the limit of an input file"),
-        ));
+        return Err(too_big());
     }
     Ok(raw)
 }

@@ -6,6 +6,7 @@ pub mod cli;
 pub mod env;
 pub mod error;
 pub mod exp;
+pub mod folder;
 pub mod il;
 pub mod input_file;
 pub mod lfd;
@@ -15,6 +16,7 @@ pub mod nn;
 pub mod outputs;
 pub mod rl;
 pub mod run;
+pub mod safetensors_input;
 
 pub use error::{Error, Result};
 pub use locate::{expert_file, experts_dir, resolve_expert_path};

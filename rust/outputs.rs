@@ -41,16 +41,21 @@ use libc::{O_CLOEXEC, O_NOFOLLOW};
 /// A temporary name beside `path` that keeps its extension (plotters and ffmpeg choose the
 /// format by it) and is unique to this process and call.
 pub fn temp_beside(path: &Path) -> PathBuf {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let name = path
         .file_name()
         .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    path.with_file_name(temp_name(&name))
+}
+
+/// The temporary name beside a file called `name` (`temp_beside`'s).
+pub fn temp_name(name: &str) -> String {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let (stem, ext) = match name.rsplit_once('.') {
         Some((s, e)) if !s.is_empty() => (s.to_string(), format!(".{e}")),
-        _ => (name.clone(), String::new()),
+        _ => (name.to_string(), String::new()),
     };
-    path.with_file_name(format!(".{stem}.tmp{}_{n}{ext}", std::process::id()))
+    format!(".{stem}.tmp{}_{n}{ext}", std::process::id())
 }
 
 fn sync_dir(dir: &Path) {
@@ -126,63 +131,6 @@ pub fn create_dir_exclusive(parent: &Path, name: &str) -> Result<PathBuf> {
     })
 }
 
-/// An exclusive lock on a run's folder for as long as the value lives: one writer per folder,
-/// new or resumed. It is a `flock` on the folder itself, so no lock file is left behind and a
-/// killed holder's lock is gone with it.
-#[derive(Debug)]
-pub struct FolderLock {
-    _dir: File,
-}
-
-/// Locks `dir` for this value's life, or says which process holds it.
-pub fn lock_folder(dir: &Path) -> Result<FolderLock> {
-    let f = OpenOptions::new()
-        .read(true)
-        .custom_flags(libc::O_DIRECTORY | O_CLOEXEC)
-        .open(dir)
-        .map_err(|e| io_error(dir, &e))?;
-    match f.try_lock() {
-        Ok(()) => Ok(FolderLock { _dir: f }),
-        Err(std::fs::TryLockError::WouldBlock) => Err(Error::Busy {
-            path: dir.to_path_buf(),
-            holder: holder_words(lock_holder(&f)),
-        }),
-        Err(std::fs::TryLockError::Error(e)) => Err(io_error(dir, &e)),
-    }
-}
-
-/// Who holds the lock on `dir`, in words (`process 1234`), for a message.
-pub fn folder_holder(dir: &Path) -> String {
-    holder_words(File::open(dir).ok().as_ref().and_then(lock_holder))
-}
-
-fn holder_words(pid: Option<u32>) -> String {
-    pid.map_or_else(
-        || "another mjil process".to_string(),
-        |pid| format!("process {pid}"),
-    )
-}
-
-/// The process holding a `flock` on `f`'s inode, from `/proc/locks` (Linux's list of every
-/// lock: `1: FLOCK  ADVISORY  WRITE <pid> <major>:<minor>:<inode> 0 EOF`, numbers in hex but
-/// the inode).
-fn lock_holder(f: &File) -> Option<u32> {
-    use std::os::unix::fs::MetadataExt;
-    let meta = f.metadata().ok()?;
-    let dev = meta.dev();
-    let major = ((dev >> 8) & 0xfff) | ((dev >> 32) & !0xfff);
-    let minor = (dev & 0xff) | ((dev >> 12) & !0xff);
-    let id = format!("{major:02x}:{minor:02x}:{}", meta.ino());
-    let locks = std::fs::read_to_string("/proc/locks").ok()?;
-    locks.lines().find_map(|line| {
-        let fields: Vec<&str> = line.split_whitespace().collect();
-        // A waiter's line has "->" after the number; the holder's does not.
-        (fields.get(1) == Some(&"FLOCK") && fields.get(5) == Some(&id.as_str()))
-            .then(|| fields.get(4)?.parse().ok())
-            .flatten()
-    })
-}
-
 /// A file that only grows by whole records: each `append` either lands completely or, on a
 /// write error such as a full disk, is cut back so the file ends at the previous record.
 pub struct AppendLog {
@@ -219,12 +167,13 @@ impl AppendLog {
             .custom_flags(O_NOFOLLOW | O_CLOEXEC)
             .open(path)
             .map_err(|e| io_error(path, &e))?;
-        let len = file.metadata().map_err(|e| io_error(path, &e))?.len();
-        Ok(AppendLog {
-            path: path.to_path_buf(),
-            file,
-            len,
-        })
+        AppendLog::from_file(file, path.to_path_buf())
+    }
+
+    /// A log over `file`, open for appending, named `path` in messages.
+    pub fn from_file(file: File, path: PathBuf) -> Result<AppendLog> {
+        let len = file.metadata().map_err(|e| io_error(&path, &e))?.len();
+        Ok(AppendLog { path, file, len })
     }
 
     pub fn path(&self) -> &Path {
@@ -253,21 +202,6 @@ impl AppendLog {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_locked_folder_is_refused_naming_the_holder_and_free_once_it_is_dropped() {
-        let dir = std::env::temp_dir().join(format!("mjil_lock_{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let held = lock_folder(&dir).unwrap();
-        let err = lock_folder(&dir).unwrap_err().to_string();
-        assert!(
-            err.contains(&format!("process {}", std::process::id())),
-            "{err}"
-        );
-        drop(held);
-        lock_folder(&dir).expect("free once the holder is gone");
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
 
     #[test]
     fn a_log_appears_with_its_first_record_and_never_over_a_file_or_symlink() {

@@ -247,10 +247,13 @@ def read_input(path):
     (O_NONBLOCK: opening a FIFO would otherwise wait for a writer forever)."""
     fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
     try:
-        mode = os.fstat(fd).st_mode
-        if not stat.S_ISREG(mode):
-            kind = next((k for test, k in KINDS if test(mode)), "not a regular file")
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = next((k for test, k in KINDS if test(st.st_mode)), "not a regular file")
             raise Refused(f"is {kind}; expected a regular file")
+        if st.st_size > MAX_FILE_BYTES:
+            # Said at once: a file that says it is too large is not read up to the limit first.
+            raise Refused(f"file holds more than {MAX_FILE_BYTES} bytes, the limit")
         # In pieces: a signal is handled between two reads, never after a gigabyte's.
         raw = bytearray()
         while len(raw) <= MAX_FILE_BYTES:
@@ -340,7 +343,10 @@ def array_node(a, what):
     return convert(a, what, a.nbytes)[1][0]
 
 def load_npz(path):
-    raw = read_input(path)
+    return parse_npz(read_input(path))
+
+def parse_npz(raw):
+    """An .npz's arrays from its bytes (read by the caller through its bounded reader)."""
     size = len(raw)
     most = min(MAX_ELEMENTS * 8, MAX_NPZ_EXPANSION * size + (1 << 24))
     out, total = [], 0

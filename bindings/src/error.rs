@@ -52,3 +52,29 @@ pub enum BridgeError {
     #[error("no OpenGL backend renders here (tried {tried}): {hint}")]
     NoGl { tried: String, hint: &'static str },
 }
+
+impl BridgeError {
+    /// The error with the path it names rewritten by `rename`.
+    pub fn map_path(self, rename: impl Fn(PathBuf) -> PathBuf) -> BridgeError {
+        match self {
+            BridgeError::MissingFile { path } => BridgeError::MissingFile { path: rename(path) },
+            BridgeError::RefusedGlobal { path, global } => BridgeError::RefusedGlobal {
+                path: rename(path),
+                global,
+            },
+            BridgeError::Unpickle { path, message } => BridgeError::Unpickle {
+                path: rename(path),
+                message,
+            },
+            BridgeError::Refused { path, message } => BridgeError::Refused {
+                path: rename(path),
+                message,
+            },
+            BridgeError::Io { path, message } => BridgeError::Io {
+                path: rename(path),
+                message,
+            },
+            other => other,
+        }
+    }
+}

@@ -489,15 +489,37 @@ pub fn load_npz(path: &Path) -> Result<Vec<(String, NdArray)>, BridgeError> {
             message: escape_text(&e.to_string()),
         };
         let out = call_on_file(py, m, "load_npz", path)?;
-        let items: Vec<(String, Bound<'_, PyAny>)> = out.extract().map_err(on_file)?;
-        items
-            .into_iter()
-            .map(|(k, v)| {
-                let (_, payload): (String, Bound<'_, PyAny>) = v.extract().map_err(on_file)?;
-                Ok((k, array_from(&payload).map_err(on_file)?))
-            })
-            .collect()
+        npz_items(out, on_file)
     })
+}
+
+/// `load_npz` of a file's bytes, read by the caller (`path` names it in messages).
+pub fn npz_arrays(raw: &[u8], path: &Path) -> Result<Vec<(String, NdArray)>, BridgeError> {
+    with_helper(|py, m| {
+        let on_file = |e: PyErr| BridgeError::Io {
+            path: path.to_path_buf(),
+            message: escape_text(&e.to_string()),
+        };
+        let out = m
+            .call_method1("parse_npz", (PyBytes::new(py, raw),))
+            .map_err(|e| file_error(py, e, path))?;
+        npz_items(out, on_file)
+    })
+}
+
+/// The `(name, ("array", payload))` items the helper's npz readers return, as arrays.
+fn npz_items(
+    out: Bound<'_, PyAny>,
+    on_file: impl Fn(PyErr) -> BridgeError,
+) -> Result<Vec<(String, NdArray)>, BridgeError> {
+    let items: Vec<(String, Bound<'_, PyAny>)> = out.extract().map_err(&on_file)?;
+    items
+        .into_iter()
+        .map(|(k, v)| {
+            let (_, payload): (String, Bound<'_, PyAny>) = v.extract().map_err(&on_file)?;
+            Ok((k, array_from(&payload).map_err(&on_file)?))
+        })
+        .collect()
 }
 
 /// Reads one `.npy` array, checked as `load_npz` checks each entry.

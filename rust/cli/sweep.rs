@@ -366,7 +366,7 @@ fn run_with<A: Algorithm>(args: &SweepArgs) -> Result<i32> {
     if lock.try_lock().is_err() {
         println!(
             "{} is running this sweep in {}; waiting for it to finish (Ctrl-C to leave it)",
-            crate::outputs::folder_holder(&dir),
+            crate::folder::folder_holder(&dir),
             dir.display()
         );
         lock.lock()
@@ -444,9 +444,11 @@ fn run_local<A: Algorithm>(
         }
         std::fs::create_dir(&job.logdir)
             .with_context(|| format!("creating {}", job.logdir.display()))?;
-        write_params::<A>(&job.config, &job.logdir)?;
+        let folder = crate::folder::Folder::open(&job.logdir)?;
+        write_params::<A>(&job.config, &folder)?;
         let dir = RunDir {
             logdir: job.logdir.clone(),
+            folder: std::sync::Arc::new(folder),
             resume: false,
             verbose: false,
         };
@@ -454,7 +456,7 @@ fn run_local<A: Algorithm>(
         if summary.interrupted {
             return Ok(false);
         }
-        write_atomic(&job.logdir.join("done"), b"")?;
+        dir.folder.write("done", b"")?;
         // A line per finished run, with the counts (as a Ray sweep prints them).
         let done = finished.fetch_add(1, Ordering::SeqCst) + 1;
         let ret = summary

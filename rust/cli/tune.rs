@@ -247,7 +247,7 @@ fn run_with<A: Algorithm>(args: &TuneArgs) -> Result<i32> {
         &spec,
     )?;
     // One tune at a time in a folder: a second is refused, naming the first.
-    let _lock = crate::outputs::lock_folder(&dir)?;
+    let _lock = crate::folder::lock_folder(&dir)?;
     println!("tune {}: {} trials", dir.display(), args.num_samples);
     let driver = serde_json::json!({
         "address": args.ray, "wheel": super::ray::wheel()?, "dir": dir,

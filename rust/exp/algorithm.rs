@@ -29,7 +29,10 @@ pub struct Place<'a> {
 /// The folder a run writes into, and how.
 #[derive(Debug, Clone)]
 pub struct RunDir {
+    /// The folder as messages name it.
     pub logdir: PathBuf,
+    /// The folder held open: every file the run writes, reads or removes goes through it.
+    pub folder: std::sync::Arc<crate::folder::Folder>,
     /// The folder holds a stopped run to continue.
     pub resume: bool,
     /// Print the algorithm's log to stdout and show progress bars.

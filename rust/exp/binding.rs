@@ -2,9 +2,13 @@
 //! `params.json` (written once, when the run's folder is made, and never by a resume) and of
 //! the file's tensors, kept in the file's metadata and checked when a run resumes. An edited
 //! `params.json`, a state or replay chunk copied from another run, or a flipped byte is then
-//! refused, naming what does not match, instead of training a hybrid.
+//! refused, naming what does not match, instead of training a hybrid. The file also keeps the
+//! length and checksum of the run's metrics.csv as it was then (every row it counts is
+//! written before it): a row edited in place or copied from another run is refused too.
 use std::collections::HashMap;
 use std::path::Path;
+
+use crate::folder::Folder;
 
 use safetensors::tensor::SafeTensors;
 
@@ -14,10 +18,20 @@ use crate::error::{Error, Result};
 pub const PARAMS_KEY: &str = "params_crc32c";
 /// The metadata key of the tensors' checksum.
 pub const TENSORS_KEY: &str = "tensors_crc32c";
+/// The metadata key of metrics.csv's length and checksum (`<bytes>:<crc>`).
+pub const METRICS_KEY: &str = "metrics_csv_crc32c";
+
+/// metrics.csv's bytes, none when it is not there yet.
+fn metrics(run: &Folder) -> Result<Vec<u8>> {
+    let raw = run.read(crate::log::METRICS_CSV, crate::input_file::MAX_INPUT_BYTES)?;
+    Ok(raw.unwrap_or_default())
+}
 
 /// crc32c of the run's `params.json`, as hex.
-pub fn params_crc(logdir: &Path) -> Result<String> {
-    let raw = crate::input_file::read_limited(&logdir.join("params.json"), 1 << 20)?;
+pub fn params_crc(run: &Folder) -> Result<String> {
+    let raw = run
+        .read("params.json", 1 << 20)?
+        .ok_or_else(|| Error::bad_file(run.join("params.json"), "(file)", "no such file"))?;
     Ok(format!("{:08x}", crc32c::crc32c(&raw)))
 }
 
@@ -31,18 +45,24 @@ pub fn tensors_crc<'a>(tensors: impl Iterator<Item = (&'a str, &'a [u8])>) -> St
     format!("{crc:08x}")
 }
 
-/// The two checksums of a checkpoint file about to be written into `logdir`'s run.
+/// The checksums of a checkpoint file about to be written into `run`.
 pub fn stamp(
-    logdir: &Path,
+    run: &Folder,
     tensors: &[(String, Vec<usize>, Vec<u8>)],
-) -> Result<[(&'static str, String); 2]> {
+) -> Result<[(&'static str, String); 3]> {
     let crc = tensors_crc(tensors.iter().map(|(n, _, d)| (n.as_str(), d.as_slice())));
-    Ok([(PARAMS_KEY, params_crc(logdir)?), (TENSORS_KEY, crc)])
+    let rows = metrics(run)?;
+    let rows = format!("{}:{:08x}", rows.len(), crc32c::crc32c(&rows));
+    Ok([
+        (PARAMS_KEY, params_crc(run)?),
+        (TENSORS_KEY, crc),
+        (METRICS_KEY, rows),
+    ])
 }
 
-/// Checks a checkpoint file read from `path` in `logdir`'s run against its checksums. A file
+/// Checks a checkpoint file read from `path` in `run` against its checksums. A file
 /// without them (an earlier mjil's) is taken as it is.
-pub fn check(path: &Path, logdir: &Path, raw: &[u8], meta: &HashMap<String, String>) -> Result<()> {
+pub fn check(path: &Path, run: &Folder, raw: &[u8], meta: &HashMap<String, String>) -> Result<()> {
     let bad = |field: &str, message: String| Error::BadFile {
         path: path.to_path_buf(),
         field: format!("metadata.{field}"),
@@ -64,7 +84,7 @@ pub fn check(path: &Path, logdir: &Path, raw: &[u8], meta: &HashMap<String, Stri
         }
     }
     if let Some(want) = meta.get(PARAMS_KEY) {
-        let got = params_crc(logdir)?;
+        let got = params_crc(run)?;
         if &got != want {
             return Err(bad(
                 PARAMS_KEY,
@@ -72,9 +92,31 @@ pub fn check(path: &Path, logdir: &Path, raw: &[u8], meta: &HashMap<String, Stri
                     "written for a params.json of checksum {want}, but {}'s is {got}: \
                      params.json was edited after the run started, or this file comes from \
                      another run; a resume continues only the run that wrote its checkpoint",
-                    logdir.join("params.json").display()
+                    run.join("params.json").display()
                 ),
             ));
+        }
+    }
+    if let Some(want) = meta.get(METRICS_KEY) {
+        // Rows are only appended, and a resume keeps every row a checkpoint counts: the
+        // file's start is what it was when this checkpoint was written.
+        let rows = metrics(run)?;
+        let (len, crc) = want.split_once(':').unwrap_or((want, ""));
+        let len: usize = len.parse().unwrap_or(usize::MAX);
+        let got = rows
+            .get(..len)
+            .map(|r| format!("{:08x}", crc32c::crc32c(r)));
+        if got.as_deref() != Some(crc) {
+            return Err(Error::BadFile {
+                path: run.join(crate::log::METRICS_CSV),
+                field: "rows".into(),
+                message: format!(
+                    "its first {len} bytes, the rows {} counts, were changed after the run \
+                     wrote them (or come from another run); a resume continues only the rows \
+                     its checkpoint was written after",
+                    path.display()
+                ),
+            });
         }
     }
     Ok(())

@@ -12,8 +12,9 @@ use super::algorithm::{Algorithm, Observer, RunDir, RunSummary};
 use super::setting::{self, Setting};
 use super::signals::Signals;
 use crate::error::{Error, Result};
+use crate::folder::{Folder, lock_folder};
 use crate::log::console;
-use crate::outputs::{create_dir_exclusive, lock_folder, write_atomic};
+use crate::outputs::create_dir_exclusive;
 
 /// Where a run's stop request comes from.
 pub enum Stop {
@@ -92,8 +93,11 @@ fn read_record<A: Algorithm>(logdir: &Path) -> Result<Map<String, Value>> {
         name: "resume".into(),
         message: format!("{}: {message}", path.display()),
     };
-    let text = crate::input_file::read_limited(&path, 1 << 20)
-        .map_err(|e| bad(format!("cannot be read ({e})")))?;
+    // The folder's own file: a link planted at its name is refused unread.
+    let text = Folder::open(logdir)
+        .and_then(|run| run.read("params.json", 1 << 20))
+        .map_err(|e| bad(format!("cannot be read ({e})")))?
+        .ok_or_else(|| bad("cannot be read (no such file)".into()))?;
     let params: Value =
         serde_json::from_slice(&text).map_err(|e| bad(format!("is not JSON ({e})")))?;
     // Folders made before params.json named the algorithm are run_hw1's.
@@ -172,15 +176,15 @@ fn versions() -> Value {
 
 /// Writes `params.json` into the run's folder (atomically): the algorithm (`Algorithm::NAME`),
 /// the config, the versions, the git commit. It is enough to rerun the run or to resume it.
-pub fn write_params<A: Algorithm>(cfg: &A::Config, logdir: &Path) -> Result<()> {
+pub fn write_params<A: Algorithm>(cfg: &A::Config, run: &Folder) -> Result<()> {
     let params = serde_json::json!({
         "algorithm": A::NAME,
         "args": A::record(cfg),
-        "logdir": logdir,
+        "logdir": run.path(),
         "versions": versions(),
     });
     let text = serde_json::to_string_pretty(&params).expect("JSON values serialize") + "\n";
-    write_atomic(&logdir.join("params.json"), text.as_bytes())
+    run.write("params.json", text.as_bytes())
 }
 
 /// The run's folder: the stopped run's, exactly `logdir` (made, and it must be new), or a
@@ -255,14 +259,15 @@ pub fn run<A: Algorithm>(
     }
     let resume = A::place(cfg).resume.is_some();
     let logdir = make_logdir::<A>(cfg)?;
-    // Held until the run returns: a second run on this folder (a resume started twice, or
-    // while the run itself goes on) is refused instead of writing beside it.
-    let _lock = lock_folder(&logdir)?;
+    // Held open and locked until the run returns: a second run on this folder (a resume
+    // started twice, or while the run itself goes on) is refused instead of writing beside
+    // it, and the run's files are named through it.
+    let folder = lock_folder(&logdir)?;
     if let Some(s) = &signals {
         s.outputs_started();
     }
     if !resume {
-        write_params::<A>(cfg, &logdir)?;
+        write_params::<A>(cfg, &folder)?;
     }
     console::line(&format!(
         "########################\nlogging outputs to  {}\n########################",
@@ -270,6 +275,7 @@ pub fn run<A: Algorithm>(
     ));
     let dir = RunDir {
         logdir: logdir.clone(),
+        folder: std::sync::Arc::new(folder),
         resume,
         verbose: true,
     };
@@ -279,7 +285,7 @@ pub fn run<A: Algorithm>(
             if !resume {
                 discard_if_no_iteration(&logdir);
             }
-            return Err(e);
+            return Err(diverged::<A>(cfg, e));
         }
     };
     let code = close(&summary, signals.as_ref(), &logdir, A::command());
@@ -288,6 +294,40 @@ pub fn run<A: Algorithm>(
         logdir: Some(logdir),
         interrupted: summary.interrupted,
     })
+}
+
+/// A policy whose action became non-finite: training diverged, which the settings the run
+/// changed from their defaults (a weight of 1e308, a learning rate of 10) usually explain;
+/// said by name.
+fn diverged<A: Algorithm>(cfg: &A::Config, e: Error) -> Error {
+    if !matches!(e, Error::NonFiniteAction { .. }) {
+        return e;
+    }
+    let record = A::record(cfg);
+    // The real-valued ones (rates, weights, discounts, temperatures) scale the updates;
+    // counts (steps, sizes) do not make numbers overflow.
+    let changed: Vec<String> = A::settings()
+        .iter()
+        .filter_map(|s| {
+            let v = record.get(s.name)?;
+            (v.is_f64() && *v != (s.default)()).then(|| format!("--{} {v}", s.name))
+        })
+        .collect();
+    let settings = if changed.is_empty() {
+        "none of its rates and weights differ from their defaults".to_string()
+    } else {
+        format!(
+            "the rates and weights this run changed: {}",
+            changed.join(", ")
+        )
+    };
+    Error::Config {
+        name: "training".into(),
+        message: format!(
+            "diverged ({e}): its networks' outputs are no longer numbers; {settings}; a \
+             smaller value of the one raised is the usual cure"
+        ),
+    }
 }
 
 /// The closing lines (where the time went; how to continue a stopped run) and the exit code.

@@ -3,17 +3,15 @@
 //! minibatch and dropout RNG states and the counters; the buffer is rebuilt from the expert
 //! data and each DAgger iteration's relabelled paths (`paths_itr_<N>.npz`, written once).
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
 
 use rand_pcg::Pcg64;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
 use crate::error::{Error, Result};
+use crate::folder::Folder;
 use crate::nn::io::{f32_bytes, f32_values};
 use crate::nn::{Linear, Mlp};
-use crate::outputs::write_atomic;
-
-use crate::run::markers::{DIR, STATE, own_dir};
+use crate::run::markers::{STATE, made_dir, own_dir};
 
 const FORMAT: &str = "mjil-checkpoint-1";
 
@@ -44,14 +42,15 @@ struct Scalars {
     initial_return_bits: Option<u64>,
 }
 
-/// Where DAgger iteration `itr`'s relabelled paths are kept for a resume.
-pub fn paths_file(logdir: &Path, itr: usize) -> PathBuf {
-    logdir.join(DIR).join(format!("paths_itr_{itr}.npz"))
+/// The name in the checkpoint folder of DAgger iteration `itr`'s relabelled paths, kept for
+/// a resume.
+pub fn paths_name(itr: usize) -> String {
+    format!("paths_itr_{itr}.npz")
 }
 
 impl Checkpoint {
-    pub fn save(&self, logdir: &Path) -> Result<()> {
-        let dir = own_dir(logdir, true)?;
+    pub fn save(&self, run: &Folder) -> Result<()> {
+        let dir = made_dir(run)?;
         let path = dir.join(STATE);
         let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
         for (l, layer) in self.policy.layers.iter().enumerate() {
@@ -100,19 +99,29 @@ impl Checkpoint {
             ),
         ]
         .into();
-        meta.extend(crate::exp::binding::stamp(logdir, &owned)?.map(|(k, v)| (k.to_string(), v)));
+        meta.extend(crate::exp::binding::stamp(run, &owned)?.map(|(k, v)| (k.to_string(), v)));
         let data = safetensors::serialize(views, Some(meta)).map_err(|e| Error::io(&path, e))?;
-        write_atomic(&path, &data)
+        dir.write(STATE, &data)
     }
 
-    /// The checkpoint in `logdir`, `None` when the run stopped before its first iteration
+    /// The checkpoint in `run`, `None` when the run stopped before its first iteration
     /// ended. `like` is a fresh policy of the run's architecture: the file must match it.
-    pub fn load(logdir: &Path, like: &Mlp) -> Result<Option<Checkpoint>> {
-        let path = own_dir(logdir, false)?.join(STATE);
-        if !path.exists() {
+    pub fn load(run: &Folder, like: &Mlp) -> Result<Option<Checkpoint>> {
+        let Some(dir) = own_dir(run, false)? else {
             return Ok(None);
-        }
-        let raw = crate::input_file::read_input(&path)?;
+        };
+        let path = dir.join(STATE);
+        let Some(f) = dir.open_own(STATE)? else {
+            return Ok(None);
+        };
+        // The policy and Adam's two moments of each of its tensors, at most.
+        let params: usize = like
+            .layers
+            .iter()
+            .map(|l| l.weight.len() + l.bias.len())
+            .sum();
+        let most = 3 * 4 * (params + like.ac_dim) as u64;
+        let raw = crate::safetensors_input::read(f, &path, Box::new(move |_| Ok(Some(most))))?;
         let bad = |field: &str, message: String| Error::BadFile {
             path: path.clone(),
             field: field.to_string(),
@@ -128,7 +137,7 @@ impl Checkpoint {
                 format!("expected {FORMAT}, found {:?}", meta.get("format")),
             ));
         }
-        crate::exp::binding::check(&path, logdir, &raw, &meta)?;
+        crate::exp::binding::check(&path, run, &raw, &meta)?;
         let state = meta
             .get("state")
             .ok_or_else(|| bad("metadata.state", "missing".into()))?;

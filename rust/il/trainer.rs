@@ -4,7 +4,6 @@
 //! reproducible from the run seed, and a checkpoint after each iteration lets `--resume`
 //! continue a stopped run.
 use std::collections::VecDeque;
-use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -22,11 +21,11 @@ use super::validation::{held_out, record_split};
 use crate::env::{EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
 use crate::exp::{Observer, RunDir, RunSummary};
+use crate::folder::{Dest, Folder};
 use crate::log::console::progress_bar;
 use crate::log::{EventWriter, MetricsCsv};
-use crate::nn::{Adam, Dropout, Mlp, Workspace, save_policy};
-use crate::outputs::write_atomic;
-use crate::run::paths::{Trajectory, load_paths, save_paths};
+use crate::nn::{Adam, Dropout, Mlp, Workspace, save_policy_to};
+use crate::run::paths::{Trajectory, save_paths_to};
 use crate::run::policy::Learner;
 use crate::run::rollout::{Roller, RolloutActor, RolloutBatch, derive_seed};
 use crate::run::video::{MAX_NVIDEO, VideoRecorder, video_iteration};
@@ -140,21 +139,20 @@ impl<'a> Trainer<'a> {
         let mut adam = Adam::new(cfg.learning_rate);
         adam.weight_decay = cfg.weight_decay;
         let done = (dir.resume
-            && crate::run::markers::finished_run(&dir.logdir, cfg.n_iter, cfg.n_iter)?)
+            && crate::run::markers::finished_run(&dir.folder, cfg.n_iter, cfg.n_iter)?)
         .then_some(cfg.n_iter);
         let ck = if dir.resume && done.is_none() {
-            Checkpoint::load(&dir.logdir, &fresh)?
+            Checkpoint::load(&dir.folder, &fresh)?
         } else {
             None
         };
         let first_itr = done
             .or(ck.as_ref().map(|c| c.itr_done))
             .map_or(0, |n| n.min(cfg.n_iter));
-        let csv_path = dir.logdir.join("metrics.csv");
         let csv = if dir.resume {
-            MetricsCsv::resume(&csv_path, &COLUMNS, first_itr)?
+            MetricsCsv::resume(&dir.folder, &COLUMNS, first_itr)?
         } else {
-            MetricsCsv::create(&csv_path, &COLUMNS)?
+            MetricsCsv::create(&dir.folder, &COLUMNS)?
         };
         let mut t = Trainer {
             cfg,
@@ -172,7 +170,7 @@ impl<'a> Trainer<'a> {
             buffer: ReplayBuffer::new(spec.obs_dim, spec.act_dim, cfg.max_replay_buffer_size, k),
             validation: ReplayBuffer::new(spec.obs_dim, spec.act_dim, usize::MAX, k),
             csv,
-            events: EventWriter::create(&dir.logdir)?,
+            events: EventWriter::create(dir.folder.clone())?,
             spec,
             all_paths: Vec::new(),
             total_envsteps: 0,
@@ -342,7 +340,7 @@ impl<'a> Trainer<'a> {
         );
         // A resume rebuilds the done iterations' buffers; their rows are written already.
         if self.cfg.validation_fraction > 0.0 && itr >= self.first_itr {
-            record_split(&self.dir.logdir, itr, paths.len(), &held_out)?;
+            record_split(&self.dir.folder, itr, paths.len(), &held_out)?;
         }
         if held_out.is_empty() {
             self.buffer.add_rollouts(paths);
@@ -547,7 +545,7 @@ impl<'a> Trainer<'a> {
             &actor,
             max_steps,
             (cfg.seed, STREAM_VIDEO + itr as u64),
-            (&dir.logdir, itr, itr),
+            (&dir.folder, itr, itr),
             &mut self.events,
             (dir.verbose, left * MAX_NVIDEO * max_steps),
         )?;
@@ -560,23 +558,27 @@ impl<'a> Trainer<'a> {
     ///    checkpoint that makes this iteration the last one a resume need not redo.
     fn save(&mut self, itr: usize, paths: Vec<Trajectory>) -> Result<()> {
         let (cfg, dir) = (self.cfg, self.dir);
+        let run = &*dir.folder;
         if cfg.save_params {
-            let path = dir.logdir.join(format!("policy_itr_{itr}.safetensors"));
-            save_policy(&path, &self.policy, cfg.loss, cfg.history_len)?;
+            let name = format!("policy_itr_{itr}.safetensors");
+            save_policy_to(
+                Dest::In(run, &name),
+                &self.policy,
+                cfg.loss,
+                cfg.history_len,
+            )?;
         }
         if itr >= 1 {
-            let file = checkpoint::paths_file(&dir.logdir, itr);
-            let folder = file.parent().expect("inside the log folder");
-            std::fs::create_dir_all(folder).map_err(|e| Error::io(folder, e))?;
-            save_paths(&file, &paths)?;
+            let ck = crate::run::markers::made_dir(run)?;
+            save_paths_to(Dest::In(&ck, &checkpoint::paths_name(itr)), &paths)?;
         }
         if cfg.do_dagger && cfg.save_dagger_data {
             self.all_paths.extend(paths);
-            save_paths(&dir.logdir.join("dagger_data.pkl"), &self.all_paths)?;
+            save_paths_to(Dest::In(run, "dagger_data.pkl"), &self.all_paths)?;
         }
-        self.checkpoint(itr + 1).save(&dir.logdir)?;
+        self.checkpoint(itr + 1).save(run)?;
         if itr + 1 == cfg.n_iter {
-            crate::run::markers::finish(&dir.logdir, cfg.n_iter)?;
+            crate::run::markers::finish(run, cfg.n_iter)?;
         }
         Ok(())
     }
@@ -610,7 +612,7 @@ impl<'a> Trainer<'a> {
             let paths = if itr == 0 {
                 self.expert_paths.take().unwrap_or_default()
             } else {
-                load_paths(&checkpoint::paths_file(&dir.logdir, itr))?
+                load_checkpointed_paths(&dir.folder, itr)?
             };
             self.add_to_buffers(itr, &paths)?;
             if cfg.do_dagger && cfg.save_dagger_data {
@@ -622,7 +624,7 @@ impl<'a> Trainer<'a> {
 
     fn finish(mut self, mut summary: RunSummary) -> Result<RunSummary> {
         self.events.flush()?;
-        write_mujoco_warnings(&self.dir.logdir)?;
+        write_mujoco_warnings(&self.dir.folder)?;
         summary.physics_seconds = self.roller.physics_seconds();
         summary.video_seconds = self.video_time.as_secs_f64();
         summary.video_frames = self.video_frames;
@@ -630,8 +632,29 @@ impl<'a> Trainer<'a> {
     }
 }
 
+/// DAgger iteration `itr`'s relabelled paths from the run's checkpoint folder (its own
+/// file, never through a link).
+fn load_checkpointed_paths(run: &Folder, itr: usize) -> Result<Vec<Trajectory>> {
+    let name = checkpoint::paths_name(itr);
+    let ck = crate::run::markers::own_dir(run, false)?;
+    let shown = run.join(crate::run::markers::DIR).join(&name);
+    let raw = match &ck {
+        Some(ck) => ck.read(&name, crate::input_file::MAX_INPUT_BYTES)?,
+        None => None,
+    };
+    let raw = raw.ok_or_else(|| {
+        Error::bad_file(
+            &shown,
+            "(file)",
+            "no such file: the checkpoint says this iteration was done",
+        )
+    })?;
+    let arrays = mjil_bindings::python::npz_arrays(&raw, &shown)?;
+    crate::run::paths::npz_paths(&shown, arrays)
+}
+
 /// `mujoco_warnings.txt` in the log folder: each distinct warning MuJoCo gave and how often.
-fn write_mujoco_warnings(logdir: &Path) -> Result<()> {
+fn write_mujoco_warnings(run: &Folder) -> Result<()> {
     let warnings = mjil_bindings::mujoco::warnings();
     if warnings.is_empty() {
         return Ok(());
@@ -640,7 +663,7 @@ fn write_mujoco_warnings(logdir: &Path) -> Result<()> {
         .iter()
         .map(|w| format!("{} (x{})\n", w.message, w.count))
         .collect();
-    write_atomic(&logdir.join("mujoco_warnings.txt"), text.as_bytes())
+    run.write("mujoco_warnings.txt", text.as_bytes())
 }
 
 /// CS285's log folder name: `q1_` (BC) or `q2_` (DAgger), exp name, env, timestamp.

@@ -1,13 +1,12 @@
 //! The validation split of `--validation_fraction`: which whole trajectories of each
 //! iteration's batch are held out, drawn from the iteration's own seed stream, and
 //! `validation_split.csv`, the record of them.
-use std::path::Path;
 
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
 use crate::error::Result;
-use crate::outputs::write_atomic;
+use crate::folder::Folder;
 use crate::run::rollout::derive_seed;
 
 const STREAM_VALIDATION: u64 = 30_000;
@@ -28,12 +27,13 @@ pub fn held_out(n: usize, fraction: f64, seed: u64, itr: usize) -> Vec<usize> {
 }
 
 /// `validation_split.csv`: which trajectories of each iteration's batch were held out.
-pub(crate) fn record_split(logdir: &Path, itr: usize, n: usize, held_out: &[usize]) -> Result<()> {
-    let path = logdir.join("validation_split.csv");
-    let mut rows = if path.exists() {
-        crate::log::csv_file::read_records(&path)?
-    } else {
-        Vec::new()
+pub(crate) fn record_split(run: &Folder, itr: usize, n: usize, held_out: &[usize]) -> Result<()> {
+    let name = "validation_split.csv";
+    let mut rows = match run.read(name, crate::input_file::MAX_INPUT_BYTES)? {
+        Some(raw) => {
+            crate::log::csv_file::parse_records(&String::from_utf8_lossy(&raw), &run.join(name))?
+        }
+        None => Vec::new(),
     };
     if rows.is_empty() {
         rows.push(vec!["itr".into(), "num_trajs".into(), "held_out".into()]);
@@ -44,5 +44,5 @@ pub(crate) fn record_split(logdir: &Path, itr: usize, n: usize, held_out: &[usiz
     let ids: Vec<String> = held_out.iter().map(|i| i.to_string()).collect();
     rows.push(vec![itr_text, n.to_string(), ids.join(" ")]);
     let bytes = crate::log::csv_file::table_bytes(&rows[0], &rows[1..]);
-    write_atomic(&path, &bytes)
+    run.write(name, &bytes)
 }

@@ -47,8 +47,8 @@ pub fn parse_records(text: &str, path: &Path) -> Result<Vec<Vec<String>>> {
 
 /// A CSV file's records (the header first).
 pub fn read_records(path: &Path) -> Result<Vec<Vec<String>>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    parse_records(&text, path)
+    let raw = crate::input_file::read_input(path)?;
+    parse_records(&String::from_utf8_lossy(&raw), path)
 }
 
 /// A cell as a number: empty is NaN (not logged that row).

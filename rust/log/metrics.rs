@@ -4,7 +4,11 @@ use std::path::Path;
 
 use super::csv_file::{parse_records, read_numbers, record_bytes};
 use crate::error::{Error, Result};
-use crate::outputs::{AppendLog, write_atomic};
+use crate::folder::Folder;
+use crate::outputs::AppendLog;
+
+/// The file's name in a run's folder.
+pub const METRICS_CSV: &str = "metrics.csv";
 
 /// The CSV log; every line is appended whole and synced, so a stop or a full disk leaves the
 /// file ending at a complete row.
@@ -14,33 +18,28 @@ pub struct MetricsCsv {
 }
 
 impl MetricsCsv {
-    /// Creates a new `metrics.csv` (never an existing file, never through a symlink), which
-    /// appears with its header (a kill right after its creation left an empty file).
-    pub fn create(path: &Path, columns: &[&'static str]) -> Result<MetricsCsv> {
+    /// Creates the run's new `metrics.csv` (never over an existing file, never through a
+    /// symlink), which appears with its header (a kill right after its creation left an
+    /// empty file).
+    pub fn create(run: &Folder, columns: &[&'static str]) -> Result<MetricsCsv> {
         Ok(MetricsCsv {
-            out: AppendLog::create(path, &header(columns))?,
+            out: run.append_new(METRICS_CSV, &header(columns))?,
             columns: columns.to_vec(),
         })
     }
 
-    /// Reopens a run's `metrics.csv` to continue it at iteration `itr`: rows of `itr` and
+    /// Reopens the run's `metrics.csv` to continue it at iteration `itr`: rows of `itr` and
     /// later (an iteration that was logged but not checkpointed) are dropped, atomically.
-    /// The header must be `columns`'.
-    pub fn resume(path: &Path, columns: &[&'static str], itr: usize) -> Result<MetricsCsv> {
-        if !path.exists() && itr == 0 {
-            // Stopped before the file was made.
-            return MetricsCsv::create(path, columns);
-        }
-        // The run's own file only: one that links elsewhere is neither read nor shown.
-        if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) {
-            return Err(Error::BadFile {
-                path: path.to_path_buf(),
-                field: "(file)".into(),
-                message: "is a symlink: a resumed run reads and rewrites only its own metrics.csv"
-                    .into(),
-            });
-        }
-        let text = crate::input_file::read_input(path)?;
+    /// The header must be `columns'`. One that links elsewhere is neither read nor shown.
+    pub fn resume(run: &Folder, columns: &[&'static str], itr: usize) -> Result<MetricsCsv> {
+        let path = &run.join(METRICS_CSV);
+        let Some(text) = run.read(METRICS_CSV, crate::input_file::MAX_INPUT_BYTES)? else {
+            if itr == 0 {
+                // Stopped before the file was made.
+                return MetricsCsv::create(run, columns);
+            }
+            return Err(Error::bad_file(path, "(file)", "no such file"));
+        };
         let want = header(columns);
         if !text.starts_with(&want) {
             let first = String::from_utf8_lossy(&text);
@@ -85,10 +84,10 @@ impl MetricsCsv {
             });
         }
         if kept != text {
-            write_atomic(path, &kept)?;
+            run.write(METRICS_CSV, &kept)?;
         }
         Ok(MetricsCsv {
-            out: AppendLog::open_end(path)?,
+            out: run.append_end(METRICS_CSV)?,
             columns: columns.to_vec(),
         })
     }
@@ -125,6 +124,7 @@ mod tests {
     fn a_resume_refuses_rows_changed_since_the_checkpoint() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("metrics.csv");
+        let run = &Folder::open(dir.path()).unwrap();
         let columns = ["a"];
         let write = |rows: &[usize]| {
             let mut text = String::from("itr,a\n");
@@ -134,18 +134,16 @@ mod tests {
             std::fs::write(&path, text).unwrap();
         };
         write(&[0, 1, 2, 3]);
-        assert!(MetricsCsv::resume(&path, &columns, 3).is_ok());
+        assert!(MetricsCsv::resume(run, &columns, 3).is_ok());
         let kept = std::fs::read_to_string(&path).unwrap();
         assert_eq!(kept, "itr,a\n0,1.5\n1,1.5\n2,1.5\n");
         for rows in [&[0, 1][..], &[0, 1, 1, 2], &[0, 2, 1], &[1, 2]] {
             write(rows);
-            let e = MetricsCsv::resume(&path, &columns, 3)
-                .err()
-                .expect("refused");
+            let e = MetricsCsv::resume(run, &columns, 3).err().expect("refused");
             assert!(e.to_string().contains("rows"), "{rows:?}: {e}");
         }
         std::fs::remove_file(&path).unwrap();
-        assert!(MetricsCsv::resume(&path, &columns, 3).is_err());
-        assert!(MetricsCsv::resume(&path, &columns, 0).is_ok());
+        assert!(MetricsCsv::resume(run, &columns, 3).is_err());
+        assert!(MetricsCsv::resume(run, &columns, 0).is_ok());
     }
 }

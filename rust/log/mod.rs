@@ -13,7 +13,7 @@ pub mod video;
 
 pub use events_reader::read_scalars;
 pub use figure::{Curve, Dash, FigSize, Figure, PALETTE, RefLine, Spread, XAxis, check_format};
-pub use metrics::{MetricsCsv, read_metrics_csv};
+pub use metrics::{METRICS_CSV, MetricsCsv, read_metrics_csv};
 pub use plot::{draw, draw_panels};
 pub use tensorboard::EventWriter;
 pub use ticks::value_label;

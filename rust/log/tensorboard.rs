@@ -1,14 +1,15 @@
 //! A TensorBoard event-file writer for scalars and images: TFRecord framing (masked CRC-32C) around
 //! hand-encoded `Event` protos, which is all `tensorboard --logdir` needs to plot them.
-use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use crate::error::Result;
+use crate::folder::Folder;
 use crate::outputs::AppendLog;
 
 /// Records are gathered in memory and appended together at `flush`, whole, so the file never
 /// ends inside a record (TensorBoard would stop reading there).
 pub struct EventWriter {
-    dir: PathBuf,
+    dir: Arc<Folder>,
     /// Made at the first flush with records to write, so a run that logs nothing (a finished
     /// run resumed, one that fails before its first row) leaves no empty event file.
     out: Option<AppendLog>,
@@ -63,11 +64,11 @@ fn now() -> f64 {
 }
 
 impl EventWriter {
-    /// A writer of `events.out.tfevents.<time>.<host>` in `dir`, made when it first has
-    /// records to write.
-    pub fn create(dir: &Path) -> Result<EventWriter> {
+    /// A writer of `events.out.tfevents.<time>.<host>` in the run's folder `dir`, made when
+    /// it first has records to write.
+    pub fn create(dir: Arc<Folder>) -> Result<EventWriter> {
         Ok(EventWriter {
-            dir: dir.to_path_buf(),
+            dir,
             out: None,
             pending: Vec::new(),
         })
@@ -80,17 +81,15 @@ impl EventWriter {
             .unwrap_or_else(|_| "localhost".into());
         let stamp = now() as u64;
         // A resumed run may start a second file within the same second as the first.
-        let mut path = self.dir.join(format!("events.out.tfevents.{stamp}.{host}"));
+        let mut name = format!("events.out.tfevents.{stamp}.{host}");
         for k in 1.. {
-            if !path.exists() {
+            if !self.dir.has(&name) {
                 break;
             }
-            path = self
-                .dir
-                .join(format!("events.out.tfevents.{stamp}.{host}.{k}"));
+            name = format!("events.out.tfevents.{stamp}.{host}.{k}");
         }
         let first = event(now(), 0, |e| field_bytes(3, b"brain.Event:2", e));
-        AppendLog::create(&path, &framed(&first))
+        self.dir.append_new(&name, &framed(&first))
     }
 
     fn record(&mut self, data: &[u8]) -> Result<()> {

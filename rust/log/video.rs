@@ -50,8 +50,10 @@ impl Mp4Writer {
         let tmp = crate::outputs::temp_beside(path);
         // Its own process group (as every ffmpeg here): Ctrl-C stops the run, which then
         // closes the pipe so ffmpeg finishes a valid file, rather than killing it mid-write.
-        let mut child = Command::new(ffmpeg)
-            .process_group(0)
+        // Made here, new and never through a link, so ffmpeg's -y only ever overwrites it.
+        crate::outputs::create_new(&tmp)?;
+        let mut cmd = Command::new(ffmpeg);
+        cmd.process_group(0)
             .args(["-hide_banner", "-loglevel", "error", "-y"])
             .args(["-f", "rawvideo", "-pix_fmt", "rgb24"])
             .args(["-s", &format!("{width}x{height}"), "-r", &fps.to_string()])
@@ -60,9 +62,12 @@ impl Mp4Writer {
             .arg(&tmp)
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .map_err(|e| video_err(path, "start", format!("{}: {e}", ffmpeg.display())))?;
+            .stderr(Stdio::piped());
+        crate::folder::pass_to_child(&mut cmd, &[&tmp]);
+        let mut child = cmd.spawn().map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            video_err(path, "start", format!("{}: {e}", ffmpeg.display()))
+        })?;
         let stdin = child.stdin.take();
         Ok(Mp4Writer {
             path: path.to_path_buf(),
@@ -188,6 +193,8 @@ pub fn gif_side_by_side(ffmpeg: &Path, videos: &[PathBuf], fps: u32) -> Result<V
     let scale = format!("scale=iw/{GIF_SCALE}:-2,");
     let graph = format!("{stack}{rate}{scale}split[a][b];[a]palettegen[p];[b][p]paletteuse");
     cmd.args(["-filter_complex", &graph, "-loop", "0", "-f", "gif", "-"]);
+    let inputs: Vec<&Path> = videos.iter().map(PathBuf::as_path).collect();
+    crate::folder::pass_to_child(&mut cmd, &inputs);
     run_ffmpeg(ffmpeg, first, "GIF", &mut cmd)
 }
 
@@ -197,6 +204,7 @@ pub fn decode_rgb(ffmpeg: &Path, path: &Path, width: usize, height: usize) -> Re
     cmd.args(["-hide_banner", "-loglevel", "error", "-i"])
         .arg(path)
         .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"]);
+    crate::folder::pass_to_child(&mut cmd, &[path]);
     let raw = run_ffmpeg(ffmpeg, path, "decode", &mut cmd)?;
     let frame = width * height * 3;
     if frame == 0 || !raw.len().is_multiple_of(frame) {

@@ -80,6 +80,11 @@ pub fn file_format(path: &Path) -> Option<String> {
 }
 
 pub fn save_actor(path: &Path, a: &ActorFile) -> Result<()> {
+    save_actor_to(crate::folder::Dest::Path(path), a)
+}
+
+/// `save_actor` into `dest` (a run's folder, say).
+pub fn save_actor_to(dest: crate::folder::Dest<'_>, a: &ActorFile) -> Result<()> {
     let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
     for (name, l) in LAYERS.iter().zip(&a.layers) {
         owned.push((
@@ -103,7 +108,25 @@ pub fn save_actor(path: &Path, a: &ActorFile) -> Result<()> {
         ("hidden", a.layers[0].out_dim.to_string()),
         ("env", a.env.clone()),
     ];
-    write_f32_tensors(path, &owned, &meta)
+    write_f32_tensors(dest, &owned, &meta)
+}
+
+/// The tensors' bytes of an actor file of its metadata's widths (`None` when they are not all
+/// there: the load names the missing one).
+fn actor_bytes(meta: &std::collections::HashMap<String, String>) -> Option<u64> {
+    let [ob, ac, h] = crate::safetensors_input::numbers(meta, ["ob_dim", "ac_dim", "hidden"])?;
+    let shapes = [
+        (ob, h),
+        (h, 1),
+        (h, h),
+        (h, 1),
+        (h, ac),
+        (ac, 1),
+        (h, ac),
+        (ac, 1),
+        (ac, 2),
+    ];
+    Some(crate::safetensors_input::f32_bytes_of(&shapes).unwrap_or(0))
 }
 
 pub fn load_actor(path: &Path) -> Result<ActorFile> {
@@ -112,7 +135,7 @@ pub fn load_actor(path: &Path) -> Result<ActorFile> {
         field: field.to_string(),
         message,
     };
-    let raw = crate::input_file::read_input(path)?;
+    let raw = crate::safetensors_input::read_path(path, Box::new(|meta| Ok(actor_bytes(meta))))?;
     let st = SafeTensors::deserialize(&raw)
         .map_err(|e| Error::io(path, format!("not a safetensors file: {e}")))?;
     let (_, header) = SafeTensors::read_metadata(&raw).map_err(|e| Error::io(path, e))?;

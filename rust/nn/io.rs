@@ -4,6 +4,8 @@
 use std::collections::HashMap;
 use std::path::Path;
 
+use crate::folder::Dest;
+
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
 use super::linear::Linear;
@@ -63,6 +65,11 @@ fn name(l: usize, what: &str) -> String {
 }
 
 pub fn save_policy(path: &Path, mlp: &Mlp, loss: Loss, history_len: usize) -> Result<()> {
+    save_policy_to(Dest::Path(path), mlp, loss, history_len)
+}
+
+/// `save_policy` into `dest` (a run's folder, say).
+pub fn save_policy_to(dest: Dest<'_>, mlp: &Mlp, loss: Loss, history_len: usize) -> Result<()> {
     let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
     for (l, layer) in mlp.layers.iter().enumerate() {
         owned.push((
@@ -83,16 +90,17 @@ pub fn save_policy(path: &Path, mlp: &Mlp, loss: Loss, history_len: usize) -> Re
         ("history_len", history_len.to_string()),
         ("format", FORMAT.to_string()),
     ];
-    write_f32_tensors(path, &owned, &meta)
+    write_f32_tensors(dest, &owned, &meta)
 }
 
 /// F32 tensors (name, shape, little-endian bytes) and string metadata as a safetensors file,
 /// its header sorted, written atomically.
 pub(crate) fn write_f32_tensors(
-    path: &Path,
+    dest: Dest<'_>,
     tensors: &[(String, Vec<usize>, Vec<u8>)],
     meta: &[(&str, String)],
 ) -> Result<()> {
+    let path = &dest.shown();
     let views = tensors
         .iter()
         .map(|(n, shape, data)| {
@@ -106,10 +114,7 @@ pub(crate) fn write_f32_tensors(
         .map(|(k, v)| (k.to_string(), v.clone()))
         .collect();
     let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| Error::io(path, e))?;
-    crate::outputs::write_atomic(
-        path,
-        &sorted_header(&bytes).map_err(|e| Error::io(path, e))?,
-    )
+    dest.write(&sorted_header(&bytes).map_err(|e| Error::io(path, e))?)
 }
 
 /// The file with its JSON header's keys sorted: safetensors writes the metadata map in hash
@@ -135,11 +140,27 @@ fn sorted_header(bytes: &[u8]) -> std::result::Result<Vec<u8>, String> {
     Ok(out)
 }
 
+/// The tensors' bytes of a policy file of its metadata's settings (`None` when they are not
+/// all there: the load names the missing one).
+fn policy_bytes(meta: &HashMap<String, String>) -> Option<u64> {
+    use crate::safetensors_input::{f32_bytes_of, numbers};
+    let [ob, ac, n_layers, size] = numbers(meta, ["ob_dim", "ac_dim", "n_layers", "size"])?;
+    let mut shapes = vec![(ac, 1)];
+    let mut width = ob;
+    for l in 0..=n_layers.min(1 << 16) {
+        let out = if l == n_layers { ac } else { size };
+        shapes.extend([(out, width), (out, 1)]);
+        width = out;
+    }
+    // Settings too large to hold any file say so: the file is then surely larger.
+    Some(f32_bytes_of(&shapes).unwrap_or(0))
+}
+
 /// Loads a policy file; `expect` (the env's observation and action widths, env id) makes a
 /// mismatch an error naming both. A file without `history_len` (mjil before it) reads one
 /// observation.
 pub fn load_policy(path: &Path, expect: Option<(usize, usize, &str)>) -> Result<PolicyFile> {
-    let raw = crate::input_file::read_input(path)?;
+    let raw = crate::safetensors_input::read_path(path, Box::new(|meta| Ok(policy_bytes(meta))))?;
     let st = SafeTensors::deserialize(&raw)
         .map_err(|e| Error::io(path, format!("not a safetensors file: {e}")))?;
     let (_, header) = SafeTensors::read_metadata(&raw).map_err(|e| Error::io(path, e))?;

@@ -10,7 +10,7 @@ pub mod optim;
 pub mod relu_mlp;
 
 pub use dropout::Dropout;
-pub use io::{PolicyFile, load_policy, save_policy};
+pub use io::{PolicyFile, load_policy, save_policy, save_policy_to};
 pub use linear::Linear;
 pub use loss::{Loss, loss_and_grad};
 pub use mlp::{Mlp, Workspace, tanh};

@@ -4,7 +4,7 @@
 //! scalar (log α, its last losses), the RNG states, the env's state and the loop's counters. A stop at any moment leaves the last
 //! complete pair; a finished run keeps only the marker (`run::markers::finish`).
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use rand_pcg::Pcg64;
 use safetensors::tensor::SafeTensors;
@@ -13,9 +13,10 @@ use super::learner::Learner;
 use super::replay::{Chunk, TransitionReplay};
 use crate::env::EnvState;
 use crate::error::{Error, Result};
+use crate::folder::{Dest, Folder};
 use crate::nn::Linear;
 use crate::nn::io::{f32_bytes, f32_values, write_f32_tensors};
-use crate::run::markers::{DIR, own_dir};
+use crate::run::markers::{made_dir, own_dir};
 
 const STATE: &str = "state.safetensors";
 const REPLAY_FORMAT: &str = "mjil-sac-replay-1";
@@ -57,12 +58,8 @@ struct Scalars {
 #[derive(Debug, Clone, Default)]
 pub struct Chunks(Vec<(usize, usize)>);
 
-fn state_path(logdir: &Path) -> PathBuf {
-    logdir.join(DIR).join(STATE)
-}
-
-fn chunk_path(logdir: &Path, start: usize) -> PathBuf {
-    logdir.join(DIR).join(format!("replay_{start}.safetensors"))
+fn chunk_name(start: usize) -> String {
+    format!("replay_{start}.safetensors")
 }
 
 impl Chunks {
@@ -70,33 +67,32 @@ impl Chunks {
     /// state, then removes the chunks the buffer no longer holds.
     pub fn save(
         &mut self,
-        logdir: &Path,
+        run: &Folder,
         learner: &impl Learner,
         replay: &TransitionReplay,
         state: &LoopState,
     ) -> Result<()> {
-        own_dir(logdir, true)?;
+        let dir = made_dir(run)?;
         let from = self.0.last().map_or(0, |&(_, end)| end);
         let chunk = replay.chunk_since(from);
         if !chunk.is_empty() {
-            save_chunk(logdir, &chunk, replay)?;
+            save_chunk(run, &dir, &chunk, replay)?;
             self.0.push((chunk.start, chunk.start + chunk.len()));
         }
         let oldest_kept = replay.total() - replay.len();
         let (gone, kept): (Vec<_>, Vec<_>) =
             self.0.iter().partition(|&&(_, end)| end <= oldest_kept);
         self.0 = kept;
-        save_state(logdir, learner, state, &self.0)?;
+        save_state(run, &dir, learner, state, &self.0)?;
         for (start, _) in gone {
-            let path = chunk_path(logdir, start);
-            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+            dir.remove(&chunk_name(start))?;
         }
         Ok(())
     }
 }
 
-fn save_chunk(logdir: &Path, c: &Chunk, replay: &TransitionReplay) -> Result<()> {
-    let path = &chunk_path(logdir, c.start);
+fn save_chunk(run: &Folder, dir: &Folder, c: &Chunk, replay: &TransitionReplay) -> Result<()> {
+    let name = chunk_name(c.start);
     let (n, o, a) = (c.len(), replay.obs_dim(), replay.act_dim());
     let tensors = vec![
         ("obs".to_string(), vec![n, o], f32_bytes(&c.obs)),
@@ -113,17 +109,18 @@ fn save_chunk(logdir: &Path, c: &Chunk, replay: &TransitionReplay) -> Result<()>
         ("format", REPLAY_FORMAT.to_string()),
         ("start", c.start.to_string()),
     ];
-    meta.extend(crate::exp::binding::stamp(logdir, &tensors)?);
-    write_f32_tensors(path, &tensors, &meta)
+    meta.extend(crate::exp::binding::stamp(run, &tensors)?);
+    write_f32_tensors(Dest::In(dir, &name), &tensors, &meta)
 }
 
 fn save_state(
-    logdir: &Path,
+    run: &Folder,
+    dir: &Folder,
     learner: &impl Learner,
     state: &LoopState,
     chunks: &[(usize, usize)],
 ) -> Result<()> {
-    let path = state_path(logdir);
+    let path = dir.join(STATE);
     let mut tensors = Vec::new();
     for (name, l) in learner.linears() {
         let w = (
@@ -159,8 +156,8 @@ fn save_state(
             serde_json::to_string(&scalars).map_err(|e| Error::io(&path, e))?,
         ),
     ];
-    meta.extend(crate::exp::binding::stamp(logdir, &tensors)?);
-    write_f32_tensors(&path, &tensors, &meta)
+    meta.extend(crate::exp::binding::stamp(run, &tensors)?);
+    write_f32_tensors(Dest::In(dir, STATE), &tensors, &meta)
 }
 
 /// A safetensors file's tensors and its metadata, checked for `format`.
@@ -171,9 +168,20 @@ struct Read {
 }
 
 impl Read {
-    /// The file at `path` of `logdir`'s run, checked for `format` and its binding.
-    fn open(path: PathBuf, logdir: &Path, format: &str) -> Result<Read> {
-        let raw = crate::input_file::read_input(&path)?;
+    /// The file `name` of `run`'s checkpoint folder `dir` (`None` when missing), its
+    /// tensors at most `most` bytes (checked before they are read), checked for `format`
+    /// and its binding.
+    fn open(
+        (run, dir): (&Folder, &Folder),
+        name: &str,
+        format: &str,
+        most: u64,
+    ) -> Result<Option<Read>> {
+        let path = dir.join(name);
+        let Some(f) = dir.open_own(name)? else {
+            return Ok(None);
+        };
+        let raw = crate::safetensors_input::read(f, &path, Box::new(move |_| Ok(Some(most))))?;
         let (_, header) = SafeTensors::read_metadata(&raw).map_err(|e| Error::BadFile {
             path: path.clone(),
             field: "header".into(),
@@ -187,8 +195,8 @@ impl Read {
                 format!("expected {format}, found {:?}", read.meta.get("format")),
             ));
         }
-        crate::exp::binding::check(&read.path, logdir, &read.raw, &read.meta)?;
-        Ok(read)
+        crate::exp::binding::check(&read.path, run, &read.raw, &read.meta)?;
+        Ok(Some(read))
     }
 
     fn bad(&self, field: &str, message: String) -> Error {
@@ -217,19 +225,31 @@ pub struct Loaded {
     pub chunks: Chunks,
 }
 
-/// The checkpoint in `logdir` (`None` when the run stopped before its first evaluation),
+/// The checkpoint in `run` (`None` when the run stopped before its first evaluation),
 /// restored into `learner` (a new one of the run's settings) and `replay` (an empty buffer).
 pub fn load(
-    logdir: &Path,
+    run: &Folder,
     learner: &mut impl Learner,
     mut replay: TransitionReplay,
 ) -> Result<Option<Loaded>> {
-    own_dir(logdir, false)?;
-    let path = state_path(logdir);
-    if !path.exists() {
+    let Some(dir) = own_dir(run, false)? else {
         return Ok(None);
-    }
-    let file = Read::open(path, logdir, learner.checkpoint_format())?;
+    };
+    // The networks, and two Adam moments of each optimized tensor, at most.
+    let weights: usize = learner
+        .linears()
+        .iter()
+        .map(|(_, l)| l.weight.len() + l.bias.len())
+        .sum();
+    let moments: usize = learner
+        .optimizers()
+        .iter()
+        .map(|o| 2 * o.sizes.iter().sum::<usize>())
+        .sum();
+    let most = 4 * (weights + moments) as u64;
+    let Some(file) = Read::open((run, &dir), STATE, learner.checkpoint_format(), most)? else {
+        return Ok(None);
+    };
     let text = file
         .meta
         .get("state")
@@ -238,7 +258,7 @@ pub fn load(
         serde_json::from_str(text).map_err(|e| file.bad("metadata.state", e.to_string()))?;
     restore_learner(&file, learner, &s)?;
     for &(start, end) in &s.chunks {
-        let chunk = load_chunk(logdir, start, end, &replay)?;
+        let chunk = load_chunk((run, &dir), start, end, &replay)?;
         replay.restore_chunk(&chunk).map_err(|expected| {
             file.bad(
                 "metadata.state.chunks",
@@ -313,8 +333,23 @@ fn restore_learner(file: &Read, learner: &mut impl Learner, s: &Scalars) -> Resu
         .map_err(|m| file.bad("metadata.state.learner", m))
 }
 
-fn load_chunk(logdir: &Path, start: usize, end: usize, replay: &TransitionReplay) -> Result<Chunk> {
-    let file = Read::open(chunk_path(logdir, start), logdir, REPLAY_FORMAT)?;
+fn load_chunk(
+    (run, dir): (&Folder, &Folder),
+    start: usize,
+    end: usize,
+    replay: &TransitionReplay,
+) -> Result<Chunk> {
+    let name = chunk_name(start);
+    // obs and next_obs, actions, rewards and terminations of each transition.
+    let row = 2 * replay.obs_dim() + replay.act_dim() + 2;
+    let most = 4 * (end.saturating_sub(start) as u64).saturating_mul(row as u64);
+    let file = Read::open((run, dir), &name, REPLAY_FORMAT, most)?.ok_or_else(|| {
+        Error::bad_file(
+            dir.join(&name),
+            "(file)",
+            "no such file: the checkpoint's state lists this replay chunk",
+        )
+    })?;
     if end < start {
         return Err(file.bad(
             "metadata.start",

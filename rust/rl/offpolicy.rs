@@ -118,6 +118,8 @@ struct Run<'a, L: Learner> {
     /// The run had finished all its steps before this process (a resume of a done run).
     finished: bool,
     logdir: PathBuf,
+    /// The run's folder, held open: every file goes through it.
+    folder: std::sync::Arc<crate::folder::Folder>,
     /// Steps, steps/s and the last evaluation (drawn only on a terminal).
     progress: indicatif::ProgressBar,
     /// Draws the videos (`--video_log_freq`).
@@ -148,9 +150,9 @@ impl<'a, L: Learner> Run<'a, L> {
         let replay = TransitionReplay::new(width, spec.act_dim, cfg.buffer_size);
         let rows = rows_after(cfg.eval_freq, cfg.total_timesteps);
         let finished = dir.resume
-            && crate::run::markers::finished_run(&dir.logdir, cfg.total_timesteps, rows)?;
+            && crate::run::markers::finished_run(&dir.folder, cfg.total_timesteps, rows)?;
         let loaded = if dir.resume && !finished {
-            checkpoint::load(&dir.logdir, &mut learner, replay.clone())?
+            checkpoint::load(&dir.folder, &mut learner, replay.clone())?
         } else {
             None
         };
@@ -165,11 +167,10 @@ impl<'a, L: Learner> Run<'a, L> {
             None if finished => cfg.total_timesteps,
             None => 0,
         };
-        let csv_path = dir.logdir.join("metrics.csv");
         let csv = if dir.resume {
-            MetricsCsv::resume(&csv_path, columns, rows_after(cfg.eval_freq, steps_done))?
+            MetricsCsv::resume(&dir.folder, columns, rows_after(cfg.eval_freq, steps_done))?
         } else {
-            MetricsCsv::create(&csv_path, columns)?
+            MetricsCsv::create(&dir.folder, columns)?
         };
         let mut run = Run {
             stop,
@@ -184,7 +185,7 @@ impl<'a, L: Learner> Run<'a, L> {
             rng_batch: stream(STREAM_BATCH),
             rng_update: stream(STREAM_UPDATE),
             csv,
-            events: EventWriter::create(&dir.logdir)?,
+            events: EventWriter::create(dir.folder.clone())?,
             start: Instant::now(),
             episode_returns: Vec::new(),
             episode_return: 0.0,
@@ -193,6 +194,7 @@ impl<'a, L: Learner> Run<'a, L> {
             obs: Vec::new(),
             finished,
             logdir: dir.logdir.clone(),
+            folder: dir.folder.clone(),
             progress: progress_bar(cfg.name, dir.verbose, cfg.total_timesteps as u64),
             recorder,
             verbose: dir.verbose,
@@ -291,7 +293,7 @@ impl<'a, L: Learner> Run<'a, L> {
         self.progress.finish_and_clear();
         self.events.flush()?;
         if !summary.interrupted && self.steps_done == total {
-            crate::run::markers::finish(&self.logdir, total)?;
+            crate::run::markers::finish(&self.folder, total)?;
         }
         summary.physics_seconds = self.env.physics_seconds() + self.eval.physics_seconds();
         Ok(summary)

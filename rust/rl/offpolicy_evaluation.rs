@@ -5,7 +5,7 @@ use std::sync::atomic::AtomicBool;
 
 use super::{Run, STREAM_EVAL, STREAM_VIDEO, rows_after};
 use crate::error::Result;
-use crate::nn::actor_file::save_actor;
+use crate::nn::actor_file::save_actor_to;
 use crate::rl::actor::{Actor, ActorPass};
 use crate::rl::learner::Learner;
 use crate::run::video::{MAX_NVIDEO, video_iteration};
@@ -88,14 +88,15 @@ impl<L: Learner> Run<'_, L> {
         // What the evaluation made lands before the checkpoint that says it is done: a stop
         // in between redoes the evaluation on resume, writing the same files again.
         if self.cfg.save_params {
-            let path = self.logdir.join(format!("policy_step_{steps}.safetensors"));
-            save_actor(&path, &self.learner.actor().to_file(&self.spec.id))?;
+            let name = format!("policy_step_{steps}.safetensors");
+            let actor = self.learner.actor().to_file(&self.spec.id);
+            save_actor_to(crate::folder::Dest::In(&self.folder, &name), &actor)?;
         }
         // The last row needs no checkpoint: the run then finishes, which removes it.
         if steps < self.cfg.total_timesteps {
             let state = self.loop_state();
             self.chunks
-                .save(&self.logdir, &self.learner, &self.replay, &state)?;
+                .save(&self.folder, &self.learner, &self.replay, &state)?;
         }
         self.progress
             .set_message(format!("Eval_AverageReturn {:.1}", eval.mean));
@@ -134,7 +135,7 @@ impl<L: Learner> Run<'_, L> {
                 &actor,
                 max_steps,
                 (self.cfg.seed, STREAM_VIDEO + itr as u64),
-                (&self.logdir, itr, steps),
+                (&self.folder, itr, steps),
                 &mut self.events,
                 (self.verbose, left * MAX_NVIDEO * max_steps),
             )

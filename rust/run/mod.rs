@@ -13,7 +13,7 @@ pub mod resources;
 pub mod rollout;
 pub mod video;
 
-pub use paths::{Trajectory, check_widths, load_paths, save_paths};
+pub use paths::{Trajectory, check_widths, load_paths, save_paths, save_paths_to};
 pub use policy::{Learner, Policy, window_into};
 pub use resources::{MAX_THREADS, available_memory, default_threads};
 pub use rollout::{

@@ -6,7 +6,6 @@ use mjil_bindings::python::{NdArray, PyData, load_npz, load_pickle, npz_bytes, p
 
 use crate::env::EnvSpec;
 use crate::error::{Error, Result};
-use crate::outputs::write_atomic;
 
 /// The five arrays of a path, in the order CS285's `Path` builds them.
 pub const FIELDS: [&str; 5] = [
@@ -236,23 +235,7 @@ pub fn load_paths(path: &Path) -> Result<Vec<Trajectory>> {
 
 fn read_paths(path: &Path) -> Result<Vec<Trajectory>> {
     if path.extension().is_some_and(|e| e == "npz") {
-        let arrays = load_npz(path)?;
-        let mut out = Vec::new();
-        while arrays
-            .iter()
-            .any(|(k, _)| k.starts_with(&format!("path{}_", out.len())))
-        {
-            let i = out.len();
-            let get = |name: &str| {
-                let key = format!("path{i}_{name}");
-                arrays
-                    .iter()
-                    .find(|(k, _)| *k == key)
-                    .map(|(_, a)| a.clone())
-            };
-            out.push(Trajectory::from_arrays(path, &format!("path{i}"), get)?);
-        }
-        return Ok(out);
+        return npz_paths(path, load_npz(path)?);
     }
     let data = load_pickle(path)?;
     let PyData::List(items) = data else {
@@ -292,18 +275,44 @@ pub fn absolute_input(path: &mut std::path::PathBuf) -> Result<()> {
     Ok(())
 }
 
+/// Paths from the `path<i>_<field>` arrays of an `.npz` that `save_paths` wrote (`path`
+/// names it in messages).
+pub fn npz_paths(path: &Path, arrays: Vec<(String, NdArray)>) -> Result<Vec<Trajectory>> {
+    let mut out = Vec::new();
+    while arrays
+        .iter()
+        .any(|(k, _)| k.starts_with(&format!("path{}_", out.len())))
+    {
+        let i = out.len();
+        let get = |name: &str| {
+            let key = format!("path{i}_{name}");
+            arrays
+                .iter()
+                .find(|(k, _)| *k == key)
+                .map(|(_, a)| a.clone())
+        };
+        out.push(Trajectory::from_arrays(path, &format!("path{i}"), get)?);
+    }
+    Ok(out)
+}
+
 /// Writes paths as a pickle (a list of dicts of plain numpy arrays, loadable with a bare
 /// `pickle.load`) or, when the name ends in `.npz`, as `path<i>_<field>` arrays. The file is
 /// replaced atomically: a stop mid-write leaves the previous copy.
 pub fn save_paths(path: &Path, paths: &[Trajectory]) -> Result<()> {
-    if path.extension().is_some_and(|e| e == "npz") {
+    save_paths_to(crate::folder::Dest::Path(path), paths)
+}
+
+/// `save_paths` into `dest` (a run's folder, say).
+pub fn save_paths_to(dest: crate::folder::Dest<'_>, paths: &[Trajectory]) -> Result<()> {
+    if dest.shown().extension().is_some_and(|e| e == "npz") {
         let mut arrays = Vec::new();
         for (i, p) in paths.iter().enumerate() {
             for (name, a) in p.named_arrays() {
                 arrays.push((format!("path{i}_{name}"), a));
             }
         }
-        return write_atomic(path, &npz_bytes(&arrays)?);
+        return dest.write(&npz_bytes(&arrays)?);
     }
     let list = paths
         .iter()
@@ -316,7 +325,7 @@ pub fn save_paths(path: &Path, paths: &[Trajectory]) -> Result<()> {
             )
         })
         .collect();
-    write_atomic(path, &pickle_bytes(&PyData::List(list))?)
+    dest.write(&pickle_bytes(&PyData::List(list))?)
 }
 
 /// Checks that expert data fits the env: a Minari dataset's recorded env, then observation

@@ -11,6 +11,7 @@ use mjil_bindings::render::{Renderer, ffmpeg_exe};
 use super::rollout::{RolloutActor, StateLog, derive_seed, sample_trajectory_states};
 use crate::env::{Env, EnvOptions, EnvSpec};
 use crate::error::{Error, Result};
+use crate::folder::Folder;
 use crate::log::video::GIF_SCALE;
 use crate::log::{EventWriter, Mp4Writer, gif_side_by_side};
 
@@ -333,7 +334,7 @@ pub fn video_iteration(
     actor: &RolloutActor<'_>,
     max_steps: usize,
     (seed, stream): (u64, u64),
-    (logdir, itr, step): (&Path, usize, usize),
+    (run, itr, step): (&Folder, usize, usize),
     events: &mut EventWriter,
     (verbose, frames_left): (bool, usize),
 ) -> Result<Vec<(PathBuf, usize)>> {
@@ -350,7 +351,7 @@ pub fn video_iteration(
     let total = episodes.iter().map(|e| e.frames as u64).sum();
     let pb = crate::log::console::progress_bar(verbose, total, "render");
     let at = (itr, step);
-    let files = log_eval_videos(recorder, &episodes, logdir, at, events, &pb, actor.stop)?;
+    let files = log_eval_videos(recorder, &episodes, run, at, events, &pb, actor.stop)?;
     if verbose {
         crate::log::console::line(&format!(
             "Saved {} eval rollouts as videos ({} ...) and into TensorBoard",
@@ -361,28 +362,34 @@ pub fn video_iteration(
     Ok(files)
 }
 
-/// Draws one video iteration's `episodes` in parallel into MP4s in `dir` named by iteration
-/// `itr` (the cameras aimed first, see `VideoRecorder::aim`), and the side-by-side GIF into
-/// TensorBoard at `step`. Returns each MP4 and its frame count.
+/// Draws one video iteration's `episodes` in parallel into MP4s in the run's folder `dir`
+/// named by iteration `itr` (the cameras aimed first, see `VideoRecorder::aim`), and the
+/// side-by-side GIF into TensorBoard at `step`. Returns each MP4 (as messages name it) and
+/// its frame count.
 #[allow(clippy::too_many_arguments)]
 pub fn log_eval_videos(
     recorder: &mut VideoRecorder,
     episodes: &[StateEpisode],
-    dir: &Path,
+    dir: &Folder,
     (itr, step): (usize, usize),
     events: &mut EventWriter,
     progress: &ProgressBar,
     stop: Option<&AtomicBool>,
 ) -> Result<Vec<(PathBuf, usize)>> {
     recorder.aim(&episodes[0])?;
-    let paths: Vec<PathBuf> = (0..episodes.len())
-        .map(|k| dir.join(format!("{VIDEO_TAG}_itr{itr}_{k}.mp4")))
+    let names: Vec<String> = (0..episodes.len())
+        .map(|k| format!("{VIDEO_TAG}_itr{itr}_{k}.mp4"))
         .collect();
-    let counts = recorder.write_mp4s(episodes, &paths, progress, stop)?;
+    // Written and read through the folder's descriptor; messages name the folder's own path.
+    let paths: Vec<PathBuf> = names.iter().map(|n| dir.at(n)).collect();
+    let shown = |e: Error| e.map_path(|p| dir.shown_of(p));
+    let counts = recorder
+        .write_mp4s(episodes, &paths, progress, stop)
+        .map_err(shown)?;
     progress.finish_and_clear();
     let enc = &recorder.encoder;
     if enc.settings.tb_gif {
-        let gif = gif_side_by_side(&enc.ffmpeg, &paths, enc.fps)?;
+        let gif = gif_side_by_side(&enc.ffmpeg, &paths, enc.fps).map_err(shown)?;
         let size = (
             enc.settings.width * paths.len() / GIF_SCALE,
             enc.settings.height / GIF_SCALE,
@@ -390,5 +397,5 @@ pub fn log_eval_videos(
         events.image(VIDEO_TAG, size, &gif, step as i64)?;
         events.flush()?;
     }
-    Ok(paths.into_iter().zip(counts).collect())
+    Ok(names.iter().map(|n| dir.join(n)).zip(counts).collect())
 }

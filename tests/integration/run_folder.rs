@@ -11,12 +11,12 @@ use std::time::{Duration, Instant};
 use crate::common::{expert, mjil_bin, root, run_hw1_bin, tempdir};
 use crate::stops::{only_dir, wait_until};
 
-fn rows(dir: &Path) -> usize {
+pub(crate) fn rows(dir: &Path) -> usize {
     std::fs::read_to_string(dir.join("metrics.csv"))
         .map_or(0, |t| t.lines().count().saturating_sub(1))
 }
 
-fn signal(child: &Child, sig: &str) {
+pub(crate) fn signal(child: &Child, sig: &str) {
     let ok = Command::new("kill")
         .args([sig, &child.id().to_string()])
         .status()
@@ -34,7 +34,7 @@ fn resume(dir: &Path) -> std::process::Output {
 }
 
 /// A short DAgger run on Hopper-v4 (4 iterations of 200 training steps), quiet.
-fn small_dagger(epf: &Path, ed: &Path, out: &Path) -> Command {
+pub(crate) fn small_dagger(epf: &Path, ed: &Path, out: &Path) -> Command {
     let mut c = Command::new(run_hw1_bin());
     c.args(["-epf", epf.to_str().unwrap(), "-ed", ed.to_str().unwrap()])
         .args([
@@ -153,7 +153,7 @@ fn one_writer_per_run_folder_and_no_write_or_delete_through_a_symlinked_checkpoi
 }
 
 /// A short SAC run of small networks on InvertedPendulum-v4 (3 evaluations, 1000 steps apart).
-fn small_sac(out: &Path, seed: &str) -> Command {
+pub(crate) fn small_sac(out: &Path, seed: &str) -> Command {
     let mut c = Command::new(mjil_bin());
     c.args([
         "sac",
@@ -319,7 +319,7 @@ fn a_policy_with_a_non_finite_weight_is_refused_naming_the_tensor() {
     );
 }
 
-fn exit2(cmd: &mut Command, needle: &str) {
+pub(crate) fn exit2(cmd: &mut Command, needle: &str) {
     let o = cmd.output().unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{needle}: {stderr}");
@@ -479,6 +479,26 @@ fn a_checkpoint_is_bound_to_its_run_and_its_own_bytes() {
         "params.json was edited after the run started",
     );
     std::fs::write(&params, &original).unwrap();
+    // A logged row edited in place (a digit of its value after itr), or the rows of another
+    // seed's run: the checkpoint keeps metrics.csv's checksum as it was.
+    let csv = run.join("metrics.csv");
+    let rows_kept = std::fs::read(&csv).unwrap();
+    let header = rows_kept.iter().position(|&b| b == b'\n').unwrap();
+    let comma = header + rows_kept[header..].iter().position(|&b| b == b',').unwrap();
+    let mut edited = rows_kept.clone();
+    let digit = comma + edited[comma..].iter().position(u8::is_ascii_digit).unwrap();
+    edited[digit] = if edited[digit] == b'7' { b'8' } else { b'7' };
+    std::fs::write(&csv, &edited).unwrap();
+    exit2(
+        &mut resume_sac(&run),
+        "were changed after the run wrote them",
+    );
+    std::fs::copy(other.join("metrics.csv"), &csv).unwrap();
+    exit2(
+        &mut resume_sac(&run),
+        "were changed after the run wrote them",
+    );
+    std::fs::write(&csv, &rows_kept).unwrap();
     let state = run.join("checkpoint/state.safetensors");
     let state_bytes = std::fs::read(&state).unwrap();
     flip_data_byte(&state, 7);
