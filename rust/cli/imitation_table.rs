@@ -39,6 +39,14 @@ fn planned(dir: &Path) -> Result<Option<BTreeMap<(String, String), usize>>> {
         let words: Vec<&str> = line.split_whitespace().collect();
         match words[..] {
             [] => {}
+            [algorithm, ..] if !crate::algorithms::ALGORITHMS.contains(&algorithm) => {
+                anyhow::bail!(
+                    "{}: line {}: field 'ALGORITHM': expected one of {}, got {algorithm:?}",
+                    path.display(),
+                    i + 1,
+                    crate::algorithms::ALGORITHMS.join(", ")
+                )
+            }
             [algorithm, env, seed] if seed.parse::<u64>().is_ok() => {
                 *plan
                     .entry((algorithm.to_string(), env.to_string()))

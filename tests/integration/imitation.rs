@@ -9,6 +9,7 @@ use std::process::Command;
 use mjil::log::read_metrics_csv;
 
 use crate::common::{mjil_bin, only_logdir, root, tempdir};
+use crate::run_folder::each_checkpoint_follows;
 
 /// One Hopper-v4 trajectory of the lab's expert (`mjil collect`), in `dir`.
 fn demonstrations(dir: &Path) -> PathBuf {
@@ -65,15 +66,23 @@ fn numbers(run: &Path) -> (Vec<String>, Vec<Vec<u64>>) {
     (header, rows)
 }
 
-/// The whole run, then one killed with kill -9 after its second checkpoint and resumed:
-/// the same numbers. Returns the whole run's folder.
+/// The whole run, each of its checkpoints seen to follow the policy its evaluation saved;
+/// then one killed with kill -9 after its second checkpoint and resumed: the same numbers.
+/// Returns the whole run's folder.
 fn kill_and_resume(method: &str, data: &Path, out: &Path) -> PathBuf {
     let whole = out.join("whole");
-    let o = command(method, data, &whole)
+    let mut child = command(method, data, &whole)
         .args(small(method))
-        .output()
+        .arg("--save_params")
+        .spawn()
         .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let seen = each_checkpoint_follows(&mut child, &whole, |d, k| {
+        d.join(format!("policy_step_{}.safetensors", 400 * k))
+    });
+    assert!(
+        seen.iter().all(|&p| p),
+        "a {method} checkpoint came before its policy: {seen:?}"
+    );
     let whole_run = only_logdir(&whole);
     let cut = out.join("cut");
     let mut child = command(method, data, &cut)

@@ -287,6 +287,20 @@ fn the_imitation_table_averages_the_seeds_that_reached_each_step() {
     let (code, _, err) = report(&["--imitation", d.to_str().unwrap()]);
     assert_ne!(code, Some(0));
     assert!(err.contains("plan.txt: line 1"), "{err}");
+    // A plan line naming an algorithm mjil does not have is refused, naming the ones it has.
+    std::fs::write(
+        d.join("plan.txt"),
+        "iqlearn Hopper-v4 1\ngail Hopper-v4 1\n",
+    )
+    .unwrap();
+    let (code, _, err) = report(&["--imitation", d.to_str().unwrap()]);
+    assert_ne!(code, Some(0));
+    assert!(
+        err.contains("plan.txt: line 2: field 'ALGORITHM'")
+            && err.contains("\"gail\"")
+            && err.contains("iqlearn"),
+        "{err}"
+    );
 }
 
 /// A run folder whose params.json is a FIFO, a link to a device or names no algorithm mjil has

@@ -187,7 +187,7 @@ pub(crate) fn small_sac(out: &Path, seed: &str) -> Command {
 /// Whether, each time the run's checkpoint state appeared or was replaced while `child`
 /// ran, the file `made(dir, k)` its k-th checkpoint (from 1) follows was already there. A
 /// checkpoint the polling misses only makes it look for an earlier file, never a later one.
-fn each_checkpoint_follows(
+pub(crate) fn each_checkpoint_follows(
     child: &mut Child,
     out: &Path,
     made: impl Fn(&Path, usize) -> PathBuf,
