@@ -75,4 +75,7 @@ pub trait Env: Send {
     /// CPU seconds (of the thread stepping it) inside MuJoCo's stepping (`mj_step`, and
     /// `mj_rnePostConstraint` where run) over this env's life: the physics share of a run.
     fn physics_seconds(&self) -> f64;
+    /// The MuJoCo state the env steps (and through it the model), for a face that shares
+    /// them: Python's `unwrapped.model` and `unwrapped.data`.
+    fn data_mut(&mut self) -> &mut mjil_bindings::mujoco::Data;
 }

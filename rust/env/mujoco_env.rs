@@ -272,13 +272,14 @@ impl<T: Task> MujocoEnv<T> {
         let before = self.task.position(&self.sim);
         self.task.pre_step(&self.sim, action);
         // Gymnasium's _step_mujoco_simulation: ctrl unclipped (MuJoCo clamps to ctrlrange),
-        // frame_skip mj_steps, then one mj_rnePostConstraint for cfrc_ext (when read).
+        // frame_skip mj_steps, then one mj_rnePostConstraint for cfrc_ext (when read, or
+        // when Python sees the data: `unwrapped.data.cfrc_ext` is then Gymnasium's).
         self.sim.data.ctrl_mut().copy_from_slice(action);
         // Thread CPU time, not wall time: summed over threads it compares with the process's
         // CPU time (wall time under load would count time spent waiting for a core).
         let t = cpu_time::ThreadTime::now();
         self.sim.data.step(self.sim.frame_skip)?;
-        if self.spec.runs_rne_post_constraint {
+        if self.spec.runs_rne_post_constraint || self.sim.data.adopted() {
             self.sim.data.rne_post_constraint()?;
         }
         self.physics += t.elapsed();
@@ -400,6 +401,10 @@ impl<T: Task> Env for MujocoEnv<T> {
         self.scratch_qpos.copy_from_slice(qpos);
         self.scratch_qvel.copy_from_slice(qvel);
         self.write_state(true)
+    }
+
+    fn data_mut(&mut self) -> &mut Data {
+        &mut self.sim.data
     }
 
     fn set_init_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()> {

@@ -276,3 +276,52 @@ def test_is_healthy_and_healthy_reward_are_gymnasiums_step_by_step(env_id, kwarg
         ours.step(a)
     assert seen == {True, False}, f"only {seen} states seen"
     assert not hasattr(gym.make("mjil/HalfCheetah-v4").unwrapped, "is_healthy")
+
+
+@pytest.mark.parametrize("env_id", ["Hopper-v4", "HalfCheetah-v5", "Ant-v5"])
+def test_unwrapped_model_and_data_are_mujocos_own_over_the_state_the_rust_env_steps(env_id):
+    """Domain randomisation as Gymnasium users do it: `unwrapped.model`/`.data` are mujoco's
+    `MjModel`/`MjData` over the Rust env's memory, so the same edits give the same steps."""
+    import copy
+    import pickle
+
+    import mujoco
+
+    theirs, ours = gym.make(env_id).unwrapped, gym.make("mjil/" + env_id).unwrapped
+    assert isinstance(ours.model, mujoco.MjModel) and isinstance(ours.data, mujoco.MjData)
+    assert ours.model is ours.model and ours.data is ours.data
+    for env in (theirs, ours):
+        env.model.body_mass[1:] *= 1.3
+        env.model.geom_friction[:, 0] *= 0.7
+    assert np.array_equal(theirs.reset(seed=3)[0], ours.reset(seed=3)[0])
+    rng = np.random.default_rng(0)
+    for t in range(150):
+        action = rng.uniform(-1, 1, theirs.action_space.shape).astype(np.float32)
+        a, b = theirs.step(action), ours.step(action)
+        assert np.array_equal(a[0], b[0]) and a[1] == b[1], t
+        # Reads see the live state, contact forces included (Gymnasium computes them each step).
+        for field in ("qpos", "xpos", "cfrc_ext"):
+            assert np.array_equal(getattr(theirs.data, field), getattr(ours.data, field)), (field, t)
+    # A write into data counts from the next step; do_simulation steps the shared state.
+    zero = np.zeros(theirs.action_space.shape, np.float32)
+    for env in (theirs, ours):
+        env.data.qvel[0] += 1.0
+    assert np.array_equal(theirs.step(zero)[0], ours.step(zero)[0])
+    for env in (theirs, ours):
+        env.do_simulation(np.ones(theirs.action_space.shape), 4)
+    assert np.array_equal(theirs.data.qpos, ours.data.qpos)
+    with pytest.raises(ValueError, match="Action dimension mismatch"):
+        ours.do_simulation(np.ones(1), 1)
+    # A copy keeps the edited model, as Gymnasium's (which pickles its MjModel) does.
+    copies = [copy.deepcopy(ours), pickle.loads(pickle.dumps(ours))]
+    for c in copies:
+        assert np.array_equal(c.model.body_mass, theirs.model.body_mass)
+    steps = [e.step(zero)[0] for e in [theirs, ours, *copies]]
+    assert all(np.array_equal(steps[0], s) for s in steps[1:])
+    # The objects outlive the env that made them.
+    model, data = ours.model, ours.data
+    del ours, copies
+    import gc
+
+    gc.collect()
+    assert model.nq == theirs.model.nq and np.array_equal(data.qpos, theirs.data.qpos)

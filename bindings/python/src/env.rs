@@ -296,7 +296,7 @@ fn py_value<'py>(
 }
 
 impl Env {
-    fn lock(&self) -> std::sync::MutexGuard<'_, Box<dyn RustEnv>> {
+    pub(crate) fn lock(&self) -> std::sync::MutexGuard<'_, Box<dyn RustEnv>> {
         // A panic inside a step (caught by pyo3) leaves the env usable: take it back.
         self.env.lock().unwrap_or_else(|e| e.into_inner())
     }

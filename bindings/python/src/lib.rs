@@ -8,6 +8,7 @@ mod errors;
 mod files;
 mod frames;
 mod policy;
+mod shared;
 mod train;
 mod vector;
 
@@ -37,5 +38,7 @@ fn _mjil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env::py_check_seed, m)?)?;
     m.add_function(wrap_pyfunction!(env::openblas_kernel, m)?)?;
     m.add_function(wrap_pyfunction!(env::env_facts, m)?)?;
+    m.add_function(wrap_pyfunction!(shared::mujoco_objects, m)?)?;
+    m.add_function(wrap_pyfunction!(shared::copy_model, m)?)?;
     Ok(())
 }

@@ -1,8 +1,9 @@
 //! The libmujoco boundary: model and data lifetime, stepping, and safe views of the state arrays.
+use std::any::Any;
 use std::ffi::{CStr, CString, c_char, c_int};
 use std::path::{Path, PathBuf};
 use std::ptr::NonNull;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use mujoco_rs::mujoco_c as ffi;
 
@@ -11,6 +12,7 @@ use handlers::guarded;
 pub use handlers::{Warning, warnings};
 
 mod handlers;
+mod shared;
 
 /// The entry points that can raise `mju_error`, declared C-unwind so the error handler's
 /// unwinding through them is defined behaviour (MuJoCo's own Python bindings throw through
@@ -24,6 +26,7 @@ mod unwinding {
         pub fn mj_forward(m: *const mjModel, d: *mut mjData);
         pub fn mj_rnePostConstraint(m: *const mjModel, d: *mut mjData);
         pub fn mj_resetData(m: *const mjModel, d: *mut mjData);
+        pub fn mj_copyModel(dest: *mut mjModel, src: *const mjModel) -> *mut mjModel;
     }
 }
 
@@ -64,10 +67,18 @@ pub fn check_version() -> Result<(), MujocoError> {
 pub struct Model {
     ptr: NonNull<ffi::mjModel>,
     path: PathBuf,
+    /// Who owns the mjModel once it is handed to mujoco's Python `MjModel` (see `shared`):
+    /// then that object frees it, not this one.
+    keeper: OnceLock<Keeper>,
 }
+
+/// What keeps a handed-over mjModel or mjData alive: mujoco's Python object wrapping it.
+pub type Keeper = Box<dyn Any + Send + Sync>;
 
 // SAFETY: nothing mutates an mjModel after mj_loadXML in this crate (every use takes
 // `*const mjModel`), and MuJoCo documents concurrent reads of one model from many threads.
+// Once handed to Python (`Model::hand_over`) Python code may write its fields, as with
+// mujoco's own bindings; those writes happen while the caller holds the env that steps it.
 unsafe impl Send for Model {}
 // SAFETY: as above, shared access is read-only.
 unsafe impl Sync for Model {}
@@ -101,6 +112,7 @@ impl Model {
             Some(ptr) => Ok(Arc::new(Model {
                 ptr,
                 path: path.to_path_buf(),
+                keeper: OnceLock::new(),
             })),
             None => {
                 // SAFETY: mj_loadXML writes a NUL-terminated message into err on failure.
@@ -182,6 +194,10 @@ impl Model {
 
 impl Drop for Model {
     fn drop(&mut self) {
+        if self.keeper.get().is_some() {
+            // Python's MjModel owns it now and frees it when the last reference goes.
+            return;
+        }
         // SAFETY: ptr is a live model from mj_loadXML; every Data holds an Arc<Model>, so
         // none outlives it.
         unsafe { ffi::mj_deleteModel(self.ptr.as_ptr()) }
@@ -194,6 +210,8 @@ pub struct Data {
     model: Arc<Model>,
     /// MuJoCo's message once an error stopped a call half-way: the state is not trusted after.
     failed: Option<String>,
+    /// The Python `MjData` whose mjData this one steps, once adopted (see `shared`).
+    keeper: Option<Keeper>,
 }
 
 // SAFETY: an mjData is touched only through &mut self (or &self for reads), so moving it to
@@ -250,6 +268,7 @@ impl Data {
             ptr,
             model,
             failed: None,
+            keeper: None,
         })
     }
 
@@ -450,6 +469,10 @@ impl Data {
 
 impl Drop for Data {
     fn drop(&mut self) {
+        if self.keeper.is_some() {
+            // An adopted mjData is its Python MjData's to free.
+            return;
+        }
         // SAFETY: ptr is a live mjData from mj_makeData, freed exactly once here.
         unsafe { ffi::mj_deleteData(self.ptr.as_ptr()) }
     }

@@ -112,12 +112,18 @@ class MjilEnv(gym.Env):
         state = self.__dict__.copy()
         del state["step"]
         state["_env"] = self._env.save_state()
+        if self.__dict__.get("_model_shared"):
+            # An edited model (masses, frictions) goes with the copy, as Gymnasium's does.
+            state["_mj_model"] = self.model
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         saved = state.pop("_env")
+        model = state.pop("_mj_model", None)
         self.__dict__.update(state)
         self._env = _mjil.Env(self.env_id, self._options, sys.maxsize)
+        if model is not None:
+            _mjil.copy_model(self._env, model)
         self._env.load_state(saved)
         # The copy's init_qpos/init_qvel (edited or not) hold before its next reset too (the
         # info of a step reads them: Humanoid's z_distance_from_origin).
@@ -144,6 +150,34 @@ class MjilEnv(gym.Env):
         """Gymnasium's `MujocoEnv.set_state`: writes qpos and qvel, then `mj_forward`."""
         self._env.set_state(np.ascontiguousarray(qpos, dtype=np.float64),
                             np.ascontiguousarray(qvel, dtype=np.float64))
+
+    @property
+    def model(self) -> "mujoco.MjModel":
+        """Gymnasium's `model`: mujoco's own `MjModel` over the model the Rust env steps, so
+        an edit (``model.body_mass[1] *= 1.2``, ``model.geom_friction``) counts from the next
+        step, as on Gymnasium's env."""
+        self._model_shared = True
+        return _mjil.mujoco_objects(self._env)[0]
+
+    @property
+    def data(self) -> "mujoco.MjData":
+        """Gymnasium's `data`: mujoco's own `MjData` over the state the Rust env steps: a
+        read sees the live state (``data.xpos``, ``data.cfrc_ext``), a write counts from the
+        next step."""
+        return _mjil.mujoco_objects(self._env)[1]
+
+    def do_simulation(self, ctrl, n_frames) -> None:
+        """Gymnasium's `do_simulation`: `ctrl` into `data.ctrl`, `n_frames` MuJoCo steps, then
+        `mj_rnePostConstraint`, on the state the env steps (the step counter is untouched)."""
+        import mujoco
+
+        if np.array(ctrl).shape != (self.action_space.shape[0],):
+            raise ValueError(
+                f"Action dimension mismatch. Expected {(self.action_space.shape[0],)}, found {np.array(ctrl).shape}")
+        model, data = self.model, self.data
+        data.ctrl[:] = ctrl
+        mujoco.mj_step(model, data, nstep=n_frames)
+        mujoco.mj_rnePostConstraint(model, data)
 
     @property
     def qpos(self) -> np.ndarray:
