@@ -2,7 +2,8 @@
 //! SQIL, and BC on the same trajectory) in DIR, as `scripts/imitation` makes them: per env
 //! and method, the evaluation return and its fraction of the demonstrations' return at 100k,
 //! 250k and 500k env steps (the mean over the seeds that got there), the seeds in (of those
-//! DIR/plan.txt plans), and the published fraction beside it.
+//! DIR/plan.txt plans), each seed's first evaluation at 0.9 of that return within 500k, and
+//! the published fraction beside it.
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -12,6 +13,9 @@ use super::runs::{Run, read_run};
 
 /// The env steps a column reports.
 const STEPS: [f64; 3] = [100_000.0, 250_000.0, 500_000.0];
+
+/// The fraction of the demonstrations' return the goal asks for (issue #41: 0.9 within 500k).
+const GOAL: f64 = 0.9;
 
 /// IQ-Learn's Table 3 (MuJoCo v2, one expert trajectory): (task, return, fraction).
 const PUBLISHED: [(&str, &str, f64, f64); 8] = [
@@ -80,6 +84,17 @@ fn expert_return(run: &Run) -> Option<f64> {
     .find(|v| v.is_finite())
 }
 
+/// The env steps of the run's first evaluation at `GOAL` of the demonstrations' return or
+/// more, within the last column's steps.
+fn first_at_goal(run: &Run) -> Option<f64> {
+    let expert = expert_return(run)?;
+    run.metrics
+        .get("Eval_AverageReturn")?
+        .iter()
+        .find(|(x, r)| *x <= STEPS[2] && *r >= GOAL * expert)
+        .map(|(x, _)| *x)
+}
+
 fn cell(values: &[(f64, f64)]) -> String {
     if values.is_empty() {
         return "—".into();
@@ -114,7 +129,8 @@ pub fn table(dir: &Path) -> Result<String> {
     }
     let mut out = String::from(
         "| env | method | seeds in | 100k steps | 250k steps | 500k steps | last evaluation | \
-         published (IQ-Learn's Table 3) |\n| --- | --- | --- | ---: | ---: | ---: | ---: | ---: |\n",
+         first ≥ 0.9 at | published (IQ-Learn's Table 3) |\n\
+         | --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |\n",
     );
     for ((env, method), runs) in &groups {
         let cols: Vec<String> = STEPS
@@ -148,8 +164,18 @@ pub fn table(dir: &Path) -> Result<String> {
             .iter()
             .find(|(m, t, _, _)| m == method && *t == task)
             .map_or("—".to_string(), |(_, _, r, f)| format!("{r:.0} / {f:.2}"));
+        let reached: Vec<String> = runs
+            .iter()
+            .filter(|r| r.by_env_steps())
+            .map(|r| first_at_goal(r).map_or("—".into(), |x| format!("{:.0}k", x / 1000.0)))
+            .collect();
+        let reached = if reached.is_empty() {
+            "—".to_string()
+        } else {
+            reached.join(", ")
+        };
         out.push_str(&format!(
-            "| {env} | {method} | {seeds} | {} | {} | {} | {} | {published} |\n",
+            "| {env} | {method} | {seeds} | {} | {} | {} | {} | {reached} | {published} |\n",
             cols[0],
             cols[1],
             cols[2],

@@ -277,10 +277,11 @@ fn the_imitation_table_averages_the_seeds_that_reached_each_step() {
     let (code, table, err) = report(&["--imitation", d.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{err}");
     // 100k: the mean of both seeds; 250k: seed 1 alone; 500k: nobody yet.
+    // Each seed's first evaluation at 0.9 of the demonstrations' 3000: seed 1's 2700 at 250k.
     let iq = "| Hopper-v4 | IQ-Learn | 3 of 3: seed 1 at 250k, seed 2 at 100k, seed 3 at 0k | 1800 / 0.60 | \
-              2700 / 0.90 | — | 2400 / 0.80 | 3546 / 1.00 |";
+              2700 / 0.90 | — | 2400 / 0.80 | 250k, —, — | 3546 / 1.00 |";
     assert!(table.contains(iq), "{table}");
-    let sqil = "| Hopper-v4 | SQIL | 1 of 1: seed 1 at 50k | — | — | — | 900 / 0.30 | — |";
+    let sqil = "| Hopper-v4 | SQIL | 1 of 1: seed 1 at 50k | — | — | — | 900 / 0.30 | — | — |";
     assert!(table.contains(sqil), "{table}");
     // A plan line that is not ALGORITHM ENV SEED is refused, naming the file and the line.
     std::fs::write(d.join("plan.txt"), "iqlearn Hopper-v4 one\n").unwrap();
