@@ -112,5 +112,32 @@ def test_mjil_sb3_make_vec_env_steps_as_sb3s_dummy_vec_env():
                 if k not in ("episode", "terminal_observation"):
                     assert x[k] == y[k], k
     assert ends > 2
-    with pytest.raises(ValueError, match="wrapper_class needs Python envs"):
-        mjil.sb3.make_vec_env("Hopper-v4", wrapper_class=object)
+
+
+def test_mjil_sb3_make_vec_env_takes_sb3s_per_env_arguments_as_sb3_does(tmp_path):
+    """wrapper_class, monitor_dir, start_index and SubprocVecEnv: SB3's own make_vec_env over
+    mjil's envs, stepping as the same call over Gymnasium's."""
+    import mjil.sb3
+    from gymnasium.wrappers import ClipAction
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    kwargs = dict(n_envs=2, seed=7, start_index=3, wrapper_class=ClipAction, vec_env_cls=SubprocVecEnv)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*out of date.*")
+        theirs = make_vec_env("Hopper-v4", monitor_dir=str(tmp_path / "theirs"), **kwargs)
+    ours = mjil.sb3.make_vec_env("Hopper-v4", monitor_dir=str(tmp_path / "ours"), **kwargs)
+    assert isinstance(ours, SubprocVecEnv)
+    assert np.array_equal(theirs.reset(), ours.reset())
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        a = rng.uniform(-2, 2, (2, 3)).astype(np.float32)  # ClipAction clips them
+        o1, r1, d1, _ = theirs.step(a)
+        o2, r2, d2, _ = ours.step(a)
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and np.array_equal(d1, d2)
+    assert ours.env_is_wrapped(ClipAction) == [True, True]
+    theirs.close()
+    ours.close()
+    # Monitor's files, one per index from start_index, as SB3 names them.
+    assert sorted(p.name for p in (tmp_path / "ours").iterdir()) == ["3.monitor.csv", "4.monitor.csv"]
+    with pytest.raises(TypeError, match="num_threads is for mjil's Rust vector env"):
+        mjil.sb3.make_vec_env("Hopper-v4", start_index=1, vec_env_kwargs={"num_threads": 2})

@@ -120,24 +120,41 @@ def make_vec_env(env_id: str, n_envs: int = 1, seed: int | None = None, start_in
                  monitor_dir: str | None = None, wrapper_class=None,
                  env_kwargs: dict[str, Any] | None = None, vec_env_cls=None,
                  vec_env_kwargs: dict[str, Any] | None = None, monitor_kwargs: dict[str, Any] | None = None,
-                 wrapper_kwargs: dict[str, Any] | None = None) -> MjilSb3VecEnv:
-    """SB3's ``make_vec_env`` over mjil's Rust vector env: the same arguments, the same
-    numbers. ``env_id`` is mjil's id (``"Hopper-v4"`` or ``"mjil/Hopper-v4"``);
-    ``vec_env_kwargs`` may give ``num_threads``. What needs a Python env per index
-    (``wrapper_class``, ``monitor_dir``, another ``vec_env_cls``, a ``start_index``) is refused:
-    use SB3's own ``make_vec_env`` with ``gymnasium.make("mjil/...")`` for those."""
-    for name, value in [("wrapper_class", wrapper_class), ("monitor_dir", monitor_dir),
-                        ("vec_env_cls", vec_env_cls), ("monitor_kwargs", monitor_kwargs),
-                        ("wrapper_kwargs", wrapper_kwargs)]:
-        if value:
-            raise ValueError(f"mjil.sb3.make_vec_env: {name} needs Python envs; use SB3's make_vec_env "
-                             f"with gymnasium.make('mjil/{env_id}') for it")
+                 wrapper_kwargs: dict[str, Any] | None = None):
+    """SB3's ``make_vec_env`` over mjil's envs: the same arguments, the same numbers.
+    ``env_id`` is mjil's id (``"Hopper-v4"`` or ``"mjil/Hopper-v4"``). With SB3's defaults it
+    returns mjil's Rust vector env (``MjilSb3VecEnv``; ``vec_env_kwargs`` may give
+    ``num_threads``). What needs a Python env per index (``wrapper_class``, ``monitor_dir``,
+    ``monitor_kwargs``, ``wrapper_kwargs``, another ``vec_env_cls`` such as ``SubprocVecEnv``, a
+    ``start_index``) is SB3's own ``make_vec_env`` over ``mjil.make`` envs: each env steps in
+    Rust, one Python env per index, as SB3 builds them."""
+    env_id = env_id.removeprefix("mjil/")
+    per_env = [name for name, value in [("wrapper_class", wrapper_class), ("monitor_dir", monitor_dir),
+                                        ("vec_env_cls", vec_env_cls), ("monitor_kwargs", monitor_kwargs),
+                                        ("wrapper_kwargs", wrapper_kwargs)] if value]
     if start_index != 0:
-        raise ValueError("mjil.sb3.make_vec_env: start_index must be 0 (env i is seeded with seed + i)")
+        per_env.append("start_index")
     extra = dict(vec_env_kwargs or {})
+    if per_env:
+        if "num_threads" in extra:
+            raise TypeError(f"mjil.sb3.make_vec_env: num_threads is for mjil's Rust vector env, which "
+                            f"{', '.join(per_env)} does not use (SB3's own make_vec_env builds those envs)")
+        import functools
+
+        from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+
+        from ._api import make
+
+        # mjil.make by reference: a SubprocVecEnv's child imports mjil (and registers its envs)
+        # when it unpickles the env function.
+        return sb3_make_vec_env(functools.partial(make, env_id), n_envs=n_envs, seed=seed,
+                                start_index=start_index, monitor_dir=monitor_dir,
+                                wrapper_class=wrapper_class, env_kwargs=env_kwargs,
+                                vec_env_cls=vec_env_cls, vec_env_kwargs=vec_env_kwargs,
+                                monitor_kwargs=monitor_kwargs, wrapper_kwargs=wrapper_kwargs)
     num_threads = extra.pop("num_threads", None)
     if extra:
         raise TypeError(f"mjil.sb3.make_vec_env: unknown vec_env_kwargs {sorted(extra)}; it takes num_threads")
-    venv = MjilSb3VecEnv(env_id.removeprefix("mjil/"), n_envs, env_kwargs, num_threads)
+    venv = MjilSb3VecEnv(env_id, n_envs, env_kwargs, num_threads)
     venv.seed(seed)
     return venv
