@@ -193,9 +193,25 @@ def test_call_get_attr_and_set_attr_as_sync_vector_envs():
     assert ours.call("scale", 4) == (8, 8, 8)
     with pytest.raises(AttributeError, match="_ctrl_cost_weight is fixed when the envs are made"):
         ours.set_attr("_ctrl_cost_weight", 1.0)
-    with pytest.raises(AttributeError, match="no attribute 'state_vector'"):
-        ours.call("state_vector")
+    with pytest.raises(AttributeError, match="no attribute 'np_random_of_mine'"):
+        ours.call("np_random_of_mine")
     with pytest.raises(ValueError, match="Got `2` values for 3 environments"):
         ours.set_attr("tag", [1, 2])
+    # Each env's live state, and mujoco's model and data over it, as SyncVectorEnv's envs
+    # give them: the same edit of env 1's masses gives the same steps.
+    ours.reset(seed=5)
+    theirs.reset(seed=5)
+    for u in (ours.get_attr("unwrapped")[1], theirs.envs[1].unwrapped):
+        u.model.body_mass[1:] *= 1.5
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        a = rng.uniform(-1, 1, (3, 3)).astype(np.float32)
+        assert np.array_equal(ours.step(a)[0], theirs.step(a)[0])
+    for a, b in zip(ours.call("state_vector"), theirs.call("state_vector")):
+        assert np.array_equal(a, b)
+    for a, b, q in zip(ours.get_attr("data"), theirs.get_attr("data"), ours.get_attr("qpos")):
+        assert np.array_equal(a.xpos, b.xpos) and np.array_equal(q, b.qpos)
+    with pytest.raises(AttributeError, match="qpos is fixed when the envs are made"):
+        ours.set_attr("qpos", 0)
     ours.close()
     theirs.close()

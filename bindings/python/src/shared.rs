@@ -4,7 +4,7 @@
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 
-use mjil_bindings::mujoco::{Keeper, library_version, library_version_string};
+use mjil_bindings::mujoco::{Data, Keeper, library_version, library_version_string};
 
 use crate::env::Env;
 
@@ -24,6 +24,12 @@ pub fn mujoco_objects(py: Python<'_>, env: PyRef<'_, Env>) -> PyResult<(Py<PyAny
 }
 
 fn share(py: Python<'_>, env: &Env) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
+    share_data(py, env.lock().data_mut())
+}
+
+/// `data`'s model handed to a `mujoco.MjModel` and `data` adopted into a `mujoco.MjData`
+/// (once): the two objects.
+pub fn share_data(py: Python<'_>, data: &mut Data) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
     let mujoco = py.import("mujoco")?;
     let theirs: i32 = mujoco.getattr("mj_version")?.call0()?.extract()?;
     if theirs != library_version() {
@@ -35,8 +41,6 @@ fn share(py: Python<'_>, env: &Env) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
             library_version_string()
         )));
     }
-    let mut guard = env.lock();
-    let data = guard.data_mut();
     let model = data.model().clone();
     // SAFETY: `MjModel._from_model_ptr` wraps the pointer it is given and takes ownership
     // of it (its wrapper frees it with mj_deleteModel when collected; mujoco's own

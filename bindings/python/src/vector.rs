@@ -102,6 +102,16 @@ fn array1<'py, T: numpy::Element + Clone + Default>(
 }
 
 /// Actions `[num_envs, act_dim]` copied out of a float32 or float64 numpy array.
+type QposQvel<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
+/// Env `i` of `venv`, or IndexError.
+fn env_at(venv: &mut RustVecEnv, i: usize) -> PyResult<&mut Box<dyn mjil::env::Env>> {
+    let n = venv.len();
+    venv.envs_mut().get_mut(i).ok_or_else(|| {
+        pyo3::exceptions::PyIndexError::new_err(format!("env {i} of a vector env of {n}"))
+    })
+}
+
 fn read_actions<T: numpy::Element + Copy>(a: &Bound<'_, PyAny>) -> PyResult<Vec<T>> {
     let a = a.cast::<PyArray2<T>>()?;
     Ok(a.to_vec()
@@ -270,6 +280,26 @@ impl VecEnv {
         }
         self.publish(py, out);
         Ok(())
+    }
+
+    /// Env `i`'s `qpos` and `qvel` (copies), as its own env's attributes give them.
+    fn env_state<'py>(
+        &self,
+        py: Python<'py>,
+        i: usize,
+    ) -> PyResult<QposQvel<'py>> {
+        let mut state = self.lock();
+        let env = env_at(&mut state.venv, i)?;
+        Ok((
+            PyArray1::from_slice(py, env.qpos()),
+            PyArray1::from_slice(py, env.qvel()),
+        ))
+    }
+
+    /// Env `i`'s model and data as mujoco's own `MjModel` and `MjData` (see `shared`).
+    fn mujoco_objects(&self, py: Python<'_>, i: usize) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
+        let mut state = self.lock();
+        crate::shared::share_data(py, env_at(&mut state.venv, i)?.data_mut())
     }
 
     /// Steps every env with its row of `actions` (`[num_envs, act_dim]`, float32 — numpy's

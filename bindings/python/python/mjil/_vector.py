@@ -27,6 +27,48 @@ _ENV_ATTRS = ("observation_space", "action_space", "metadata", "render_mode", "s
               "frame_skip", "dt", "init_qpos", "init_qvel")
 
 
+class _SubEnv:
+    """Env ``i`` of a vector env as ``call``/``get_attr`` reach it (its ``unwrapped``): its
+    live state (``qpos``, ``qvel``, ``state_vector()``) and mujoco's own ``model`` and
+    ``data`` over the memory the Rust env steps, as a single env's."""
+
+    def __init__(self, venv: "MjilVectorEnv", i: int) -> None:
+        self._venv, self._i = venv, i
+
+    @property
+    def unwrapped(self) -> "_SubEnv":
+        return self
+
+    @property
+    def qpos(self) -> np.ndarray:
+        return self._venv._venv.env_state(self._i)[0]
+
+    @property
+    def qvel(self) -> np.ndarray:
+        return self._venv._venv.env_state(self._i)[1]
+
+    def state_vector(self) -> np.ndarray:
+        return np.concatenate(self._venv._venv.env_state(self._i))
+
+    @property
+    def model(self):
+        return self._venv._venv.mujoco_objects(self._i)[0]
+
+    @property
+    def data(self):
+        return self._venv._venv.mujoco_objects(self._i)[1]
+
+    def __getattr__(self, name: str) -> Any:
+        return self._venv._env_attr(self._i, name)
+
+    def __repr__(self) -> str:
+        return f"<env {self._i} of {self._venv.num_envs} mjil/{self._venv.env_id}>"
+
+
+# What each env's view (`_SubEnv`) answers itself: its own state, not the fixed attributes.
+_LIVE_ATTRS = ("unwrapped", "qpos", "qvel", "state_vector", "model", "data")
+
+
 class MjilVectorEnv(VectorEnv):
     """``num_envs`` copies of mjil's env ``env_id``; keyword arguments are the env's
     constructor arguments (as for one env), plus ``max_episode_steps`` (1000),
@@ -161,11 +203,14 @@ class MjilVectorEnv(VectorEnv):
     def _env_attr(self, i: int, name: str) -> Any:
         if name in self._attrs[i]:
             return self._attrs[i][name]
+        if name in _LIVE_ATTRS:
+            return getattr(_SubEnv(self, i), name)
         if self._fixed(name):
             return getattr(self._single, name)
         raise AttributeError(
             f"mjil's {self.env_id} envs step in Rust: they have no attribute {name!r} (they have "
-            f"{', '.join(_ENV_ATTRS)}, each constructor argument as _<name>, and what set_attr gave)")
+            f"{', '.join(_ENV_ATTRS + _LIVE_ATTRS)}, each constructor argument as _<name>, and what "
+            f"set_attr gave)")
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
         """Each env's attribute `name`, as `SyncVectorEnv.get_attr` gives it: see `call`."""
@@ -174,8 +219,9 @@ class MjilVectorEnv(VectorEnv):
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         """`SyncVectorEnv.call`: each env's attribute `name`, called with the arguments when
         callable. The envs live in Rust: they have the single env's fixed attributes
-        (spaces, metadata, `frame_skip`, `dt`, `init_qpos`, `init_qvel`, `_<argument>`) and
-        what `set_attr` gave them; they have no methods of their own."""
+        (spaces, metadata, `frame_skip`, `dt`, `init_qpos`, `init_qvel`, `_<argument>`), their
+        live state (`qpos`, `qvel`, `state_vector`, mujoco's `model` and `data`, `unwrapped`)
+        and what `set_attr` gave them."""
         out = []
         for i in range(self.num_envs):
             value = self._env_attr(i, name)
@@ -196,7 +242,7 @@ class MjilVectorEnv(VectorEnv):
             self._set_env_attr(i, name, value)
 
     def _set_env_attr(self, i: int, name: str, value: Any) -> None:
-        if self._fixed(name):
+        if name in _LIVE_ATTRS or self._fixed(name):
             raise AttributeError(
                 f"{name} is fixed when the envs are made (the Rust envs hold it): pass it to "
                 f"gymnasium.make_vec('mjil/{self.env_id}', ...) instead")
