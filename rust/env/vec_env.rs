@@ -18,17 +18,21 @@ pub enum AutoresetMode {
     /// An env that ends is reset in the same `step`; its last observation and info are in
     /// `final_obs` / `final_info`.
     SameStep,
+    /// No env is reset by `step`: an env that ended must be reset (`reset` with a mask)
+    /// before it steps again.
+    Disabled,
 }
 
 impl AutoresetMode {
-    /// Gymnasium's names: `NextStep`/`next_step` and `SameStep`/`same_step`.
+    /// Gymnasium's names: `NextStep`/`next_step`, `SameStep`/`same_step`, `Disabled`.
     pub fn parse(s: &str) -> Result<AutoresetMode> {
         match s.to_ascii_lowercase().replace('_', "").as_str() {
             "nextstep" => Ok(AutoresetMode::NextStep),
             "samestep" => Ok(AutoresetMode::SameStep),
+            "disabled" => Ok(AutoresetMode::Disabled),
             _ => Err(Error::Config {
                 name: "autoreset_mode".into(),
-                message: format!("expected NextStep or SameStep, got '{s}'"),
+                message: format!("expected NextStep, SameStep or Disabled, got '{s}'"),
             }),
         }
     }
@@ -151,7 +155,8 @@ struct Row<'a> {
 
 pub struct VecEnv {
     envs: Vec<Box<dyn Env>>,
-    /// Gymnasium's `_autoreset_envs`: which envs ended at the last step (NEXT_STEP).
+    /// Gymnasium's `_autoreset_envs`: which envs ended at the last step (NEXT_STEP and
+    /// DISABLED).
     autoreset: Vec<bool>,
     mode: AutoresetMode,
     pool: rayon::ThreadPool,
@@ -428,6 +433,17 @@ impl VecEnv {
             });
         }
         let mode = self.mode;
+        if mode == AutoresetMode::Disabled
+            && let Some(i) = self.autoreset.iter().position(|&ended| ended)
+        {
+            return Err(Error::Config {
+                name: "autoreset_mode".into(),
+                message: format!(
+                    "is Disabled and env {i} ended at the last step: reset it first \
+                     (reset with options={{\"reset_mask\": ...}}); no env was stepped"
+                ),
+            });
+        }
         let (keys, mut rows, pool) = self.lend(out);
         let step_one = |i: usize, row: &mut Row<'_>| -> Result<()> {
             *row.final_mask = false;
@@ -455,7 +471,7 @@ impl VecEnv {
             keys.write(step.info, row.info, row.info_mask);
             let done = step.terminated || step.truncated;
             match mode {
-                AutoresetMode::NextStep => *row.autoreset = done,
+                AutoresetMode::NextStep | AutoresetMode::Disabled => *row.autoreset = done,
                 AutoresetMode::SameStep if done => {
                     *row.final_mask = true;
                     row.final_obs.copy_from_slice(row.obs);

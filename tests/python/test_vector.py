@@ -45,6 +45,35 @@ def test_vector_env_equals_sync_vector_env(env_id, mode):
     assert ends > 5
 
 
+def test_disabled_autoreset_is_sync_vector_envs_with_the_user_resetting_ended_envs():
+    ours, theirs = make_pair("Hopper-v4", 4, AutoresetMode.DISABLED, steps=40)
+    assert ours.metadata["autoreset_mode"] == AutoresetMode.DISABLED
+    assert_same(theirs.reset(seed=3), ours.reset(seed=3), "reset")
+    rng = np.random.default_rng(2)
+    resets = 0
+    for t in range(150):
+        act = rng.uniform(-1, 1, theirs.action_space.shape).astype(np.float32)
+        ra, rb = theirs.step(act), ours.step(act)
+        assert_same(ra, rb, f"step {t}")
+        ended = ra[2] | ra[3]
+        if ended.any():
+            resets += 1
+            assert_same(theirs.reset(options={"reset_mask": ended}), ours.reset(options={"reset_mask": ended}),
+                        f"masked reset after step {t}")
+    assert resets > 3
+    # Stepping an env that ended without resetting it: SyncVectorEnv asserts; mjil says what
+    # to do, and steps no env.
+    zero = np.zeros(ours.action_space.shape, np.float32)
+    while True:
+        _, _, terminated, truncated, _ = ours.step(zero)
+        if (terminated | truncated).any():
+            break
+    before = ours.call("state_vector")
+    with pytest.raises(ValueError, match=r"env \d ended at the last step: reset it first"):
+        ours.step(zero)
+    assert all(np.array_equal(a, b) for a, b in zip(before, ours.call("state_vector")))
+
+
 def test_reset_with_a_list_of_seeds_and_a_reset_mask():
     ours, theirs = make_pair("Hopper-v5", 3, AutoresetMode.NEXT_STEP)
     for env in (ours, theirs):

@@ -283,11 +283,7 @@ impl VecEnv {
     }
 
     /// Env `i`'s `qpos` and `qvel` (copies), as its own env's attributes give them.
-    fn env_state<'py>(
-        &self,
-        py: Python<'py>,
-        i: usize,
-    ) -> PyResult<QposQvel<'py>> {
+    fn env_state<'py>(&self, py: Python<'py>, i: usize) -> PyResult<QposQvel<'py>> {
         let mut state = self.lock();
         let env = env_at(&mut state.venv, i)?;
         Ok((

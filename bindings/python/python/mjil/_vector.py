@@ -1,8 +1,8 @@
 """`MjilVectorEnv`: mjil's threaded Rust vector env as a `gymnasium.vector.VectorEnv`.
 
 What `gymnasium.make_vec("mjil/Hopper-v4", num_envs=64, vectorization_mode="vector_entry_point")`
-returns. It behaves as Gymnasium's `SyncVectorEnv` of the same envs (seeds, NEXT_STEP and
-SAME_STEP autoreset, infos as arrays with `_key` masks), with the envs stepped in Rust on
+returns. It behaves as Gymnasium's `SyncVectorEnv` of the same envs (seeds, NEXT_STEP, SAME_STEP and
+DISABLED autoreset, infos as arrays with `_key` masks), with the envs stepped in Rust on
 `num_threads` threads (every core by default) while the GIL is released; results do not
 depend on `num_threads`.
 """
@@ -90,12 +90,12 @@ class MjilVectorEnv(VectorEnv):
         if render_mode is not None:
             raise ValueError("mjil's vector env does not render; make single envs with render_mode='rgb_array'")
         mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode}")
+        names = {AutoresetMode.NEXT_STEP: "NextStep", AutoresetMode.SAME_STEP: "SameStep",
+                 AutoresetMode.DISABLED: "Disabled"}
         self._kwargs = dict(kwargs)
         self._venv = _mjil.VecEnv(env_id, options(kwargs), int(num_envs),
                                   None if num_threads is None else int(num_threads),
-                                  max_episode_steps, "SameStep" if mode == AutoresetMode.SAME_STEP else "NextStep")
+                                  max_episode_steps, names[mode])
         spec = self._venv.spec()
         self.env_id = env_id
         self.num_envs = int(num_envs)
