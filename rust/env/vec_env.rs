@@ -249,6 +249,34 @@ impl VecEnv {
             .map(|k| self.envs[0].info_kind(k))
             .collect()
     }
+    /// Each env's whole state and whether it ended at the last step: what a pickle of the
+    /// vector env carries.
+    pub fn states(&self) -> (Vec<super::state::EnvState>, Vec<bool>) {
+        (
+            self.envs.iter().map(|e| e.state()).collect(),
+            self.autoreset.clone(),
+        )
+    }
+
+    /// Continues from `states` (taken from a vector env of the same id, options and size).
+    pub fn restore(&mut self, states: &[super::state::EnvState], ended: &[bool]) -> Result<()> {
+        let n = self.len();
+        if states.len() != n || ended.len() != n {
+            return Err(Error::Config {
+                name: "num_envs".into(),
+                message: format!(
+                    "a saved vector env of {} envs cannot restore into one of {n}",
+                    states.len()
+                ),
+            });
+        }
+        for (env, state) in self.envs.iter_mut().zip(states) {
+            env.restore(state)?;
+        }
+        self.autoreset.copy_from_slice(ended);
+        Ok(())
+    }
+
     pub fn envs_mut(&mut self) -> &mut [Box<dyn Env>] {
         &mut self.envs
     }

@@ -244,3 +244,28 @@ def test_call_get_attr_and_set_attr_as_sync_vector_envs():
         ours.set_attr("qpos", 0)
     ours.close()
     theirs.close()
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_a_pickled_or_copied_vector_env_continues_the_same_trajectories(mode):
+    import copy
+    import pickle
+
+    ours = gym.make_vec("mjil/Hopper-v4", num_envs=3, vectorization_mode="vector_entry_point",
+                        autoreset_mode=mode, max_episode_steps=25, ctrl_cost_weight=0.2)
+    ours.reset(seed=4)
+    rng = np.random.default_rng(5)
+    acts = rng.uniform(-1, 1, (80,) + ours.action_space.shape).astype(np.float32)
+    # Cut where an env has just ended (under NEXT_STEP its reset is pending), the others
+    # mid-episode.
+    cut = next(k + 1 for k, a in enumerate(acts) if np.any(ours.step(a)[2:4]))
+    assert cut < 60
+    ours.set_attr("tag", [1, 2, 3])
+    copies = [pickle.loads(pickle.dumps(ours)), copy.deepcopy(ours)]
+    for c in copies:
+        assert c.get_attr("tag") == (1, 2, 3) and c.get_attr("_ctrl_cost_weight") == (0.2,) * 3
+        assert c.spec == ours.spec and c.autoreset_mode == mode
+    for t, a in enumerate(acts[cut:]):
+        want = ours.step(a)
+        for c in copies:
+            assert_same(want, c.step(a), f"step {cut + t}")

@@ -102,6 +102,14 @@ fn array1<'py, T: numpy::Element + Clone + Default>(
 }
 
 /// Actions `[num_envs, act_dim]` copied out of a float32 or float64 numpy array.
+/// What a pickle of the vector env carries (`save_state`).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Saved {
+    envs: Vec<mjil::env::EnvState>,
+    ended: Vec<bool>,
+    was_reset: Vec<bool>,
+}
+
 type QposQvel<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
 
 /// Env `i` of `venv`, or IndexError.
@@ -279,6 +287,35 @@ impl VecEnv {
             *r |= mask.as_ref().is_none_or(|m| m[i]);
         }
         self.publish(py, out);
+        Ok(())
+    }
+
+    /// The whole state as JSON (each env's `EnvState`, which ended at the last step and
+    /// which were ever reset): what a pickle of the vector env carries.
+    fn save_state(&self) -> String {
+        let state = self.lock();
+        let (envs, ended) = state.venv.states();
+        let saved = Saved {
+            envs,
+            ended,
+            was_reset: state.was_reset.clone(),
+        };
+        serde_json::to_string(&saved).expect("a state serializes")
+    }
+
+    /// Continues from `save_state`'s text (a vector env of the same id, options and size).
+    fn load_state(&self, text: &str) -> PyResult<()> {
+        let saved: Saved = serde_json::from_str(text).map_err(|e| {
+            pyo3::exceptions::PyValueError::new_err(format!("not a saved mjil vector env: {e}"))
+        })?;
+        let mut state = self.lock();
+        state
+            .venv
+            .restore(&saved.envs, &saved.ended)
+            .map_err(to_py)?;
+        if saved.was_reset.len() == state.was_reset.len() {
+            state.was_reset = saved.was_reset;
+        }
         Ok(())
     }
 

@@ -92,6 +92,9 @@ class MjilVectorEnv(VectorEnv):
         mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
         names = {AutoresetMode.NEXT_STEP: "NextStep", AutoresetMode.SAME_STEP: "SameStep",
                  AutoresetMode.DISABLED: "Disabled"}
+        # What a pickle remakes the vector env from (then it loads the envs' states).
+        self._init = dict(kwargs, env_id=env_id, num_envs=num_envs, max_episode_steps=max_episode_steps,
+                          num_threads=num_threads, autoreset_mode=mode, copy=copy)
         self._kwargs = dict(kwargs)
         self._venv = _mjil.VecEnv(env_id, options(kwargs), int(num_envs),
                                   None if num_threads is None else int(num_threads),
@@ -247,6 +250,24 @@ class MjilVectorEnv(VectorEnv):
                 f"{name} is fixed when the envs are made (the Rust envs hold it): pass it to "
                 f"gymnasium.make_vec('mjil/{self.env_id}', ...) instead")
         self._attrs[i][name] = value
+
+    # Attributes Gymnasium sets on a vector env that a copy keeps (make_vec's spec, the seeded
+    # np_random).
+    _KEPT = ("spec", "_np_random", "_np_random_seed")
+
+    def __getstate__(self) -> dict[str, Any]:
+        """A pickle (SubprocVecEnv, Ray) or ``copy.deepcopy`` holds every env's whole state:
+        the copy continues the same trajectories, autoresets included."""
+        if self._venv is None:
+            raise ValueError("a closed mjil vector env cannot be pickled")
+        return {"init": self._init, "state": self._venv.save_state(), "attrs": self._attrs,
+                "kept": {k: self.__dict__[k] for k in self._KEPT if k in self.__dict__}}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(**state["init"])
+        self._venv.load_state(state["state"])
+        self._attrs = state["attrs"]
+        self.__dict__.update(state["kept"])
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._single is not None:
