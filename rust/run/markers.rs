@@ -32,8 +32,13 @@ pub fn finish(run: &Folder, n_iter: usize) -> Result<()> {
     // A run whose only checkpoint would have been its last (SAC with one evaluation) has none.
     let dir = made_dir(run)?;
     dir.write(COMPLETE, format!("{n_iter}\n").as_bytes())?;
-    // Everything but the marker: the state and what it refers to (DAgger's paths, SAC's
-    // replay chunks); a link among them is removed itself, never followed.
+    clear_but_marker(&dir)
+}
+
+/// Removes everything in the checkpoint folder but the marker: the state and what it refers
+/// to (DAgger's paths, SAC's replay chunks); a link among them is removed itself, never
+/// followed.
+fn clear_but_marker(dir: &Folder) -> Result<()> {
     for name in dir.names()? {
         if name != COMPLETE {
             dir.remove(&name)?;
@@ -67,6 +72,10 @@ pub fn finished_run(run: &Folder, total: usize, rows: usize) -> Result<bool> {
                 path.display()
             ),
         });
+    }
+    // A stop between `finish`'s marker and its cleanup left the state beside it: done now.
+    if let Some(dir) = own_dir(run, false)? {
+        clear_but_marker(&dir)?;
     }
     Ok(true)
 }

@@ -323,6 +323,19 @@ fn a_sac_run_killed_with_kill_9_resumes_to_the_uninterrupted_runs_numbers() {
     // Resuming a finished run does nothing and says so.
     assert!(resume().contains("finished all 2400 steps already"));
     assert_eq!(numbers(&run), numbers(&whole_run));
+    // A stop between the marker and the cleanup after it (kill -9 there) leaves the state
+    // beside the marker: the next resume finishes the cleanup.
+    let ckpt = run.join("checkpoint");
+    for name in ["state.safetensors", "replay_0.safetensors"] {
+        std::fs::write(ckpt.join(name), b"left by a stop").unwrap();
+    }
+    assert!(resume().contains("finished all 2400 steps already"));
+    let left: Vec<String> = std::fs::read_dir(&ckpt)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, ["complete"]);
 }
 
 #[test]
