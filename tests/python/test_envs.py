@@ -325,3 +325,19 @@ def test_unwrapped_model_and_data_are_mujocos_own_over_the_state_the_rust_env_st
 
     gc.collect()
     assert model.nq == theirs.model.nq and np.array_equal(data.qpos, theirs.data.qpos)
+
+
+def test_a_numpy_number_as_an_argument_counts_by_its_value_as_in_gymnasium():
+    """np.float32(0.1) is 0.10000000149011612 to Gymnasium's env, not the text "0.1": mjil
+    reads numbers by value, as its trainer's settings are read."""
+    rewards = {}
+    for v in (np.float32(0.1), 0.1):
+        a, b = gym.make("Hopper-v5", forward_reward_weight=v), gym.make("mjil/Hopper-v5", forward_reward_weight=v)
+        a.reset(seed=1)
+        b.reset(seed=1)
+        act = np.array([0.3, -0.2, 0.9], np.float32)
+        for _ in range(3):
+            ra, rb = a.step(act), b.step(act)
+            assert ra[1] == rb[1] and ra[4] == rb[4], repr(v)
+        rewards[type(v)] = ra[1]
+    assert rewards[np.float32] != rewards[float], "the test's precondition: the two values differ"

@@ -7,6 +7,7 @@ follow Gymnasium's MuJoCo envs; `gymnasium.make("mjil/Hopper-v4")` adds the same
 
 from __future__ import annotations
 
+import numbers
 import sys
 from typing import Any
 
@@ -26,8 +27,12 @@ def option_text(name: str, value: Any) -> str:
         return "true" if value else "false"
     if isinstance(value, (tuple, list, np.ndarray)):
         return ",".join(repr(float(v)) for v in value)
-    if isinstance(value, (int, float, np.number)):
-        return repr(float(value)) if isinstance(value, float) else str(value)
+    # Numbers by their value, numpy's as Python's (np.float32(0.1) is 0.10000000149011612, as
+    # Gymnasium's env computes with it), as the trainer's settings are read (_api._setting_json).
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        return repr(float(value))
     if isinstance(value, str):
         return value
     raise TypeError(f"{name}: expected a number, a bool, a (low, high) pair or a str, got {type(value).__name__}")
