@@ -25,6 +25,8 @@ pub fn pages(root: &Path) -> std::io::Result<Vec<PathBuf>> {
         .collect();
     docs.sort();
     out.extend(docs);
+    // The Python stubs' generated signatures are checked and written as the pages' blocks.
+    out.push(PathBuf::from(super::py_stubs::STUB_FILE));
     Ok(out)
 }
 
@@ -175,6 +177,9 @@ pub fn commands_table(pages: &[(PathBuf, String)]) -> String {
 
 /// What a generated block should hold, by its marker's name (`flags:run_hw1`, `commands`).
 fn generated(name: &str, pages: &[(PathBuf, String)]) -> Option<String> {
+    if let Some(algorithm) = name.strip_prefix("stub:") {
+        return super::py_stubs::signature(algorithm);
+    }
     match name.strip_prefix("flags:") {
         Some(cmd) => flag_table(cmd),
         None if name == "commands" => Some(commands_table(pages)),

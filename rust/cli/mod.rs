@@ -12,6 +12,7 @@ pub mod hw1;
 pub mod imitation_table;
 pub mod manual;
 pub mod plot;
+pub mod py_stubs;
 pub mod ray;
 pub mod render;
 pub mod replay;

@@ -82,6 +82,8 @@ pub struct Setting {
     /// A value as given from data (JSON, a Python object): checked against the type; text is
     /// parsed as on the command line.
     pub coerce: fn(Value) -> std::result::Result<Value, String>,
+    /// The Python type a caller gives it as (`SettingValue::py_type`).
+    pub py_type: fn() -> String,
     pub meta: Meta,
 }
 
@@ -152,6 +154,18 @@ pub trait SettingValue: Serialize + DeserializeOwned {
     const FLAG: bool = false;
     const SWEEP: Option<SweepKind> = None;
     fn parse_text(s: &str) -> std::result::Result<Self, String>;
+    /// The Python type a caller gives it as (the typed stubs of `mjil.sac` and the rest).
+    fn py_type() -> String {
+        match Self::SWEEP {
+            Some(SweepKind::Int) => "int".into(),
+            Some(SweepKind::Float) => "float".into(),
+            Some(SweepKind::Choice(names)) => {
+                let names: Vec<String> = names.iter().map(|n| format!("{n:?}")).collect();
+                format!("Literal[{}]", names.join(", "))
+            }
+            Some(SweepKind::Text) | None => "str".into(),
+        }
+    }
 }
 
 /// A count: a whole number; a negative one gets the same "must be positive" message as 0.
@@ -177,6 +191,9 @@ pub fn parse_seed(s: &str) -> std::result::Result<u64, String> {
 
 impl SettingValue for bool {
     const FLAG: bool = true;
+    fn py_type() -> String {
+        "bool".into()
+    }
     fn parse_text(s: &str) -> std::result::Result<bool, String> {
         match s.trim() {
             "true" | "True" | "1" => Ok(true),
@@ -194,12 +211,18 @@ impl SettingValue for usize {
 }
 
 impl SettingValue for u64 {
+    fn py_type() -> String {
+        "int".into()
+    }
     fn parse_text(s: &str) -> std::result::Result<u64, String> {
         parse_seed(s)
     }
 }
 
 impl SettingValue for i64 {
+    fn py_type() -> String {
+        "int".into()
+    }
     fn parse_text(s: &str) -> std::result::Result<i64, String> {
         s.trim()
             .parse()
@@ -226,6 +249,9 @@ impl SettingValue for String {
 }
 
 impl SettingValue for PathBuf {
+    fn py_type() -> String {
+        "str | os.PathLike[str]".into()
+    }
     fn parse_text(s: &str) -> std::result::Result<PathBuf, String> {
         Ok(PathBuf::from(s))
     }
@@ -233,6 +259,9 @@ impl SettingValue for PathBuf {
 
 impl<T: SettingValue> SettingValue for Option<T> {
     const SWEEP: Option<SweepKind> = T::SWEEP;
+    fn py_type() -> String {
+        T::py_type()
+    }
     fn parse_text(s: &str) -> std::result::Result<Option<T>, String> {
         T::parse_text(s).map(Some)
     }
@@ -290,6 +319,7 @@ macro_rules! settings {
                         default: || $crate::settings!(@default $ty $(, $default)?),
                         parse: $crate::exp::setting::parse_as::<$ty>,
                         coerce: $crate::exp::setting::coerce_as::<$ty>,
+                        py_type: <$ty as $crate::exp::SettingValue>::py_type,
                         meta: $crate::exp::Meta { $($meta)* ..$crate::exp::Meta::NONE },
                     },
                 )*

@@ -54,3 +54,25 @@ def test_the_docstrings_state_each_setting_as_the_manual_does():
             name = flags.split(",")[0].strip("`").removeprefix("--")
             line = f"    {name} (default: {default}): {what.replace(chr(92) + '|', '|')}"
             assert line in fn.__doc__, line
+
+
+def test_the_typed_stubs_give_every_public_name_and_every_setting_by_keyword():
+    """mjil/_api.pyi (what a type checker and an IDE read in place of _api.py) has every
+    public function and class of _api.py, and each training function takes each of its
+    algorithm's settings by keyword, typed."""
+    import ast
+    import inspect
+
+    import mjil
+    from mjil import _api
+
+    stub = ast.parse(open(os.path.splitext(_api.__file__)[0] + ".pyi", encoding="utf-8").read())
+    stubbed = {n.name: n for n in stub.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+    public = {n for n, v in vars(_api).items() if not n.startswith("_") and getattr(v, "__module__", "") == _api.__name__}
+    assert public and public <= set(stubbed), sorted(public - set(stubbed))
+    for algorithm, name in [("hw1", "run_hw1"), ("sac", "sac"), ("iqlearn", "iqlearn"), ("sqil", "sqil"), ("dac", "dac")]:
+        fn = stubbed[name]
+        keywords = [a.arg for a in fn.args.kwonlyargs]
+        assert keywords == ["on_iteration"] + [s[0] for s in mjil._mjil.settings_help(algorithm)], name
+        assert all(a.annotation is not None for a in fn.args.kwonlyargs), name
+        assert list(inspect.signature(getattr(mjil, name)).parameters)[:2] == ["args", "on_iteration"]
