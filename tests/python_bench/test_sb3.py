@@ -121,7 +121,9 @@ def test_mjil_sb3_make_vec_env_takes_sb3s_per_env_arguments_as_sb3_does(tmp_path
     from gymnasium.wrappers import ClipAction
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    kwargs = dict(n_envs=2, seed=7, start_index=3, wrapper_class=ClipAction, vec_env_cls=SubprocVecEnv)
+    # Forked workers: a spawned one imports torch again (seconds each).
+    kwargs = dict(n_envs=2, seed=7, start_index=3, wrapper_class=ClipAction, vec_env_cls=SubprocVecEnv,
+                  vec_env_kwargs={"start_method": "fork"})
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*out of date.*")
         theirs = make_vec_env("Hopper-v4", monitor_dir=str(tmp_path / "theirs"), **kwargs)
