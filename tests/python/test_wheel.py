@@ -107,3 +107,14 @@ def test_another_mujoco_version_is_refused_by_name(tmp_path):
     out = subprocess.run([sys.executable, "-c", "import mjil"], env=env, capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode != 0
     assert "ImportError: mjil was built for mujoco 3.17.0, but mujoco 3.16.0 is installed" in out.stderr
+
+
+def test_another_gymnasium_version_is_refused_by_name(tmp_path):
+    # An installed gymnasium 1.3.0 as importlib.metadata sees it, ahead on sys.path.
+    fake = tmp_path / "fake" / "gymnasium-1.3.0.dist-info"
+    fake.mkdir(parents=True)
+    (fake / "METADATA").write_text("Metadata-Version: 2.1\nName: gymnasium\nVersion: 1.3.0\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(fake.parent), os.environ.get("PYTHONPATH")])))
+    out = subprocess.run([sys.executable, "-c", "import mjil"], env=env, capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode != 0
+    assert "ImportError: mjil reproduces gymnasium 1.4.0's MuJoCo envs, but gymnasium 1.3.0 is installed" in out.stderr

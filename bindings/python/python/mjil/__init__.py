@@ -33,6 +33,19 @@ if _installed != _BUILT_FOR:
         f"mjil was built for mujoco {_BUILT_FOR}, but mujoco {_installed} is installed: "
         f"pip install mujoco=={_BUILT_FOR}")
 
+# The envs reproduce this Gymnasium's MuJoCo envs and read their XML assets from it: another
+# version's envs may differ, so the pin is exact (pyproject.toml) and checked here for an
+# install that skipped it (pip --no-deps).
+_GYMNASIUM = "1.4.0"
+try:
+    _installed = _metadata.version("gymnasium")
+except _metadata.PackageNotFoundError:
+    raise ImportError(f"mjil needs the gymnasium package: pip install gymnasium=={_GYMNASIUM}") from None
+if _installed != _GYMNASIUM:
+    raise ImportError(
+        f"mjil reproduces gymnasium {_GYMNASIUM}'s MuJoCo envs, but gymnasium {_installed} is "
+        f"installed: pip install gymnasium=={_GYMNASIUM}")
+
 try:
     from . import _mjil
 except ImportError as e:
