@@ -167,6 +167,12 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     let options = EnvOptions::with_max_episode_steps(args.ep_len);
     let mut roller = Roller::new(&args.env_name, &options, threads)?;
     let spec = roller.env().spec().clone();
+    crate::run::resources::check_rollouts(
+        ("num_trajs", args.num_trajs),
+        ("ep_len", spec.max_episode_steps),
+        spec.obs_dim,
+        spec.act_dim,
+    )?;
     let (file, expert) = load_expert(&args.expert_policy_file, &spec)?;
     // Stream 0, as `mjil expert`: the same seed gives the same episodes.
     let (paths, source) = if args.uniform_actions {

@@ -47,6 +47,13 @@ pub fn run(args: &ExpertArgs) -> Result<()> {
         args.num_threads.unwrap_or_else(default_threads),
     )?;
     let ep_len = roller.env().spec().max_episode_steps;
+    let spec = roller.env().spec();
+    crate::run::resources::check_rollouts(
+        ("episodes", args.episodes),
+        ("ep_len", ep_len),
+        spec.obs_dim,
+        spec.act_dim,
+    )?;
     let actor = RolloutActor::of(&expert);
     let paths = roller
         .sample_n_trajectories(&actor, args.episodes, ep_len, args.seed, 0)

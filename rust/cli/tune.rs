@@ -246,6 +246,9 @@ fn run_with<A: Algorithm>(args: &TuneArgs) -> Result<i32> {
         A::env_name(&probe),
         &spec,
     )?;
+    // Ray's storage takes an absolute path or a URI: a relative one (the default `data`) is
+    // an empty URI scheme to pyarrow.
+    let dir = std::path::absolute(&dir).with_context(|| format!("{}", dir.display()))?;
     // One tune at a time in a folder: a second is refused, naming the first.
     let _lock = crate::folder::lock_folder(&dir)?;
     println!("tune {}: {} trials", dir.display(), args.num_samples);

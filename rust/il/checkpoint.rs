@@ -28,6 +28,9 @@ pub struct Checkpoint {
     pub rng_dropout: Pcg64,
     pub total_envsteps: usize,
     pub initial_return: Option<f64>,
+    /// The crc32c of each done DAgger iteration's `paths_itr_<N>.npz` (N = 1, 2, ...): a
+    /// resume reads back only the files this run wrote.
+    pub paths_crc: Vec<String>,
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -40,6 +43,9 @@ struct Scalars {
     total_envsteps: usize,
     /// f64 bits: JSON's decimal text need not give back the same float.
     initial_return_bits: Option<u64>,
+    /// An earlier mjil's checkpoint has none: its paths are taken as they are.
+    #[serde(default)]
+    paths_crc: Vec<String>,
 }
 
 /// The name in the checkpoint folder of DAgger iteration `itr`'s relabelled paths, kept for
@@ -90,6 +96,7 @@ impl Checkpoint {
                 .initial_return
                 .filter(|r| r.is_finite())
                 .map(f64::to_bits),
+            paths_crc: self.paths_crc.clone(),
         };
         let mut meta: HashMap<String, String> = [
             ("format".to_string(), FORMAT.to_string()),
@@ -175,6 +182,7 @@ impl Checkpoint {
             rng_dropout: s.rng_dropout,
             total_envsteps: s.total_envsteps,
             initial_return: s.initial_return_bits.map(f64::from_bits),
+            paths_crc: s.paths_crc,
         }))
     }
 }

@@ -214,18 +214,19 @@ fn expert_below_data(
 pub fn check_memory(cfg: &BcDaggerConfig, obs_dim: usize, act_dim: usize) -> Result<()> {
     let sizes = format!(
         "n_layers {}, size {}, train_batch_size {}, batch_size {}, eval_batch_size {}, ep_len \
-         {:?}, max_replay_buffer_size {}",
+         {}, n_iter {}, max_replay_buffer_size {}",
         cfg.n_layers,
         cfg.size,
         cfg.train_batch_size,
         cfg.batch_size,
         cfg.eval_batch_size,
-        cfg.ep_len,
+        cfg.episode_limit(),
+        cfg.n_iter,
         cfg.max_replay_buffer_size,
     );
     crate::run::resources::fits(
         estimate_bytes(cfg, obs_dim, act_dim),
-        "n_layers/size/batch sizes",
+        "n_layers/size/batch sizes/ep_len/n_iter",
         &sizes,
     )
 }
@@ -247,8 +248,10 @@ fn estimate_bytes(cfg: &BcDaggerConfig, obs_dim: usize, act_dim: usize) -> Optio
             .checked_add(size.checked_mul(act)?)?
             .checked_add(act)?
     };
-    // f32 weights, gradients and Adam's two moments.
-    let learner = params.checked_mul(16)?;
+    // f32 weights, gradients and Adam's two moments (16 bytes a parameter), and while a
+    // checkpoint is written its copies of the policy and the moments, their bytes and the
+    // file's (36 more).
+    let learner = params.checked_mul(52)?;
     // Activations and their gradients per layer, for one minibatch.
     let widest = size.max(obs).max(act);
     let activations = u(cfg.train_batch_size)

@@ -79,6 +79,8 @@ pub struct Trainer<'a> {
     events: EventWriter,
     /// Every iteration's paths, for `dagger_data.pkl`.
     all_paths: Vec<Trajectory>,
+    /// The crc32c of each `paths_itr_<N>.npz` this run wrote (the checkpoint keeps them).
+    paths_crc: Vec<String>,
     total_envsteps: usize,
     initial_return: f64,
     /// The first iteration this process runs (after a resume, the first not done).
@@ -173,6 +175,7 @@ impl<'a> Trainer<'a> {
             events: EventWriter::create(dir.folder.clone())?,
             spec,
             all_paths: Vec::new(),
+            paths_crc: Vec::new(),
             total_envsteps: 0,
             initial_return: f64::NAN,
             first_itr,
@@ -570,7 +573,13 @@ impl<'a> Trainer<'a> {
         }
         if itr >= 1 {
             let ck = crate::run::markers::made_dir(run)?;
-            save_paths_to(Dest::In(&ck, &checkpoint::paths_name(itr)), &paths)?;
+            let name = checkpoint::paths_name(itr);
+            save_paths_to(Dest::In(&ck, &name), &paths)?;
+            // What is on disk, read back: the checksum the checkpoint binds the file with.
+            let raw = ck.read(&name, crate::input_file::MAX_INPUT_BYTES)?;
+            self.paths_crc.truncate(itr - 1);
+            self.paths_crc
+                .push(format!("{:08x}", crc32c::crc32c(&raw.unwrap_or_default())));
         }
         if cfg.do_dagger && cfg.save_dagger_data {
             self.all_paths.extend(paths);
@@ -595,6 +604,7 @@ impl<'a> Trainer<'a> {
             rng_dropout: self.rng_dropout.clone(),
             total_envsteps: self.total_envsteps,
             initial_return: Some(self.initial_return),
+            paths_crc: self.paths_crc.clone(),
         }
     }
 
@@ -608,11 +618,13 @@ impl<'a> Trainer<'a> {
         self.rng_dropout = ck.rng_dropout;
         self.total_envsteps = ck.total_envsteps;
         self.initial_return = ck.initial_return.unwrap_or(f64::NAN);
+        self.paths_crc = ck.paths_crc;
         for itr in 0..self.first_itr {
             let paths = if itr == 0 {
                 self.expert_paths.take().unwrap_or_default()
             } else {
-                load_checkpointed_paths(&dir.folder, itr)?
+                let want = self.paths_crc.get(itr - 1).map(String::as_str);
+                load_checkpointed_paths(&dir.folder, itr, want)?
             };
             self.add_to_buffers(itr, &paths)?;
             if cfg.do_dagger && cfg.save_dagger_data {
@@ -633,8 +645,13 @@ impl<'a> Trainer<'a> {
 }
 
 /// DAgger iteration `itr`'s relabelled paths from the run's checkpoint folder (its own
-/// file, never through a link).
-fn load_checkpointed_paths(run: &Folder, itr: usize) -> Result<Vec<Trajectory>> {
+/// file, never through a link), whose crc32c must be `want` (the checkpoint's record of the
+/// file this run wrote; an earlier mjil's checkpoint has none).
+fn load_checkpointed_paths(
+    run: &Folder,
+    itr: usize,
+    want: Option<&str>,
+) -> Result<Vec<Trajectory>> {
     let name = checkpoint::paths_name(itr);
     let ck = crate::run::markers::own_dir(run, false)?;
     let shown = run.join(crate::run::markers::DIR).join(&name);
@@ -649,6 +666,18 @@ fn load_checkpointed_paths(run: &Folder, itr: usize) -> Result<Vec<Trajectory>> 
             "no such file: the checkpoint says this iteration was done",
         )
     })?;
+    let got = format!("{:08x}", crc32c::crc32c(&raw));
+    if let Some(want) = want.filter(|w| *w != got) {
+        return Err(Error::bad_file(
+            &shown,
+            "(contents)",
+            format!(
+                "its checksum is {got}, but the checkpoint recorded {want} for the file this run \
+                 wrote: it was edited or comes from another run; a resume continues only the \
+                 run that wrote its checkpoint"
+            ),
+        ));
+    }
     let arrays = mjil_bindings::python::npz_arrays(&raw, &shown)?;
     crate::run::paths::npz_paths(&shown, arrays)
 }

@@ -180,6 +180,7 @@ impl Algorithm for Dac {
                 batch_rows: cfg.batch_size.saturating_mul(2),
                 buffer_size: 0,
                 total_timesteps: 0,
+                eval_episodes: 0,
             };
             crate::rl::memory::check_memory_named(&disc, 1, 1, "disc_hidden_size")?;
         }

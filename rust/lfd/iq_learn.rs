@@ -200,6 +200,7 @@ impl Algorithm for IqLearn {
             batch_rows: cfg.batch_size.saturating_mul(6),
             buffer_size: cfg.buffer_size,
             total_timesteps: cfg.total_timesteps,
+            eval_episodes: cfg.eval_episodes,
         };
         let (inputs, mut notes) = super::inputs::load(
             &cfg.env_name,

@@ -14,6 +14,9 @@ pub struct Sizes {
     pub batch_rows: usize,
     pub buffer_size: usize,
     pub total_timesteps: usize,
+    /// Episodes of one evaluation, each kept whole (its observations and actions) until its
+    /// return is counted.
+    pub eval_episodes: usize,
 }
 
 impl Sizes {
@@ -23,6 +26,7 @@ impl Sizes {
             batch_rows: cfg.batch_size,
             buffer_size: cfg.buffer_size,
             total_timesteps: cfg.total_timesteps,
+            eval_episodes: cfg.eval_episodes,
         }
     }
 }
@@ -60,10 +64,18 @@ fn estimate_bytes(cfg: &Sizes, obs_dim: usize, act_dim: usize) -> Option<u128> {
     let replay = u(cfg.buffer_size)
         .min(u(cfg.total_timesteps))
         .checked_mul(row)?;
+    // An evaluation's episodes, at most the longest time limit each.
+    let eval = crate::run::resources::rollout_bytes(
+        cfg.eval_episodes,
+        crate::env::MAX_EPISODE_STEPS,
+        obs_dim,
+        act_dim,
+    )?;
     trained
         .checked_add(targets)?
         .checked_add(passes)?
-        .checked_add(replay)
+        .checked_add(replay)?
+        .checked_add(eval)
 }
 
 /// Refuses a run this machine cannot hold, naming the settings that size it.
@@ -75,12 +87,12 @@ pub fn check_memory(cfg: &Sizes, obs_dim: usize, act_dim: usize) -> Result<()> {
 /// `disc_hidden_size`).
 pub fn check_memory_named(cfg: &Sizes, obs_dim: usize, act_dim: usize, width: &str) -> Result<()> {
     let sizes = format!(
-        "{width} {}, batch_size {}, buffer_size {}, total_timesteps {}",
-        cfg.hidden_size, cfg.batch_rows, cfg.buffer_size, cfg.total_timesteps
+        "{width} {}, batch_size {}, buffer_size {}, total_timesteps {}, eval_episodes {}",
+        cfg.hidden_size, cfg.batch_rows, cfg.buffer_size, cfg.total_timesteps, cfg.eval_episodes
     );
     fits(
         estimate_bytes(cfg, obs_dim, act_dim),
-        &format!("{width}/batch_size/buffer_size"),
+        &format!("{width}/batch_size/buffer_size/eval_episodes"),
         &sizes,
     )
 }
@@ -113,8 +125,17 @@ mod tests {
         let batch = SacConfig {
             batch_size: 100_000_000,
             buffer_size: 100_000_000,
-            ..cfg
+            ..cfg.clone()
         };
         assert!(check_memory(&Sizes::of(&batch), 17, 6).is_err());
+        // An evaluation of a billion episodes (each kept whole until its return is counted).
+        let eval = SacConfig {
+            eval_episodes: 1_000_000_000,
+            ..cfg
+        };
+        let e = check_memory(&Sizes::of(&eval), 17, 6)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("eval_episodes 1000000000"), "{e}");
     }
 }

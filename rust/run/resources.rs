@@ -14,6 +14,39 @@ pub fn default_threads() -> usize {
         .min(MAX_THREADS)
 }
 
+/// The memory of `episodes` episodes of at most `steps` steps each, kept whole (observation,
+/// next observation, action, reward and flags as f64) until they are counted or written.
+pub fn rollout_bytes(
+    episodes: usize,
+    steps: usize,
+    obs_dim: usize,
+    act_dim: usize,
+) -> Option<u128> {
+    let row = (obs_dim as u128)
+        .checked_mul(2)?
+        .checked_add(act_dim as u128)?
+        .checked_add(4)?
+        .checked_mul(8)?;
+    (episodes as u128)
+        .checked_mul(steps as u128)?
+        .checked_mul(row)
+}
+
+/// Refuses rollouts (`mjil expert --episodes`, `mjil collect --num_trajs`) this machine
+/// cannot hold, naming the two settings that size them.
+pub fn check_rollouts(
+    episodes: (&str, usize),
+    steps: (&str, usize),
+    obs_dim: usize,
+    act_dim: usize,
+) -> Result<()> {
+    fits(
+        rollout_bytes(episodes.1, steps.1, obs_dim, act_dim),
+        &format!("{}/{}", episodes.0, steps.0),
+        &format!("{} {}, {} {}", episodes.0, episodes.1, steps.0, steps.1),
+    )
+}
+
 /// A run's estimated need (`None`: beyond u128) against this machine's available memory: an
 /// error naming the settings (`name`) and their values (`sizes`) when it does not fit.
 pub fn fits(need: Option<u128>, name: &str, sizes: &str) -> Result<()> {

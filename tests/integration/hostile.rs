@@ -258,11 +258,19 @@ fn fuzzer_findings_stay_fixed() {
 fn absurd_flags_are_refused_before_anything_is_made() {
     let dir = tempdir();
     let out = dir.path().join("data");
-    let cases: [(&[&str], &str); 11] = [
-        (&["--size", "100000"], "the run would need 149."),
+    let cases: [(&[&str], &str); 13] = [
+        (&["--size", "100000"], "the run would need 484."),
         (
             &["--n_layers", "1000000000000"],
             "GiB of memory (n_layers 1000000000000",
+        ),
+        // 100000 layers of 64: its checkpoint's copies are counted too (it grew past the
+        // estimate before).
+        (&["--n_layers", "100000"], "(n_layers 100000, size 64"),
+        // DAgger keeps every iteration's paths: n_iter is named among the settings.
+        (
+            &["--do_dagger", "--n_iter", "1000000000000"],
+            "ep_len/n_iter: the run would need",
         ),
         (
             &["--num_threads", "10000"],
@@ -313,4 +321,53 @@ fn absurd_flags_are_refused_before_anything_is_made() {
         assert!(!out.exists(), "{flags:?}: made {}", out.display());
         assert!(!dir.path().join("escape").exists());
     }
+}
+
+/// Rollouts too large for the machine (`mjil expert --episodes`, `--ep_len`, `mjil collect
+/// --num_trajs`) are refused by their memory, naming the settings, within the 2 GB limit: no
+/// abort on the allocation (exit 134 before) and no growth without end.
+#[test]
+fn rollouts_too_large_to_hold_are_refused_naming_their_settings() {
+    let dir = tempdir();
+    let actor = crate::common::root().join("experts/Hopper-v4.safetensors");
+    let actor = actor.to_str().unwrap();
+    let out = dir.path().join("c.pkl");
+    let expert = [
+        "expert",
+        "--env",
+        "Hopper-v4",
+        "--expert_policy_file",
+        actor,
+    ];
+    let collect = [
+        "collect",
+        "--env_name",
+        "Hopper-v4",
+        "--expert_policy_file",
+        actor,
+        "--output",
+        out.to_str().unwrap(),
+    ];
+    let cases: [(Vec<&str>, &str); 3] = [
+        (
+            [&expert[..], &["--episodes", "1000000000"]].concat(),
+            "(episodes 1000000000, ep_len 1000)",
+        ),
+        (
+            [&expert[..], &["--ep_len", "1000000000000000"]].concat(),
+            "ep_len 1000000000000000",
+        ),
+        (
+            [&collect[..], &["--num_trajs", "1000000000"]].concat(),
+            "(num_trajs 1000000000, ep_len 1000)",
+        ),
+    ];
+    for (args, needle) in cases {
+        let (o, took) = bounded(mjil_bin(), &args, dir.path());
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+        assert!(took < Duration::from_secs(20), "{args:?}: took {took:?}");
+    }
+    assert!(!out.exists());
 }

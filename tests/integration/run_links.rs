@@ -126,6 +126,8 @@ fn no_file_of_a_sac_run_is_read_written_or_removed_through_a_link() {
     untouched(&target);
 }
 
+/// A stopped DAgger run reads its paths from its own file only, and only the one it wrote:
+/// another run's paths of the same iteration are refused.
 #[test]
 fn dagger_paths_of_a_stopped_run_are_read_from_its_own_file_only() {
     let (Some(epf), Some(ed)) = (expert("Hopper.pkl"), expert("expert_data_Hopper-v4.pkl")) else {
@@ -147,6 +149,28 @@ fn dagger_paths_of_a_stopped_run_are_read_from_its_own_file_only() {
     );
     untouched(&target);
     unplant(&run, "checkpoint/paths_itr_1.npz", outside.path());
+    // Another run's paths of the same iteration (seed 5): refused, not trained on.
+    let other_out = tempdir();
+    let mut other = small_dagger(&epf, &ed, other_out.path())
+        .args(["--seed", "5"])
+        .spawn()
+        .unwrap();
+    wait_until("the other run's checkpoint after iteration 1", || {
+        only_dir(other_out.path()).is_some_and(|d| rows(&d) >= 3)
+    });
+    signal(&other, "-KILL");
+    other.wait().unwrap();
+    let own = run.join("checkpoint/paths_itr_1.npz");
+    let kept = std::fs::read(&own).unwrap();
+    let theirs = only_dir(other_out.path())
+        .unwrap()
+        .join("checkpoint/paths_itr_1.npz");
+    std::fs::copy(theirs, &own).unwrap();
+    exit2(
+        Command::new(run_hw1_bin()).args(["--resume", run.to_str().unwrap()]),
+        "it was edited or comes from another run",
+    );
+    std::fs::write(&own, kept).unwrap();
     let o = Command::new(run_hw1_bin())
         .args(["--resume", run.to_str().unwrap()])
         .stdout(Stdio::null())

@@ -217,6 +217,23 @@ fn bad_sac_settings_exit_2_naming_them_and_leave_nothing() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("env_name"));
+    // An evaluation of a billion episodes, each kept whole: refused by its memory, not an
+    // abort on the allocation (exit 134 before).
+    let o = Command::new(mjil_bin())
+        .args([
+            "sac",
+            "--env_name",
+            "Hopper-v4",
+            "--eval_episodes",
+            "1000000000",
+        ])
+        .arg("--output_dir")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("eval_episodes 1000000000"), "{err}");
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
         0,

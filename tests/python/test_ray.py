@@ -235,12 +235,12 @@ def test_an_interrupted_tune_resumes(tmp_path, cluster):
 def test_tune_under_fifo_completes_every_trial_whatever_it_reported(tmp_path, cluster):
     # --scalar_log_freq 2 over 4 iterations reports iterations 1 and 3 only: fewer reports than
     # n_iter, and yet no scheduler stopped anything. n_iter is tuned too (ASHA's max_t).
-    out = tmp_path / "tune_fifo"
-    cmd = tune_cmd(out, cluster.address, ["--seed", "3"], n_iter=4, samples=2)
+    # A relative --output_dir (as the default `data` is): Ray's storage needs it absolute.
+    cmd = tune_cmd(Path("tune_fifo"), cluster.address, ["--seed", "3"], n_iter=4, samples=2)
     cmd[cmd.index("size=choice:16,64")] = "n_iter=choice:4,2"
     cmd += ["--scalar_log_freq", "2"]
-    run(cmd)
-    _, rows = tune_rows(out)
+    run(cmd, cwd=tmp_path)
+    _, rows = tune_rows(tmp_path / "tune_fifo")
     assert len(rows) == 2
     for r in rows:
         assert r["status"] == "completed" and r["why"] == "", r
