@@ -60,6 +60,19 @@ pub fn open_regular(path: &Path) -> Result<File> {
     Ok(f)
 }
 
+/// The metadata of `f`, an open file named `path` in messages, when it is a regular file;
+/// a folder, FIFO or device is refused by kind.
+pub fn regular_metadata(f: &File, path: &Path) -> Result<std::fs::Metadata> {
+    let meta = f.metadata().map_err(|e| Error::io(path, e))?;
+    if !meta.file_type().is_file() {
+        return Err(refused(
+            path,
+            format!("is {}; expected a regular file", kind(meta.file_type())),
+        ));
+    }
+    Ok(meta)
+}
+
 /// The whole of the regular file at `path`, at most `limit` bytes.
 pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>> {
     read_open(open_regular(path)?, path, limit)
@@ -69,13 +82,7 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>> {
 /// `limit` bytes. One that says it is larger is refused before a byte is read; one whose
 /// size `stat` does not tell is stopped at the limit.
 pub fn read_open(f: File, path: &Path, limit: u64) -> Result<Vec<u8>> {
-    let meta = f.metadata().map_err(|e| Error::io(path, e))?;
-    if !meta.file_type().is_file() {
-        return Err(refused(
-            path,
-            format!("is {}; expected a regular file", kind(meta.file_type())),
-        ));
-    }
+    let meta = regular_metadata(&f, path)?;
     let too_big = || {
         refused(
             path,

@@ -60,7 +60,7 @@ pub fn read_path(path: &Path, expect: Box<Expect<'_>>) -> Result<Vec<u8>> {
 /// The bytes of the safetensors file `f` (named `path` in messages), checked as this
 /// module says before its tensors are read.
 pub fn read(mut f: File, path: &Path, expect: Box<Expect<'_>>) -> Result<Vec<u8>> {
-    let size = f.metadata().map_err(|e| Error::io(path, e))?.len();
+    let size = crate::input_file::regular_metadata(&f, path)?.len();
     let mut len = [0u8; 8];
     f.read_exact(&mut len)
         .map_err(|_| bad(path, "header", "shorter than a safetensors header".into()))?;

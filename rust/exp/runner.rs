@@ -56,7 +56,11 @@ pub fn configure<A: Algorithm>(given: &Map<String, Value>) -> Result<A::Config> 
         }
     };
     let record = read_record::<A>(&resume)?;
-    let before: A::Config = setting::from_record(settings, &record)?;
+    // A value of the wrong type in the record: the file is named, not only the setting.
+    let before: A::Config = setting::from_record(settings, &record).map_err(|e| Error::Config {
+        name: "resume".into(),
+        message: format!("{}: {e}", resume.join("params.json").display()),
+    })?;
     let mut merged = record.clone();
     for (name, v) in given {
         let s = setting::find(settings, name).ok_or_else(|| Error::UnknownSetting {
@@ -97,7 +101,13 @@ fn read_record<A: Algorithm>(logdir: &Path) -> Result<Map<String, Value>> {
     let text = Folder::open(logdir)
         .and_then(|run| run.read("params.json", 1 << 20))
         .map_err(|e| bad(format!("cannot be read ({e})")))?
-        .ok_or_else(|| bad("cannot be read (no such file)".into()))?;
+        .ok_or_else(|| {
+            bad(
+                "no such file: the run stopped before it wrote its settings, so nothing of it \
+                 was trained; remove the folder and start the run again"
+                    .into(),
+            )
+        })?;
     let params: Value =
         serde_json::from_slice(&text).map_err(|e| bad(format!("is not JSON ({e})")))?;
     // Folders made before params.json named the algorithm are run_hw1's.

@@ -395,6 +395,20 @@ fn a_resume_names_the_algorithm_and_settings_its_folder_records() {
         Command::new(run_hw1_bin()).args(["--resume", d]),
         "records a setting 'buffer_size' that run_hw1 does not have",
     );
+    // A value of the wrong type: the message names the file as well as the setting.
+    p["args"].as_object_mut().unwrap().remove("buffer_size");
+    p["args"]["size"] = "abc".into();
+    std::fs::write(&params, serde_json::to_vec(&p).unwrap()).unwrap();
+    exit2(
+        Command::new(run_hw1_bin()).args(["--resume", d]),
+        &format!("{}: invalid setting size", params.display()),
+    );
+    // A folder a kill -9 left before its settings were written: say what to do with it.
+    std::fs::remove_file(&params).unwrap();
+    exit2(
+        Command::new(run_hw1_bin()).args(["--resume", d]),
+        "the run stopped before it wrote its settings",
+    );
 }
 
 #[test]
@@ -503,6 +517,18 @@ fn a_checkpoint_is_bound_to_its_run_and_its_own_bytes() {
     let state_bytes = std::fs::read(&state).unwrap();
     flip_data_byte(&state, 7);
     exit2(&mut resume_sac(&run), "the file is damaged");
+    // A folder or a FIFO in the state's place: refused by what it is.
+    std::fs::remove_file(&state).unwrap();
+    std::fs::create_dir(&state).unwrap();
+    exit2(
+        &mut resume_sac(&run),
+        "is a folder; expected a regular file",
+    );
+    std::fs::remove_dir(&state).unwrap();
+    let made = Command::new("mkfifo").arg(&state).status().unwrap();
+    assert!(made.success());
+    exit2(&mut resume_sac(&run), "is a FIFO (named pipe)");
+    std::fs::remove_file(&state).unwrap();
     // Everything back as the run left it: the resume finishes it.
     std::fs::write(&state, &state_bytes).unwrap();
     let o = resume_sac(&run).output().unwrap();
