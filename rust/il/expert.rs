@@ -163,8 +163,24 @@ impl ExpertPolicy {
     /// Loads a CS285 expert pickle through the restricted unpickler and validates it.
     /// A CS285 expert pickle, or an actor file that `mjil sac --save_params` wrote.
     pub fn load(path: &Path) -> Result<ExpertPolicy> {
-        if crate::nn::actor_file::is_actor_file(path) {
-            return ExpertPolicy::from_actor(path, crate::nn::actor_file::load_actor(path)?);
+        match crate::nn::actor_file::file_format(path).as_deref() {
+            Some(crate::nn::actor_file::FORMAT) => {
+                return ExpertPolicy::from_actor(path, crate::nn::actor_file::load_actor(path)?);
+            }
+            // A safetensors file of another kind (run_hw1's policy): said as such, not read as
+            // a broken pickle.
+            Some(other) => {
+                return Err(Error::bad_file(
+                    path,
+                    "metadata.format",
+                    format!(
+                        "is a {other} file, not an expert: an expert is a CS285 policy pickle or a \
+                         SAC actor ({}); a run_hw1 policy starts a run with --init_policy",
+                        crate::nn::actor_file::FORMAT
+                    ),
+                ));
+            }
+            None => {}
         }
         let data = load_pickle(path)?;
         ExpertPolicy::from_data(path, &data)

@@ -370,4 +370,21 @@ fn rollouts_too_large_to_hold_are_refused_naming_their_settings() {
         assert!(took < Duration::from_secs(20), "{args:?}: took {took:?}");
     }
     assert!(!out.exists());
+    // A run_hw1 policy given as an expert: said to be one, not read as a broken pickle.
+    let policy = dir.path().join("policy_itr_0.safetensors");
+    let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(1);
+    let mlp = mjil::nn::Mlp::new(11, 3, 2, 8, &mut rng);
+    mjil::nn::io::save_policy(&policy, &mlp, mjil::nn::Loss::L1, 1).unwrap();
+    let args = [
+        &expert[..3],
+        &["--expert_policy_file", policy.to_str().unwrap()],
+    ]
+    .concat();
+    let (o, _) = bounded(mjil_bin(), &args, dir.path());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("is a mjil-policy-1 file, not an expert"),
+        "{stderr}"
+    );
 }
