@@ -241,10 +241,12 @@ KINDS = [(stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
          (stat.S_ISSOCK, "a socket")]
 
-def read_input(path):
+def read_input(path, starts=None):
     """The whole of the regular file at `path`, at most MAX_FILE_BYTES, whatever stat says (a
     link to /dev/zero says 0): a FIFO, a device or a folder is refused at once, by kind
-    (O_NONBLOCK: opening a FIFO would otherwise wait for a writer forever)."""
+    (O_NONBLOCK: opening a FIFO would otherwise wait for a writer forever). `starts(head)`,
+    given, checks the file's first bytes once they are read, so a file of another kind (900 MB
+    of zeros) is refused before the rest of it is."""
     fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
     try:
         st = os.fstat(fd)
@@ -260,6 +262,8 @@ def read_input(path):
             piece = os.read(fd, 1 << 24)
             if not piece:
                 break
+            if starts is not None and not raw:
+                starts(bytes(piece[:16]))
             raw += piece
     finally:
         os.close(fd)
@@ -292,9 +296,20 @@ def check_memo(raw):
     if wrong:
         raise Refused(wrong)
 
+# The opcodes a pickle may start with (protocol 2 and later: PROTO; 0 and 1: any opcode).
+PICKLE_FIRST = {op.code.encode("latin-1") for op in pickletools.opcodes}
+
+def pickle_start(head):
+    if not head or head[:1] not in PICKLE_FIRST:
+        raise Refused(f"not a pickle: it starts with bytes {head[:8].hex(' ')}, which no pickle opcode is")
+
+def npz_start(head):
+    if not head.startswith(b"PK"):
+        raise Refused(f"not an .npz (a zip): it starts with bytes {head[:8].hex(' ')}")
+
 def load_pickle(path):
     try:
-        raw = read_input(path)
+        raw = read_input(path, pickle_start)
         size = len(raw)
         try:
             check_memo(raw)
@@ -343,7 +358,7 @@ def array_node(a, what):
     return convert(a, what, a.nbytes)[1][0]
 
 def load_npz(path):
-    return parse_npz(read_input(path))
+    return parse_npz(read_input(path, npz_start))
 
 def parse_npz(raw):
     """An .npz's arrays from its bytes (read by the caller through its bounded reader)."""

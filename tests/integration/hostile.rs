@@ -387,4 +387,24 @@ fn rollouts_too_large_to_hold_are_refused_naming_their_settings() {
         stderr.contains("is a mjil-policy-1 file, not an expert"),
         "{stderr}"
     );
+    // 900 MB of zeros (under the 1 GiB input limit) as a pickle: refused by its first bytes,
+    // before the rest is read (it was read whole before, 1.9 GB at its peak).
+    let zeros = dir.path().join("zeros.pkl");
+    std::fs::File::create(&zeros)
+        .unwrap()
+        .set_len(900 << 20)
+        .unwrap();
+    let args = [
+        &expert[..3],
+        &["--expert_policy_file", zeros.to_str().unwrap()],
+    ]
+    .concat();
+    let (o, took) = bounded(mjil_bin(), &args, dir.path());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("not a pickle: it starts with bytes 00"),
+        "{stderr}"
+    );
+    assert!(took < Duration::from_secs(5), "took {took:?}");
 }
