@@ -71,6 +71,14 @@ pub fn share_data(py: Python<'_>, data: &mut Data) -> PyResult<(Py<PyAny>, Py<Py
 /// into the env's shared model.
 #[pyfunction]
 pub fn copy_model(py: Python<'_>, env: PyRef<'_, Env>, source: &Bound<'_, PyAny>) -> PyResult<()> {
+    // Only mujoco's own MjModel: its `_address` is then a live mjModel.
+    let class = py.import("mujoco")?.getattr("MjModel")?;
+    if !source.is_instance(&class)? {
+        return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "copy_model takes a mujoco.MjModel, got {}",
+            source.get_type().name()?
+        )));
+    }
     let address: usize = source.getattr("_address")?.extract()?;
     share(py, &env)?;
     let mut guard = env.lock();
