@@ -20,6 +20,9 @@ pub const PARAMS_KEY: &str = "params_crc32c";
 pub const TENSORS_KEY: &str = "tensors_crc32c";
 /// The metadata key of metrics.csv's length and checksum (`<bytes>:<crc>`).
 pub const METRICS_KEY: &str = "metrics_csv_crc32c";
+/// The metadata key of the settings `params.json` recorded (its `args`, as JSON): what a
+/// refusal names when params.json was edited.
+pub const ARGS_KEY: &str = "params_args";
 
 /// metrics.csv's bytes, none when it is not there yet.
 fn metrics(run: &Folder) -> Result<Vec<u8>> {
@@ -27,12 +30,46 @@ fn metrics(run: &Folder) -> Result<Vec<u8>> {
     Ok(raw.unwrap_or_default())
 }
 
-/// crc32c of the run's `params.json`, as hex.
-pub fn params_crc(run: &Folder) -> Result<String> {
-    let raw = run
-        .read("params.json", 1 << 20)?
-        .ok_or_else(|| Error::bad_file(run.join("params.json"), "(file)", "no such file"))?;
-    Ok(format!("{:08x}", crc32c::crc32c(&raw)))
+/// The run's `params.json`, as its bytes.
+fn params(run: &Folder) -> Result<Vec<u8>> {
+    run.read("params.json", 1 << 20)?
+        .ok_or_else(|| Error::bad_file(run.join("params.json"), "(file)", "no such file"))
+}
+
+/// The `args` object of a params.json's bytes (empty when it has none).
+fn args_of(raw: &[u8]) -> serde_json::Map<String, serde_json::Value> {
+    serde_json::from_slice::<serde_json::Value>(raw)
+        .ok()
+        .and_then(|v| v.get("args")?.as_object().cloned())
+        .unwrap_or_default()
+}
+
+/// The settings whose values differ between the recorded `args` and params.json's now
+/// (`seed 1 → 7`), for the message of a refused resume.
+fn changed_settings(recorded: &str, now: &[u8]) -> String {
+    let before: serde_json::Map<String, serde_json::Value> =
+        serde_json::from_str(recorded).unwrap_or_default();
+    let after = args_of(now);
+    let mut keys: Vec<&String> = before.keys().chain(after.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    let missing = serde_json::Value::String("(none)".into());
+    let changed: Vec<String> = keys
+        .into_iter()
+        .filter(|k| before.get(*k) != after.get(*k))
+        .map(|k| {
+            let (b, a) = (
+                before.get(k).unwrap_or(&missing),
+                after.get(k).unwrap_or(&missing),
+            );
+            format!("{k} {b} → {a}")
+        })
+        .collect();
+    if changed.is_empty() {
+        String::new()
+    } else {
+        format!(" (settings changed: {})", changed.join(", "))
+    }
 }
 
 /// crc32c of tensors (name, bytes), in name order (the order a file's layout does not fix).
@@ -49,14 +86,17 @@ pub fn tensors_crc<'a>(tensors: impl Iterator<Item = (&'a str, &'a [u8])>) -> St
 pub fn stamp(
     run: &Folder,
     tensors: &[(String, Vec<usize>, Vec<u8>)],
-) -> Result<[(&'static str, String); 3]> {
+) -> Result<[(&'static str, String); 4]> {
     let crc = tensors_crc(tensors.iter().map(|(n, _, d)| (n.as_str(), d.as_slice())));
     let rows = metrics(run)?;
     let rows = format!("{}:{:08x}", rows.len(), crc32c::crc32c(&rows));
+    let raw = params(run)?;
+    let args = serde_json::Value::Object(args_of(&raw)).to_string();
     Ok([
-        (PARAMS_KEY, params_crc(run)?),
+        (PARAMS_KEY, format!("{:08x}", crc32c::crc32c(&raw))),
         (TENSORS_KEY, crc),
         (METRICS_KEY, rows),
+        (ARGS_KEY, args),
     ])
 }
 
@@ -84,12 +124,16 @@ pub fn check(path: &Path, run: &Folder, raw: &[u8], meta: &HashMap<String, Strin
         }
     }
     if let Some(want) = meta.get(PARAMS_KEY) {
-        let got = params_crc(run)?;
+        let now = params(run)?;
+        let got = format!("{:08x}", crc32c::crc32c(&now));
         if &got != want {
+            let changed = meta
+                .get(ARGS_KEY)
+                .map_or(String::new(), |recorded| changed_settings(recorded, &now));
             return Err(bad(
                 PARAMS_KEY,
                 format!(
-                    "written for a params.json of checksum {want}, but {}'s is {got}: \
+                    "written for a params.json of checksum {want}, but {}'s is {got}{changed}: \
                      params.json was edited after the run started, or this file comes from \
                      another run; a resume continues only the run that wrote its checkpoint",
                     run.join("params.json").display()

@@ -490,7 +490,7 @@ fn a_checkpoint_is_bound_to_its_run_and_its_own_bytes() {
     std::fs::write(&params, serde_json::to_vec_pretty(&p).unwrap()).unwrap();
     exit2(
         &mut resume_sac(&run),
-        "params.json was edited after the run started",
+        "(settings changed: seed 1 → 7): params.json was edited after the run started",
     );
     std::fs::write(&params, &original).unwrap();
     // A logged row edited in place (a digit of its value after itr), or the rows of another
