@@ -28,8 +28,8 @@ pub struct Checkpoint {
     pub rng_dropout: Pcg64,
     pub total_envsteps: usize,
     pub initial_return: Option<f64>,
-    /// The crc32c of each done DAgger iteration's `paths_itr_<N>.npz` (N = 1, 2, ...): a
-    /// resume reads back only the files this run wrote.
+    /// The size and crc32c (`<bytes>:<crc>`) of each done DAgger iteration's
+    /// `paths_itr_<N>.npz` (N = 1, 2, ...): a resume reads back only the files this run wrote.
     pub paths_crc: Vec<String>,
 }
 

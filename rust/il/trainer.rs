@@ -576,10 +576,12 @@ impl<'a> Trainer<'a> {
             let name = checkpoint::paths_name(itr);
             save_paths_to(Dest::In(&ck, &name), &paths)?;
             // What is on disk, read back: the checksum the checkpoint binds the file with.
-            let raw = ck.read(&name, crate::input_file::MAX_INPUT_BYTES)?;
+            let raw = ck
+                .read(&name, crate::input_file::MAX_INPUT_BYTES)?
+                .unwrap_or_default();
             self.paths_crc.truncate(itr - 1);
             self.paths_crc
-                .push(format!("{:08x}", crc32c::crc32c(&raw.unwrap_or_default())));
+                .push(format!("{}:{:08x}", raw.len(), crc32c::crc32c(&raw)));
         }
         if cfg.do_dagger && cfg.save_dagger_data {
             self.all_paths.extend(paths);
@@ -645,8 +647,8 @@ impl<'a> Trainer<'a> {
 }
 
 /// DAgger iteration `itr`'s relabelled paths from the run's checkpoint folder (its own
-/// file, never through a link), whose crc32c must be `want` (the checkpoint's record of the
-/// file this run wrote; an earlier mjil's checkpoint has none).
+/// file, never through a link), whose size and crc32c must be `want` (`<bytes>:<crc>`, the
+/// checkpoint's record of the file this run wrote; an earlier mjil's checkpoint has none).
 fn load_checkpointed_paths(
     run: &Folder,
     itr: usize,
@@ -655,8 +657,12 @@ fn load_checkpointed_paths(
     let name = checkpoint::paths_name(itr);
     let ck = crate::run::markers::own_dir(run, false)?;
     let shown = run.join(crate::run::markers::DIR).join(&name);
+    // A file larger than the one the run wrote is refused by its size, before it is read.
+    let limit = want
+        .and_then(|w| w.split_once(':')?.0.parse::<u64>().ok())
+        .unwrap_or(crate::input_file::MAX_INPUT_BYTES);
     let raw = match &ck {
-        Some(ck) => ck.read(&name, crate::input_file::MAX_INPUT_BYTES)?,
+        Some(ck) => ck.read(&name, limit)?,
         None => None,
     };
     let raw = raw.ok_or_else(|| {
@@ -666,7 +672,7 @@ fn load_checkpointed_paths(
             "no such file: the checkpoint says this iteration was done",
         )
     })?;
-    let got = format!("{:08x}", crc32c::crc32c(&raw));
+    let got = format!("{}:{:08x}", raw.len(), crc32c::crc32c(&raw));
     if let Some(want) = want.filter(|w| *w != got) {
         return Err(Error::bad_file(
             &shown,

@@ -170,6 +170,22 @@ fn dagger_paths_of_a_stopped_run_are_read_from_its_own_file_only() {
         Command::new(run_hw1_bin()).args(["--resume", run.to_str().unwrap()]),
         "it was edited or comes from another run",
     );
+    // 900 MB of zeros in its place: refused by its size (larger than the file the run
+    // wrote), before it is read.
+    std::fs::File::create(&own)
+        .unwrap()
+        .set_len(900 << 20)
+        .unwrap();
+    let t = std::time::Instant::now();
+    let o = Command::new(run_hw1_bin())
+        .args(["--resume", run.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let took = t.elapsed();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("holds more than"), "{stderr}");
+    assert!(took < std::time::Duration::from_secs(10), "took {took:?}");
     std::fs::write(&own, kept).unwrap();
     let o = Command::new(run_hw1_bin())
         .args(["--resume", run.to_str().unwrap()])
