@@ -112,6 +112,19 @@ def test_mjil_sb3_make_vec_env_steps_as_sb3s_dummy_vec_env():
                 if k not in ("episode", "terminal_observation"):
                     assert x[k] == y[k], k
     assert ends > 2
+    # env_method("reset") on one env, as SB3's DummyVecEnv of Monitor-wrapped envs does it.
+    want, got = theirs.env_method("reset", indices=[1]), ours.env_method("reset", indices=[1])
+    assert np.array_equal(want[0][0], got[0][0]) and want[0][1] == got[0][1]
+    for a, b in zip(theirs.env_method("state_vector"), ours.env_method("state_vector")):
+        assert np.array_equal(a, b)
+    for _ in range(120):
+        a = rng.uniform(-1, 1, (2, 3)).astype(np.float32)
+        o1, r1, d1, i1 = theirs.step(a)
+        o2, r2, d2, i2 = ours.step(a)
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and np.array_equal(d1, d2)
+        for x, y in zip(i1, i2):
+            if "episode" in x:
+                assert (x["episode"]["r"], x["episode"]["l"]) == (y["episode"]["r"], y["episode"]["l"])
 
 
 def test_mjil_sb3_make_vec_env_takes_sb3s_per_env_arguments_as_sb3_does(tmp_path):

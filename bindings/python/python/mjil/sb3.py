@@ -108,8 +108,29 @@ class MjilSb3VecEnv(VecEnv):
             self._venv._set_env_attr(i, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
-        raise AttributeError(
-            f"mjil's vector env steps its envs in Rust: it has no per-env method {method_name!r}")
+        """SB3's ``env_method``: ``reset`` resets the envs at ``indices`` alone (their Monitor
+        counts start again, as Monitor's reset does) and gives each one's (obs, info); any
+        other name is each env's callable attribute (``state_vector``), called."""
+        which = list(self._indices(indices))
+        if method_name == "reset":
+            mask = np.zeros(self.num_envs, bool)
+            mask[which] = True
+            seed = method_kwargs.pop("seed", None)
+            if method_args or method_kwargs:
+                raise TypeError(f"reset takes seed= alone here, got {method_args} {method_kwargs}")
+            seeds = [seed if i in which else None for i in range(self.num_envs)]
+            obs, infos = self._venv.reset(seed=seeds, options={"reset_mask": mask})
+            split = self._split(infos, mask)
+            for i in which:
+                self._returns[i], self._lengths[i] = 0.0, 0
+            return [(obs[i], split[i]) for i in which]
+        out = []
+        for i in which:
+            method = self._venv._env_attr(i, method_name)
+            if not callable(method):
+                raise AttributeError(f"env {i}'s {method_name!r} is not a method")
+            out.append(method(*method_args, **method_kwargs))
+        return out
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         # Each env behaves as Monitor-wrapped (info["episode"]), as SB3's make_vec_env wraps it.
