@@ -362,12 +362,18 @@ fn rollouts_too_large_to_hold_are_refused_naming_their_settings() {
             "(num_trajs 1000000000, ep_len 1000)",
         ),
     ];
-    for (args, needle) in cases {
-        let (o, took) = bounded(mjil_bin(), &args, dir.path());
+    let refused = |args: &[&str], needle: &str, within: u64| {
+        let (o, took) = bounded(mjil_bin(), args, dir.path());
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(stderr.contains(needle), "{args:?}: {stderr}");
-        assert!(took < Duration::from_secs(20), "{args:?}: took {took:?}");
+        assert!(
+            took < Duration::from_secs(within),
+            "{args:?}: took {took:?}"
+        );
+    };
+    for (args, needle) in cases {
+        refused(&args, needle, 20);
     }
     assert!(!out.exists());
     // A run_hw1 policy given as an expert: said to be one, not read as a broken pickle.
@@ -375,18 +381,6 @@ fn rollouts_too_large_to_hold_are_refused_naming_their_settings() {
     let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(1);
     let mlp = mjil::nn::Mlp::new(11, 3, 2, 8, &mut rng);
     mjil::nn::io::save_policy(&policy, &mlp, mjil::nn::Loss::L1, 1).unwrap();
-    let args = [
-        &expert[..3],
-        &["--expert_policy_file", policy.to_str().unwrap()],
-    ]
-    .concat();
-    let (o, _) = bounded(mjil_bin(), &args, dir.path());
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{stderr}");
-    assert!(
-        stderr.contains("is a mjil-policy-1 file, not an expert"),
-        "{stderr}"
-    );
     // 900 MB of zeros (under the 1 GiB input limit) as a pickle: refused by its first bytes,
     // before the rest is read (it was read whole before, 1.9 GB at its peak).
     let zeros = dir.path().join("zeros.pkl");
@@ -394,17 +388,15 @@ fn rollouts_too_large_to_hold_are_refused_naming_their_settings() {
         .unwrap()
         .set_len(900 << 20)
         .unwrap();
-    let args = [
-        &expert[..3],
-        &["--expert_policy_file", zeros.to_str().unwrap()],
-    ]
-    .concat();
-    let (o, took) = bounded(mjil_bin(), &args, dir.path());
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{stderr}");
-    assert!(
-        stderr.contains("not a pickle: it starts with bytes 00"),
-        "{stderr}"
-    );
-    assert!(took < Duration::from_secs(5), "took {took:?}");
+    for (file, needle) in [
+        (&policy, "is a mjil-policy-1 file, not an expert"),
+        (&zeros, "not a pickle: it starts with bytes 00"),
+    ] {
+        let args = [
+            &expert[..3],
+            &["--expert_policy_file", file.to_str().unwrap()],
+        ]
+        .concat();
+        refused(&args, needle, 5);
+    }
 }

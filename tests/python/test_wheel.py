@@ -97,24 +97,17 @@ def test_what_the_wheel_declares_is_enough_to_check_render_and_run_with_videos(t
     assert list(Path(logdir).glob("eval_rollouts_itr0_*.mp4")), os.listdir(logdir)
 
 
-def test_another_mujoco_version_is_refused_by_name(tmp_path):
-    # An installed mujoco 3.16.0 as importlib.metadata sees it, ahead on sys.path.
-    fake = tmp_path / "fake" / "mujoco-3.16.0.dist-info"
+@pytest.mark.parametrize("package, version, said", [
+    ("mujoco", "3.16.0", "mjil was built for mujoco 3.17.0, but mujoco 3.16.0 is installed"),
+    ("gymnasium", "1.3.0", "mjil reproduces gymnasium 1.4.0's MuJoCo envs, but gymnasium 1.3.0 is installed"),
+])
+def test_another_mujoco_or_gymnasium_version_is_refused_by_name(tmp_path, package, version, said):
+    # The package at another version as importlib.metadata sees it, ahead on sys.path.
+    fake = tmp_path / "fake" / f"{package}-{version}.dist-info"
     fake.mkdir(parents=True)
-    (fake / "METADATA").write_text("Metadata-Version: 2.1\nName: mujoco\nVersion: 3.16.0\n")
+    (fake / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {package}\nVersion: {version}\n")
     # Ahead of the rest of PYTHONPATH (./scripts/test puts the build under test there).
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(fake.parent), os.environ.get("PYTHONPATH")])))
     out = subprocess.run([sys.executable, "-c", "import mjil"], env=env, capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode != 0
-    assert "ImportError: mjil was built for mujoco 3.17.0, but mujoco 3.16.0 is installed" in out.stderr
-
-
-def test_another_gymnasium_version_is_refused_by_name(tmp_path):
-    # An installed gymnasium 1.3.0 as importlib.metadata sees it, ahead on sys.path.
-    fake = tmp_path / "fake" / "gymnasium-1.3.0.dist-info"
-    fake.mkdir(parents=True)
-    (fake / "METADATA").write_text("Metadata-Version: 2.1\nName: gymnasium\nVersion: 1.3.0\n")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(fake.parent), os.environ.get("PYTHONPATH")])))
-    out = subprocess.run([sys.executable, "-c", "import mjil"], env=env, capture_output=True, text=True, cwd=tmp_path)
-    assert out.returncode != 0
-    assert "ImportError: mjil reproduces gymnasium 1.4.0's MuJoCo envs, but gymnasium 1.3.0 is installed" in out.stderr
+    assert f"ImportError: {said}" in out.stderr

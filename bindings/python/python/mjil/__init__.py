@@ -23,28 +23,22 @@ import importlib.metadata as _metadata
 # version is read from the package's metadata: importing `mujoco` itself is not needed, and it
 # costs: after `import mujoco` MuJoCo's stepping runs about 13% slower in this process
 # (measured on Hopper-v4, docs/benchmarks.md).
-_BUILT_FOR = "3.17.0"
-try:
-    _installed = _metadata.version("mujoco")
-except _metadata.PackageNotFoundError:
-    raise ImportError(f"mjil needs the mujoco package: pip install mujoco=={_BUILT_FOR}") from None
-if _installed != _BUILT_FOR:
-    raise ImportError(
-        f"mjil was built for mujoco {_BUILT_FOR}, but mujoco {_installed} is installed: "
-        f"pip install mujoco=={_BUILT_FOR}")
+def _require(package: str, version: str, claim: str) -> None:
+    """The installed `package` must be `version` (read from its metadata, not imported)."""
+    try:
+        installed = _metadata.version(package)
+    except _metadata.PackageNotFoundError:
+        raise ImportError(f"mjil needs the {package} package: pip install {package}=={version}") from None
+    if installed != version:
+        raise ImportError(
+            f"mjil {claim}, but {package} {installed} is installed: pip install {package}=={version}")
 
+
+_require("mujoco", "3.17.0", "was built for mujoco 3.17.0")
 # The envs reproduce this Gymnasium's MuJoCo envs and read their XML assets from it: another
 # version's envs may differ, so the pin is exact (pyproject.toml) and checked here for an
 # install that skipped it (pip --no-deps).
-_GYMNASIUM = "1.4.0"
-try:
-    _installed = _metadata.version("gymnasium")
-except _metadata.PackageNotFoundError:
-    raise ImportError(f"mjil needs the gymnasium package: pip install gymnasium=={_GYMNASIUM}") from None
-if _installed != _GYMNASIUM:
-    raise ImportError(
-        f"mjil reproduces gymnasium {_GYMNASIUM}'s MuJoCo envs, but gymnasium {_installed} is "
-        f"installed: pip install gymnasium=={_GYMNASIUM}")
+_require("gymnasium", "1.4.0", "reproduces gymnasium 1.4.0's MuJoCo envs")
 
 try:
     from . import _mjil

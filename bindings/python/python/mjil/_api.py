@@ -4,7 +4,6 @@ layer over the same Rust code the command line runs."""
 from __future__ import annotations
 
 import json
-import numbers
 import os
 from pathlib import Path
 from typing import Any, Callable, NamedTuple
@@ -13,6 +12,7 @@ import numpy as np
 import gymnasium as gym
 
 from . import _mjil
+from ._env import number_value
 
 
 def make(env_id: str, **kwargs: Any) -> gym.Env:
@@ -123,10 +123,9 @@ def _setting_json(v: Any) -> Any:
     """A setting's value as JSON: paths as text, numpy scalars as numbers."""
     if isinstance(v, os.PathLike):
         return os.fspath(v)
-    if isinstance(v, numbers.Integral):
-        return int(v)
-    if isinstance(v, numbers.Real):
-        return float(v)
+    number = number_value(v)
+    if number is not None:
+        return number
     raise TypeError(f"a setting's value must be a number, text, a bool or a path, not {v!r}")
 
 

@@ -21,18 +21,28 @@ from . import _mjil
 _RENDER_MODES = ["rgb_array"]
 
 
+def number_value(value: Any) -> int | float | None:
+    """A number by its value, numpy's as Python's (np.float32(0.1) is 0.10000000149011612, as
+    Gymnasium's env computes with it); None for anything else. The one rule for env arguments
+    and the trainer's settings."""
+    if isinstance(value, bool) or isinstance(value, np.bool_):
+        return None
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    return None
+
+
 def option_text(name: str, value: Any) -> str:
     """A Gymnasium constructor argument in the syntax of mjil's env options."""
     if isinstance(value, bool) or isinstance(value, np.bool_):
         return "true" if value else "false"
     if isinstance(value, (tuple, list, np.ndarray)):
         return ",".join(repr(float(v)) for v in value)
-    # Numbers by their value, numpy's as Python's (np.float32(0.1) is 0.10000000149011612, as
-    # Gymnasium's env computes with it), as the trainer's settings are read (_api._setting_json).
-    if isinstance(value, numbers.Integral):
-        return str(int(value))
-    if isinstance(value, numbers.Real):
-        return repr(float(value))
+    number = number_value(value)
+    if number is not None:
+        return repr(number)
     if isinstance(value, str):
         return value
     raise TypeError(f"{name}: expected a number, a bool, a (low, high) pair or a str, got {type(value).__name__}")
